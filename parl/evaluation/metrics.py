@@ -1,0 +1,266 @@
+"""Per-episode evaluation metrics of the paper's "Experiment Results" section.
+
+Every function is pure numpy and works on ONE episode's trajectory, sampled at a fixed
+rate. The rate is the 1 kHz control rate (``dt = 0.001`` s) for every method, whatever
+its decision rate (PA-RL decides every 2 s, the baselines every 16 ms): the
+difference-based metrics (torque variation, RMS acceleration) scale with the sampling
+interval, so only trajectories sampled at one identical rate are comparable
+(SPEC-NOTES item 9).
+
+Trajectory arrays (``T`` samples):
+
+* ``t``     (T,)   time since episode start, s
+* ``pos``   (T, 3) peg-tip position, m
+* ``vel``   (T, 3) peg-tip velocity, m/s
+* ``force`` (T, 3) measured force (force part of the F/T wrench), N
+* ``tau``   (T, J) commanded joint torques, N m (J = 7 for the Franka)
+
+Force convention in parl: ``force`` is the noisy measured reading, as a real sensor
+gives, and ``peak_force`` is taken from it; the noise-free contact force is recorded
+too, as ``force_true``, and when present :func:`episode_metrics` also reports
+``peak_force_true``.
+
+Edge case: a one-sample episode (T == 1) has no step, so its path length, torque
+variation and RMS acceleration are 0.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import numpy as np
+
+CONTROL_DT = 0.001  # s; the 1 kHz control rate every method is sampled at
+
+# Per-episode metrics averaged over ALL episodes by :func:`aggregate`.
+MEAN_KEYS = (
+    "final_distance",
+    "path_length",
+    "peak_force",
+    "peak_force_true",
+    "torque_variation",
+    "rms_acceleration",
+)
+
+
+def _as_traj(x: Any, name: str, ncols: int | None = 3) -> np.ndarray:
+    """Return ``x`` as a finite float (T, ncols) array (any ncols >= 1 if None)."""
+    a = np.asarray(x, dtype=float)
+    if a.ndim != 2 or a.shape[0] < 1 or a.shape[1] < 1 or (ncols is not None and a.shape[1] != ncols):
+        want = f"(T, {ncols})" if ncols is not None else "(T, J)"
+        raise ValueError(f"{name} must have shape {want} with T >= 1, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        # A NaN would silently poison every mean it enters.
+        raise ValueError(f"{name} contains non-finite values")
+    return a
+
+
+def _check_dt(dt: float) -> float:
+    dt = float(dt)
+    if not np.isfinite(dt) or dt <= 0.0:
+        raise ValueError(f"dt must be a positive finite number of seconds, got {dt}")
+    return dt
+
+
+def final_distance(pos: Any, goal: Any) -> float:
+    """Final peg-tip-to-goal distance ``||p_T - p_g||_2`` in m.
+
+    pos: (T, 3) peg-tip positions, m. goal: (3,) true insertion goal, m.
+    """
+    p = _as_traj(pos, "pos")
+    g = np.asarray(goal, dtype=float)
+    if g.shape != (3,) or not np.all(np.isfinite(g)):
+        raise ValueError(f"goal must be a finite (3,) vector, got shape {g.shape}")
+    return float(np.linalg.norm(p[-1] - g))
+
+
+def path_length(pos: Any) -> float:
+    """Cartesian path length ``sum_{t=2..T} ||p_t - p_{t-1}||_2`` in m (0 if T == 1).
+
+    pos: (T, 3) peg-tip positions, m.
+    """
+    p = _as_traj(pos, "pos")
+    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+
+
+def peak_force(force: Any) -> float:
+    """Peak interaction force ``max_t ||f_t||_2`` in N.
+
+    force: (T, 3) force readings, N (parl passes the noisy measured reading).
+    """
+    f = _as_traj(force, "force")
+    return float(np.linalg.norm(f, axis=1).max())
+
+
+def torque_variation(tau: Any) -> float:
+    """RMS inter-step joint-torque variation D_tau in N m (0 if T == 1).
+
+    ``D_tau = 1/(T-1) sum_{t=2..T} sqrt( (1/J) sum_j (tau_{t,j} - tau_{t-1,j})^2 )``:
+    the RMS over joints is taken per step, then averaged over steps (paper eq.).
+
+    tau: (T, J) commanded joint torques, N m; J = tau.shape[1].
+    """
+    q = _as_traj(tau, "tau", ncols=None)
+    if q.shape[0] == 1:
+        return 0.0
+    per_step = np.sqrt(np.mean(np.diff(q, axis=0) ** 2, axis=1))
+    return float(per_step.mean())
+
+
+def rms_acceleration(vel: Any, dt: float = CONTROL_DT) -> float:
+    """RMS Cartesian acceleration A_RMS in m/s^2 (0 if T == 1).
+
+    ``A_RMS = sqrt( 1/(T-1) sum_{t=2..T} ||(v_t - v_{t-1}) / dt||_2^2 )``.
+
+    vel: (T, 3) peg-tip velocities, m/s. dt: sampling interval, s (fixed, same for
+    every method).
+    """
+    v = _as_traj(vel, "vel")
+    dt = _check_dt(dt)
+    if v.shape[0] == 1:
+        return 0.0
+    acc = np.diff(v, axis=0) / dt
+    return float(np.sqrt(np.mean(np.sum(acc**2, axis=1))))
+
+
+def completion_time(t: Any, success_time: float | None) -> float:
+    """Time from episode start (``t[0]``) to success, in s; NaN if unsuccessful.
+
+    t: (T,) sample times, s. success_time: time at which success was declared, s, or
+    None for an unsuccessful episode (-> NaN, so failed episodes cannot be averaged in
+    by accident).
+    """
+    tt = np.asarray(t, dtype=float)
+    if tt.ndim != 1 or tt.shape[0] < 1 or not np.all(np.isfinite(tt)):
+        raise ValueError(f"t must be a finite (T,) array with T >= 1, got shape {tt.shape}")
+    if success_time is None:
+        return float("nan")
+    st = float(success_time)
+    if not np.isfinite(st) or st < tt[0]:
+        raise ValueError(f"success_time must be finite and >= t[0]={tt[0]}, got {st}")
+    return st - float(tt[0])
+
+
+def _get(traj: Any, key: str, required: bool = True) -> Any:
+    if isinstance(traj, Mapping):
+        if key in traj:
+            return traj[key]
+    elif hasattr(traj, key):
+        return getattr(traj, key)
+    if required:
+        raise ValueError(f"traj is missing {key!r}")
+    return None
+
+
+def episode_metrics(
+    traj: Any,
+    goal: Any,
+    success: bool,
+    dt: float = CONTROL_DT,
+    success_time: float | None = None,
+) -> dict[str, float | bool]:
+    """All per-episode metrics of one episode.
+
+    traj: mapping or object with ``t``, ``pos``, ``vel``, ``force``, ``tau`` (see module
+    docstring for shapes and units) and optionally ``force_true`` (noise-free force, N).
+    goal: (3,) true insertion goal, m. success: whether the episode succeeded.
+    dt: sampling interval, s; ``t`` must advance by exactly ``dt`` per sample, since the
+    metrics are only comparable at one fixed rate.
+    success_time: time of success, s. If None and ``success`` is true, the last sample
+    time is used (the episode ends as soon as success holds, SPEC-NOTES item 5).
+    Ignored for failed episodes, whose completion_time is NaN.
+
+    Returns a dict with keys success, final_distance (m), path_length (m),
+    peak_force (N), torque_variation (N m), rms_acceleration (m/s^2),
+    completion_time (s), plus peak_force_true (N) if ``force_true`` is given.
+    """
+    dt = _check_dt(dt)
+    t = np.asarray(_get(traj, "t"), dtype=float)
+    if t.ndim != 1 or t.shape[0] < 1 or not np.all(np.isfinite(t)):
+        raise ValueError(f"t must be a finite (T,) array with T >= 1, got shape {t.shape}")
+    T = t.shape[0]
+    if T > 1 and not np.allclose(np.diff(t), dt, rtol=1e-6, atol=1e-9):
+        raise ValueError(f"t is not sampled at the fixed interval dt={dt} s")
+    arrays = {k: _get(traj, k) for k in ("pos", "vel", "force", "tau")}
+    force_true = _get(traj, "force_true", required=False)
+    if force_true is not None:
+        arrays["force_true"] = force_true
+    for k, a in arrays.items():
+        n = np.shape(a)[0] if np.ndim(a) >= 1 else None
+        if n != T:
+            raise ValueError(f"{k} has {n} samples but t has {T}")
+
+    success = bool(success)
+    if success:
+        ct = completion_time(t, t[-1] if success_time is None else success_time)
+    else:
+        ct = float("nan")
+    out: dict[str, float | bool] = {
+        "success": success,
+        "final_distance": final_distance(arrays["pos"], goal),
+        "path_length": path_length(arrays["pos"]),
+        "peak_force": peak_force(arrays["force"]),
+        "torque_variation": torque_variation(arrays["tau"]),
+        "rms_acceleration": rms_acceleration(arrays["vel"], dt),
+        "completion_time": ct,
+    }
+    if force_true is not None:
+        out["peak_force_true"] = peak_force(_as_traj(force_true, "force_true"))
+    return out
+
+
+def aggregate(rows: Iterable[Mapping[str, Any]]) -> dict[str, float | int]:
+    """Aggregate per-episode metric rows (from :func:`episode_metrics`) of one evaluation.
+
+    Each metric in MEAN_KEYS present in the rows is the mean over ALL episodes, failed
+    ones included (paper: motion quality is averaged over all 27 episodes, not only
+    successful ones). completion_time is the mean over successful episodes only (a
+    failed episode has no completion time); NaN if none succeeded.
+    Also returns success_rate (fraction in [0, 1]) and n_episodes.
+    """
+    rows = list(rows)
+    if not rows:
+        raise ValueError("rows must contain at least one episode")
+    for i, r in enumerate(rows):
+        if "success" not in r:
+            raise ValueError(f"rows[{i}] is missing 'success'")
+    success = np.array([bool(r["success"]) for r in rows])
+    out: dict[str, float | int] = {
+        "n_episodes": len(rows),
+        "success_rate": float(success.mean()),
+    }
+    for k in MEAN_KEYS:
+        have = [k in r for r in rows]
+        if not any(have):
+            continue
+        if not all(have):
+            # Averaging over a subset would silently change the denominator.
+            raise ValueError(f"rows: {k!r} is present in some episodes but not all")
+        out[k] = float(np.mean([float(r[k]) for r in rows]))
+    ct = [float(r["completion_time"]) for r, s in zip(rows, success) if s and "completion_time" in r]
+    ct = [c for c in ct if np.isfinite(c)]
+    out["completion_time"] = float(np.mean(ct)) if ct else float("nan")
+    return out
+
+
+def select_best_checkpoint(eval_rows: Iterable[Mapping[str, Any]]) -> int:
+    """Step of the best checkpoint among per-episode evaluation rows.
+
+    eval_rows: one row per evaluation episode with 'step' (physics step of the
+    checkpoint), 'success' and 'final_distance' (m). The best checkpoint has the highest
+    mean success; ties go to the lower mean final distance, then to the earlier step.
+    """
+    groups: dict[int, tuple[list[float], list[float]]] = {}
+    for i, r in enumerate(eval_rows):
+        for k in ("step", "success", "final_distance"):
+            if k not in r:
+                raise ValueError(f"eval_rows[{i}] is missing {k!r}")
+        s, d = groups.setdefault(int(r["step"]), ([], []))
+        s.append(float(bool(r["success"])))
+        d.append(float(r["final_distance"]))
+    if not groups:
+        raise ValueError("eval_rows must contain at least one row")
+    # Success means are k/n computed by one correctly rounded division, so equal rates
+    # compare equal exactly and the tie-break applies.
+    return min(groups, key=lambda st: (-np.mean(groups[st][0]), np.mean(groups[st][1]), st))
