@@ -1,0 +1,1 @@
+"""parl: potential-field action representations for contact-rich RL."""

@@ -1,0 +1,1 @@
+"""Simulation core: MuJoCo scene, Cartesian impedance controller, F/T sensor and the task."""

@@ -1,0 +1,115 @@
+"""Compiles the MJCF scene once, caches ids by name, moves the hole and finds the start posture."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+# Resolved from the package location, not the cwd: Hydra may chdir into the run dir.
+ASSET_PATH = Path(__file__).resolve().parents[2] / "assets" / "peg_in_hole.xml"
+HOME_Q = np.array([0.0, 0.0, 0.0, -1.5708, 0.0, 1.5708, -0.7853])
+TORQUE_LIMITS = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])
+NJ = 7
+
+
+@dataclass
+class SceneIds:
+    peg_tip: int
+    ft_site: int
+    hole_mocap: int
+    hole_top_site: int
+    ft_force_adr: int
+    ft_torque_adr: int
+    peg_geom: int
+    sensor_subtree_body: int
+
+
+class Scene:
+    """The compiled model plus one MjData; everything addressed by name once, here."""
+
+    def __init__(self, xml_path: str | Path = ASSET_PATH, timestep: float | None = None):
+        xml_path = Path(xml_path)
+        if not xml_path.is_file():
+            raise FileNotFoundError(f"scene file not found: {xml_path}")
+        self.model = mujoco.MjModel.from_xml_path(str(xml_path))
+        if timestep is not None:
+            self.model.opt.timestep = timestep
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        hole_body = m.body("hole")
+        self.ids = SceneIds(
+            peg_tip=m.site("peg_tip").id,
+            ft_site=m.site("ft_site").id,
+            hole_mocap=int(hole_body.mocapid[0]),
+            hole_top_site=m.site("hole_top").id,
+            ft_force_adr=int(m.sensor_adr[m.sensor("ft_force").id]),
+            ft_torque_adr=int(m.sensor_adr[m.sensor("ft_torque").id]),
+            peg_geom=m.geom("peg").id,
+            sensor_subtree_body=m.body("ft_sensor").id,
+        )
+        self.nominal_hole_pos = np.array(m.body_pos[hole_body.id], dtype=float)
+        self.torque_limits = TORQUE_LIMITS.copy()
+        # Mass below the F/T site (peg only): that is what the sensor carries.
+        self.payload_mass = float(m.body_subtreemass[m.body("peg").id])
+        # Payload centre of mass in the sensor-site frame (constant: the peg is rigid).
+        self.payload_com = np.array(m.body_ipos[m.body("peg").id]) - np.array(m.site_pos[self.ids.ft_site])
+
+    @property
+    def dt(self) -> float:
+        return float(self.model.opt.timestep)
+
+    def set_hole(self, pos: np.ndarray) -> None:
+        """Move the hole block (origin = centre of the opening on the top surface)."""
+        self.data.mocap_pos[self.ids.hole_mocap] = pos
+
+    def tip_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.data.site_xpos[self.ids.peg_tip].copy(), self.data.site_xmat[self.ids.peg_tip].reshape(3, 3).copy()
+
+    def solve_start_posture(self, tip_target: np.ndarray, rot_target: np.ndarray | None = None,
+                            q0: np.ndarray = HOME_Q, iters: int = 300) -> np.ndarray:
+        """Damped least-squares IK for the peg-tip site (position + orientation), from q0.
+
+        Used once per scene to find the joint posture whose peg tip sits at the start pose with
+        the peg vertical; it does not touch the live MjData.
+        """
+        m = self.model
+        d = mujoco.MjData(m)
+        d.qpos[:NJ] = q0
+        mujoco.mj_forward(m, d)
+        sid = self.ids.peg_tip
+        if rot_target is None:
+            rot_target = d.site_xmat[sid].reshape(3, 3).copy()
+        jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        err = np.zeros(6)
+        for _ in range(iters):
+            mujoco.mj_forward(m, d)
+            err[:3] = tip_target - d.site_xpos[sid]
+            err[3:] = orientation_error(rot_target, d.site_xmat[sid].reshape(3, 3))
+            if np.linalg.norm(err) < 1e-9:
+                break
+            mujoco.mj_jacSite(m, d, jacp, jacr, sid)
+            jac = np.vstack([jacp, jacr])[:, :NJ]
+            dq = jac.T @ np.linalg.solve(jac @ jac.T + 1e-6 * np.eye(6), err)
+            d.qpos[:NJ] += dq
+            d.qpos[:NJ] = np.clip(d.qpos[:NJ], m.jnt_range[:NJ, 0], m.jnt_range[:NJ, 1])
+        if np.linalg.norm(err) > 1e-6:
+            raise RuntimeError(f"start pose {tip_target} unreachable (IK residual {np.linalg.norm(err):.2e})")
+        return d.qpos[:NJ].copy()
+
+
+def orientation_error(rot_des: np.ndarray, rot: np.ndarray) -> np.ndarray:
+    """Rotation-vector-like error (world frame) that turns rot towards rot_des.
+
+    0.5 * sum_i r_i x rd_i, exact for small angles and sign-correct up to 180 deg; written out by
+    element because np.cross costs tens of microseconds per call in the 1 kHz loop.
+    """
+    e = np.zeros(3)
+    for i in range(3):
+        a0, a1, a2 = rot[0, i], rot[1, i], rot[2, i]
+        b0, b1, b2 = rot_des[0, i], rot_des[1, i], rot_des[2, i]
+        e[0] += a1 * b2 - a2 * b1
+        e[1] += a2 * b0 - a0 * b2
+        e[2] += a0 * b1 - a1 * b0
+    return 0.5 * e

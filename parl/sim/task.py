@@ -1,0 +1,299 @@
+"""Peg-in-hole task on the simulated Panda: randomization (Table I), the 1 kHz loop, success,
+reward and timeout. Knows nothing about RL libraries or action interfaces: it advances the
+physics under a reference generator it queries at the reference rate.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import mujoco
+import numpy as np
+
+import numba
+
+from parl.sim.ft_sensor import FTSensor, tare_wrench
+from parl.sim.impedance import CartesianImpedance, ImpedanceGains
+from parl.sim.model import NJ, Scene
+
+# A reference generator: (p_c, v_c) -> (x_d, xdot_d), called every `ref_every` physics steps.
+ReferenceFn = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
+@dataclass
+class TaskConfig:
+    """Task geometry, randomization and termination. Lengths in metres, times in seconds."""
+
+    hole_offset_range: float = 0.050          # Table I: hole offset U(-50, 50) mm per horizontal axis
+    goal_estimate_std: float = 0.0015         # Table I: goal-position estimation error N(0, 1.5 mm) on x, y, fixed per episode
+    goal_obs_noise_std: tuple[float, float, float] = (0.0005, 0.0005, 0.0003)  # Table I: per-observation goal-distance noise
+    force_noise_std: float = 0.2              # Table I: N per force axis
+    torque_noise_std: float = 0.02            # Table I: N m per torque axis
+    start_height: float = 0.030               # peg tip starts this far above the block top, over the nominal hole centre
+    goal_depth: float = 0.020                 # insertion goal p_g: tip this far below the block top on the hole axis
+    success_depth_tol: float = 0.003          # success: tip within this depth of the goal ...
+    success_lateral_tol: float = 0.0028       # ... and this close to the hole axis (radial clearance 1.8 mm + 1 mm)
+    success_hold: float = 2.0                 # paper: inserted continuously for 2 s
+    timeout: float = 20.0                     # SPEC-NOTES 7: real trials took 4.7-18.5 s
+    workspace_margin_xy: float = 0.075        # workspace X: nominal hole centre +- this in x, y ...
+    workspace_above_start: float = 0.030      # ... from the goal depth up to this far above the start height
+    reward_scale: float = 10.0                # r = reward_scale (1 - tanh(reward_sharpness d)) + success_bonus 1[success]
+    reward_sharpness: float = 45.0
+    success_bonus: float = 60.0
+    saturation_limit: float = 0.5             # s of continuous torque clipping that counts as a simulation fault
+    frozen_noise: bool = False                # True: no randomization, no noise (physics checks, scripted tests)
+
+    def validate(self) -> None:
+        checks = [
+            ("hole_offset_range", self.hole_offset_range, 0.0, 0.07),
+            ("goal_estimate_std", self.goal_estimate_std, 0.0, 0.02),
+            ("force_noise_std", self.force_noise_std, 0.0, 10.0),
+            ("torque_noise_std", self.torque_noise_std, 0.0, 1.0),
+            ("start_height", self.start_height, 0.005, 0.15),
+            ("goal_depth", self.goal_depth, 0.0, 0.028),
+            ("success_depth_tol", self.success_depth_tol, 1e-4, 0.02),
+            ("success_lateral_tol", self.success_lateral_tol, 1e-4, 0.02),
+            ("success_hold", self.success_hold, 0.0, 60.0),
+            ("timeout", self.timeout, 0.1, 3600.0),
+        ]
+        for name, val, lo, hi in checks:
+            if not (np.isfinite(val) and lo <= val <= hi):
+                raise ValueError(f"task.{name}={val}: allowed range [{lo}, {hi}]")
+        if len(self.goal_obs_noise_std) != 3 or min(self.goal_obs_noise_std) < 0:
+            raise ValueError(f"task.goal_obs_noise_std={list(self.goal_obs_noise_std)}: needs 3 values >= 0")
+        if self.success_hold >= self.timeout:
+            raise ValueError(f"task.success_hold={self.success_hold} must be < task.timeout={self.timeout}")
+
+
+class Trajectory:
+    """Per-tick record of one episode at the physics rate, preallocated for the timeout."""
+
+    def __init__(self, capacity: int):
+        self.capacity = capacity
+        self.t = np.zeros(capacity)
+        self.pos = np.zeros((capacity, 3))
+        self.vel = np.zeros((capacity, 3))
+        self.wrench = np.zeros((capacity, 6))     # tared, noise-free, sensor frame
+        self.tau = np.zeros((capacity, NJ))
+        self.x_d = np.zeros((capacity, 3))
+        self.n = 0
+
+    def as_dict(self, rng: np.random.Generator | None = None, sensor: FTSensor | None = None) -> dict:
+        """Copies of the filled part; with rng and sensor, also the noisy measured wrench."""
+        n = self.n
+        out = {"t": self.t[:n].copy(), "pos": self.pos[:n].copy(), "vel": self.vel[:n].copy(),
+               "wrench_true": self.wrench[:n].copy(), "tau": self.tau[:n].copy(), "x_d": self.x_d[:n].copy()}
+        noisy = out["wrench_true"] + (sensor.noise(rng, n) if (rng is not None and sensor is not None) else 0.0)
+        out["wrench"] = noisy
+        out["force"] = noisy[:, :3]
+        out["force_true"] = out["wrench_true"][:, :3]
+        return out
+
+
+@numba.njit(cache=True)
+def record_tick(i, t, p, twist, sd, fa, ta, R_site, hold_world, com, tau, x_d, qacc,
+                T_t, T_pos, T_vel, T_wr, T_tau, T_xd, goal, lat_tol, depth_tol):
+    """Writes tick i of the trajectory; returns 1 if inserted, 2 if the state is non-finite."""
+    T_t[i] = t
+    for k in range(3):
+        T_pos[i, k] = p[k]
+        T_vel[i, k] = twist[k]
+        T_xd[i, k] = x_d[k]
+    for k in range(tau.shape[0]):
+        T_tau[i, k] = tau[k]
+    tare_wrench(sd, fa, ta, R_site, hold_world, com, T_wr[i])
+    for k in range(qacc.shape[0]):
+        if not np.isfinite(qacc[k]):
+            return 2
+    dx = p[0] - goal[0]
+    dy = p[1] - goal[1]
+    if dx * dx + dy * dy <= lat_tol * lat_tol and abs(p[2] - goal[2]) <= depth_tol:
+        return 1
+    return 0
+
+
+@dataclass
+class AdvanceResult:
+    steps: int = 0
+    success: bool = False
+    timeout: bool = False
+    sim_error: str = ""
+
+
+class PegInHoleSim:
+    """The simulated world of one environment instance."""
+
+    def __init__(self, task: TaskConfig | None = None, gains: ImpedanceGains | None = None, scene: Scene | None = None):
+        self.cfg = task or TaskConfig()
+        self.cfg.validate()
+        self.scene = scene or Scene()
+        m, d = self.scene.model, self.scene.data
+        self.m, self.d = m, d
+        ids = self.scene.ids
+        self.dt = self.scene.dt
+        top = self.scene.nominal_hole_pos
+        self.start_tip = top + np.array([0.0, 0.0, self.cfg.start_height])
+        self.q_start = self.scene.solve_start_posture(self.start_tip)
+        d.qpos[:NJ] = self.q_start
+        mujoco.mj_forward(m, d)
+        self.R_start = d.site_xmat[ids.peg_tip].reshape(3, 3).copy()
+        self.controller = CartesianImpedance(m, d, ids.peg_tip, gains or ImpedanceGains(),
+                                             self.scene.torque_limits, self.q_start)
+        self.controller.set_orientation(self.R_start)
+        self.sensor = FTSensor(d, ids.ft_site, ids.ft_force_adr, ids.ft_torque_adr, self.scene.payload_mass,
+                               self.scene.payload_com, m.opt.gravity,
+                               0.0 if self.cfg.frozen_noise else self.cfg.force_noise_std,
+                               0.0 if self.cfg.frozen_noise else self.cfg.torque_noise_std)
+        c = self.cfg
+        z_goal = top[2] - c.goal_depth
+        self.ws_low = np.array([top[0] - c.workspace_margin_xy, top[1] - c.workspace_margin_xy, z_goal])
+        self.ws_high = np.array([top[0] + c.workspace_margin_xy, top[1] + c.workspace_margin_xy,
+                                 self.start_tip[2] + c.workspace_above_start])
+        self.max_ticks = int(round(c.timeout / self.dt))
+        self.hold_ticks = int(round(c.success_hold / self.dt))
+        self.sat_ticks_limit = max(1, int(round(c.saturation_limit / self.dt)))
+        self.traj = Trajectory(self.max_ticks + 1)
+        self.rng = np.random.default_rng(0)
+        self.hole_top = top.copy()
+        self.goal = np.zeros(3)
+        self.goal_hat = np.zeros(3)
+        self.tick = 0
+        self.inserted_ticks = 0
+        self.sat_ticks = 0
+        self.success = False
+        self.success_time = None
+        self._p = np.zeros(3)
+        self._v = np.zeros(3)
+
+    # -- episode -----------------------------------------------------------------------------
+    def seed(self, seed: int) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def reset(self, hole_offset: np.ndarray | None = None, estimate_error: np.ndarray | None = None) -> None:
+        """New episode. Offsets/errors default to Table I samples from this sim's generator."""
+        c, m, d = self.cfg, self.m, self.d
+        if hole_offset is None:
+            hole_offset = (np.zeros(2) if c.frozen_noise else
+                           self.rng.uniform(-c.hole_offset_range, c.hole_offset_range, size=2))
+        if estimate_error is None:
+            estimate_error = np.zeros(2) if c.frozen_noise else self.rng.normal(0.0, c.goal_estimate_std, size=2)
+        mujoco.mj_resetData(m, d)
+        d.qpos[:NJ] = self.q_start
+        self.hole_top = self.scene.nominal_hole_pos + np.array([hole_offset[0], hole_offset[1], 0.0])
+        self.scene.set_hole(self.hole_top)
+        mujoco.mj_forward(m, d)
+        self.goal = self.hole_top - np.array([0.0, 0.0, c.goal_depth])
+        self.goal_hat = self.goal + np.array([estimate_error[0], estimate_error[1], 0.0])
+        p = d.site_xpos[self.scene.ids.peg_tip]
+        self.controller.reset_gains()
+        self.controller.set_target(p, np.zeros(3))
+        self.tick = 0
+        self.inserted_ticks = 0
+        self.sat_ticks = 0
+        self.success = False
+        self.success_time = None
+        self.traj.n = 0
+        self._p[:] = p
+        self._v[:] = 0.0
+
+    # -- state ---------------------------------------------------------------------------------
+    @property
+    def tip_pos(self) -> np.ndarray:
+        return self._p
+
+    @property
+    def tip_vel(self) -> np.ndarray:
+        return self._v
+
+    def distance(self) -> float:
+        return float(np.linalg.norm(self._p - self.goal))
+
+    def reward(self) -> float:
+        c = self.cfg
+        return c.reward_scale * (1.0 - np.tanh(c.reward_sharpness * self.distance())) + c.success_bonus * float(self.success)
+
+    def observe_goal_rel(self) -> np.ndarray:
+        """Estimated goal minus peg tip, with per-observation noise (metres)."""
+        g = self.goal_hat - self._p
+        if not self.cfg.frozen_noise:
+            g = g + self.rng.normal(0.0, 1.0, 3) * np.asarray(self.cfg.goal_obs_noise_std)
+        return g
+
+    def observe_wrench(self) -> np.ndarray:
+        """Tared F/T reading with per-observation noise (N, N m; sensor frame)."""
+        w = self.sensor.read().copy()
+        if not self.cfg.frozen_noise:
+            w += self.sensor.noise(self.rng)
+        return w
+
+    def is_inserted(self) -> bool:
+        p, g, c = self._p, self.goal, self.cfg
+        lateral = np.hypot(p[0] - g[0], p[1] - g[1])
+        return lateral <= c.success_lateral_tol and abs(p[2] - g[2]) <= c.success_depth_tol
+
+    def episode_trajectory(self, rng: np.random.Generator | None = None) -> dict:
+        """The episode so far at the physics rate; noisy wrench drawn from rng (default: own)."""
+        return self.traj.as_dict(rng if rng is not None else self.rng, self.sensor)
+
+    # -- the 1 kHz loop ------------------------------------------------------------------------
+    def advance(self, n_steps: int, reference: ReferenceFn, ref_every: int) -> AdvanceResult:
+        """Run up to n_steps physics steps; query `reference` every `ref_every` steps (counted
+        from the episode start), recompute the impedance torque every step, record every tick,
+        and stop early on success (held for success_hold), timeout or a simulation fault."""
+        m, d, ctrl, traj = self.m, self.d, self.controller, self.traj
+        site = self.scene.ids.peg_tip
+        sensor = self.sensor
+        dt = self.dt
+        R_site = d.site_xmat[self.scene.ids.ft_site].reshape(3, 3)   # a view: follows the state
+        goal = self.goal
+        lat_tol, depth_tol = self.cfg.success_lateral_tol, self.cfg.success_depth_tol
+        res = AdvanceResult()
+        for _ in range(n_steps):
+            if self.tick >= self.max_ticks:
+                res.timeout = True
+                break
+            mujoco.mj_step1(m, d)
+            p = d.site_xpos[site]
+            if self.tick % ref_every == 0:
+                self._p[:] = p
+                x_d, xdot_d = reference(self._p, self._v)
+                ctrl.set_target(x_d, xdot_d)
+            ctrl.apply()
+            mujoco.mj_step2(m, d)
+            # Record the state this tick's torque was computed from (time t = tick * dt).
+            i = traj.n
+            flag = record_tick(i, self.tick * dt, p, ctrl.twist, d.sensordata, sensor.fa, sensor.ta, R_site,
+                               sensor.hold_world, sensor.com, ctrl.tau, ctrl.x_d, d.qacc, traj.t, traj.pos,
+                               traj.vel, traj.wrench, traj.tau, traj.x_d, goal, lat_tol, depth_tol)
+            traj.n = i + 1
+            self.tick += 1
+            res.steps += 1
+            # Faults: a diverging simulation ends the episode instead of poisoning the data.
+            if flag == 2:
+                res.sim_error = "non-finite acceleration"
+                break
+            if ctrl.saturated:
+                self.sat_ticks += 1
+                if self.sat_ticks >= self.sat_ticks_limit:
+                    res.sim_error = "torque limit hit continuously"
+                    break
+            else:
+                self.sat_ticks = 0
+            if flag == 1:
+                self.inserted_ticks += 1
+                if self.inserted_ticks >= self.hold_ticks:
+                    self.success = True
+                    self.success_time = self.tick * dt
+                    res.success = True
+                    break
+            else:
+                self.inserted_ticks = 0
+        n = traj.n
+        if n:
+            self._p[:] = traj.pos[n - 1]
+            self._v[:] = traj.vel[n - 1]
+        if not res.sim_error and d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+            res.sim_error = "MuJoCo reported an unstable simulation (bad qacc)"
+        if self.tick >= self.max_ticks and not res.success:
+            res.timeout = True
+        return res
