@@ -1,0 +1,1 @@
+"""TorchRL and gymnasium faces of the peg-in-hole task."""

@@ -1,0 +1,159 @@
+"""PegInHoleEnv: a TorchRL EnvBase over the numpy simulation. One env step = one policy decision.
+
+Inside `_step` the 1 kHz physics + impedance controller run in numpy/numba, with the
+interface's reference law queried at its reference rate through the bounded reference
+generator (v_max, l_max, workspace X). Torch is touched once per decision.
+
+Observations (float32, scaled to O(1) for a network):
+  goal_rel  (3)  (estimated goal - peg tip, noisy) / obs_length_scale  (default 0.05 m)
+  wrench    (6)  tared F/T, noisy; force / force_scale (10 N), torque / torque_scale (1 N m)
+  tcp_vel   (3)  peg-tip velocity / v_max
+  last_action (A) the physical action now applied (interfaces derive their observations from it)
+Info entries (not for the policy; logging and evaluation): success, distance (m), goal_err_xy (m),
+sim_error, physics_steps. The per-tick trajectory of the episode stays in the env
+(`episode_trajectory()`), out of the replay buffer.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from parl.control.reference import BoundedReference
+from parl.interfaces.base import ActionInterface
+from parl.sim.impedance import ImpedanceGains
+from parl.sim.task import PegInHoleSim, TaskConfig
+
+
+@dataclass
+class ReferenceBounds:
+    """Bounds every interface's reference obeys (SPEC-NOTES 3)."""
+
+    v_max: float = 0.03    # m/s, the paper's TCP-Vel bound, for every interface
+    l_max: float = 0.010   # m, lead distance: K * l_max = 10 N, about the paper's peak force
+
+
+@dataclass
+class ObsScale:
+    length: float = 0.05   # m
+    force: float = 10.0    # N
+    torque: float = 1.0    # N m
+
+
+class PegInHoleEnv(EnvBase):
+    def __init__(self, interface: ActionInterface, task: TaskConfig | None = None,
+                 gains: ImpedanceGains | None = None, bounds: ReferenceBounds | None = None,
+                 obs_scale: ObsScale | None = None, seed: int | None = None, device="cpu"):
+        super().__init__(device=device, batch_size=torch.Size([]))
+        self.interface = interface
+        self.sim = PegInHoleSim(task, gains)
+        self.bounds = bounds or ReferenceBounds()
+        self.obs_scale = obs_scale or ObsScale()
+        dt = self.sim.dt
+        self.reference = BoundedReference(self.bounds.v_max, self.bounds.l_max, self.sim.ws_low, self.sim.ws_high,
+                                          interface.ref_every * dt)
+        self.next_hole_offset: np.ndarray | None = None      # evaluator hooks, consumed by the next reset
+        self.next_estimate_error: np.ndarray | None = None
+        self.sim_errors = 0
+        self._make_specs()
+        self._ref_fn = self._reference_update
+        if seed is not None:
+            self.set_seed(seed)
+
+    # -- specs -------------------------------------------------------------------------------
+    def _make_specs(self) -> None:
+        A = self.interface.action_dim
+        f32 = torch.float32
+        self.observation_spec = Composite(
+            goal_rel=Unbounded(shape=(3,), dtype=f32),
+            wrench=Unbounded(shape=(6,), dtype=f32),
+            tcp_vel=Unbounded(shape=(3,), dtype=f32),
+            last_action=Bounded(low=torch.as_tensor(self.interface.low, dtype=f32),
+                                high=torch.as_tensor(self.interface.high, dtype=f32), shape=(A,), dtype=f32),
+            success=Categorical(2, shape=(1,), dtype=torch.bool),
+            distance=Unbounded(shape=(1,), dtype=f32),
+            goal_err_xy=Unbounded(shape=(2,), dtype=f32),
+            sim_error=Categorical(2, shape=(1,), dtype=torch.bool),
+            physics_steps=Unbounded(shape=(1,), dtype=torch.int64),
+        )
+        self.action_spec = Bounded(low=torch.as_tensor(self.interface.low, dtype=f32),
+                                   high=torch.as_tensor(self.interface.high, dtype=f32), shape=(A,), dtype=f32)
+        self.reward_spec = Unbounded(shape=(1,), dtype=f32)
+        self.done_spec = Composite(
+            done=Categorical(2, shape=(1,), dtype=torch.bool),
+            terminated=Categorical(2, shape=(1,), dtype=torch.bool),
+            truncated=Categorical(2, shape=(1,), dtype=torch.bool),
+        )
+
+    # -- core --------------------------------------------------------------------------------
+    def _reference_update(self, p_c: np.ndarray, v_c: np.ndarray):
+        return self.reference.step(self.interface.desired_velocity(p_c, v_c, self.sim), p_c)
+
+    def _observation(self, physics_steps: int, sim_error: bool) -> dict:
+        s, sc = self.sim, self.obs_scale
+        w = s.observe_wrench()
+        obs = {
+            "goal_rel": s.observe_goal_rel() / sc.length,
+            "wrench": np.concatenate([w[:3] / sc.force, w[3:] / sc.torque]),
+            "tcp_vel": s.tip_vel / self.bounds.v_max,
+            "last_action": self.interface.action,
+        }
+        out = {k: torch.as_tensor(np.asarray(v, dtype=np.float32)) for k, v in obs.items()}
+        out["success"] = torch.tensor([s.success])
+        out["distance"] = torch.tensor([s.distance()], dtype=torch.float32)
+        out["goal_err_xy"] = torch.as_tensor((s.tip_pos[:2] - s.goal[:2]).astype(np.float32))
+        out["sim_error"] = torch.tensor([sim_error])
+        out["physics_steps"] = torch.tensor([physics_steps], dtype=torch.int64)
+        return out
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        s = self.sim
+        s.reset(self.next_hole_offset, self.next_estimate_error)
+        self.next_hole_offset = self.next_estimate_error = None
+        self.interface.reset(s)
+        x0 = self.reference.reset(s.tip_pos, s.tip_pos)
+        s.controller.set_target(x0, np.zeros(3))
+        out = self._observation(0, False)
+        f = torch.zeros(1, dtype=torch.bool)
+        out.update(done=f.clone(), terminated=f.clone(), truncated=f.clone())
+        return TensorDict(out, batch_size=[])
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        action = tensordict.get("action").detach().cpu().numpy().astype(np.float64)
+        if action.shape != (self.interface.action_dim,) or not np.all(np.isfinite(action)):
+            raise ValueError(f"action: {action.tolist()} is not a finite vector of size {self.interface.action_dim}; "
+                             "nothing was sent to the simulator")
+        action = np.clip(action, self.interface.low, self.interface.high)
+        self.interface.begin_decision(action, self.sim)
+        res = self.sim.advance(self.interface.decision_steps, self._ref_fn, self.interface.ref_every)
+        sim_error = bool(res.sim_error)
+        if sim_error:
+            self.sim_errors += 1
+        out = self._observation(res.steps, sim_error)
+        reward = self.sim.reward()
+        if not np.isfinite(reward):
+            reward, sim_error = 0.0, True
+        terminated = bool(res.success)
+        truncated = (bool(res.timeout) or sim_error) and not terminated
+        out["reward"] = torch.tensor([reward], dtype=torch.float32)
+        out["terminated"] = torch.tensor([terminated])
+        out["truncated"] = torch.tensor([truncated])
+        out["done"] = torch.tensor([terminated or truncated])
+        out["sim_error"] = torch.tensor([sim_error])
+        return TensorDict(out, batch_size=[])
+
+    def _set_seed(self, seed: int | None) -> None:
+        self.sim.seed(0 if seed is None else int(seed))
+        self._seed = seed
+
+    # -- evaluator access ----------------------------------------------------------------------
+    def episode_trajectory(self) -> dict:
+        tr = self.sim.episode_trajectory()
+        tr["goal"] = self.sim.goal.copy()
+        tr["success"] = self.sim.success
+        tr["success_time"] = self.sim.success_time
+        return tr

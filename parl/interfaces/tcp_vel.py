@@ -1,0 +1,50 @@
+"""TCP-Vel baseline: the policy commands the peg-tip velocity directly at 62.5 Hz.
+
+Physical action: v in [-v_max, v_max]^3 (m/s); the bounded reference then enforces
+||v|| <= 0.03 m/s (the paper's bound), integrates it and keeps it within l_max of the tip.
+Observations: goal_rel, wrench, tip velocity, previous action (normalized) -> 15.
+"""
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from parl.interfaces.base import ActionInterface, normalized, period_to_steps, register
+
+
+
+class MotionCommandInterface(ActionInterface):
+    """Shared shape of the three 62.5 Hz baselines: one reference update per decision."""
+
+    obs_keys = ("goal_rel", "wrench", "tcp_vel", "prev_action")
+
+    def __init__(self, low, high, decision_period: float = 0.016, physics_dt: float = 0.001):
+        self.low = np.asarray(low, dtype=float)
+        self.high = np.asarray(high, dtype=float)
+        if self.low.shape != self.high.shape or np.any(~np.isfinite(self.low)) or np.any(self.low >= self.high):
+            raise ValueError(f"action bounds low={self.low.tolist()} high={self.high.tolist()}: need finite low < high")
+        self.decision_steps = period_to_steps("action.decision_period", decision_period, physics_dt)
+        self.ref_every = self.decision_steps
+        self.decision_period = self.decision_steps * physics_dt
+
+    def initial_action(self) -> np.ndarray:
+        a = 0.5 * (self.low + self.high)
+        a[:3] = 0.0   # motion part at rest
+        return a
+
+    def extra_observation_dims(self) -> dict[str, int]:
+        return {"prev_action": self.action_dim}
+
+    def extra_observations(self, last_action: torch.Tensor) -> dict[str, torch.Tensor]:
+        return {"prev_action": normalized(last_action, self.low, self.high)}
+
+
+@register("tcp_vel")
+class TCPVelInterface(MotionCommandInterface):
+    def __init__(self, max_speed: float = 0.03, decision_period: float = 0.016, physics_dt: float = 0.001):
+        if not (np.isfinite(max_speed) and max_speed > 0):
+            raise ValueError(f"action.max_speed={max_speed}: must be finite and > 0 (m/s)")
+        super().__init__(-max_speed * np.ones(3), max_speed * np.ones(3), decision_period, physics_dt)
+
+    def desired_velocity(self, p_c, v_c, sim) -> np.ndarray:
+        return self.action

@@ -1,0 +1,51 @@
+"""VICES-style variable impedance: position increment + translational stiffness + damping ratio.
+
+Physical action (9): delta in [-2, 2] mm (as TCP-Pose), stiffness K in [200,200,250]-[800,800,900]
+N/m, damping ratio zeta in [0.70,0.70,0.80]-[1.60,1.60,1.85]; D = 2 zeta sqrt(K m_eff) with the
+controller's effective mass. Rotational impedance stays fixed.
+Observations: goal_rel, wrench, tip velocity, previous action, normalized K and zeta -> 27.
+"""
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from parl.interfaces.base import normalized, register
+from parl.interfaces.tcp_vel import MotionCommandInterface
+
+
+@register("vices")
+class VICESInterface(MotionCommandInterface):
+    obs_keys = ("goal_rel", "wrench", "tcp_vel", "prev_action", "stiffness", "damping_ratio")
+
+    def __init__(self, max_increment: float = 0.002, stiffness_low=(200.0, 200.0, 250.0),
+                 stiffness_high=(800.0, 800.0, 900.0), damping_low=(0.70, 0.70, 0.80),
+                 damping_high=(1.60, 1.60, 1.85), decision_period: float = 0.016, physics_dt: float = 0.001):
+        if not (np.isfinite(max_increment) and max_increment > 0):
+            raise ValueError(f"action.max_increment={max_increment}: must be finite and > 0 (m)")
+        for name, v in [("stiffness_low", stiffness_low), ("damping_low", damping_low)]:
+            if np.min(v) <= 0:
+                raise ValueError(f"action.{name}={list(v)}: must be > 0")
+        low = np.concatenate([-max_increment * np.ones(3), stiffness_low, damping_low])
+        high = np.concatenate([max_increment * np.ones(3), stiffness_high, damping_high])
+        super().__init__(low, high, decision_period, physics_dt)
+
+    def begin_decision(self, action, sim) -> None:
+        super().begin_decision(action, sim)
+        K, zeta = self.action[3:6], self.action[6:9]
+        sim.controller.set_translational_gains(K, sim.controller.gains.damping(K, zeta))
+
+    def reset(self, sim) -> None:
+        super().reset(sim)
+        K, zeta = self.action[3:6], self.action[6:9]
+        sim.controller.set_translational_gains(K, sim.controller.gains.damping(K, zeta))
+
+    def desired_velocity(self, p_c, v_c, sim) -> np.ndarray:
+        return self.action[:3] / self.decision_period
+
+    def extra_observation_dims(self) -> dict[str, int]:
+        return {"prev_action": 9, "stiffness": 3, "damping_ratio": 3}
+
+    def extra_observations(self, last_action: torch.Tensor) -> dict[str, torch.Tensor]:
+        norm = normalized(last_action, self.low, self.high)
+        return {"prev_action": norm, "stiffness": norm[..., 3:6], "damping_ratio": norm[..., 6:9]}
