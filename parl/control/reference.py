@@ -1,0 +1,126 @@
+"""Bounded reference generator (paper Sec. "Motion Planning and Control").
+
+    xdot_d      = sat_{v_max}(xdot_desired)            (eq. bounded_reference_velocity,
+                                                         xdot_desired = g_v F_APF(p_c))
+    x_d <- x_d + dt * xdot_d                            (eq. target_integration)
+    x_d in X,  ||x_d - p_c|| <= l_max                   (eq. target_constraints)
+
+Units: positions in metres, velocities in m/s, dt in seconds. X is an axis-aligned box.
+
+The constraints are enforced as "clamp to the lead ball around p_c, then project onto X".
+Box projection is non-expansive and leaves p_c fixed when p_c is in X, so both constraints hold
+after the projection whenever the measured position p_c lies inside X. If p_c is outside X the
+two sets may not intersect; the workspace then takes precedence (x_d stays in X, the lead bound
+may be exceeded), because X is the hard safety limit of the commanded equilibrium.
+
+Pure numpy so the same code runs in simulation and on a real-robot runtime.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["sat_norm", "project_box", "clamp_lead", "BoundedReference"]
+
+
+def sat_norm(v: np.ndarray, vmax: float) -> np.ndarray:
+    """Scale ``v`` down to Euclidean norm ``vmax`` if it is longer; direction is preserved."""
+    if not vmax >= 0.0:
+        raise ValueError(f"vmax: {vmax}; allowed: >= 0")
+    v = np.asarray(v, dtype=np.float64)
+    # hypot is overflow-safe: sqrt(v @ v) would give inf (and a zero result) for |v_i| ~ 1e300.
+    n = math.hypot(*v.reshape(-1))
+    if n > vmax:
+        return v * (vmax / n)
+    return v.copy()
+
+
+def project_box(x: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Euclidean projection of ``x`` onto the box [low, high] (componentwise clip)."""
+    return np.minimum(np.maximum(np.asarray(x, dtype=np.float64), low), high)
+
+
+def clamp_lead(x_d: np.ndarray, p_c: np.ndarray, l_max: float) -> np.ndarray:
+    """Projection of ``x_d`` onto the closed ball of radius ``l_max`` around ``p_c``."""
+    if not l_max >= 0.0:
+        raise ValueError(f"l_max: {l_max}; allowed: >= 0")
+    x_d = np.asarray(x_d, dtype=np.float64)
+    d = x_d - p_c
+    n = math.hypot(*d)
+    if n > l_max:
+        return p_c + d * (l_max / n)
+    return x_d.copy()
+
+
+def _vec3(name: str, value) -> np.ndarray:
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.shape != (3,):
+        raise ValueError(f"{name}: shape {arr.shape}; allowed: (3,)")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: non-finite value {arr.tolist()}; allowed: finite")
+    return arr
+
+
+def _positive(name: str, value, unit: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: {value!r}; allowed: finite number > 0 {unit}") from None
+    if not (math.isfinite(v) and v > 0.0):
+        raise ValueError(f"{name}: {value!r} {unit}; allowed: finite > 0")
+    return v
+
+
+class BoundedReference:
+    """Stateful bounded reference x_d for the equilibrium of a Cartesian impedance controller.
+
+    v_max: velocity-norm bound [m/s]; l_max: lead bound ||x_d - p_c|| [m];
+    ws_low/ws_high: workspace box X [m]; dt: reference period [s] (0.01 for the 100 Hz loop).
+
+    Attributes after ``reset``/``step``: ``x_d`` (m), ``xdot_d`` (the saturated commanded
+    velocity, m/s) and ``xdot_eff`` ((x_d_new - x_d_old) / dt, m/s: differs from ``xdot_d`` when a
+    constraint was active, e.g. the target is pulled along with a moving p_c).
+    """
+
+    def __init__(self, v_max: float, l_max: float, ws_low, ws_high, dt: float) -> None:
+        self.v_max = _positive("v_max", v_max, "m/s")
+        self.l_max = _positive("l_max", l_max, "m")
+        self.dt = _positive("dt", dt, "s")
+        self.ws_low = _vec3("ws_low", ws_low)
+        self.ws_high = _vec3("ws_high", ws_high)
+        if np.any(self.ws_low >= self.ws_high):
+            raise ValueError(f"ws_low/ws_high: {self.ws_low.tolist()} / {self.ws_high.tolist()} m; "
+                             "allowed: ws_low < ws_high on every axis")
+        self.x_d: np.ndarray | None = None
+        self.xdot_d = np.zeros(3)
+        self.xdot_eff = np.zeros(3)
+
+    def reset(self, x_d0, p_c=None) -> np.ndarray:
+        """Start the reference at ``x_d0`` [m], projected into X (and first clamped to the lead ball
+        around ``p_c`` if given). Velocities restart at zero. Returns a copy of x_d."""
+        x = _vec3("x_d0", x_d0)
+        if p_c is not None:
+            x = clamp_lead(x, _vec3("p_c", p_c), self.l_max)
+        self.x_d = project_box(x, self.ws_low, self.ws_high)
+        self.xdot_d = np.zeros(3)
+        self.xdot_eff = np.zeros(3)
+        return self.x_d.copy()
+
+    def step(self, xdot_desired, p_c) -> tuple[np.ndarray, np.ndarray]:
+        """Advance one period: returns copies of (x_d [m], xdot_d [m/s]).
+
+        xdot_desired: unsaturated velocity [m/s], e.g. g_v * F_APF(p_c); p_c: measured position [m].
+        """
+        if self.x_d is None:
+            raise RuntimeError("BoundedReference.step called before reset(x_d0)")
+        v = _vec3("xdot_desired", xdot_desired)
+        p = _vec3("p_c", p_c)
+        xdot = sat_norm(v, self.v_max)
+        x_new = self.x_d + self.dt * xdot
+        x_new = project_box(clamp_lead(x_new, p, self.l_max), self.ws_low, self.ws_high)
+        self.xdot_eff = (x_new - self.x_d) / self.dt
+        self.x_d = x_new
+        self.xdot_d = xdot
+        return x_new.copy(), xdot.copy()

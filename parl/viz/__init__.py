@@ -1,0 +1,1 @@
+"""Plotting helpers (matplotlib, Agg; no display needed). CLI: ``python -m parl.viz``."""

@@ -1,0 +1,198 @@
+"""Tests for parl.control.reference: the bounds of eqs. bounded_reference_velocity,
+target_integration and target_constraints hold for any input sequence."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from parl.control.apf import APFDecoder, APFParams, apf_velocity
+from parl.control.reference import BoundedReference, clamp_lead, project_box, sat_norm
+
+TOL = 1e-12
+LOW = np.array([-0.10, -0.10, 0.00])
+HIGH = np.array([0.10, 0.10, 0.15])
+
+
+def check_invariants(ref: BoundedReference, p_c: np.ndarray, p_c_inside: bool = True) -> None:
+    assert np.linalg.norm(ref.xdot_d) <= ref.v_max + TOL
+    assert np.all(ref.x_d >= ref.ws_low) and np.all(ref.x_d <= ref.ws_high)
+    if p_c_inside:
+        assert np.linalg.norm(ref.x_d - p_c) <= ref.l_max + TOL
+
+
+# ----------------------------------------------------------------------------- helpers
+
+
+def test_sat_norm():
+    v = np.array([3.0, 4.0, 0.0])
+    np.testing.assert_array_equal(sat_norm(v, 10.0), v)
+    s = sat_norm(v, 1.0)
+    np.testing.assert_allclose(s, [0.6, 0.8, 0.0])
+    np.testing.assert_array_equal(sat_norm(np.zeros(3), 1.0), np.zeros(3))
+    huge = sat_norm(np.array([1e300, -1e300, 1e300]), 0.03)
+    assert np.linalg.norm(huge) == pytest.approx(0.03, rel=1e-15)
+    with pytest.raises(ValueError, match="vmax"):
+        sat_norm(v, -1.0)
+
+
+def test_project_box_and_clamp_lead():
+    np.testing.assert_array_equal(project_box([-1.0, 0.05, 9.0], LOW, HIGH), [-0.10, 0.05, 0.15])
+    p = np.array([0.0, 0.0, 0.1])
+    np.testing.assert_allclose(clamp_lead(p + [0.0, 0.0, 0.05], p, 0.01), p + [0.0, 0.0, 0.01])
+    np.testing.assert_array_equal(clamp_lead(p + 0.001, p, 0.01), p + 0.001)
+
+
+def test_free_motion_integrates_saturated_velocity():
+    ref = BoundedReference(v_max=0.03, l_max=0.01, ws_low=LOW, ws_high=HIGH, dt=0.01)
+    x0 = np.array([0.0, 0.0, 0.05])
+    ref.reset(x0)
+    x, v = ref.step([0.0, 0.0, -1.0], p_c=x0)  # saturated to 0.03 m/s
+    np.testing.assert_allclose(v, [0.0, 0.0, -0.03])
+    np.testing.assert_allclose(x, x0 + 0.01 * v)
+    np.testing.assert_allclose(ref.xdot_eff, v)
+    x, v = ref.step([0.01, 0.0, 0.0], p_c=x)  # below v_max: passes through unchanged
+    np.testing.assert_array_equal(v, [0.01, 0.0, 0.0])
+
+
+def test_lead_constraint_pulls_target_and_workspace_wins_outside():
+    ref = BoundedReference(v_max=0.03, l_max=0.01, ws_low=LOW, ws_high=HIGH, dt=0.01)
+    ref.reset([0.0, 0.0, 0.05])
+    x, _ = ref.step(np.zeros(3), p_c=np.array([0.05, 0.0, 0.05]))  # robot 50 mm away
+    np.testing.assert_allclose(x, [0.04, 0.0, 0.05])
+    # p_c outside X: x_d stays in X even though the lead bound cannot be met.
+    x, _ = ref.step(np.zeros(3), p_c=np.array([0.5, 0.0, 0.05]))
+    assert np.all(x <= HIGH) and x[0] == HIGH[0]
+
+
+def test_reset_projects_and_returns_copy():
+    ref = BoundedReference(0.03, 0.01, LOW, HIGH, 0.01)
+    x = ref.reset([1.0, -1.0, 0.05])
+    np.testing.assert_array_equal(x, [0.10, -0.10, 0.05])
+    x[0] = 123.0
+    assert ref.x_d[0] == 0.10
+    x = ref.reset([0.0, 0.0, 0.10], p_c=[0.0, 0.0, 0.05])
+    np.testing.assert_allclose(x, [0.0, 0.0, 0.06])
+    np.testing.assert_array_equal(ref.xdot_d, np.zeros(3))
+
+
+def test_validation():
+    with pytest.raises(ValueError, match=r"v_max.*> 0"):
+        BoundedReference(0.0, 0.01, LOW, HIGH, 0.01)
+    with pytest.raises(ValueError, match=r"l_max"):
+        BoundedReference(0.03, -1.0, LOW, HIGH, 0.01)
+    with pytest.raises(ValueError, match=r"dt"):
+        BoundedReference(0.03, 0.01, LOW, HIGH, float("nan"))
+    with pytest.raises(ValueError, match=r"ws_low < ws_high"):
+        BoundedReference(0.03, 0.01, HIGH, LOW, 0.01)
+    with pytest.raises(ValueError, match=r"ws_low: shape"):
+        BoundedReference(0.03, 0.01, LOW[:2], HIGH, 0.01)
+    ref = BoundedReference(0.03, 0.01, LOW, HIGH, 0.01)
+    with pytest.raises(RuntimeError, match="reset"):
+        ref.step(np.zeros(3), np.zeros(3))
+    ref.reset(np.zeros(3))
+    with pytest.raises(ValueError, match="xdot_desired"):
+        ref.step([np.nan, 0.0, 0.0], np.zeros(3))
+    with pytest.raises(ValueError, match="p_c"):
+        ref.step(np.zeros(3), [0.0, np.inf, 0.0])
+    with pytest.raises(ValueError, match="x_d0"):
+        ref.reset([0.0, 0.0])
+
+
+# ----------------------------------------------------------------------------- properties
+
+pos = st.floats(-1.0, 1.0, allow_nan=False)
+vec = st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=3, max_size=3).map(np.array)
+frac = st.lists(st.floats(0.0, 1.0), min_size=3, max_size=3).map(np.array)
+config = st.fixed_dictionaries({
+    "v_max": st.floats(1e-4, 10.0),
+    "l_max": st.floats(1e-5, 1.0),
+    "dt": st.floats(1e-4, 1.0),
+})
+
+
+def inside(u: np.ndarray) -> np.ndarray:
+    return LOW + u * (HIGH - LOW)
+
+
+@settings(max_examples=700, deadline=None)
+@given(cfg=config, x0=vec, steps=st.lists(st.tuples(vec, frac), min_size=1, max_size=30))
+def test_bounds_hold_for_random_sequences(cfg, x0, steps):
+    ref = BoundedReference(ws_low=LOW, ws_high=HIGH, **cfg)
+    ref.reset(x0)
+    for v, u in steps:
+        p_c = inside(u)
+        ref.step(v, p_c)
+        check_invariants(ref, p_c)
+
+
+@settings(max_examples=600, deadline=None)
+@given(cfg=config, seed=st.integers(0, 2**32 - 1),
+       mode=st.sampled_from(["sign_switch", "huge_random", "jumping_pc", "pc_drag"]))
+def test_bounds_hold_for_adversarial_sequences(cfg, seed, mode):
+    rng = np.random.default_rng(seed)
+    ref = BoundedReference(ws_low=LOW, ws_high=HIGH, **cfg)
+    ref.reset(rng.uniform(-1e6, 1e6, 3))
+    direction = rng.normal(size=3)
+    p_c = inside(rng.uniform(size=3))
+    for k in range(50):
+        if mode == "sign_switch":  # extreme velocity reversing every step
+            v = (-1.0) ** k * 1e6 * direction
+            p_c = inside(rng.uniform(size=3))
+        elif mode == "huge_random":
+            v = rng.choice([-1e6, 1e6], size=3) * rng.uniform(0.5, 1.0, 3)
+            p_c = inside(rng.uniform(size=3))
+        elif mode == "jumping_pc":  # p_c teleports between box corners
+            v = 1e6 * rng.normal(size=3)
+            p_c = inside(rng.integers(0, 2, size=3).astype(float))
+        else:  # p_c moves in small steps, velocity points away from it
+            p_c = np.clip(p_c + rng.normal(scale=0.01, size=3), LOW, HIGH)
+            v = 1e6 * (ref.x_d - p_c + 1e-9)
+        ref.step(v, p_c)
+        check_invariants(ref, p_c)
+
+
+@settings(max_examples=500, deadline=None)
+@given(a=st.lists(st.floats(-1, 1), min_size=14, max_size=14).map(np.array), u_goal=frac, u0=frac,
+       gain=st.floats(1e-3, 1e3), seed=st.integers(0, 2**32 - 1))
+def test_bounds_hold_when_driven_by_apf(a, u_goal, u0, gain, seed):
+    rng = np.random.default_rng(seed)
+    params = APFDecoder().decode(a)
+    goal = inside(u_goal)
+    ref = BoundedReference(v_max=0.03, l_max=0.01, ws_low=LOW, ws_high=HIGH, dt=0.01)
+    p_c = inside(u0)
+    ref.reset(p_c)
+    for _ in range(40):
+        # The robot lags/jitters around the target; p_c stays inside X.
+        p_c = np.clip(p_c + 0.5 * (ref.x_d - p_c) + rng.normal(scale=0.003, size=3), LOW, HIGH)
+        ref.step(apf_velocity(p_c, goal, params, gain=gain), p_c)
+        check_invariants(ref, p_c)
+
+
+@settings(max_examples=200, deadline=None)
+@given(cfg=config, x0=vec, steps=st.lists(st.tuples(vec, vec), min_size=1, max_size=20))
+def test_workspace_holds_even_when_pc_outside(cfg, x0, steps):
+    ref = BoundedReference(ws_low=LOW, ws_high=HIGH, **cfg)
+    ref.reset(x0)
+    for v, p_c in steps:
+        ref.step(v, p_c)
+        check_invariants(ref, p_c, p_c_inside=False)
+
+
+def test_apf_reference_with_perfect_tracking_reaches_goal():
+    # Closed loop p_c = x_d with the paper-style bounds: moves at <= v_max and settles at the goal.
+    # Gaussian weights at their lower bound 0: a pure linear field has no local minima
+    # (with active Gaussians it may, as the paper notes, so they are left out here).
+    dec = APFDecoder()
+    wanted = APFParams(offsets=[[0.0, 0.0, 0.0], [0.03, 0.03, 0.03], [-0.02, 0.0, 0.01]],
+                       weights=[0.8, 0.0, 0.0], sigmas=[0.04, 0.01])
+    params = dec.decode(dec.encode(wanted))  # the action a scripted policy would send
+    goal = np.array([0.02, -0.03, 0.02])  # linear attractor at the goal (offset 0)
+    ref = BoundedReference(v_max=0.03, l_max=0.01, ws_low=LOW, ws_high=HIGH, dt=0.01)
+    p_c = ref.reset([-0.05, 0.05, 0.12])
+    for _ in range(1500):  # 15 s
+        p_c, v = ref.step(apf_velocity(p_c, goal, params, gain=0.3), p_c)
+        assert np.linalg.norm(v) <= 0.03 + TOL
+    assert np.linalg.norm(p_c - goal) < 1e-3
