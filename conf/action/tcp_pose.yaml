@@ -1,0 +1,12 @@
+# @package _global_
+# TCP-Pose baseline: Cartesian position increment at 62.5 Hz (parl/interfaces/tcp_pose.py).
+action:
+  name: tcp_pose
+  max_increment: 0.002     # m per component per decision (paper: [-2, 2] mm)
+  decision_period: 0.016   # s (62.5 Hz)
+algo:
+  lr: 3.0e-4
+  gamma: 0.995
+  buffer_size: 200000
+  warmup_decisions: 30000
+  frames_per_batch: 16

@@ -1,0 +1,12 @@
+# @package _global_
+# TCP-Vel baseline: peg-tip velocity command at 62.5 Hz (parl/interfaces/tcp_vel.py).
+action:
+  name: tcp_vel
+  max_speed: 0.03          # m/s per component; the reference also bounds the norm by env.bounds.v_max
+  decision_period: 0.016   # s (62.5 Hz)
+algo:                      # paper's baseline settings
+  lr: 3.0e-4
+  gamma: 0.995
+  buffer_size: 200000
+  warmup_decisions: 30000
+  frames_per_batch: 16

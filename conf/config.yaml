@@ -1,0 +1,28 @@
+# parl experiment config. Compose with Hydra: python -m parl.main action=tcp_vel seed=1
+# Every field is documented where it is declared (see the group files).
+defaults:
+  - _self_               # first, so groups and presets below override these values
+  - env: peg_in_hole      # simulated world: task randomization, controller gains, reference bounds
+  - algo: sac             # SAC learner defaults (each action file overrides its tuned values)
+  - action: apf           # action interface: apf | tcp_vel | tcp_pose | vices
+  - eval: grid            # fixed 3x3-grid evaluation protocol
+  - logger: wandb         # wandb (offline) | csv | none ; train.csv/eval.csv are always written
+  - experiment: null      # presets: smoke | quick | paper | ablation_*
+  - debug: null           # debug presets: default (tiny, verbose)
+
+seed: 0                   # one seed for torch, numpy, the simulator noise and replay sampling
+budget_physics_steps: 5000000   # training budget in 1 kHz physics steps, equal for every method
+                                # ("5x10^6 environment steps" read as simulation steps, SPEC-NOTES 1)
+resume: null              # path of a run dir to continue (checkpoint + CSVs); null starts fresh
+run_name: ${action.name}_s${seed}   # name of the run in loggers
+progress: true            # tqdm progress bar on stderr
+torch_threads: 1          # torch intra-op threads per run (1: two runs share the 2 cores well)
+
+hydra:
+  run:
+    dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S}_${action.name}_s${seed}
+  sweep:
+    dir: outputs/multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${action.name}_s${seed}
+  job:
+    chdir: false

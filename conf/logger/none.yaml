@@ -1,0 +1,2 @@
+# No scalar logger; train.csv/eval.csv are still written.
+backend: none

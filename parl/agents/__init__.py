@@ -1,0 +1,1 @@
+"""Learning agents built from an env's specs."""

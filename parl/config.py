@@ -1,0 +1,126 @@
+"""From a composed Hydra config to the objects parl builds, with every field validated up front.
+
+Validation errors are `ConfigError`s naming the field, the value and what is allowed; the entry
+point turns them into one message and exit code 2 before anything is written under outputs/.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from parl.envs.peg_in_hole import ObsScale, ReferenceBounds
+from parl.interfaces import INTERFACES, get_interface
+from parl.sim.impedance import ImpedanceGains
+from parl.sim.task import TaskConfig
+
+
+class ConfigError(ValueError):
+    pass
+
+
+def _plain(node) -> dict[str, Any]:
+    return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else dict(node)
+
+
+def task_config(cfg) -> TaskConfig:
+    t = _plain(cfg.env.task)
+    t["goal_obs_noise_std"] = tuple(t["goal_obs_noise_std"])
+    return _build("env.task", TaskConfig, t)
+
+
+def controller_gains(cfg) -> ImpedanceGains:
+    g = _plain(cfg.env.controller)
+    g["stiffness"] = tuple(g["stiffness"])
+    return _build("env.controller", ImpedanceGains, g)
+
+
+def reference_bounds(cfg) -> ReferenceBounds:
+    b = _build("env.bounds", ReferenceBounds, _plain(cfg.env.bounds))
+    for name in ("v_max", "l_max"):
+        v = getattr(b, name)
+        if not (v > 0):
+            raise ConfigError(f"env.bounds.{name}={v}: must be > 0")
+    return b
+
+
+def obs_scale(cfg) -> ObsScale:
+    s = _build("env.obs_scale", ObsScale, _plain(cfg.env.obs_scale))
+    for name in ("length", "force", "torque"):
+        if not (getattr(s, name) > 0):
+            raise ConfigError(f"env.obs_scale.{name}={getattr(s, name)}: must be > 0")
+    return s
+
+
+def interface_kwargs(cfg) -> tuple[str, dict]:
+    a = _plain(cfg.action)
+    name = a.pop("name", None)
+    if name not in INTERFACES:
+        raise ConfigError(f"action.name={name!r}: unknown action interface; allowed: {sorted(INTERFACES)}")
+    return name, a
+
+
+def env_kwargs(cfg) -> dict:
+    """Keyword arguments of parl.envs.factory.make_env, validated."""
+    name, kw = interface_kwargs(cfg)
+    out = dict(action=name, action_kwargs=kw, task=task_config(cfg), gains=controller_gains(cfg),
+               bounds=reference_bounds(cfg), obs_scale=obs_scale(cfg))
+    try:
+        out["gains"].validate()
+        get_interface(name, **kw)        # builds (and validates) the interface once
+    except (TypeError, ValueError) as e:
+        raise ConfigError(str(e)) from None
+    return out
+
+
+def validate(cfg) -> None:
+    """Every check that can be made before a run starts."""
+    env_kwargs(cfg)
+    a = cfg.algo
+    positive = {"batch_size": a.batch_size, "buffer_size": a.buffer_size, "lr": a.lr, "tau": a.tau,
+                "frames_per_batch": a.frames_per_batch, "utd_ratio": a.utd_ratio, "alpha_init": a.alpha_init}
+    for k, v in positive.items():
+        if not (v > 0):
+            raise ConfigError(f"algo.{k}={v}: must be > 0")
+    if not (0.0 <= a.gamma < 1.0):
+        raise ConfigError(f"algo.gamma={a.gamma}: allowed range [0, 1)")
+    if not (a.tau <= 1.0):
+        raise ConfigError(f"algo.tau={a.tau}: allowed range (0, 1]")
+    if a.warmup_decisions < 0:
+        raise ConfigError(f"algo.warmup_decisions={a.warmup_decisions}: must be >= 0")
+    if len(a.hidden_sizes) == 0 or min(a.hidden_sizes) < 1:
+        raise ConfigError(f"algo.hidden_sizes={list(a.hidden_sizes)}: need at least one layer of >= 1 units")
+    if cfg.budget_physics_steps <= 0:
+        raise ConfigError(f"budget_physics_steps={cfg.budget_physics_steps}: must be > 0")
+    _, kw = interface_kwargs(cfg)
+    iface = get_interface(cfg.action.name, **kw)
+    warm_steps = a.warmup_decisions * iface.decision_steps
+    if warm_steps >= cfg.budget_physics_steps:
+        raise ConfigError(f"algo.warmup_decisions={a.warmup_decisions} ({warm_steps} physics steps) must be smaller "
+                          f"than budget_physics_steps={cfg.budget_physics_steps}")
+    e = cfg.eval
+    if len(e.grid_mm) == 0:
+        raise ConfigError("eval.grid_mm=[]: the evaluation grid needs at least one position")
+    if e.trials < 1:
+        raise ConfigError(f"eval.trials={e.trials}: must be >= 1")
+    if e.every_physics_steps <= 0:
+        raise ConfigError(f"eval.every_physics_steps={e.every_physics_steps}: must be > 0")
+    if max(abs(x) for x in e.grid_mm) > 1000 * cfg.env.task.hole_offset_range + 1e-9:
+        raise ConfigError(f"eval.grid_mm={list(e.grid_mm)}: offsets must lie within the training range "
+                          f"+-{1000 * cfg.env.task.hole_offset_range} mm (env.task.hole_offset_range)")
+    if cfg.logger.backend not in ("wandb", "csv", "none"):
+        raise ConfigError(f"logger.backend={cfg.logger.backend!r}: allowed: wandb, csv, none")
+
+
+def _build(prefix: str, cls, values: dict):
+    allowed = set(cls.__dataclass_fields__)
+    unknown = set(values) - allowed
+    if unknown:
+        raise ConfigError(f"{prefix}: unknown field(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
+    try:
+        obj = cls(**values)
+        if hasattr(obj, "validate"):
+            obj.validate()
+    except (TypeError, ValueError) as e:
+        raise ConfigError(f"{prefix}: {e}") from None
+    return obj

@@ -1,0 +1,53 @@
+"""The paper's fixed-grid evaluation: hole offsets on a grid, several trials per position,
+deterministic policy; estimation error and observation noise resampled per episode from fixed
+seeds (episode k of every evaluation uses seed base + k, for every method and training seed)."""
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import torch
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from parl.evaluation.metrics import episode_metrics
+
+
+def grid_positions(grid_mm) -> list[tuple[float, float]]:
+    return [(x, y) for x, y in itertools.product(grid_mm, grid_mm)]
+
+
+def run_episode(env, policy, seed: int, hole_offset_m: np.ndarray) -> tuple[dict, float]:
+    """One deterministic episode; returns its per-tick trajectory and its return."""
+    base = env.base_env
+    env.set_seed(seed)
+    base.next_hole_offset = np.asarray(hole_offset_m, dtype=float)
+    max_steps = base.sim.max_ticks // base.interface.decision_steps + 2
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        td = env.rollout(max_steps, policy, break_when_any_done=True)
+    ret = float(td["next", "reward"].sum())
+    return base.episode_trajectory(), ret
+
+
+def evaluate(env, policy, grid_mm, trials: int, seed: int, dt: float) -> tuple[list[dict], list[dict]]:
+    """Rows (one per episode: grid x/y in mm, trial, metrics, return) and their trajectories."""
+    rows, trajs = [], []
+    k = 0
+    for gx, gy in grid_positions(grid_mm):
+        for trial in range(trials):
+            traj, ret = run_episode(env, policy, seed + k, np.array([gx, gy]) / 1000.0)
+            m = episode_metrics(traj, traj["goal"], traj["success"], dt=dt, success_time=traj["success_time"])
+            rows.append({"grid_x_mm": gx, "grid_y_mm": gy, "trial": trial, **m, "return": ret})
+            trajs.append(traj)
+            k += 1
+    return rows, trajs
+
+
+def pack_trajectories(trajs: list[dict], rows: list[dict], every: int) -> dict[str, np.ndarray]:
+    """Concatenate episodes, decimated by `every` ticks, float32, with an episode index: compact npz."""
+    keys = ("t", "pos", "vel", "force", "tau")
+    out = {k: np.concatenate([tr[k][::every] for tr in trajs]).astype(np.float32) for k in keys}
+    out["episode"] = np.concatenate([np.full(len(tr["t"][::every]), i, dtype=np.int32) for i, tr in enumerate(trajs)])
+    out["goal"] = np.stack([tr["goal"] for tr in trajs]).astype(np.float32)
+    out["grid_mm"] = np.array([[r["grid_x_mm"], r["grid_y_mm"]] for r in rows], dtype=np.float32)
+    out["success"] = np.array([r["success"] for r in rows], dtype=bool)
+    return out

@@ -1,0 +1,227 @@
+"""The training loop: Collector -> replay buffer -> SAC updates, periodic grid evaluation,
+checkpoints, CSV rows. Budget and evaluation period are counted in 1 kHz physics steps, the
+unit shared by interfaces deciding at 0.5 Hz and 62.5 Hz; decisions are logged too.
+
+Exact resume: checkpoints are taken at batch boundaries right after an evaluation, and the
+training env is reset right after every checkpoint, in the uninterrupted run as in a resumed
+one. With the RNG states restored, a resumed run regenerates exactly the rows an uninterrupted
+run writes (train.csv's wall_time column aside).
+"""
+from __future__ import annotations
+
+import json
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import OmegaConf
+from tensordict import TensorDict
+from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+
+from parl.agents.sac import make_actor_critic, make_sac, sac_update
+from parl.config import env_kwargs
+from parl.envs.factory import make_env
+from parl.evaluation.grid import evaluate, pack_trajectories
+from parl.evaluation.metrics import aggregate
+from parl.training.checkpoint import load, save_atomic
+from parl.training.csv_rows import RowWriter, truncate_rows
+from parl.training.loggers import make_logger
+
+TRAIN_COLUMNS = ["physics_step", "decision_step", "episode", "return", "success", "final_distance",
+                 "endpoint_err_x", "endpoint_err_y", "sim_error", "wall_time"]
+EVAL_COLUMNS = ["physics_step", "decision_step", "grid_x_mm", "grid_y_mm", "trial", "success", "final_distance",
+                "peak_force", "peak_force_true", "torque_variation", "rms_acceleration", "path_length",
+                "completion_time", "return"]
+RB_KEYS = ["observation", "action", ("next", "observation"), ("next", "reward"), ("next", "done"),
+           ("next", "terminated")]
+
+
+class StopRequested:
+    """SIGINT/SIGTERM set a flag; the loop checkpoints at the next batch boundary and exits."""
+
+    def __init__(self):
+        self.flag = False
+        self._old = {}
+
+    def __enter__(self):
+        for s in (signal.SIGINT, signal.SIGTERM):
+            self._old[s] = signal.signal(s, self._handle)
+        return self
+
+    def _handle(self, signum, frame):
+        if self.flag:  # second Ctrl-C: give up immediately
+            raise KeyboardInterrupt
+        self.flag = True
+
+    def __exit__(self, *exc):
+        for s, h in self._old.items():
+            signal.signal(s, h)
+
+
+def rng_state(train_env) -> dict:
+    return {"torch": torch.get_rng_state(), "numpy": np.random.get_state(),
+            "sim": train_env.base_env.sim.rng.bit_generator.state}
+
+
+def set_rng_state(train_env, st: dict) -> None:
+    torch.set_rng_state(st["torch"])
+    np.random.set_state(st["numpy"])
+    train_env.base_env.sim.rng.bit_generator.state = st["sim"]
+
+
+def train(cfg, run_dir: Path) -> dict:
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(int(cfg.torch_threads))
+    torch.manual_seed(int(cfg.seed))
+    np.random.seed(int(cfg.seed))
+    a, e = cfg.algo, cfg.eval
+    kw = env_kwargs(cfg)
+    train_env = make_env(**kw, seed=int(cfg.seed))
+    eval_env = make_env(**kw, seed=int(e.seed))
+    iface = train_env.base_env.interface
+    dt = train_env.base_env.sim.dt
+
+    actor, qvalue = make_actor_critic(train_env, a.hidden_sizes)
+    loss, target_updater, optimizer = make_sac(actor, qvalue, a.gamma, a.tau, a.lr, a.alpha_init)
+    rb = TensorDictReplayBuffer(storage=LazyTensorStorage(int(a.buffer_size)), batch_size=int(a.batch_size))
+
+    ckpt_path = run_dir / "checkpoint.pt"
+    st = {"physics": 0, "decisions": 0, "episodes": 0, "updates": 0, "next_eval": int(e.every_physics_steps),
+          "train_rows": 0, "eval_rows": 0, "wall": 0.0, "best": None, "evals_done": 0}
+    resumed = ckpt_path.exists()
+    ck = None
+    if resumed:
+        ck = load(ckpt_path)
+        loss.load_state_dict(ck["loss"])
+        optimizer.load_state_dict(ck["optimizer"])
+        rb.load_state_dict(ck["replay_buffer"])
+        st.update(ck["counters"])
+        truncate_rows(run_dir / "train.csv", st["train_rows"])
+        truncate_rows(run_dir / "eval.csv", st["eval_rows"])
+    train_rows = RowWriter(run_dir / "train.csv", TRAIN_COLUMNS)
+    eval_rows = RowWriter(run_dir / "eval.csv", EVAL_COLUMNS)
+    (run_dir / "trajectories").mkdir(exist_ok=True)
+    logger = make_logger(cfg.logger.backend, run_dir, cfg.run_name, cfg.logger.get("project", "parl"),
+                         OmegaConf.to_container(cfg, resolve=True))
+
+    F = int(a.frames_per_batch)
+    warm = int(a.warmup_decisions)
+    warm_left = max(0, warm - st["decisions"])
+    warm_left = -(-warm_left // F) * F
+    collector = Collector(train_env, actor, frames_per_batch=F, total_frames=-1,
+                          init_random_frames=warm_left or None)
+    if resumed:
+        set_rng_state(train_env, ck["rng"])
+    collector.reset()
+
+    budget = int(cfg.budget_physics_steps)
+    t0 = time.perf_counter() - st["wall"]
+    last_eval = {"success_rate": float("nan")}
+    pbar = None
+    if cfg.progress:
+        from tqdm import tqdm
+        pbar = tqdm(total=budget, initial=min(st["physics"], budget), unit="step", unit_scale=True,
+                    desc=f"{iface.name} s{cfg.seed}", dynamic_ncols=True)
+
+    def do_eval():
+        nonlocal last_eval
+        actor.eval()
+        rows, trajs = evaluate(eval_env, actor, list(e.grid_mm), int(e.trials), int(e.seed), dt)
+        actor.train()
+        for r in rows:
+            r.update(physics_step=st["physics"], decision_step=st["decisions"])
+        eval_rows.write(rows)
+        st["eval_rows"] = eval_rows.rows
+        every = max(1, int(round(1.0 / (dt * float(e.save_trajectory_hz)))))
+        np.savez_compressed(run_dir / "trajectories" / f"eval_{st['physics']:09d}.npz",
+                            **pack_trajectories(trajs, rows, every))
+        agg = aggregate(rows)
+        last_eval = agg
+        for k in ("success_rate", "final_distance", "peak_force", "torque_variation", "rms_acceleration",
+                  "path_length"):
+            logger.log_scalar(f"eval/{k}", float(agg[k]), step=st["physics"])
+        score = (agg["success_rate"], -agg["final_distance"])
+        if st["best"] is None or score > tuple(st["best"]["score"]):
+            st["best"] = {"score": list(score), "physics_step": st["physics"]}
+            save_atomic({"actor": actor.state_dict(), "physics_step": st["physics"], "eval": agg,
+                         "config": OmegaConf.to_container(cfg, resolve=True)}, run_dir / "best.pt")
+        st["evals_done"] += 1
+
+    def checkpoint():
+        st["wall"] = time.perf_counter() - t0
+        save_atomic({"loss": loss.state_dict(), "optimizer": optimizer.state_dict(),
+                     "replay_buffer": rb.state_dict(), "counters": dict(st), "rng": rng_state(train_env),
+                     "config": OmegaConf.to_container(cfg, resolve=True)}, ckpt_path)
+
+    if not resumed and e.at_start:
+        do_eval()
+        checkpoint()
+        collector.reset()
+
+    interrupted = False
+    with StopRequested() as stop:
+        it = iter(collector)
+        while st["physics"] < budget:
+            batch = next(it)
+            nxt = batch["next"]
+            steps = nxt["physics_steps"].reshape(-1)
+            done = nxt["done"].reshape(-1)
+            cum = st["physics"] + torch.cumsum(steps, 0)
+            rows = []
+            for i in torch.nonzero(done).reshape(-1).tolist():
+                st["episodes"] += 1
+                err = nxt["goal_err_xy"][i]
+                rows.append({"physics_step": int(cum[i]), "decision_step": st["decisions"] + i + 1,
+                             "episode": st["episodes"], "return": float(nxt["episode_reward"][i]),
+                             "success": int(nxt["success"][i]), "final_distance": float(nxt["distance"][i]),
+                             "endpoint_err_x": float(err[0]), "endpoint_err_y": float(err[1]),
+                             "sim_error": int(nxt["sim_error"][i]), "wall_time": round(time.perf_counter() - t0, 3)})
+            if rows:
+                train_rows.write(rows)
+                st["train_rows"] = train_rows.rows
+                for r in rows:
+                    logger.log_scalar("train/return", r["return"], step=r["physics_step"])
+                    logger.log_scalar("train/success", r["success"], step=r["physics_step"])
+            st["physics"] = int(cum[-1])
+            st["decisions"] += int(steps.numel())
+            rb.extend(batch.reshape(-1).select(*RB_KEYS))
+            if st["decisions"] > warm and len(rb) >= int(a.batch_size):
+                for _ in range(int(round(F * float(a.utd_ratio)))):
+                    info = sac_update(loss, target_updater, optimizer, rb.sample())
+                    st["updates"] += 1
+                if st["updates"] % 100 < F:
+                    for k, v in info.items():
+                        logger.log_scalar(f"train/{k}", v, step=st["physics"])
+            if pbar is not None:
+                pbar.n = min(st["physics"], budget)
+                el = time.perf_counter() - t0
+                pbar.set_postfix(ep=st["episodes"], eval_succ=f"{last_eval['success_rate']:.2f}",
+                                 upd_s=f"{st['updates'] / max(el, 1e-9):.0f}", refresh=False)
+                pbar.refresh()
+            if st["physics"] >= st["next_eval"] or st["physics"] >= budget:
+                do_eval()
+                while st["next_eval"] <= st["physics"]:
+                    st["next_eval"] += int(e.every_physics_steps)
+                checkpoint()
+                collector.reset()
+            if stop.flag:
+                checkpoint()
+                interrupted = True
+                break
+    collector.shutdown()
+    if pbar is not None:
+        pbar.close()
+    train_rows.close()
+    eval_rows.close()
+    wall = time.perf_counter() - t0
+    summary = {"run_dir": str(run_dir), "action": iface.name, "seed": int(cfg.seed),
+               "physics_steps": st["physics"], "decisions": st["decisions"], "episodes": st["episodes"],
+               "updates": st["updates"], "wall_time_s": round(wall, 2), "interrupted": interrupted,
+               "last_eval_success": last_eval.get("success_rate"), "best": st["best"],
+               "sim_errors": train_env.base_env.sim_errors}
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    return summary
