@@ -120,22 +120,23 @@ def scene_xml() -> str:
 <mujoco model="panda_peg_in_hole">
   <compiler angle="radian" autolimits="true"/>
   <!-- 1 kHz physics. Elliptic cones + impratio make friction stiff enough that the peg sticks
-       instead of creeping; multiccd gives several contact points for flat cylinder faces so the
-       peg rests on the rim without rocking. -->
-  <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="5">
-    <flag multiccd="enable"/>
-  </option>
+       instead of creeping. multiccd stays off: on the ring's box edges it generated spurious
+       contacts (sideways normals, 0.7 mm phantom penetration, ~1 kN opposing forces). -->
+  <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="5"/>
   <default>
     <joint axis="0 0 1" damping="1" armature="0.1"/>
     <geom contype="0" conaffinity="0"/>
     <default class="visual"><geom group="1" rgba="0.95 0.95 0.95 1" density="0"/></default>
-    <!-- Only the peg (contype 2) collides with the environment (conaffinity 2). solref 5 ms
-         time constant (>= 2 timesteps: stable) and solimp width 0.2 mm (well under the 1.8 mm
-         radial clearance) keep penetration sub-millimetre without jitter. -->
+    <!-- Only the peg (contype 2) collides with the environment (conaffinity 2). Contact time
+         constant 20 ms: it stands in for the compliance a rigid-link model lacks (joint
+         elasticity, sensor and peg mount). With 5 ms the peg touching the block at the 3 cm/s
+         reference-speed bound gave ~95 N impact spikes, far above the ~9-15 N the paper reports;
+         20 ms gives ~23 N with at most ~0.2 mm transient penetration (limit: 0.5 mm). solimp
+         width 0.2 mm stays well under the 1.8 mm radial clearance. -->
     <default class="peg"><geom contype="2" conaffinity="0" friction="0.3 0.005 0.0001" rgba="0.8 0.6 0.2 1"
-      solref="0.005 1" solimp="0.95 0.99 0.0002 0.5 2" condim="4" density="0"/></default>
+      solref="0.02 1" solimp="0.95 0.99 0.0002 0.5 2" condim="4" density="0"/></default>
     <default class="env"><geom contype="0" conaffinity="2" friction="0.3 0.005 0.0001" rgba="0.4 0.5 0.7 1"
-      solref="0.005 1" solimp="0.95 0.99 0.0002 0.5 2" condim="4"/></default>
+      solref="0.02 1" solimp="0.95 0.99 0.0002 0.5 2" condim="4"/></default>
   </default>
   <worldbody>
     <light pos="0.5 -0.5 1.5" dir="0 0.3 -1"/>
