@@ -57,8 +57,9 @@ class ActionInterface(abc.ABC):
             raise ValueError(f"action: shape {a.shape}, expected {self.low.shape}")
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action: non-finite value {a.tolist()}; allowed: finite values in [-1, 1]")
-        a = np.clip(a, -1.0, 1.0)
-        return self.low + 0.5 * (a + 1.0) * (self.high - self.low)
+        t = 0.5 * (np.clip(a, -1.0, 1.0) + 1.0)
+        # Convex combination: -1 -> low and +1 -> high exactly; the clip removes rounding overshoot.
+        return np.clip(self.low * (1.0 - t) + self.high * t, self.low, self.high)
 
     def encode(self, x: np.ndarray) -> np.ndarray:
         return 2.0 * (np.asarray(x, dtype=float) - self.low) / (self.high - self.low) - 1.0
@@ -103,8 +104,11 @@ class InterfaceTransform(Transform):
         if not torch.isfinite(action).all():
             raise ValueError(f"action: non-finite values {action.tolist()} from the policy; "
                              "allowed: finite values in [-1, 1] (nothing was sent to the simulator)")
-        a = action.clamp(-1.0, 1.0)
-        return self._low + 0.5 * (a + 1.0) * (self._high - self._low)
+        t = 0.5 * (action.clamp(-1.0, 1.0) + 1.0)
+        # Convex combination (as APFDecoder.decode): -1 -> low and +1 -> high exactly in float32
+        # (low + t * (high - low) misses high by an ulp); the clamp removes rounding overshoot.
+        x = self._low * (1.0 - t) + self._high * t
+        return torch.minimum(torch.maximum(x, self._low), self._high)
 
     # env -> policy
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
