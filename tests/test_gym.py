@@ -1,0 +1,114 @@
+"""The gymnasium face (parl.envs.gym): API compliance, registration, seeding, info, errors."""
+from __future__ import annotations
+
+import subprocess
+import sys
+import warnings
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import parl  # noqa: F401  (registers parl/PegInHole-v0)
+from parl.envs.factory import make_env
+from parl.envs.gym import ENV_ID, PegInHoleGymEnv
+from parl.sim.task import TaskConfig
+
+INTERFACES = ("apf", "tcp_vel", "tcp_pose", "vices")
+DIMS = {"apf": (18, 14), "tcp_vel": (15, 3), "tcp_pose": (15, 3), "vices": (27, 9)}
+SHORT_KW = {"apf": {"decision_period": 0.02}}
+SHORT_TASK = {"timeout": 1.0, "success_hold": 0.1}
+
+
+def make_short(name, **kw):
+    return gymnasium.make(ENV_ID, action=name, action_kwargs=SHORT_KW.get(name), task=dict(SHORT_TASK), **kw)
+
+
+@pytest.mark.parametrize("name", INTERFACES)
+def test_check_env(name):
+    env = make_short(name)
+    obs_dim, act_dim = DIMS[name]
+    assert env.observation_space == gymnasium.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
+    assert env.action_space == gymnasium.spaces.Box(-1.0, 1.0, (act_dim,), np.float32)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        # the only expected warnings: the observation Box is unbounded (forces are not bounded a priori)
+        warnings.filterwarnings("ignore", message=r".*Box observation space (minimum|maximum) value is")
+        check_env(env.unwrapped)
+    env.close()
+    env.close()   # closing twice is allowed
+
+
+def test_import_parl_registers_cheaply():
+    code = ("import sys, gymnasium, parl; "
+            "assert 'parl/PegInHole-v0' in gymnasium.registry; "
+            "heavy = [m for m in ('torch', 'torchrl', 'mujoco', 'numba') if m in sys.modules]; "
+            "assert not heavy, heavy")
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
+
+
+def test_make_seeding_info_and_errors():
+    env = gymnasium.make(ENV_ID, action="tcp_vel", task={"timeout": 0.2, "success_hold": 0.1})
+    assert isinstance(env.unwrapped, PegInHoleGymEnv)
+    acts = [np.array([1.0, -0.5, -1.0], np.float32), np.array([-1.0, 0.3, 0.2], np.float32)]
+
+    def episode(seed):
+        obs, info = env.reset(seed=seed)
+        out = [obs]
+        rews = []
+        for a in acts:
+            o, r, term, trunc, info = env.step(a)
+            out.append(o)
+            rews.append(r)
+        return np.stack(out), np.array(rews), info
+
+    o1, r1, info = episode(11)
+    o2, r2, _ = episode(11)
+    o3, r3, _ = episode(12)
+    np.testing.assert_array_equal(o1, o2)
+    np.testing.assert_array_equal(r1, r2)
+    assert not np.array_equal(o1[0], o3[0]) and not np.array_equal(r1, r3)
+    # same seed as the TorchRL env: the same episode
+    tenv = make_env("tcp_vel", task=TaskConfig(timeout=0.2, success_hold=0.1), seed=11)
+    np.testing.assert_array_equal(tenv.reset()["observation"].numpy(), o1[0])
+    tenv.close()
+
+    assert set(info) >= {"success", "distance", "sim_error"}
+    assert isinstance(info["success"], bool) and isinstance(info["sim_error"], bool)
+    assert isinstance(info["distance"], float) and 0.0 < info["distance"] < 0.2
+    assert info["physics_steps"] == 16
+
+    # runs to the timeout: truncated (not terminated) exactly at the end
+    env.reset(seed=0)
+    flags = []
+    while True:
+        _, _, term, trunc, info = env.step(np.zeros(3, np.float32))
+        flags.append((term, trunc))
+        if term or trunc:
+            break
+    assert flags[-1] == (False, True) and not any(any(f) for f in flags[:-1])
+    assert len(flags) == int(np.ceil(0.2 / 0.016))
+
+    # options fix the hole offset and the estimate error
+    base = env.unwrapped.base_env
+    obs, _ = env.reset(options={"hole_offset": (0.03, -0.02), "estimate_error": (0.001, 0.0)})
+    np.testing.assert_allclose(base.sim.goal[:2] - base.sim.scene.nominal_hole_pos[:2], [0.03, -0.02])
+    np.testing.assert_allclose(base.sim.goal_hat - base.sim.goal, [0.001, 0.0, 0.0])
+    with pytest.raises(ValueError, match="options"):
+        env.reset(options={"hole": (0.0, 0.0)})
+
+    # invalid actions are refused before the simulator runs
+    env.reset(seed=1)
+    tick = base.sim.tick
+    with pytest.raises(ValueError, match="action"):
+        env.step(np.array([np.nan, 0.0, 0.0], np.float32))
+    with pytest.raises(ValueError, match="action"):
+        env.step(np.zeros(4, np.float32))
+    assert base.sim.tick == tick
+    env.close()
+
+    with pytest.raises(ValueError, match="task"):
+        gymnasium.make(ENV_ID, action="tcp_vel", task={"no_such_field": 1})
+    with pytest.raises(ValueError, match="action.name"):
+        gymnasium.make(ENV_ID, action="nope")

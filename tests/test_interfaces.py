@@ -1,0 +1,217 @@
+"""Contract of the four action interfaces through the TorchRL env (make_env), and their decoding.
+
+Short decision periods / timeouts keep the physics tiny: APF decides every 20 ms here (2 s in the
+paper setup), the 62.5 Hz baselines keep their 16 ms; episodes time out after 1 s.
+"""
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs import ParallelEnv, SerialEnv
+from torchrl.envs.utils import check_env_specs, step_mdp
+
+from parl.control.apf import APFDecoder
+from parl.envs.factory import make_env
+from parl.interfaces.base import InterfaceTransform
+from parl.sim.task import TaskConfig
+
+INTERFACES = ("apf", "tcp_vel", "tcp_pose", "vices")
+DIMS = {"apf": (18, 14), "tcp_vel": (15, 3), "tcp_pose": (15, 3), "vices": (27, 9)}   # (observation, action)
+SHORT_KW = {"apf": {"decision_period": 0.02}, "tcp_vel": {}, "tcp_pose": {}, "vices": {}}
+
+
+def short_task() -> TaskConfig:
+    # Table I randomization and noise stay on (so seeds matter); only the episode is short.
+    return TaskConfig(timeout=1.0, success_hold=0.1)
+
+
+def make_short(name: str, seed: int | None = None):
+    return make_env(name, SHORT_KW[name], task=short_task(), seed=seed)
+
+
+def fixed_actions(dim: int, n: int, seed: int = 123) -> list[torch.Tensor]:
+    g = torch.Generator().manual_seed(seed)
+    return [2 * torch.rand(dim, generator=g) - 1 for _ in range(n)]
+
+
+def run_fixed(env, seed: int, actions) -> tuple[torch.Tensor, torch.Tensor]:
+    env.set_seed(seed)
+    td = env.reset()
+    obs, rew = [td["observation"].clone()], []
+    for a in actions:
+        td.set("action", a.clone())
+        td = env.step(td)
+        obs.append(td["next", "observation"].clone())
+        rew.append(td["next", "reward"].clone())
+        assert not td["next", "done"].item()
+        td = step_mdp(td)
+    return torch.stack(obs), torch.stack(rew)
+
+
+@pytest.mark.parametrize("name", INTERFACES)
+def test_interface_contract(name):
+    env = make_short(name, seed=0)
+    obs_dim, act_dim = DIMS[name]
+
+    # Exact dimensions (paper Sec. "Action Space" / "Observation Space").
+    assert env.observation_spec["observation"].shape == (obs_dim,)
+    assert env.action_spec.shape == (act_dim,)
+    assert torch.equal(env.action_spec.space.low, -torch.ones(act_dim))
+    assert torch.equal(env.action_spec.space.high, torch.ones(act_dim))
+    assert env.reset()["observation"].shape == (obs_dim,)
+
+    # Specs: single env, serial and parallel batches of it.
+    check_env_specs(env, seed=0)
+    fn = functools.partial(make_short, name)
+    serial = SerialEnv(2, fn)
+    try:
+        check_env_specs(serial, seed=0)
+        assert serial.observation_spec["observation"].shape == (2, obs_dim)
+    finally:
+        serial.close()
+    par = ParallelEnv(2, fn, mp_start_method="fork")
+    try:
+        check_env_specs(par, seed=0)
+        td = par.rollout(3)
+        assert td["next", "observation"].shape == (2, 3, obs_dim)
+        assert torch.isfinite(td["next", "observation"]).all()
+    finally:
+        par.close()
+
+    # Reproducibility: same seed -> identical observations and rewards (same env and a fresh one);
+    # a different seed -> a different episode (Table I hole offset and noise are seeded).
+    actions = fixed_actions(act_dim, 4)
+    o1, r1 = run_fixed(env, 7, actions)
+    o2, r2 = run_fixed(env, 7, actions)
+    o3, r3 = run_fixed(make_short(name), 7, actions)
+    assert torch.equal(o1, o2) and torch.equal(r1, r2)
+    assert torch.equal(o1, o3) and torch.equal(r1, r3)
+    o4, r4 = run_fixed(env, 8, actions)
+    assert not torch.equal(o1[0], o4[0])
+    assert not torch.equal(r1, r4)
+
+    # A random rollout (through resets) stays finite.
+    env.set_seed(1)
+    td = env.rollout(40, break_when_any_done=False)
+    for key in ("observation", "reward", "distance", "wrench", "goal_rel"):
+        assert torch.isfinite(td["next", key].float()).all(), key
+    assert not td["next", "sim_error"].any()
+
+    # A NaN or Inf in the action is refused before anything reaches MuJoCo.
+    base, sim = env.base_env, env.base_env.sim
+    td = env.reset()
+    td.set("action", torch.zeros(act_dim))
+    td = step_mdp(env.step(td))
+    tick, t, qpos = sim.tick, sim.d.time, sim.d.qpos.copy()
+    assert tick > 0
+    for bad in (float("nan"), float("inf"), float("-inf")):
+        a = torch.zeros(act_dim)
+        a[act_dim // 2] = bad
+        with pytest.raises(ValueError, match="action"):
+            env.step(td.clone().set("action", a))
+        # ... also when the physical action reaches the base env directly (no transform).
+        with pytest.raises(ValueError, match="action"):
+            base.step(TensorDict(action=a.clone()))
+        assert sim.tick == tick and sim.d.time == t and np.array_equal(sim.d.qpos, qpos)
+    td = env.step(td.set("action", torch.zeros(act_dim)))   # the env still works afterwards
+    assert sim.tick > tick and torch.isfinite(td["next", "observation"]).all()
+    env.close()
+
+
+# ------------------------------------------------------------------------------- decoding
+
+# Physical bounds of each interface, in the paper's units converted to SI (m, m/s, N/m).
+PAPER_LOW = {
+    "tcp_vel": [-0.03] * 3,
+    "tcp_pose": [-0.002] * 3,
+    "vices": [-0.002] * 3 + [200, 200, 250] + [0.70, 0.70, 0.80],
+}
+PAPER_HIGH = {
+    "tcp_vel": [0.03] * 3,
+    "tcp_pose": [0.002] * 3,
+    "vices": [0.002] * 3 + [800, 800, 900] + [1.60, 1.60, 1.85],
+}
+# APF layout: offsets (3 attractors x 3), weights (w1 linear, w2, w3), sigmas (sigma2, sigma3) in metres.
+APF_W_LOW, APF_W_HIGH = [0.20, 0.0, 0.0], [0.80, 0.12, 0.12]
+APF_S_LOW, APF_S_HIGH = [0.020, 0.008], [0.080, 0.030]
+
+
+def _transform(env) -> InterfaceTransform:
+    t = [t for t in env.transform if isinstance(t, InterfaceTransform)]
+    assert len(t) == 1
+    return t[0]
+
+
+def decode_torch(env, a: torch.Tensor) -> torch.Tensor:
+    return _transform(env).inv(TensorDict(action=a, batch_size=a.shape[:-1]))["action"]
+
+
+def paper_bounds(name, itf):
+    if name == "apf":
+        dec = itf.decoder
+        lo = np.r_[np.tile(dec.offset_low, 3), APF_W_LOW, APF_S_LOW]
+        hi = np.r_[np.tile(dec.offset_high, 3), APF_W_HIGH, APF_S_HIGH]
+        return lo, hi
+    return np.array(PAPER_LOW[name], float), np.array(PAPER_HIGH[name], float)
+
+
+@pytest.mark.parametrize("name", INTERFACES)
+def test_decoding_endpoints_are_paper_ranges(name):
+    env = make_short(name, seed=0)
+    itf = env.base_env.interface
+    lo, hi = paper_bounds(name, itf)
+    # numpy side: the interface's physical bounds are the paper's ranges
+    np.testing.assert_array_equal(itf.low, lo)
+    np.testing.assert_array_equal(itf.high, hi)
+    np.testing.assert_array_equal(itf.decode(-np.ones(itf.action_dim)), lo)
+    np.testing.assert_array_equal(itf.decode(np.ones(itf.action_dim)), hi)
+    # torch side: -1/+1 land exactly on the (float32) bounds; beyond [-1, 1] clamps to them
+    A = itf.action_dim
+    f32 = torch.float32
+    assert torch.equal(decode_torch(env, -torch.ones(A)), torch.as_tensor(lo, dtype=f32))
+    assert torch.equal(decode_torch(env, torch.ones(A)), torch.as_tensor(hi, dtype=f32))
+    assert torch.equal(decode_torch(env, torch.full((A,), -7.0)), torch.as_tensor(lo, dtype=f32))
+    assert torch.equal(decode_torch(env, torch.full((A,), 1e30)), torch.as_tensor(hi, dtype=f32))
+    # batched (as in SerialEnv/ParallelEnv): per-row decoding
+    batch = torch.stack([-torch.ones(A), torch.ones(A)])
+    out = decode_torch(env, batch)
+    assert torch.equal(out[0], torch.as_tensor(lo, dtype=f32)) and torch.equal(out[1], torch.as_tensor(hi, dtype=f32))
+    # through the env: the physical action the interface applies is the paper value (to float32
+    # rounding) and never outside the float64 bounds
+    for sign, ref in ((-1.0, lo), (1.0, hi)):
+        td = env.reset()
+        env.step(td.set("action", torch.full((A,), sign)))
+        applied = itf.action
+        np.testing.assert_allclose(applied, ref, rtol=1e-7, atol=0)
+        assert np.all(applied >= itf.low) and np.all(applied <= itf.high)
+    if name == "vices":   # the applied gains are the decoded ones (K, and D from zeta)
+        K, zeta = itf.action[3:6], itf.action[6:9]
+        ctrl = env.base_env.sim.controller
+        np.testing.assert_allclose(ctrl.K, K)
+        np.testing.assert_allclose(ctrl.D, ctrl.gains.damping(K, zeta))
+    env.close()
+
+
+def test_apf_torch_decode_equals_decoder():
+    env = make_short("apf", seed=0)
+    itf = env.base_env.interface
+    dec: APFDecoder = itf.decoder
+    g = torch.Generator().manual_seed(0)
+    a = 3.0 * torch.rand(500, dec.action_dim, generator=g) - 1.5    # a third outside [-1, 1]
+    a[:5] = torch.tensor([-1.0, 1.0, 0.0, -1e6, 1e6])[:, None]
+    phys = decode_torch(env, a).double().numpy()   # float32: a few ulps of 0.05 m ~ 1e-8 absolute
+    for row, p in zip(a.double().numpy(), phys):
+        d = dec.decode(row)
+        ref = np.r_[d.offsets.ravel(), d.weights, d.sigmas]
+        np.testing.assert_allclose(p, ref, rtol=2e-7, atol=1e-8)
+        np.testing.assert_allclose(p, itf.decode(row), rtol=2e-7, atol=1e-8)
+        # and to_params splits the flat physical action as the decoder does
+        q = itf.to_params(p)
+        np.testing.assert_allclose(q.weights, d.weights, rtol=2e-7)
+        np.testing.assert_allclose(q.sigmas, d.sigmas, rtol=2e-7)
+        np.testing.assert_allclose(q.offsets, d.offsets, rtol=2e-7, atol=1e-8)
+    env.close()
