@@ -1,0 +1,250 @@
+"""Scripted sanity policies for the peg-in-hole env, and a 3x3 hole-offset grid evaluation.
+
+Two hand-written controllers, each driving the real TorchRL env through its normalized action
+(the same path a learned policy takes):
+
+* ``apf``: a hand-set potential field. One linear attractor (weight 0.5), both Gaussian
+  attractors switched off (weight 0), mapped to the normalized action with the interface's
+  ``encode``. The field is re-set at every decision (2 s) from the observed goal-relative
+  position.
+* ``tcp_vel``: v = sat_{v_max}(k * (target - tip)) from the observed goal-relative position,
+  mapped with the interface's ``encode`` (the bounded reference enforces ||v|| <= v_max again).
+
+Both go through an approach waypoint: the target (the linear attractor's offset for ``apf``) sits
+``approach_height`` above the estimated goal until the tip is within ``lateral_tol`` of the
+estimated hole axis, then at the estimated goal itself. A straight line from the start pose to a
+goal 50 mm to the side runs into the block's top surface, and with friction 0.3 the peg then
+stalls about mu * goal_depth ~ 6-7 mm from the hole axis (the pull towards a goal below the surface
+is mostly normal to it). The ``*_direct`` variants keep the target at the estimated goal from the
+start (approach_height = 0) and show that failure.
+
+CLI::
+
+    python -m parl.scripted --policy apf|tcp_vel|apf_direct|tcp_vel_direct \
+        --estimate-error-std 0.0015 --trials 3 [--seed 0] [--frozen-noise]
+"""
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+GRID_MM = (-50.0, 0.0, 50.0)
+POLICIES = ("apf", "tcp_vel", "apf_direct", "tcp_vel_direct")
+
+
+class ScriptedPolicy:
+    """Base: maps the env's (unbatched) tensordict to a normalized action tensor."""
+
+    action: str = ""
+
+    def __init__(self, approach_height: float = 0.025, lateral_tol: float = 0.001):
+        if not (np.isfinite(approach_height) and approach_height >= 0):
+            raise ValueError(f"approach_height={approach_height}: must be finite and >= 0 (m)")
+        if not (np.isfinite(lateral_tol) and lateral_tol > 0):
+            raise ValueError(f"lateral_tol={lateral_tol}: must be finite and > 0 (m)")
+        self.approach_height = float(approach_height)
+        self.lateral_tol = float(lateral_tol)
+        self.descending = False
+        self.env = None
+
+    def reset(self, env) -> None:
+        """Start of an episode on `env` (the TransformedEnv from make_env)."""
+        self.env = env
+        self.descending = self.approach_height == 0.0
+
+    def goal_rel(self, td) -> np.ndarray:
+        """Observed estimated-goal minus tip, metres (undoing the observation scaling)."""
+        return td["goal_rel"].numpy().astype(np.float64) * self.env.base_env.obs_scale.length
+
+    def target_rel(self, td) -> np.ndarray:
+        """Current target minus tip (m): the approach waypoint, then the estimated goal."""
+        g = self.goal_rel(td)
+        if not self.descending and np.hypot(g[0], g[1]) <= self.lateral_tol:
+            self.descending = True
+        return g if self.descending else g + np.array([0.0, 0.0, self.approach_height])
+
+    def __call__(self, td):
+        raise NotImplementedError
+
+
+class ScriptedAPF(ScriptedPolicy):
+    """Linear attractor at the waypoint (offset relative to the estimated goal), Gaussians off."""
+
+    action = "apf"
+
+    def __init__(self, linear_weight: float = 0.5, **kw):
+        super().__init__(**kw)
+        self.linear_weight = float(linear_weight)
+
+    def params(self, offset: np.ndarray):
+        from parl.control.apf import APFParams
+
+        dec = self.env.base_env.interface.decoder
+        n = dec.num_gaussians
+        offsets = np.zeros((n + 1, 3))
+        offsets[0] = offset
+        sig = 0.5 * (dec.low[4 * (n + 1):] + dec.high[4 * (n + 1):])   # irrelevant with weight 0
+        return APFParams(offsets=offsets, weights=np.r_[self.linear_weight, np.zeros(n)], sigmas=sig)
+
+    def __call__(self, td):
+        import torch
+
+        self.target_rel(td)   # updates the phase from the observation
+        offset = np.zeros(3) if self.descending else np.array([0.0, 0.0, self.approach_height])
+        a = self.env.base_env.interface.decoder.encode(self.params(offset))
+        return torch.as_tensor(a, dtype=torch.float32)
+
+
+class ScriptedTCPVel(ScriptedPolicy):
+    """Proportional velocity towards the waypoint, saturated to the interface's norm bound."""
+
+    action = "tcp_vel"
+
+    def __init__(self, gain: float = 6.0, **kw):
+        super().__init__(**kw)
+        if not (np.isfinite(gain) and gain > 0):
+            raise ValueError(f"gain={gain}: must be finite and > 0 (1/s)")
+        self.gain = float(gain)
+
+    def __call__(self, td):
+        import torch
+
+        from parl.control.reference import sat_norm
+
+        base = self.env.base_env
+        v = sat_norm(self.gain * self.target_rel(td), base.bounds.v_max)
+        return torch.as_tensor(base.interface.encode(v), dtype=torch.float32)
+
+
+def make_policy(name: str) -> ScriptedPolicy:
+    if name == "apf":
+        return ScriptedAPF()
+    if name == "tcp_vel":
+        return ScriptedTCPVel()
+    if name == "apf_direct":
+        return ScriptedAPF(approach_height=0.0)
+    if name == "tcp_vel_direct":
+        return ScriptedTCPVel(approach_height=0.0)
+    raise ValueError(f"policy={name!r}: allowed: {list(POLICIES)}")
+
+
+@dataclass
+class EpisodeResult:
+    hole_offset_mm: tuple[float, float]
+    trial: int
+    estimate_error_mm: tuple[float, float]
+    success: bool
+    success_time: float | None   # s, simulated
+    sim_time: float              # s, simulated
+    final_distance_mm: float
+    decisions: int
+    sim_error: bool
+
+
+def run_episode(env, policy: ScriptedPolicy, hole_offset, estimate_error) -> dict:
+    """One episode on `env` with the hole at `hole_offset` (m, x-y) and goal estimate error (m)."""
+    from torchrl.envs.utils import step_mdp
+
+    base = env.base_env
+    base.next_hole_offset = np.asarray(hole_offset, dtype=float)
+    base.next_estimate_error = np.asarray(estimate_error, dtype=float)
+    td = env.reset()
+    policy.reset(env)
+    n, sim_error = 0, False
+    while True:
+        td.set("action", policy(td))
+        td = env.step(td)
+        n += 1
+        nxt = td.get("next")
+        sim_error = sim_error or bool(nxt.get("sim_error").item())
+        if bool(nxt.get("done").item()):
+            break
+        td = step_mdp(td)
+    s = base.sim
+    return dict(success=bool(s.success), success_time=s.success_time, sim_time=s.tick * s.dt,
+                final_distance=s.distance(), decisions=n, sim_error=sim_error)
+
+
+def run_grid(policy_name: str, estimate_error_std: float = 0.0, trials: int = 1, seed: int = 0,
+             frozen_noise: bool = False, grid_mm=GRID_MM) -> list[EpisodeResult]:
+    """The 3x3 grid of hole offsets (x, y in grid_mm), `trials` episodes per cell, through the real env.
+
+    Each episode's goal-estimate error is drawn N(0, estimate_error_std) per horizontal axis from a
+    generator seeded with `seed` (so runs are reproducible). The task otherwise uses the Table I
+    defaults: observation and F/T noise on, unless `frozen_noise` (then the estimate error must be 0).
+    """
+    from parl.envs.factory import make_env
+    from parl.sim.task import TaskConfig
+
+    if not (np.isfinite(estimate_error_std) and estimate_error_std >= 0):
+        raise ValueError(f"estimate_error_std={estimate_error_std}: must be finite and >= 0 (m)")
+    if int(trials) < 1:
+        raise ValueError(f"trials={trials}: must be >= 1")
+    if frozen_noise and estimate_error_std > 0:
+        raise ValueError("frozen_noise=True runs without estimation error; use estimate_error_std=0")
+    policy = make_policy(policy_name)
+    task = TaskConfig(goal_estimate_std=float(estimate_error_std), frozen_noise=bool(frozen_noise))
+    env = make_env(policy.action, task=task, seed=seed)
+    rng = np.random.default_rng(seed)
+    out = []
+    for x in grid_mm:
+        for y in grid_mm:
+            for k in range(int(trials)):
+                err = rng.normal(0.0, estimate_error_std, size=2) if estimate_error_std > 0 else np.zeros(2)
+                r = run_episode(env, policy, np.array([x, y]) * 1e-3, err)
+                out.append(EpisodeResult((float(x), float(y)), k, tuple(float(e) * 1e3 for e in err), r["success"],
+                                         r["success_time"], r["sim_time"], r["final_distance"] * 1e3,
+                                         r["decisions"], r["sim_error"]))
+    env.close()
+    return out
+
+
+def format_table(results: list[EpisodeResult], grid_mm=GRID_MM) -> str:
+    """Success count per grid cell (rows: y from +50 to -50 mm; columns: x) and the overall rate."""
+    cell: dict[tuple[float, float], list[bool]] = {}
+    for r in results:
+        cell.setdefault(r.hole_offset_mm, []).append(r.success)
+    xs = sorted(float(v) for v in grid_mm)
+    lines = ["y \\ x [mm] " + "".join(f"{x:>10.0f}" for x in xs)]
+    for y in sorted(xs, reverse=True):
+        row = []
+        for x in xs:
+            s = cell.get((x, y), [])
+            row.append(f"{sum(s)}/{len(s)}".rjust(10))
+        lines.append(f"{y:>10.0f} " + "".join(row))
+    n_ok = sum(r.success for r in results)
+    lines.append(f"success rate: {n_ok}/{len(results)} = {n_ok / max(1, len(results)):.3f}")
+    ok_t = [r.success_time for r in results if r.success]
+    if ok_t:
+        lines.append(f"mean success time: {np.mean(ok_t):.2f} s (simulated, incl. the hold)")
+    fails = [r for r in results if not r.success]
+    if fails:
+        lines.append("failures: " + "; ".join(
+            f"hole ({r.hole_offset_mm[0]:.0f},{r.hole_offset_mm[1]:.0f}) err ({r.estimate_error_mm[0]:+.2f},"
+            f"{r.estimate_error_mm[1]:+.2f}) mm -> {r.final_distance_mm:.1f} mm from goal"
+            + (" [sim error]" if r.sim_error else "") for r in fails))
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m parl.scripted", description=__doc__.split("\n\n")[0])
+    p.add_argument("--policy", choices=POLICIES, default="apf")
+    p.add_argument("--estimate-error-std", type=float, default=0.0, help="goal estimate error std per axis, m")
+    p.add_argument("--trials", type=int, default=1, help="episodes per grid cell")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--frozen-noise", action="store_true", help="no observation/F-T noise (needs error std 0)")
+    args = p.parse_args(argv)
+    t0 = time.perf_counter()
+    res = run_grid(args.policy, args.estimate_error_std, args.trials, args.seed, args.frozen_noise)
+    print(f"policy={args.policy} estimate_error_std={args.estimate_error_std * 1e3:.2f} mm "
+          f"trials/cell={args.trials} seed={args.seed} noise={'off' if args.frozen_noise else 'on'}")
+    print(format_table(res))
+    print(f"wall time: {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

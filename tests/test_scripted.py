@@ -1,0 +1,86 @@
+"""Scripted sanity policies solve the task on the 3x3 hole-offset grid without estimation error.
+
+Task: Table I defaults with goal_estimate_std = 0, i.e. randomization and the per-observation
+goal/F-T noise stay ON (frozen_noise=False); only the goal estimate is exact. The hole offsets are
+set per episode by the grid.
+"""
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+from parl.scripted import GRID_MM, EpisodeResult, format_table, main, make_policy, run_grid
+
+
+def test_scripted_apf_grid_via_cli(capsys):
+    assert main(["--policy", "apf", "--estimate-error-std", "0", "--trials", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "policy=apf" in out and "noise=on" in out
+    rows = [ln for ln in out.splitlines() if re.match(r"^\s+-?\d+\s+\d+/\d+", ln)]
+    assert len(rows) == 3 and all(ln.split()[1:] == ["1/1"] * 3 for ln in rows), out
+    assert "success rate: 9/9 = 1.000" in out
+
+
+def test_scripted_tcp_vel_grid():
+    res = run_grid("tcp_vel", estimate_error_std=0.0, trials=1, seed=0)
+    assert len(res) == 9
+    assert {r.hole_offset_mm for r in res} == {(x, y) for x in GRID_MM for y in GRID_MM}
+    failed = [(r.hole_offset_mm, round(r.final_distance_mm, 1)) for r in res if not r.success]
+    assert not failed, failed
+    for r in res:
+        assert r.estimate_error_mm == (0.0, 0.0) and not r.sim_error
+        # success needs the 2 s hold inside the timeout
+        assert r.success_time is not None and 2.0 <= r.success_time < 20.0
+
+
+def test_policy_actions_are_the_hand_set_parameters():
+    """The APF policy's normalized action decodes to: linear attractor at the waypoint, Gaussians off;
+    the TCP-Vel one to a velocity of norm <= v_max pointing at the target."""
+    import torch
+    from tensordict import TensorDict
+
+    from parl.envs.factory import make_env
+
+    env = make_env("apf", seed=0)
+    pol = make_policy("apf")
+    env.reset()
+    pol.reset(env)
+    itf = env.base_env.interface
+    td = TensorDict(goal_rel=torch.tensor([0.4, -0.2, -1.0]))    # 20 mm / -10 mm lateral: approach phase
+    a = pol(td)
+    assert a.dtype == torch.float32 and a.shape == (14,) and bool((a.abs() <= 1).all())
+    p = itf.decoder.decode(a.double().numpy())
+    np.testing.assert_allclose(p.offsets[0], [0.0, 0.0, 0.025], atol=1e-8)
+    np.testing.assert_array_equal(p.weights[1:], 0.0)
+    assert p.weights[0] == pytest.approx(0.5, rel=1e-6)
+    td = TensorDict(goal_rel=torch.tensor([0.01, 0.0, -1.0]))     # 0.5 mm lateral: descend to the goal
+    p = itf.decoder.decode(pol(td).double().numpy())
+    np.testing.assert_allclose(p.offsets[0], 0.0, atol=1e-8)
+    env.close()
+
+    env = make_env("tcp_vel", seed=0)
+    pol = make_policy("tcp_vel_direct")
+    env.reset()
+    pol.reset(env)
+    v = env.base_env.interface.decode(pol(TensorDict(goal_rel=torch.tensor([1.0, 0.0, -1.0]))).double().numpy())
+    assert np.linalg.norm(v) == pytest.approx(0.03, rel=1e-6)
+    np.testing.assert_allclose(v / np.linalg.norm(v), np.array([1.0, 0.0, -1.0]) / np.sqrt(2), atol=1e-6)
+    v = env.base_env.interface.decode(pol(TensorDict(goal_rel=torch.tensor([0.01, 0.0, 0.0]))).double().numpy())
+    np.testing.assert_allclose(v, [6.0 * 0.0005, 0.0, 0.0], rtol=1e-6, atol=1e-9)   # k * 0.5 mm, unsaturated
+    env.close()
+
+
+def test_format_table_and_arguments():
+    mk = lambda x, y, ok: EpisodeResult((x, y), 0, (0.0, 0.0), ok, 5.0 if ok else None, 20.0, 1.0, 3, False)
+    res = [mk(x, y, not (x == 50.0 and y == -50.0)) for x in GRID_MM for y in GRID_MM]
+    t = format_table(res)
+    assert "success rate: 8/9 = 0.889" in t
+    assert t.splitlines()[3].split() == ["-50", "1/1", "1/1", "0/1"]   # row y = -50, column x = +50 failed
+    with pytest.raises(ValueError, match="policy"):
+        make_policy("nope")
+    with pytest.raises(ValueError, match="estimate_error_std"):
+        run_grid("apf", estimate_error_std=-1.0)
+    with pytest.raises(ValueError, match="frozen_noise"):
+        run_grid("apf", estimate_error_std=0.0015, frozen_noise=True)
