@@ -36,6 +36,7 @@ def evaluate(env, policy, grid_mm, trials: int, seed: int, dt: float) -> tuple[l
         for trial in range(trials):
             traj, ret = run_episode(env, policy, seed + k, np.array([gx, gy]) / 1000.0)
             m = episode_metrics(traj, traj["goal"], traj["success"], dt=dt, success_time=traj["success_time"])
+            m["success"] = int(m["success"])   # 0/1 in the CSV, like train.csv
             rows.append({"grid_x_mm": gx, "grid_y_mm": gy, "trial": trial, **m, "return": ret})
             trajs.append(traj)
             k += 1
