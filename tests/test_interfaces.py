@@ -15,7 +15,7 @@ from torchrl.envs import ParallelEnv, SerialEnv
 from torchrl.envs.utils import check_env_specs, step_mdp
 
 from parl.control.apf import APFDecoder
-from parl.envs.factory import make_env
+from parl.envs.factory import interface_transform, make_env
 from parl.interfaces.base import InterfaceTransform
 from parl.sim.task import TaskConfig
 
@@ -141,9 +141,7 @@ APF_S_LOW, APF_S_HIGH = [0.020, 0.008], [0.080, 0.030]
 
 
 def _transform(env) -> InterfaceTransform:
-    t = [t for t in env.transform if isinstance(t, InterfaceTransform)]
-    assert len(t) == 1
-    return t[0]
+    return interface_transform(env)
 
 
 def decode_torch(env, a: torch.Tensor) -> torch.Tensor:

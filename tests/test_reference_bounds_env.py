@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from tensordict import TensorDict
 from torchrl.envs.utils import step_mdp
 
-from parl.envs.factory import make_env
+from parl.envs.factory import interface_transform, make_env
 from parl.interfaces.base import InterfaceTransform
 from parl.sim.task import TaskConfig
 
@@ -44,7 +44,7 @@ def get_env(name: str):
 
 
 def transform_of(env) -> InterfaceTransform:
-    return next(t for t in env.transform if isinstance(t, InterfaceTransform))
+    return interface_transform(env)
 
 
 def decode_like_env(env, a_norm: np.ndarray) -> np.ndarray:

@@ -1,23 +1,33 @@
-"""make_env: base env + interface transform + the standard TorchRL transforms, from plain args."""
+"""make_env: the base env wrapped in its action interface's transform."""
 from __future__ import annotations
 
-from torchrl.envs import CatTensors, Compose, RewardSum, StepCounter, TransformedEnv, InitTracker
+from torchrl.envs import TransformedEnv
 
+from parl.envs.peg_in_hole import ObsScale, PegInHoleEnv, ReferenceBounds
 from parl.interfaces import get_interface
 from parl.interfaces.base import InterfaceTransform
-from parl.envs.peg_in_hole import ObsScale, PegInHoleEnv, ReferenceBounds
 from parl.sim.impedance import ImpedanceGains
 from parl.sim.task import TaskConfig
 
 
 def make_env(action: str = "apf", action_kwargs: dict | None = None, task: TaskConfig | None = None,
              gains: ImpedanceGains | None = None, bounds: ReferenceBounds | None = None,
-             obs_scale: ObsScale | None = None, seed: int | None = None, concat_obs: bool = True) -> TransformedEnv:
-    """The env the policy sees: normalized actions, one flat `observation` vector."""
+             obs_scale: ObsScale | None = None, seed: int | None = None) -> TransformedEnv:
+    """The env the policy sees: normalized actions in [-1, 1], one flat `observation` vector.
+
+    The episode return is tracked by the base env (`episode_reward`) rather than by a RewardSum
+    transform, and no StepCounter/InitTracker is added: each transform adds per-decision overhead
+    that matters at 62.5 Hz, and nothing downstream needs them.
+    """
     interface = get_interface(action, **(action_kwargs or {}))
     base = PegInHoleEnv(interface, task, gains, bounds, obs_scale, seed=seed)
-    transforms = [InterfaceTransform(interface)]
-    if concat_obs:
-        transforms.append(CatTensors(in_keys=list(interface.obs_keys), out_key="observation", del_keys=False))
-    transforms += [InitTracker(), StepCounter(), RewardSum()]
-    return TransformedEnv(base, Compose(*transforms))
+    return TransformedEnv(base, InterfaceTransform(interface))
+
+
+def interface_transform(env: TransformedEnv) -> InterfaceTransform:
+    """The InterfaceTransform of an env built by make_env (whether or not more transforms were appended)."""
+    t = env.transform
+    found = [t] if isinstance(t, InterfaceTransform) else [x for x in t if isinstance(x, InterfaceTransform)]
+    if len(found) != 1:
+        raise ValueError(f"expected exactly one InterfaceTransform on the env, found {len(found)}")
+    return found[0]

@@ -10,7 +10,7 @@ Observations (float32, scaled to O(1) for a network):
   tcp_vel   (3)  peg-tip velocity / v_max
   last_action (A) the physical action now applied (interfaces derive their observations from it)
 Info entries (not for the policy; logging and evaluation): success, distance (m), goal_err_xy (m),
-sim_error, physics_steps. The per-tick trajectory of the episode stays in the env
+sim_error, physics_steps, episode_reward (running return of the episode). The per-tick trajectory of the episode stays in the env
 (`episode_trajectory()`), out of the replay buffer.
 """
 from __future__ import annotations
@@ -59,6 +59,7 @@ class PegInHoleEnv(EnvBase):
         self.next_hole_offset: np.ndarray | None = None      # evaluator hooks, consumed by the next reset
         self.next_estimate_error: np.ndarray | None = None
         self.sim_errors = 0
+        self._episode_return = 0.0
         self._make_specs()
         self._ref_fn = self._reference_update
         if seed is not None:
@@ -79,6 +80,7 @@ class PegInHoleEnv(EnvBase):
             goal_err_xy=Unbounded(shape=(2,), dtype=f32),
             sim_error=Categorical(2, shape=(1,), dtype=torch.bool),
             physics_steps=Unbounded(shape=(1,), dtype=torch.int64),
+            episode_reward=Unbounded(shape=(1,), dtype=f32),
         )
         self.action_spec = Bounded(low=torch.as_tensor(self.interface.low, dtype=f32),
                                    high=torch.as_tensor(self.interface.high, dtype=f32), shape=(A,), dtype=f32)
@@ -94,21 +96,28 @@ class PegInHoleEnv(EnvBase):
         return self.reference.step(self.interface.desired_velocity(p_c, v_c, self.sim), p_c)
 
     def _observation(self, physics_steps: int, sim_error: bool) -> dict:
+        # One float32 buffer, one tensor, then views: building a dozen small tensors per
+        # decision costs more than the 16 physics steps of a baseline decision.
         s, sc = self.sim, self.obs_scale
         w = s.observe_wrench()
-        obs = {
-            "goal_rel": s.observe_goal_rel() / sc.length,
-            "wrench": np.concatenate([w[:3] / sc.force, w[3:] / sc.torque]),
-            "tcp_vel": s.tip_vel / self.bounds.v_max,
-            "last_action": self.interface.action,
+        A = self.interface.action_dim
+        buf = np.empty(3 + 6 + 3 + A + 1 + 2 + 1, dtype=np.float32)
+        buf[0:3] = s.observe_goal_rel() / sc.length
+        buf[3:6] = w[:3] / sc.force
+        buf[6:9] = w[3:] / sc.torque
+        buf[9:12] = s.tip_vel / self.bounds.v_max
+        buf[12:12 + A] = self.interface.action
+        k = 12 + A
+        buf[k] = s.distance()
+        buf[k + 1:k + 3] = s.tip_pos[:2] - s.goal[:2]
+        buf[k + 3] = self._episode_return
+        t = torch.from_numpy(buf)
+        return {
+            "goal_rel": t[0:3], "wrench": t[3:9], "tcp_vel": t[9:12], "last_action": t[12:k],
+            "distance": t[k:k + 1], "goal_err_xy": t[k + 1:k + 3], "episode_reward": t[k + 3:k + 4],
+            "success": torch.tensor([s.success]), "sim_error": torch.tensor([sim_error]),
+            "physics_steps": torch.tensor([physics_steps], dtype=torch.int64),
         }
-        out = {k: torch.as_tensor(np.asarray(v, dtype=np.float32)) for k, v in obs.items()}
-        out["success"] = torch.tensor([s.success])
-        out["distance"] = torch.tensor([s.distance()], dtype=torch.float32)
-        out["goal_err_xy"] = torch.as_tensor((s.tip_pos[:2] - s.goal[:2]).astype(np.float32))
-        out["sim_error"] = torch.tensor([sim_error])
-        out["physics_steps"] = torch.tensor([physics_steps], dtype=torch.int64)
-        return out
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         s = self.sim
@@ -117,10 +126,11 @@ class PegInHoleEnv(EnvBase):
         self.interface.reset(s)
         x0 = self.reference.reset(s.tip_pos, s.tip_pos)
         s.controller.set_target(x0, np.zeros(3))
+        self._episode_return = 0.0
         out = self._observation(0, False)
         f = torch.zeros(1, dtype=torch.bool)
-        out.update(done=f.clone(), terminated=f.clone(), truncated=f.clone())
-        return TensorDict(out, batch_size=[])
+        out.update(done=f, terminated=f.clone(), truncated=f.clone())
+        return TensorDict._new_unsafe(out, batch_size=torch.Size([]))
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action").detach().cpu().numpy().astype(np.float64)
@@ -133,18 +143,18 @@ class PegInHoleEnv(EnvBase):
         sim_error = bool(res.sim_error)
         if sim_error:
             self.sim_errors += 1
-        out = self._observation(res.steps, sim_error)
         reward = self.sim.reward()
         if not np.isfinite(reward):
             reward, sim_error = 0.0, True
+        self._episode_return += reward
+        out = self._observation(res.steps, sim_error)
         terminated = bool(res.success)
         truncated = (bool(res.timeout) or sim_error) and not terminated
         out["reward"] = torch.tensor([reward], dtype=torch.float32)
         out["terminated"] = torch.tensor([terminated])
         out["truncated"] = torch.tensor([truncated])
         out["done"] = torch.tensor([terminated or truncated])
-        out["sim_error"] = torch.tensor([sim_error])
-        return TensorDict(out, batch_size=[])
+        return TensorDict._new_unsafe(out, batch_size=torch.Size([]))
 
     def _set_seed(self, seed: int | None) -> None:
         self.sim.seed(0 if seed is None else int(seed))

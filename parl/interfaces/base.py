@@ -90,10 +90,12 @@ class ActionInterface(abc.ABC):
 
 
 class InterfaceTransform(Transform):
-    """Normalized action <-> physical parameters, plus the interface's observations."""
+    """Normalized action <-> physical parameters, plus the interface's observations and the flat
+    policy input `observation` (its `obs_keys` concatenated in order). One transform instead of a
+    chain: at 62.5 Hz every transform's per-step overhead counts against the physics."""
 
     def __init__(self, interface: ActionInterface):
-        super().__init__(in_keys=["last_action"], out_keys=list(interface.extra_observation_dims()),
+        super().__init__(in_keys=["last_action"], out_keys=[*interface.extra_observation_dims(), "observation"],
                          in_keys_inv=["action"], out_keys_inv=["action"])
         self.interface = interface
         self.register_buffer("_low", torch.as_tensor(interface.low, dtype=torch.float32))
@@ -115,6 +117,8 @@ class InterfaceTransform(Transform):
         extra = self.interface.extra_observations(next_tensordict.get("last_action"))
         for k, v in extra.items():
             next_tensordict.set(k, v)
+        parts = [extra[k] if k in extra else next_tensordict.get(k) for k in self.interface.obs_keys]
+        next_tensordict.set("observation", torch.cat(parts, dim=-1))
         return next_tensordict
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
@@ -131,8 +135,12 @@ class InterfaceTransform(Transform):
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
         batch = observation_spec.shape
-        for k, n in self.interface.extra_observation_dims().items():
+        dims = self.interface.extra_observation_dims()
+        for k, n in dims.items():
             observation_spec[k] = Unbounded(shape=(*batch, n), dtype=torch.float32, device=observation_spec.device)
+        total = sum(dims[k] if k in dims else observation_spec[k].shape[-1] for k in self.interface.obs_keys)
+        observation_spec["observation"] = Unbounded(shape=(*batch, total), dtype=torch.float32,
+                                                    device=observation_spec.device)
         return observation_spec
 
 
