@@ -7,6 +7,8 @@ An interface has two halves:
 * `InterfaceTransform`, a TorchRL Transform that maps the policy's action in [-1, 1] affinely
   onto the physical bounds (inverse direction) and derives the interface's own observations from
   the base env's `last_action` (forward direction). Stateless, so it works on batched envs.
+  It lives in parl.interfaces.transform (the only TorchRL import here) and is still importable
+  from this module, loaded on first access.
 """
 from __future__ import annotations
 
@@ -15,9 +17,6 @@ from typing import Callable
 
 import numpy as np
 import torch
-from tensordict import TensorDictBase
-from torchrl.data import Bounded, Composite, Unbounded
-from torchrl.envs.transforms import Transform
 
 INTERFACES: dict[str, Callable[..., "ActionInterface"]] = {}
 
@@ -82,66 +81,21 @@ class ActionInterface(abc.ABC):
         generator saturates, integrates and constrains it."""
 
     def extra_observations(self, last_action: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Interface-specific observations from the physical last action (torch, batched)."""
+        """Interface-specific observations from the physical last action (batched; a torch tensor
+        in training, a float32 numpy array in the deployment runtime: same type out)."""
         return {}
 
     def extra_observation_dims(self) -> dict[str, int]:
         return {}
 
 
-class InterfaceTransform(Transform):
-    """Normalized action <-> physical parameters, plus the interface's observations and the flat
-    policy input `observation` (its `obs_keys` concatenated in order). One transform instead of a
-    chain: at 62.5 Hz every transform's per-step overhead counts against the physics."""
-
-    def __init__(self, interface: ActionInterface):
-        super().__init__(in_keys=["last_action"], out_keys=[*interface.extra_observation_dims(), "observation"],
-                         in_keys_inv=["action"], out_keys_inv=["action"])
-        self.interface = interface
-        self.register_buffer("_low", torch.as_tensor(interface.low, dtype=torch.float32))
-        self.register_buffer("_high", torch.as_tensor(interface.high, dtype=torch.float32))
-
-    # policy -> env
-    def _inv_apply_transform(self, action: torch.Tensor) -> torch.Tensor:
-        if not torch.isfinite(action).all():
-            raise ValueError(f"action: non-finite values {action.tolist()} from the policy; "
-                             "allowed: finite values in [-1, 1] (nothing was sent to the simulator)")
-        t = 0.5 * (action.clamp(-1.0, 1.0) + 1.0)
-        # Convex combination (as APFDecoder.decode): -1 -> low and +1 -> high exactly in float32
-        # (low + t * (high - low) misses high by an ulp); the clamp removes rounding overshoot.
-        x = self._low * (1.0 - t) + self._high * t
-        return torch.minimum(torch.maximum(x, self._low), self._high)
-
-    # env -> policy
-    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
-        extra = self.interface.extra_observations(next_tensordict.get("last_action"))
-        for k, v in extra.items():
-            next_tensordict.set(k, v)
-        parts = [extra[k] if k in extra else next_tensordict.get(k) for k in self.interface.obs_keys]
-        next_tensordict.set("observation", torch.cat(parts, dim=-1))
-        return next_tensordict
-
-    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
-        return self._call(tensordict_reset)
-
-    def transform_action_spec(self, action_spec):
-        # Receives the full (composite) action spec; replace the "action" leaf by [-1, 1].
-        leaf = action_spec["action"] if isinstance(action_spec, Composite) else action_spec
-        norm = Bounded(low=-1.0, high=1.0, shape=leaf.shape, dtype=leaf.dtype, device=leaf.device)
-        if isinstance(action_spec, Composite):
-            action_spec["action"] = norm
-            return action_spec
-        return norm
-
-    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
-        batch = observation_spec.shape
-        dims = self.interface.extra_observation_dims()
-        for k, n in dims.items():
-            observation_spec[k] = Unbounded(shape=(*batch, n), dtype=torch.float32, device=observation_spec.device)
-        total = sum(dims[k] if k in dims else observation_spec[k].shape[-1] for k in self.interface.obs_keys)
-        observation_spec["observation"] = Unbounded(shape=(*batch, total), dtype=torch.float32,
-                                                    device=observation_spec.device)
-        return observation_spec
+def __getattr__(name: str):
+    # InterfaceTransform needs TorchRL: loaded on first use (parl.interfaces.transform), so the
+    # numpy half imports without TorchRL (the deployment runtime, parl.deploy).
+    if name == "InterfaceTransform":
+        from parl.interfaces.transform import InterfaceTransform
+        return InterfaceTransform
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def period_to_steps(name: str, period: float, dt: float) -> int:
@@ -152,7 +106,13 @@ def period_to_steps(name: str, period: float, dt: float) -> int:
     return n
 
 
-def normalized(x: torch.Tensor, low: np.ndarray, high: np.ndarray) -> torch.Tensor:
-    lo = torch.as_tensor(low, dtype=x.dtype, device=x.device)
-    hi = torch.as_tensor(high, dtype=x.dtype, device=x.device)
+def normalized(x, low: np.ndarray, high: np.ndarray):
+    """2 (x - low) / (high - low) - 1 in x's dtype: x a torch tensor (training) or a numpy array
+    (deployment runtime); the same float operations either way."""
+    if isinstance(x, np.ndarray):
+        lo = np.asarray(low, dtype=x.dtype)
+        hi = np.asarray(high, dtype=x.dtype)
+    else:
+        lo = torch.as_tensor(low, dtype=x.dtype, device=x.device)
+        hi = torch.as_tensor(high, dtype=x.dtype, device=x.device)
     return 2.0 * (x - lo) / (hi - lo) - 1.0
