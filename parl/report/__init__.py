@@ -1,0 +1,8 @@
+"""Results report: figures and tables of the paper's "Experiment Results" section from run dirs.
+
+CLI: ``python -m parl.report <run or sweep dirs...> --out <dir>``. Library: :func:`load` finds and
+groups runs, :mod:`parl.report.figures` builds the figures and the results table.
+"""
+from parl.report.load import METHOD_LABELS, METHOD_ORDER, ReportError, Run, find_run_dirs, group_runs, load, load_run
+
+__all__ = ["METHOD_LABELS", "METHOD_ORDER", "ReportError", "Run", "find_run_dirs", "group_runs", "load", "load_run"]

@@ -1,0 +1,102 @@
+"""python -m parl.report <run or sweep dirs...> --out <dir>
+
+Reads train.csv, eval.csv, config.yaml and trajectories/ of every run dir found below the given
+paths and writes the figures (PNG) and results.md into --out. Exit status 2 with a message naming
+the path when no run dir is found or an input file is malformed.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+from parl.report import figures as F  # noqa: E402
+from parl.report.load import ReportError, label, load  # noqa: E402
+
+
+def build_report(paths, out, seed: int | None = None, window: int = 10, duplicates: str = "error") -> Path:
+    """Write every figure and results.md into ``out``; returns the path of results.md."""
+    groups = load(paths, duplicates=duplicates)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    pngs: list[tuple[str, str]] = []
+
+    def put(fig, name, title):
+        F.save(fig, out / name)
+        pngs.append((title, name))
+
+    put(F.fig_learning_curves(groups, window), "learning_curves.png",
+        "Learning efficiency: training return and cumulative successful episodes")
+    put(F.fig_endpoint_scatter(groups), "endpoint_xy.png", "Learning efficiency: training endpoint XY error")
+    put(F.fig_task_performance(groups), "task_performance.png",
+        "Task performance: evaluation success rate and final distance")
+    put(F.fig_motion_quality(groups), "motion_quality.png", "Motion quality at the best checkpoint")
+    notes = []
+    for a, runs in groups.items():
+        budgets = sorted({r.budget for r in runs if r.budget is not None})
+        if len(budgets) > 1:
+            notes.append(f"{label(a)}: seeds have different budgets ({', '.join(f'{b:,}' for b in budgets)} "
+                         "physics steps); curves cover only the range all seeds reach.")
+        n_ep = sorted({int((r.eval["physics_step"] == s).sum()) for r in runs for s in r.eval_steps()})
+        if len(n_ep) > 1:
+            notes.append(f"{label(a)}: checkpoints have different numbers of evaluation episodes "
+                         f"({', '.join(map(str, n_ep))}).")
+        if seed is not None and seed not in [r.seed for r in runs]:
+            notes.append(f"{label(a)}: no seed {seed}; trajectories of the lowest evaluated seed instead.")
+        run = F.best_trajectory_run(runs, seed if seed in [r.seed for r in runs] else None)
+        if not run.eval["physics_step"].size:
+            notes.append(f"{label(a)}: no evaluation yet, no trajectory figure.")
+            continue
+        try:
+            fig = F.fig_trajectories(run)
+        except ReportError as e:
+            print(f"parl.report: warning: {e}", file=sys.stderr)
+            notes.append(f"{label(a)}: trajectory figure skipped ({e}).")
+            continue
+        put(fig, f"trajectories_{a}.png",
+            f"{label(a)}: evaluation trajectories at the best checkpoint (seed {run.seed})")
+
+    runs_all = [r for rs in groups.values() for r in rs]
+    md = ["# Results", "",
+          f"{len(runs_all)} run(s) from: " + ", ".join(f"`{p}`" for p in paths) + ".", "",
+          "Best checkpoint per seed: highest evaluation success rate, ties to the lower mean final "
+          "distance, then the earlier step. Metrics are means over all evaluation episodes of that "
+          "checkpoint (completion time: successful episodes only). Table values are mean ± sample "
+          "std (ddof=1) across seeds. *First 100 % success*: the first physics step at which a seed's "
+          "evaluation success rate reached 100 %, averaged over the seeds that reached it.", "",
+          "## Summary (best checkpoint)", "", F.results_table(groups), "## Figures", ""]
+    for title, name in pngs:
+        md += [f"### {title}", "", f"![{title}]({name})", ""]
+    if notes:
+        md += ["## Notes", ""] + [f"- {n}" for n in notes] + [""]
+    md += [f"Training return curves: trailing moving average over {window} episodes, interpolated per seed "
+           "onto a common physics-step grid over the range all seeds of a method cover.", ""]
+    path = out / "results.md"
+    path.write_text("\n".join(md))
+    return path
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m parl.report", description=__doc__.splitlines()[0])
+    p.add_argument("paths", nargs="+", help="run dirs, sweep dirs or outputs/ (searched recursively)")
+    p.add_argument("--out", required=True, help="directory for the PNGs and results.md")
+    p.add_argument("--seed", type=int, default=None, help="seed whose trajectories are drawn (default: lowest)")
+    p.add_argument("--smooth", type=int, default=10, help="moving-average window of the return curve, episodes")
+    p.add_argument("--duplicates", choices=("error", "longest"), default="error",
+                   help="two runs of one action and seed: fail, or keep the one with more physics steps")
+    a = p.parse_args(argv)
+    try:
+        path = build_report(a.paths, a.out, seed=a.seed, window=max(1, a.smooth), duplicates=a.duplicates)
+    except ReportError as e:
+        print(f"parl.report: error: {e}", file=sys.stderr)
+        return 2
+    print(f"parl.report: wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

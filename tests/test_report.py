@@ -1,0 +1,299 @@
+"""parl.report: run discovery and grouping, best-checkpoint selection and summaries on hand-written
+CSVs, CLI errors, and the full report (figures + results.md + notebook) on two real smoke runs."""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from parl.report import figures as F
+from parl.report.__main__ import main as report_main
+from parl.report.load import ReportError, find_run_dirs, group_runs, load, load_run, read_csv
+
+REPO = Path(__file__).resolve().parents[1]
+TRAIN_HEADER = ["physics_step", "decision_step", "episode", "return", "success", "final_distance",
+                "endpoint_err_x", "endpoint_err_y", "sim_error", "wall_time"]
+EVAL_HEADER = ["physics_step", "decision_step", "grid_x_mm", "grid_y_mm", "trial", "success", "final_distance",
+               "peak_force", "peak_force_true", "torque_variation", "rms_acceleration", "path_length",
+               "completion_time", "return"]
+
+
+# ------------------------------------------------------------------------------------------------
+# hand-written fixtures
+
+
+def write_csv(path: Path, header, rows) -> None:
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        w.writerows(rows)
+
+
+def train_row(step, ep, ret, success, err=(0.001, -0.002)):
+    return [step, step // 16, ep, ret, success, math.hypot(*err), err[0], err[1], 0, 1.0]
+
+
+def eval_row(step, success, dist, pf=5.0, tv=0.002, acc=0.05, pl=0.1, ct="nan", trial=0):
+    return [step, step // 16, 0.0, 0.0, trial, success, dist, pf, pf / 2, tv, acc, pl, ct, 10.0]
+
+
+def make_run(d: Path, action: str, seed: int, train_rows, eval_rows=None, budget=1000, grid=(0.0,), trials=1):
+    d.mkdir(parents=True)
+    (d / "config.yaml").write_text(
+        f"seed: {seed}\nbudget_physics_steps: {budget}\naction:\n  name: {action}\n"
+        f"env:\n  task:\n    success_lateral_tol: 0.0028\n"
+        f"eval:\n  grid_mm: [{', '.join(map(str, grid))}]\n  trials: {trials}\n")
+    write_csv(d / "train.csv", TRAIN_HEADER, train_rows)
+    if eval_rows is not None:
+        write_csv(d / "eval.csv", EVAL_HEADER, eval_rows)
+    return d
+
+
+def simple_run(d, action, seed, **kw):
+    return make_run(d, action, seed, [train_row(100, 1, 1.0, 0), train_row(200, 2, 2.0, 1)],
+                    [eval_row(0, 0, 0.05), eval_row(200, 1, 0.002, ct=1.5)], **kw)
+
+
+# ------------------------------------------------------------------------------------------------
+# load / grouping
+
+
+def test_find_and_group_runs_in_paper_order(tmp_path):
+    sweep = tmp_path / "multirun" / "2026-01-01_00-00-00"
+    for action, seed in [("vices", 0), ("foo", 3), ("tcp_vel", 2), ("apf", 1), ("tcp_vel", 0), ("apf", 0),
+                         ("bar", 0)]:
+        simple_run(sweep / f"{action}_s{seed}", action, seed)
+    (sweep / "apf_s0" / ".hydra").mkdir()
+    (sweep / "apf_s0" / ".hydra" / "config.yaml").write_text("seed: 9\n")  # not a run dir: no train.csv
+    (tmp_path / "broken").mkdir()
+    (tmp_path / "broken" / "config.yaml").write_text("seed: 0\n")        # no train.csv: skipped
+    dirs = find_run_dirs([tmp_path])
+    assert len(dirs) == 7 and all((p / "train.csv").is_file() for p in dirs)
+    groups = load([tmp_path])
+    assert list(groups) == ["apf", "tcp_vel", "vices", "bar", "foo"]
+    assert [r.seed for r in groups["apf"]] == [0, 1]
+    assert [r.seed for r in groups["tcp_vel"]] == [0, 2]
+    assert groups["apf"][0].label == "PA-RL" and groups["tcp_vel"][0].label == "TCP-Vel"
+    assert groups["foo"][0].label == "foo" and groups["apf"][0].budget == 1000
+    # a single run dir and a path to a file inside it are found too
+    assert find_run_dirs([sweep / "vices_s0"]) == [(sweep / "vices_s0").resolve()]
+    assert find_run_dirs([sweep / "vices_s0" / "train.csv"]) == [(sweep / "vices_s0").resolve()]
+
+
+def test_duplicate_action_seed(tmp_path):
+    make_run(tmp_path / "a", "apf", 0, [train_row(100, 1, 1.0, 0)], [eval_row(0, 0, 0.05)])
+    make_run(tmp_path / "b", "apf", 0, [train_row(100, 1, 1.0, 0), train_row(900, 2, 1.0, 0)],
+             [eval_row(0, 0, 0.05)])
+    runs = [load_run(tmp_path / "a"), load_run(tmp_path / "b")]
+    with pytest.raises(ReportError, match=r"two runs of apf seed 0.*[/\\]a and .*[/\\]b"):
+        group_runs(runs)
+    kept = group_runs(runs, duplicates="longest")["apf"]
+    assert len(kept) == 1 and kept[0].path == tmp_path / "b"
+
+
+def test_read_csv_parsing_and_torn_last_row(tmp_path, capsys):
+    p = tmp_path / "x.csv"
+    p.write_text("a,b,c\n1,True,nan\n2,False,\n3,1,2.5\n4,0")
+    d = read_csv(p, ("a", "b"))
+    np.testing.assert_array_equal(d["a"], [1, 2, 3])
+    np.testing.assert_array_equal(d["b"], [1, 0, 1])
+    assert np.isnan(d["c"][0]) and np.isnan(d["c"][1]) and d["c"][2] == 2.5
+    assert "dropping incomplete last row" in capsys.readouterr().err
+    with pytest.raises(ReportError, match=re.escape(str(p)) + r".*missing column\(s\) z"):
+        read_csv(p, ("a", "z"))
+    p.write_text("a,b\n1,x\n")
+    with pytest.raises(ReportError, match="line 2, column b"):
+        read_csv(p, ("a",))
+
+
+def test_incomplete_last_checkpoint_is_dropped(tmp_path, capsys):
+    rows = [eval_row(0, 0, 0.05, trial=t) for t in range(3)] + [eval_row(500, 1, 0.001, trial=0)]
+    r = load_run(make_run(tmp_path / "r", "apf", 0, [train_row(100, 1, 1.0, 0)], rows, trials=3))
+    assert list(r.eval_steps()) == [0]
+    assert "has 1 of 3 episodes" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------------------------------------
+# best checkpoint and summaries
+
+
+def test_best_checkpoint_selection_and_first_full_success(tmp_path):
+    rows = []
+    # step 0: 1/2 success; 100: 2/2, mean dist 0.003; 200: 2/2, mean dist 0.002 (best); 300: 2/2, 0.002 (tie -> 200)
+    for step, succ, dists in [(0, (1, 0), (0.002, 0.04)), (100, (1, 1), (0.002, 0.004)),
+                              (200, (1, 1), (0.001, 0.003)), (300, (1, 1), (0.003, 0.001))]:
+        for t, (s, dd) in enumerate(zip(succ, dists)):
+            rows.append(eval_row(step, s, dd, pf=step + t, tv=0.001 * (t + 1), ct=2.0 + t if s else "nan", trial=t))
+    r = load_run(make_run(tmp_path / "r", "tcp_vel", 0, [train_row(100, 1, 1.0, 0)], rows, trials=2))
+    b = F.best_checkpoint(r)
+    assert b["step"] == 200 and b["success_rate"] == 1.0 and b["n_episodes"] == 2
+    assert b["final_distance"] == pytest.approx(0.002)
+    assert b["peak_force"] == pytest.approx(200.5) and b["torque_variation"] == pytest.approx(0.0015)
+    assert b["completion_time"] == pytest.approx(2.5)
+    assert b["first_full_success"] == 100
+    # a run that never reaches 100 %: completion time over successful episodes only
+    r2 = load_run(make_run(tmp_path / "r2", "tcp_vel", 1, [train_row(100, 1, 1.0, 0)],
+                           [eval_row(0, 1, 0.002, ct=4.0, trial=0), eval_row(0, 0, 0.03, trial=1)], trials=2))
+    b2 = F.best_checkpoint(r2)
+    assert b2["first_full_success"] is None and b2["completion_time"] == pytest.approx(4.0)
+    s = F.method_summary([r, r2])
+    assert s["success_rate"] == pytest.approx((75.0, np.std([100, 50], ddof=1)))
+    assert s["final_distance"][0] == pytest.approx((2.0 + 16.0) / 2)
+    assert s["first_full_success"] == (100.0, 0.0) and s["n_full_success"] == 1
+    table = F.results_table({"tcp_vel": [r, r2]})
+    row = next(ln for ln in table.splitlines() if ln.startswith("| TCP-Vel |"))
+    assert "| 75.0 ± 35.4 |" in row and "| 9.00 ± 9.90 |" in row and "100 ± 0 (1/2 seeds; others never)" in row
+    # no evaluation at all
+    r3 = load_run(make_run(tmp_path / "r3", "tcp_vel", 2, [train_row(100, 1, 1.0, 0)]))
+    assert F.best_checkpoint(r3) is None
+
+
+def test_curves_on_hand_written_runs(tmp_path):
+    a = load_run(make_run(tmp_path / "a", "apf", 0, [train_row(100, 1, 1.0, 1), train_row(300, 2, 3.0, 1)],
+                          [eval_row(0, 0, 0.04), eval_row(300, 1, 0.002)]))
+    b = load_run(make_run(tmp_path / "b", "apf", 1, [train_row(100, 1, 3.0, 0), train_row(200, 2, 5.0, 1)],
+                          [eval_row(0, 0, 0.02), eval_row(200, 0, 0.01)]))
+    grid, m, s, ys = F.return_curves([a, b], window=1, n=3)
+    np.testing.assert_allclose(grid, [100, 150, 200])        # common range of both seeds
+    np.testing.assert_allclose(ys, [[1.0, 1.5, 2.0], [3.0, 4.0, 5.0]])
+    np.testing.assert_allclose(m, [2.0, 2.75, 3.5])
+    np.testing.assert_allclose(s, np.std(ys, axis=0, ddof=1))
+    grid, m, s, ys = F.cumulative_success_curves([a, b], n=5)
+    np.testing.assert_allclose(grid, [0, 50, 100, 150, 200])
+    np.testing.assert_allclose(ys, [[0, 0, 1, 1, 1], [0, 0, 0, 0, 1]])
+    ec = F.eval_curves([a, b])
+    grid, m, _, ys = ec["success_rate"]
+    np.testing.assert_allclose(grid, [0, 200])
+    np.testing.assert_allclose(ys, [[0, 2 / 3], [0, 0]])      # seed 0 interpolated between 0 and 300
+    np.testing.assert_allclose(ec["final_distance"][1], [0.03, (0.04 - 0.038 * 2 / 3 + 0.01) / 2])
+    np.testing.assert_allclose(F.smooth(np.array([1.0, 3.0, 5.0, 7.0]), 2), [1.0, 2.0, 4.0, 6.0])
+    assert F.mean_std([1.0, float("nan"), 3.0]) == (2.0, pytest.approx(math.sqrt(2)))
+    assert F.mean_std([4.0]) == (4.0, 0.0)
+
+
+# ------------------------------------------------------------------------------------------------
+# CLI errors and a report without trajectory files
+
+
+def test_cli_errors_name_the_path(tmp_path, capsys):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert report_main([str(empty), "--out", str(tmp_path / "o")]) == 2
+    assert str(empty) in capsys.readouterr().err
+    assert report_main([str(tmp_path / "nope"), "--out", str(tmp_path / "o")]) == 2
+    assert "nope: no such file" in capsys.readouterr().err
+    d = simple_run(tmp_path / "r", "apf", 0)
+    write_csv(d / "eval.csv", [h for h in EVAL_HEADER if h != "peak_force"], [])
+    assert report_main([str(d), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert str(d / "eval.csv") in err and "peak_force" in err
+    # the module entry point exits 2 too
+    p = subprocess.run([sys.executable, "-m", "parl.report", str(empty), "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True, timeout=60, cwd=REPO)
+    assert p.returncode == 2 and "no run dir" in p.stderr
+
+
+def test_cli_without_trajectories(tmp_path):
+    simple_run(tmp_path / "runs" / "apf_s0", "apf", 0)
+    simple_run(tmp_path / "runs" / "vices_s0", "vices", 0)
+    out = tmp_path / "out"
+    assert report_main([str(tmp_path / "runs"), "--out", str(out)]) == 0
+    md = (out / "results.md").read_text()
+    assert md.index("| PA-RL |") < md.index("| VICES |")
+    assert "trajectory figure skipped" in md and not list(out.glob("trajectories_*.png"))
+    for name in ("learning_curves", "endpoint_xy", "task_performance", "motion_quality"):
+        assert (out / f"{name}.png").stat().st_size > 10_000
+
+
+# ------------------------------------------------------------------------------------------------
+# real runs
+
+
+@pytest.fixture(scope="module")
+def real_sweep(tmp_path_factory):
+    """Two real tcp_vel smoke trainings (seeds 1, 2) in one Hydra multirun: a real sweep layout."""
+    d = tmp_path_factory.mktemp("sweep")
+    cmd = [sys.executable, "-m", "parl.main", "-m", "action=tcp_vel", "experiment=smoke", "seed=1,2",
+           "budget_physics_steps=2000", "eval.every_physics_steps=1000", "eval.at_start=true",
+           "env.task.timeout=1.0", "env.task.success_hold=0.2", f"hydra.sweep.dir={d}"]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=240, cwd=REPO)
+    assert p.returncode == 0, p.stderr[-3000:]
+    return d
+
+
+def direct_best(eval_csv: Path) -> dict:
+    """Best checkpoint and its means, computed straight from eval.csv with the csv module."""
+    by: dict[int, list[dict]] = {}
+    with open(eval_csv, newline="") as f:
+        for r in csv.DictReader(f):
+            by.setdefault(int(r["physics_step"]), []).append(r)
+
+    def succ(r):
+        return r["success"] in ("1", "True")
+
+    def key(step):
+        rs = by[step]
+        return (-sum(map(succ, rs)) / len(rs), sum(float(r["final_distance"]) for r in rs) / len(rs), step)
+
+    step = min(by, key=key)
+    rs = by[step]
+    out = {"step": step, "success_rate": 100.0 * sum(map(succ, rs)) / len(rs)}
+    for k in ("final_distance", "peak_force", "torque_variation", "rms_acceleration", "path_length"):
+        out[k] = sum(float(r[k]) for r in rs) / len(rs)
+    out["final_distance"] *= 1000.0
+    full = [s for s in sorted(by) if all(map(succ, by[s]))]
+    out["first_full"] = full[0] if full else None
+    return out
+
+
+def _check_cell(cell: str, values: list[float]) -> None:
+    m, s = (float(x) for x in re.fullmatch(r"\s*(\S+) ± (\S+)\s*", cell).groups())
+    assert m == pytest.approx(np.mean(values), rel=5e-3, abs=5e-3 * abs(np.mean(values)) + 1e-12)
+    sd = np.std(values, ddof=1)
+    assert s == pytest.approx(sd, rel=5e-3, abs=0.006 * max(abs(np.mean(values)), sd) + 1e-12)
+
+
+@pytest.mark.slow
+def test_report_on_real_runs(real_sweep, tmp_path):
+    runs = sorted(p for p in real_sweep.iterdir() if (p / "train.csv").is_file())
+    assert [p.name for p in runs] == ["tcp_vel_s1", "tcp_vel_s2"]
+    out = tmp_path / "report"
+    assert report_main([str(real_sweep), "--out", str(out), "--seed", "2"]) == 0
+    for name in ("learning_curves", "endpoint_xy", "task_performance", "motion_quality", "trajectories_tcp_vel"):
+        assert (out / f"{name}.png").stat().st_size > 10_000, name
+        assert f"({name}.png)" in (out / "results.md").read_text()
+    md = (out / "results.md").read_text()
+    row = next(ln for ln in md.splitlines() if ln.startswith("| TCP-Vel |")).strip("|").split("|")
+    best = [direct_best(p / "eval.csv") for p in runs]
+    cols = ["success_rate", "final_distance", "peak_force", "torque_variation", "rms_acceleration", "path_length"]
+    for i, k in enumerate(cols, start=1):
+        _check_cell(row[i], [b[k] for b in best])
+    if all(b["first_full"] is None for b in best):
+        assert row[8].strip() == "never"
+    assert row[9].strip() == "2" and row[10].strip() == "2,000"
+    # per-seed table: each seed's best checkpoint step
+    for p, b in zip(runs, best):
+        seed = int(p.name.rsplit("_s", 1)[1])
+        line = next(ln for ln in md.splitlines() if ln.startswith(f"| {seed} | ") and str(p.name) in ln)
+        assert line.split("|")[2].strip() == f"{b['step']:,}"
+
+
+@pytest.mark.slow
+def test_notebook_runs_on_real_runs(real_sweep, monkeypatch):
+    nb = json.loads((REPO / "notebooks" / "results.ipynb").read_text())
+    assert nb["nbformat"] == 4 and any(c["cell_type"] == "markdown" for c in nb["cells"])
+    code = "\n".join(ln for c in nb["cells"] if c["cell_type"] == "code"
+                     for ln in "".join(c["source"]).splitlines() if not ln.lstrip().startswith("%"))
+    assert "parl.report" in code and "parl.training" not in code and "parl.main" not in code
+    monkeypatch.setenv("PARL_REPORT_RUNS", str(real_sweep))
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    ns: dict = {}
+    exec(compile(code, "results.ipynb", "exec"), ns)
+    assert list(ns["groups"]) == ["tcp_vel"] and len(ns["groups"]["tcp_vel"]) == 2
