@@ -17,6 +17,9 @@ install: $(STAMP)
 
 run: $(STAMP)
 	$(BIN)/python -m parl.main experiment=quick
+	@run=$$(ls -td outputs/runs/*/ | head -1); \
+	$(BIN)/python -m parl.report $$run --out $${run}report && \
+	echo "outputs: $$run  figures and table: $${run}report/results.md"
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q tests; rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected"; exit 0; fi; exit $$rc

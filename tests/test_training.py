@@ -1,0 +1,174 @@
+"""Training pipeline: config composition, validation errors, smoke runs, exact resume after
+SIGKILL, determinism. Runs go through `python -m parl.main` in subprocesses, as a user runs them."""
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
+
+from parl.config import env_kwargs, validate
+from parl.main import CONF_DIR
+from parl.training.loop import EVAL_COLUMNS, TRAIN_COLUMNS
+
+ACTIONS = ["apf", "tcp_vel", "tcp_pose", "vices"]
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run_main(*overrides, timeout=300, check=True):
+    proc = subprocess.run([sys.executable, "-m", "parl.main", *overrides], cwd=ROOT, capture_output=True,
+                          text=True, timeout=timeout)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"parl.main failed ({proc.returncode}):\n{proc.stderr[-3000:]}")
+    return proc
+
+
+def read_csv(path: Path) -> list[dict]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def without_wall_time(rows):
+    return [{k: v for k, v in r.items() if k != "wall_time"} for r in rows]
+
+
+@pytest.fixture
+def hydra_conf():
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        yield
+    GlobalHydra.instance().clear()
+
+
+PAPER_SAC = {"apf": (5e-4, 0.6, 60000, 888), "tcp_vel": (3e-4, 0.995, 200000, 30000),
+             "tcp_pose": (3e-4, 0.995, 200000, 30000), "vices": (3e-4, 0.995, 200000, 30000)}
+
+
+@pytest.mark.parametrize("action", ACTIONS)
+@pytest.mark.parametrize("experiment", [None, "smoke", "quick", "paper"])
+@pytest.mark.parametrize("logger", ["wandb", "csv", "none"])
+def test_every_config_combination_composes_and_validates(hydra_conf, action, experiment, logger):
+    overrides = [f"action={action}", f"logger={logger}"] + ([f"experiment={experiment}"] if experiment else [])
+    cfg = compose(config_name="config", overrides=overrides)
+    validate(cfg)
+    assert env_kwargs(cfg)["action"] == action
+    a = cfg.algo
+    lr, gamma, buf, warm = PAPER_SAC[action]
+    assert (a.lr, a.gamma) == (lr, gamma)
+    if experiment in (None, "paper"):
+        assert cfg.budget_physics_steps == 5_000_000
+        assert (a.buffer_size, a.warmup_decisions) == (buf, warm)
+        assert (a.batch_size, a.tau, list(a.hidden_sizes)) == (256, 0.005, [256, 256])
+    if experiment == "smoke":
+        assert cfg.budget_physics_steps == 8000 and cfg.logger.backend == "none"
+    else:
+        assert cfg.logger.backend == logger
+
+
+BAD_CONFIGS = [
+    ("action.name=bogus", "action.name"),
+    ("env.controller.stiffness=[1000,-5,1000]", "stiffness"),
+    ("env.controller.damping_ratio=0", "damping_ratio"),
+    ("action.gaussian_sigma_ranges_mm=[[20,80],[-8,30]]", "gaussian_sigma_ranges_mm"),
+    ("action.linear_weight_range=[0.8,0.2]", "linear_weight_range"),
+    ("eval.grid_mm=[]", "eval.grid_mm"),
+    ("algo.warmup_decisions=100000", "algo.warmup_decisions"),
+    ("algo.gamma=1.5", "algo.gamma"),
+    ("env.bounds.l_max=-0.01", "l_max"),
+    ("env.task.timeout=0.01", "timeout"),
+]
+
+
+@pytest.mark.parametrize("override,field", BAD_CONFIGS)
+def test_bad_config_is_rejected_naming_the_field(hydra_conf, override, field):
+    from parl.config import ConfigError
+    cfg = compose(config_name="config", overrides=["experiment=smoke", override])
+    with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
+        validate(cfg)
+
+
+@pytest.mark.parametrize("override,field", [BAD_CONFIGS[1], ("resume=/nonexistent/run", "resume")])
+def test_bad_config_exits_2_before_writing_anything(tmp_path, override, field):
+    proc = run_main("experiment=smoke", override, f"hydra.run.dir={tmp_path / 'run'}", check=False, timeout=120)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert field in proc.stderr and "Traceback" not in proc.stderr
+    assert not (tmp_path / "run" / "train.csv").exists() and not (tmp_path / "run" / "config.yaml").exists()
+
+
+@pytest.mark.parametrize("action", ACTIONS)
+def test_smoke_run_writes_sane_outputs(tmp_path, action):
+    run = tmp_path / action
+    proc = run_main(f"action={action}", "experiment=smoke", "seed=3", f"hydra.run.dir={run}")
+    assert "outputs in" in proc.stdout
+    for name in ("config.yaml", "train.csv", "eval.csv", "checkpoint.pt", "best.pt", "summary.json"):
+        assert (run / name).is_file(), name
+    assert list((run / "trajectories").glob("eval_*.npz"))
+    train, ev = read_csv(run / "train.csv"), read_csv(run / "eval.csv")
+    assert list(train[0]) == TRAIN_COLUMNS and list(ev[0]) == EVAL_COLUMNS
+    assert len(ev) == 2     # two checkpoints x one grid position x one trial
+    for r in train:
+        assert r["success"] in ("0", "1") and float(r["final_distance"]) >= 0
+        assert int(r["physics_step"]) > 0 and int(r["decision_step"]) > 0
+    for r in ev:
+        assert r["success"] in ("0", "1")
+        for k in ("final_distance", "peak_force", "torque_variation", "rms_acceleration", "path_length"):
+            v = float(r[k])
+            assert v >= 0 and v == v and v < 1e4, (k, v)
+
+
+def test_same_seed_gives_identical_csvs(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    for run in (a, b):
+        run_main("action=tcp_pose", "experiment=smoke", "seed=5", f"hydra.run.dir={run}")
+    assert read_csv(a / "eval.csv") == read_csv(b / "eval.csv")
+    assert without_wall_time(read_csv(a / "train.csv")) == without_wall_time(read_csv(b / "train.csv"))
+    c = tmp_path / "c"
+    run_main("action=tcp_pose", "experiment=smoke", "seed=6", f"hydra.run.dir={c}")
+    assert without_wall_time(read_csv(a / "train.csv")) != without_wall_time(read_csv(c / "train.csv"))
+
+
+def _kill_when(proc, run: Path, predicate, timeout=120):
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        if proc.poll() is not None:
+            return False
+        if predicate(run):
+            os.kill(proc.pid, signal.SIGKILL)
+            proc.wait()
+            return True
+        time.sleep(0.01)
+    raise AssertionError("kill condition never met")
+
+
+def test_sigkill_and_resume_loses_and_duplicates_no_rows(tmp_path):
+    common = ["action=tcp_vel", "experiment=smoke", "seed=2", "budget_physics_steps=12000",
+              "eval.every_physics_steps=3000"]
+    ref = tmp_path / "ref"
+    run_main(*common, f"hydra.run.dir={ref}")
+    run = tmp_path / "killed"
+    kills = 0
+    # Kill at several points: right after the first checkpoint lands, while the second
+    # checkpoint is being written (its temporary file exists), and mid-training between them.
+    predicates = [lambda r: (r / "checkpoint.pt").exists(),
+                  lambda r: (r / "checkpoint.pt.tmp").exists(),
+                  lambda r: len(read_csv(r / "eval.csv")) >= 3 if (r / "eval.csv").exists() else False]
+    resume = []
+    for pred in predicates:
+        proc = subprocess.Popen([sys.executable, "-m", "parl.main", *common, *resume, f"hydra.run.dir={run}"],
+                                cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        if _kill_when(proc, run, pred):
+            kills += 1
+        resume = [f"resume={run}"]
+        if not (run / "checkpoint.pt").exists():
+            resume = []      # killed before any checkpoint: start over
+    run_main(*common, *resume, f"hydra.run.dir={run}" if not resume else f"hydra.run.dir={tmp_path / 'log'}")
+    assert kills >= 2
+    assert read_csv(run / "eval.csv") == read_csv(ref / "eval.csv")
+    assert without_wall_time(read_csv(run / "train.csv")) == without_wall_time(read_csv(ref / "train.csv"))
