@@ -172,3 +172,13 @@ def test_sigkill_and_resume_loses_and_duplicates_no_rows(tmp_path):
     assert kills >= 2
     assert read_csv(run / "eval.csv") == read_csv(ref / "eval.csv")
     assert without_wall_time(read_csv(run / "train.csv")) == without_wall_time(read_csv(ref / "train.csv"))
+
+
+def test_diverging_simulation_is_truncated_counted_and_training_continues(tmp_path):
+    run = tmp_path / "diverge"
+    run_main("action=tcp_vel", "experiment=smoke", "env.controller.stiffness=[1e8,1e8,1e8]", f"hydra.run.dir={run}")
+    train = read_csv(run / "train.csv")
+    assert train and all(r["sim_error"] == "1" for r in train)
+    assert int(train[-1]["physics_step"]) >= 8000 - 16       # the whole budget ran despite the faults
+    import json
+    assert json.loads((run / "summary.json").read_text())["sim_errors"] >= len(train)

@@ -111,6 +111,12 @@ class PegInHoleEnv(EnvBase):
         buf[k] = s.distance()
         buf[k + 1:k + 3] = s.tip_pos[:2] - s.goal[:2]
         buf[k + 3] = self._episode_return
+        if not np.isfinite(buf).all():
+            # A diverged state must not reach the replay buffer: zero the bad entries and flag
+            # the step as a simulation error (the episode then ends as truncated).
+            np.nan_to_num(buf, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
+            sim_error = True
+        self._last_obs_bad = sim_error
         t = torch.from_numpy(buf)
         return {
             "goal_rel": t[0:3], "wrench": t[3:9], "tcp_vel": t[9:12], "last_action": t[12:k],
@@ -141,14 +147,15 @@ class PegInHoleEnv(EnvBase):
         self.interface.begin_decision(action, self.sim)
         res = self.sim.advance(self.interface.decision_steps, self._ref_fn, self.interface.ref_every)
         sim_error = bool(res.sim_error)
-        if sim_error:
-            self.sim_errors += 1
         reward = self.sim.reward()
         if not np.isfinite(reward):
             reward, sim_error = 0.0, True
         self._episode_return += reward
         out = self._observation(res.steps, sim_error)
-        terminated = bool(res.success)
+        sim_error = self._last_obs_bad
+        if sim_error:
+            self.sim_errors += 1
+        terminated = bool(res.success) and not sim_error
         truncated = (bool(res.timeout) or sim_error) and not terminated
         out["reward"] = torch.tensor([reward], dtype=torch.float32)
         out["terminated"] = torch.tensor([terminated])
