@@ -182,3 +182,26 @@ def test_diverging_simulation_is_truncated_counted_and_training_continues(tmp_pa
     assert int(train[-1]["physics_step"]) >= 8000 - 16       # the whole budget ran despite the faults
     import json
     assert json.loads((run / "summary.json").read_text())["sim_errors"] >= len(train)
+
+
+def test_sigint_checkpoints_and_says_how_to_resume(tmp_path):
+    run = tmp_path / "int"
+    args = ["action=tcp_vel", "experiment=smoke", "budget_physics_steps=16000", f"hydra.run.dir={run}"]
+    proc = subprocess.Popen([sys.executable, "-m", "parl.main", *args], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    t0 = time.time()
+    while not (run / "train.csv").exists() or len(read_csv(run / "train.csv")) < 1:
+        assert proc.poll() is None and time.time() - t0 < 120
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err[-2000:]
+    assert f"resume={run}" in err
+    import json
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["interrupted"] and summary["physics_steps"] < 16000
+    rows_before = len(read_csv(run / "train.csv"))
+    run_main(f"resume={run}", f"hydra.run.dir={tmp_path / 'log'}")
+    train = read_csv(run / "train.csv")
+    assert len(train) > rows_before and int(train[-1]["physics_step"]) >= 16000 - 16
+    assert [int(r["episode"]) for r in train] == list(range(1, len(train) + 1))   # no gap, no duplicate
