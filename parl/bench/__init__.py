@@ -1,0 +1,126 @@
+"""Performance bench: `python -m parl.bench [--quick] [--out outputs/bench] [--profile]`.
+
+Measures, in one run, (1) raw mj_step/s of the scene in contact and in free space, (2) the 1 kHz
+controlled loop (PegInHoleSim.advance) against it on the same state, (3) decision steps/s of
+every interface from the bare simulation up to the TorchRL env, (4) SAC updates/s of the TorchRL
+loss against a plain-PyTorch reference, (5) end-to-end training throughput of apf and tcp_vel
+with the wall time split into collection / update / evaluation, (6) peak RSS of training runs
+in child processes. Prints a table (with informational PASS/FAIL target ratios) and writes
+<out>/bench_<timestamp>.json and <out>/latest.json.
+
+Machine load: comparisons are ratios of blocks interleaved within the run (see timing.py), and
+CPU-time rates are reported next to wall-clock ones. torch runs with one intra-op thread.
+`--profile` instead writes cProfile reports (tcp_vel env.step loop, sac_update, the collector,
+the evaluation rollout) and a per-call breakdown of the 1 kHz loop.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+SECTIONS = ("physics", "env", "sac", "e2e", "rss")
+
+
+def _versions() -> dict:
+    import mujoco
+    import numba
+    import numpy
+    import tensordict
+    import torch
+    import torchrl
+    return {"python": platform.python_version(), "torch": torch.__version__, "torchrl": torchrl.__version__,
+            "tensordict": tensordict.__version__, "mujoco": mujoco.__version__, "numba": numba.__version__,
+            "numpy": numpy.__version__}
+
+
+def _git_commit() -> str | None:
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).resolve().parents[2],
+                              capture_output=True, text=True, timeout=10).stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def paper_protocol() -> dict:
+    """Evaluation count and episodes per evaluation of the full APF protocol (experiment=paper)."""
+    from parl.bench.training import compose
+    cfg = compose(["action=apf", "experiment=paper"])
+    e = cfg.eval
+    evals = int(cfg.budget_physics_steps) // int(e.every_physics_steps) + (1 if e.at_start else 0)
+    return {"evals": evals, "episodes_per_eval": len(e.grid_mm) ** 2 * int(e.trials),
+            "budget_physics_steps": int(cfg.budget_physics_steps)}
+
+
+def run(quick: bool, out: Path, sections=SECTIONS) -> dict:
+    import torch
+    threads_default = torch.get_num_threads()
+    torch.set_num_threads(1)
+    t_start = time.perf_counter()
+    meta = {"timestamp": _dt.datetime.now().strftime("%Y%m%d-%H%M%S"), "quick": quick, "argv": sys.argv,
+            "sections": list(sections), "cpu_count": os.cpu_count(), "loadavg_start": list(os.getloadavg()),
+            "torch_num_threads": torch.get_num_threads(), "torch_num_threads_default": threads_default,
+            "git_commit": _git_commit(), "versions": _versions()}
+    figs: dict[str, float] = {}
+    ctx: dict = {}
+
+    def section(name, fn):
+        t0 = time.perf_counter()
+        print(f"bench: {name} ...", file=sys.stderr, flush=True)
+        f, c = fn()
+        figs.update(f)
+        ctx[name] = c
+        ctx.setdefault("section_seconds", {})[name] = round(time.perf_counter() - t0, 2)
+
+    from parl.bench import envs, physics, sac, training
+    if "physics" in sections:
+        section("physics", lambda: physics.run(quick))
+    if "env" in sections:
+        section("env", lambda: envs.run(quick))
+    if "sac" in sections:
+        section("sac", lambda: sac.run(quick))
+    if "e2e" in sections:
+        def e2e():
+            f1, c1 = training.e2e_tcp_vel_with_reference(quick)
+            f2, c2 = training.e2e("apf", quick)
+            return {**f1, **f2}, {"tcp_vel": c1, "apf": c2}
+        section("e2e", e2e)
+    if "rss" in sections:
+        section("rss", lambda: training.rss(quick))
+    from parl.bench import report
+    paper = paper_protocol() if "e2e" in sections else None
+    report.add_projections(figs, ctx, paper)
+    targets = report.evaluate_targets(figs)
+    meta["loadavg_end"] = list(os.getloadavg())
+    meta["wall_s"] = round(time.perf_counter() - t_start, 2)
+    doc = {"meta": meta, "figures": figs, "targets": targets, "context": ctx, "paper_protocol": paper}
+    path = report.write_json(out, doc)
+    print(report.table(figs, targets, meta))
+    print(f"\nbench: wrote {path} and {Path(out) / 'latest.json'} ({meta['wall_s']} s)")
+    return doc
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m parl.bench", description=__doc__.split("\n\n")[0])
+    p.add_argument("--quick", action="store_true", help="small counts: under a minute")
+    p.add_argument("--out", default="outputs/bench", help="directory of bench_<timestamp>.json and latest.json")
+    p.add_argument("--only", default=",".join(SECTIONS),
+                   help=f"comma-separated subset of {','.join(SECTIONS)} (default: all)")
+    p.add_argument("--profile", action="store_true",
+                   help="write cProfile reports and the 1 kHz loop breakdown instead of the bench")
+    a = p.parse_args(argv)
+    if a.profile:
+        from parl.bench import profile
+        profile.run(Path(a.out), quick=a.quick)
+        return 0
+    sections = [s.strip() for s in a.only.split(",") if s.strip()]
+    bad = sorted(set(sections) - set(SECTIONS))
+    if bad:
+        p.error(f"--only: unknown section(s) {bad}; allowed: {', '.join(SECTIONS)}")
+    run(a.quick, Path(a.out), sections)
+    return 0

@@ -1,0 +1,5 @@
+import sys
+
+from parl.bench import main
+
+sys.exit(main())

@@ -1,0 +1,121 @@
+"""Target ratios, the stdout table and the JSON files."""
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+
+APF_FULL_BUDGET = 5_000_000
+TARGETS = [
+    # (label, figure key, op, threshold, what it says)
+    ("controller+physics vs raw mj_step, in contact", "physics.contact.controlled_over_raw", ">=", 0.80,
+     "PegInHoleSim.advance steps/s over raw mj_step/s, same state"),
+    ("TorchRL env vs bare sim, tcp_vel (62.5 Hz)", "env.tcp_vel.torchrl_over_bare", ">=", 0.85,
+     "TransformedEnv.step decisions/s over begin_decision+advance (= bare time / TorchRL time)"),
+    ("TorchRL SAC update vs plain PyTorch", "sac.torchrl_over_plain", ">=", 0.90,
+     "make_sac+sac_update updates/s over the plain reference, batch 256, 2x256, 1 thread"),
+    ("tcp_vel end-to-end grad steps vs bare sac_update", "e2e.tcp_vel.grad_steps_steady_over_reference", ">=", 0.85,
+     "training-loop gradient steps/s after warm-up, evaluations excluded, over standalone sac_update/s"),
+    ("APF full budget (5e6 physics steps) projected wall", "projection.apf_5e6_wall_s", "<=", 300.0,
+     "5e6 / measured APF end-to-end physics steps/s"),
+]
+
+
+def add_projections(figs: dict, ctx: dict, paper: dict | None) -> None:
+    k = "e2e.apf.physics_steps_per_s"
+    if k not in figs:
+        return
+    figs["projection.apf_5e6_wall_s"] = APF_FULL_BUDGET / figs[k]
+    a = ctx.get("e2e", {}).get("apf")
+    if a and paper and a["evals"] > 0:
+        # Training part at the measured rate without evaluations, plus the paper's evaluation
+        # protocol at the measured evaluation rate and episode length.
+        wall_noeval = figs["e2e.apf.wall_s"] * (1.0 - figs["e2e.apf.share.eval"])
+        train_rate = a["physics_steps"] / wall_noeval
+        ep_len = a["eval_physics_steps"] / a["evals"]   # one episode per bench evaluation
+        eval_steps = paper["evals"] * paper["episodes_per_eval"] * ep_len
+        figs["projection.apf_5e6_wall_s_paper_eval"] = (APF_FULL_BUDGET / train_rate
+                                                        + eval_steps / figs["e2e.apf.eval_physics_steps_per_s"])
+        ctx["projection"] = {"paper_evals": paper["evals"], "paper_episodes_per_eval": paper["episodes_per_eval"],
+                             "eval_episode_physics_steps_measured": ep_len,
+                             "paper_eval_physics_steps": eval_steps}
+
+
+def evaluate_targets(figs: dict) -> list[dict]:
+    out = []
+    for label, key, op, thr, what in TARGETS:
+        v = figs.get(key)
+        ok = None if v is None else (v >= thr if op == ">=" else v <= thr)
+        out.append({"target": label, "figure": key, "value": v, "op": op, "threshold": thr, "pass": ok,
+                    "definition": what})
+    return out
+
+
+def unit_of(key: str) -> tuple[str, float]:
+    if ".share." in key:
+        return "%", 100.0
+    if key.endswith("_per_s") or key.endswith("_per_cpu_s") or key.endswith("_in_loop") or key.endswith("_steady"):
+        return "1/s" + (" (cpu)" if key.endswith("_per_cpu_s") else ""), 1.0
+    if key.endswith("_mib"):
+        return "MiB", 1.0
+    if key.endswith("_s") or "_wall_s" in key:
+        return "s", 1.0
+    return "x", 1.0
+
+
+def fmt(v: float) -> str:
+    if v is None or not math.isfinite(v):
+        return str(v)
+    a = abs(v)
+    if a >= 1e5:
+        return f"{v:,.0f}"
+    if a >= 100:
+        return f"{v:.1f}"
+    if a >= 1:
+        return f"{v:.3f}"
+    return f"{v:.4f}"
+
+
+def table(figs: dict, targets: list[dict], meta: dict) -> str:
+    lines = [f"parl bench ({'quick' if meta['quick'] else 'full'}) {meta['timestamp']}  "
+             f"torch threads {meta['torch_num_threads']}  cpus {meta['cpu_count']}  "
+             f"load avg {meta['loadavg_start'][0]:.2f} -> {meta['loadavg_end'][0]:.2f}",
+             "all ratios: median over interleaved rounds of the same run; rates are wall-clock unless marked (cpu)"]
+    section = None
+    w = max(len(k) for k in figs) if figs else 10
+    for k in figs:
+        s = k.split(".")[0]
+        if s != section:
+            lines.append("")
+            lines.append(f"[{s}]")
+            section = s
+        unit, mul = unit_of(k)
+        lines.append(f"  {k:<{w}}  {fmt(figs[k] * mul):>14}  {unit}")
+    lines.append("")
+    lines.append("[targets] (informational, not asserted)")
+    for t in targets:
+        status = "n/a " if t["pass"] is None else ("PASS" if t["pass"] else "FAIL")
+        val = "-" if t["value"] is None else fmt(t["value"])
+        lines.append(f"  {status}  {t['target']:<52} {val:>10} {t['op']} {t['threshold']:g}")
+    return "\n".join(lines)
+
+
+def write_json(out_dir: Path, doc: dict) -> Path:
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / f"bench_{doc['meta']['timestamp']}.json"
+    text = json.dumps(doc, indent=2, default=_default, allow_nan=True)
+    path.write_text(text)
+    tmp = out_dir / "latest.json.tmp"
+    tmp.write_text(text)
+    os.replace(tmp, out_dir / "latest.json")
+    return path
+
+
+def _default(o):
+    if hasattr(o, "tolist"):
+        return o.tolist()
+    if isinstance(o, tuple):
+        return list(o)
+    return str(o)

@@ -1,0 +1,257 @@
+"""Sections 5-6: end-to-end training throughput (parl.training.loop.train on a composed Hydra
+config) with the wall time split into collection, SAC updates, replay sampling/extension,
+evaluation and checkpointing, and the peak RSS of training runs in child processes.
+
+The split is measured from outside the loop: for the duration of a run the names the loop
+module looks up (Collector, sac_update, evaluate, TensorDictReplayBuffer, save_atomic) are
+replaced by timing wrappers around the real objects, and put back afterwards. Nothing in the
+loop changes; the wrappers cost a perf_counter pair per call.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from collections import defaultdict
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def compose(overrides: list[str]):
+    from hydra import compose as hydra_compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from parl.config import validate
+    from parl.main import CONF_DIR
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+            cfg = hydra_compose(config_name="config", overrides=overrides)
+    finally:
+        GlobalHydra.instance().clear()
+    validate(cfg)
+    return cfg
+
+
+class LoopInstrument:
+    """Context manager: times the loop's collection, updates, replay buffer, evaluation and
+    checkpoint calls of one train() run."""
+
+    def __init__(self):
+        self.t = defaultdict(float)
+        self.calls = defaultdict(int)
+        self.eval_physics_steps = 0
+        self.first_update_at: float | None = None
+        self.eval_spans: list[tuple[float, float]] = []
+
+    def _timed(self, key, fn):
+        def wrapper(*a, **k):
+            t0 = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                self.t[key] += time.perf_counter() - t0
+                self.calls[key] += 1
+        return wrapper
+
+    def __enter__(self):
+        import parl.training.loop as loop
+        self._loop = loop
+        self._saved = {k: getattr(loop, k) for k in ("Collector", "sac_update", "evaluate",
+                                                      "TensorDictReplayBuffer", "save_atomic")}
+        inst = self
+        real_collector, real_update, real_eval = (self._saved["Collector"], self._saved["sac_update"],
+                                                  self._saved["evaluate"])
+        real_rb = self._saved["TensorDictReplayBuffer"]
+
+        def collector(*a, **k):
+            c = real_collector(*a, **k)
+            inner = c.iterator
+
+            def iterator():
+                gen = inner()
+                while True:
+                    t0 = time.perf_counter()
+                    try:
+                        batch = next(gen)
+                    except StopIteration:
+                        return
+                    finally:
+                        inst.t["collect"] += time.perf_counter() - t0
+                    inst.calls["collect"] += 1
+                    yield batch
+            c.iterator = iterator
+            return c
+
+        def sac_update(*a, **k):
+            t0 = time.perf_counter()
+            if inst.first_update_at is None:
+                inst.first_update_at = t0
+            try:
+                return real_update(*a, **k)
+            finally:
+                inst.t["update"] += time.perf_counter() - t0
+                inst.calls["update"] += 1
+
+        def evaluate(*a, **k):
+            t0 = time.perf_counter()
+            rows, trajs = real_eval(*a, **k)
+            t1 = time.perf_counter()
+            inst.t["eval"] += t1 - t0
+            inst.calls["eval"] += 1
+            inst.eval_spans.append((t0, t1))
+            inst.eval_physics_steps += sum(len(tr["t"]) for tr in trajs)
+            return rows, trajs
+
+        class TimedReplayBuffer(real_rb):
+            def sample(self, *a, **k):
+                t0 = time.perf_counter()
+                try:
+                    return super().sample(*a, **k)
+                finally:
+                    inst.t["rb_sample"] += time.perf_counter() - t0
+                    inst.calls["rb_sample"] += 1
+
+            def extend(self, *a, **k):
+                t0 = time.perf_counter()
+                try:
+                    return super().extend(*a, **k)
+                finally:
+                    inst.t["rb_extend"] += time.perf_counter() - t0
+                    inst.calls["rb_extend"] += 1
+
+        loop.Collector = collector
+        loop.sac_update = sac_update
+        loop.evaluate = evaluate
+        loop.TensorDictReplayBuffer = TimedReplayBuffer
+        loop.save_atomic = self._timed("checkpoint", self._saved["save_atomic"])
+        return self
+
+    def __exit__(self, *exc):
+        for k, v in self._saved.items():
+            setattr(self._loop, k, v)
+        return False
+
+
+def e2e_overrides(action: str, quick: bool) -> tuple[list[str], dict]:
+    """Paper networks, batch and learner settings of `action`; short budget, small warm-up and a
+    one-episode evaluation (grid position 0, paper timeout), so a run lasts seconds to a minute."""
+    if action == "apf":
+        # One decision = 2000 physics steps: updates start after batch_size decisions, so the
+        # quick mode (8 decisions) uses a batch of 4 to make a few gradient steps at all.
+        budget, warm, batch = (2000 * 8, 2, 4) if quick else (2000 * 300, 256, 256)
+    else:
+        budget, warm, batch = (16 * 320, 256, 256) if quick else (16 * 1500, 300, 256)
+    every = budget if quick else budget // 2
+    ov = [f"action={action}", "logger=none", "progress=false", "seed=0", f"budget_physics_steps={budget}",
+          f"algo.warmup_decisions={warm}", f"algo.batch_size={batch}", "eval.grid_mm=[0.0]", "eval.trials=1",
+          f"eval.every_physics_steps={every}", "eval.at_start=false"]
+    if quick:   # 4 s episodes (paper: 20 s) keep the one evaluation episode short
+        ov += ["env.task.timeout=4.0", "env.task.success_hold=1.0"]
+    return ov, {"budget_physics_steps": budget, "warmup_decisions": warm, "batch_size": batch,
+                "eval_every_physics_steps": every}
+
+
+def e2e(action: str, quick: bool) -> tuple[dict, dict]:
+    from parl.training.loop import train
+    overrides, info = e2e_overrides(action, quick)
+    cfg = compose(overrides)
+    with tempfile.TemporaryDirectory(prefix=f"parl_bench_{action}_") as tmp:
+        t0 = time.perf_counter()
+        c0 = time.process_time()
+        with LoopInstrument() as inst:
+            summary = train(cfg, Path(tmp) / "run")
+        wall = time.perf_counter() - t0
+        cpu = time.process_time() - c0
+        t_end = t0 + wall
+    if summary["updates"] == 0:
+        raise RuntimeError(f"bench: the {action} end-to-end run made no gradient step ({info})")
+    p = f"e2e.{action}."
+    figs = {p + "wall_s": wall,
+            p + "physics_steps_per_s": summary["physics_steps"] / wall,
+            p + "physics_steps_per_cpu_s": summary["physics_steps"] / cpu,
+            p + "grad_steps_per_s": summary["updates"] / wall,
+            p + "decisions_per_s": summary["decisions"] / wall,
+            p + "collection_physics_steps_per_s": summary["physics_steps"] / inst.t["collect"],
+            p + "update_rate_in_loop": summary["updates"] / inst.t["update"],
+            p + "eval_physics_steps_per_s": inst.eval_physics_steps / inst.t["eval"]}
+    accounted = 0.0
+    for k in ("collect", "update", "rb_sample", "rb_extend", "eval", "checkpoint"):
+        figs[p + f"share.{k}"] = inst.t[k] / wall
+        accounted += inst.t[k]
+    figs[p + "share.other"] = (wall - accounted) / wall
+    # Steady state: from the first gradient step to the end, evaluations taken out.
+    start = inst.first_update_at
+    eval_after = sum(min(b, t_end) - max(a, start) for a, b in inst.eval_spans if b > start)
+    steady = t_end - start - eval_after
+    figs[p + "grad_steps_per_s_steady"] = summary["updates"] / steady
+    ctx = {**info, "overrides": overrides, "physics_steps": summary["physics_steps"],
+           "decisions": summary["decisions"], "updates": summary["updates"], "episodes": summary["episodes"],
+           "eval_physics_steps": inst.eval_physics_steps, "evals": inst.calls["eval"],
+           "seconds": {k: round(v, 3) for k, v in inst.t.items()}, "calls": dict(inst.calls),
+           "warmup_s": start - t0, "steady_s": steady}
+    return figs, ctx
+
+
+def e2e_tcp_vel_with_reference(quick: bool) -> tuple[dict, dict]:
+    """tcp_vel end-to-end run bracketed by standalone sac_update probes of the same networks and
+    batch size, so the e2e/standalone ratio compares rates taken minutes, not sections, apart."""
+    from parl.bench import sac as sac_bench
+    secs = 1.0 if quick else 6.0
+    before, sac, batches = sac_bench.update_rate_probe(secs)
+    figs, ctx = e2e("tcp_vel", quick)
+    after, _, _ = sac_bench.update_rate_probe(secs, sac, batches)
+    ref = (before.units["updates"] + after.units["updates"]) / (before.wall + after.wall)
+    figs["e2e.tcp_vel.reference_sac_updates_per_s"] = ref
+    figs["e2e.tcp_vel.grad_steps_over_reference"] = figs["e2e.tcp_vel.grad_steps_per_s"] / ref
+    figs["e2e.tcp_vel.grad_steps_steady_over_reference"] = figs["e2e.tcp_vel.grad_steps_per_s_steady"] / ref
+    ctx["reference_probe_updates_per_s"] = {"before": before.units["updates"] / before.wall,
+                                            "after": after.units["updates"] / after.wall}
+    return figs, ctx
+
+
+def child_peak_rss(overrides: list[str], timeout: float = 600.0) -> tuple[float, float, int]:
+    """Runs `python -m parl.main <overrides>` in a child; returns (peak RSS MiB, wall s, exit code)
+    from that child's own rusage (os.wait4: not mixed with other children of this process)."""
+    with tempfile.TemporaryDirectory(prefix="parl_bench_rss_") as tmp:
+        cmd = [sys.executable, "-m", "parl.main", *overrides, f"hydra.run.dir={tmp}/run"]
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        deadline = t0 + timeout
+        while True:
+            pid, status, ru = os.wait4(proc.pid, os.WNOHANG)
+            if pid:
+                break
+            if time.perf_counter() > deadline:
+                proc.kill()
+                pid, status, ru = os.wait4(proc.pid, 0)
+                break
+            time.sleep(0.05)
+        wall = time.perf_counter() - t0
+        code = os.waitstatus_to_exitcode(status)
+        proc.returncode = code
+        err = proc.stderr.read().decode(errors="replace")
+        proc.stderr.close()
+    if code != 0:
+        raise RuntimeError(f"bench: child training {' '.join(overrides)} failed ({code}):\n{err[-2000:]}")
+    return ru.ru_maxrss / 1024.0, wall, code   # Linux: ru_maxrss in KiB
+
+
+def rss(quick: bool) -> tuple[dict, dict]:
+    # Quick: the smoke run cut to 2000 physics steps (mostly interpreter and library start-up).
+    runs = {"smoke": ["experiment=smoke", "action=tcp_vel"] + (["budget_physics_steps=2000"] if quick else [])}
+    if not quick:
+        # Paper networks, batch and replay capacity (200k decisions, allocated on first extend).
+        runs["paper_size"] = ["action=tcp_vel", "logger=none", "progress=false", "budget_physics_steps=8000",
+                              "algo.warmup_decisions=256", "eval.grid_mm=[0.0]", "eval.trials=1",
+                              "eval.every_physics_steps=8000"]
+    figs, ctx = {}, {}
+    for name, ov in runs.items():
+        mib, wall, _ = child_peak_rss(ov)
+        figs[f"rss.{name}_peak_mib"] = mib
+        ctx[name] = {"overrides": ov, "child_wall_s": wall}
+    return figs, ctx
+

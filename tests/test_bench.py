@@ -1,0 +1,167 @@
+"""The performance bench: `python -m parl.bench --quick` end to end (JSON layout, every figure
+positive and finite; no timing thresholds: the machine may be loaded), the plain-PyTorch SAC
+reference against TorchRL's loss, and the timing helpers and loop instrumentation."""
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from parl.bench import report, sac as sac_bench
+from parl.bench.timing import Sample, interleave, rate, ratio
+
+ROOT = Path(__file__).resolve().parents[1]
+INTERFACES = ("apf", "tcp_vel", "tcp_pose", "vices")
+
+
+def expected_figures() -> list[str]:
+    keys = []
+    for st in ("contact", "free"):
+        for case in ("raw", "split", "controlled"):
+            keys += [f"physics.{st}.{case}_steps_per_s", f"physics.{st}.{case}_steps_per_cpu_s"]
+        keys += [f"physics.{st}.controlled_over_raw", f"physics.{st}.controlled_over_raw_cpu",
+                 f"physics.{st}.split_over_raw"]
+    for name in INTERFACES:
+        for path in ("bare", "env_step", "base", "torchrl"):
+            keys += [f"env.{name}.{path}_decisions_per_s", f"env.{name}.{path}_physics_steps_per_s"]
+        keys += [f"env.{name}.torchrl_over_bare", f"env.{name}.torchrl_over_bare_cpu",
+                 f"env.{name}.env_step_over_bare", f"env.{name}.base_over_bare"]
+    keys += ["sac.torchrl_updates_per_s", "sac.plain_updates_per_s", "sac.torchrl_updates_per_cpu_s",
+             "sac.plain_updates_per_cpu_s", "sac.torchrl_over_plain", "sac.torchrl_over_plain_cpu"]
+    for a in ("tcp_vel", "apf"):
+        keys += [f"e2e.{a}.{k}" for k in ("wall_s", "physics_steps_per_s", "physics_steps_per_cpu_s",
+                                          "grad_steps_per_s", "grad_steps_per_s_steady", "decisions_per_s",
+                                          "collection_physics_steps_per_s", "update_rate_in_loop",
+                                          "eval_physics_steps_per_s")]
+        keys += [f"e2e.{a}.share.{k}" for k in ("collect", "update", "rb_sample", "rb_extend", "eval",
+                                                "checkpoint", "other")]
+    keys += ["e2e.tcp_vel.reference_sac_updates_per_s", "e2e.tcp_vel.grad_steps_over_reference",
+             "e2e.tcp_vel.grad_steps_steady_over_reference", "rss.smoke_peak_mib",
+             "projection.apf_5e6_wall_s", "projection.apf_5e6_wall_s_paper_eval"]
+    return keys
+
+
+@pytest.mark.slow
+def test_quick_bench_writes_complete_positive_json(tmp_path):
+    out = tmp_path / "bench"
+    proc = subprocess.run([sys.executable, "-m", "parl.bench", "--quick", "--out", str(out)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    files = sorted(out.glob("bench_*.json"))
+    assert len(files) == 1 and (out / "latest.json").is_file()
+    doc = json.loads(files[0].read_text())
+    assert json.loads((out / "latest.json").read_text()) == doc
+    assert set(doc) >= {"meta", "figures", "targets", "context", "paper_protocol"}
+    meta = doc["meta"]
+    assert meta["quick"] is True and meta["torch_num_threads"] == 1
+    figs = doc["figures"]
+    missing = sorted(set(expected_figures()) - set(figs))
+    assert not missing, missing
+    bad = {k: v for k, v in figs.items() if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0)}
+    assert not bad, bad
+    # Shares of the end-to-end wall time add up to the whole run.
+    for a in ("tcp_vel", "apf"):
+        assert sum(v for k, v in figs.items() if k.startswith(f"e2e.{a}.share.")) == pytest.approx(1.0)
+    # The contact state really is in contact, and the free one is not.
+    ctx = doc["context"]["physics"]
+    assert min(lo for lo, hi in ctx["contact_ncon_at_block_end"].values()) > 0
+    assert max(hi for lo, hi in ctx["free_ncon_at_block_end"].values()) == 0
+    # Every target is evaluated, with a PASS/FAIL label on stdout.
+    assert [t["figure"] for t in doc["targets"]] == [t[1] for t in report.TARGETS]
+    assert all(isinstance(t["pass"], bool) and math.isfinite(t["value"]) for t in doc["targets"])
+    for t in doc["targets"]:
+        assert ("PASS  " + t["target"] if t["pass"] else "FAIL  " + t["target"]) in proc.stdout
+    for k in figs:
+        assert k in proc.stdout
+
+
+def test_plain_sac_matches_torchrl_loss_and_gradients():
+    """Same weights and the same torch seed: the plain reference computes TorchRL's SAC losses and
+    gradients, so the bench compares two implementations of one computation."""
+    from parl.agents.sac import make_actor_critic, make_sac
+    from parl.envs.factory import make_env
+    torch.manual_seed(0)
+    env = make_env(action="tcp_vel", seed=0)
+    actor, qvalue = make_actor_critic(env, (64, 64))
+    loss, _, _ = make_sac(actor, qvalue, sac_bench.GAMMA, sac_bench.TAU, sac_bench.LR, alpha_init=0.5)
+    plain = sac_bench.PlainSAC.from_torchrl(loss, hidden=(64, 64), alpha_init=0.5)
+    batch = sac_bench.random_batches(1, batch=32)[0]
+    torch.manual_seed(7)
+    out = loss(batch.clone())
+    torch.manual_seed(7)
+    la, lq, lal, alpha = plain.losses(*sac_bench.plain_args(batch))
+    for mine, theirs in ((la, "loss_actor"), (lq, "loss_qvalue"), (lal, "loss_alpha"), (alpha, "alpha")):
+        assert mine.item() == pytest.approx(out[theirs].item(), rel=1e-5, abs=1e-6), theirs
+    (out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]).backward()
+    (la + lq + lal).backward()
+    g_actor = [p.grad for p in loss.actor_network_params.flatten_keys().values()]
+    for p, g in zip(plain.actor.parameters(), g_actor, strict=True):
+        torch.testing.assert_close(p.grad, g, rtol=1e-4, atol=1e-6)
+    g_q = [p.grad for p in loss.qvalue_network_params.flatten_keys().values()]
+    for i, net in enumerate(plain.q):
+        for p, g in zip(net.parameters(), g_q, strict=True):
+            torch.testing.assert_close(p.grad, g[i], rtol=1e-4, atol=1e-6)
+    assert plain.log_alpha.grad.item() == pytest.approx(loss.log_alpha.grad.item(), rel=1e-5)
+
+
+def test_plain_sac_update_moves_targets_and_returns_finite_losses():
+    plain = sac_bench.PlainSAC(hidden=(32, 32))
+    before = [p.clone() for p in plain.q_target.parameters()]
+    info = plain.update(*sac_bench.plain_args(sac_bench.random_batches(1, batch=16)[0]))
+    assert all(math.isfinite(v) for v in info.values())
+    after = list(plain.q_target.parameters())
+    assert all(not torch.equal(a, b) for a, b in zip(after, before))
+    assert all(not p.requires_grad for p in after) and all(p.requires_grad for p in plain.q_params)
+
+
+def test_interleave_rotates_order_and_ratio_is_per_round_median():
+    calls = []
+
+    def case(name, wall):
+        def run():
+            calls.append(name)
+            return Sample(wall, wall, {"n": 10})
+        return run
+
+    res = interleave({"a": case("a", 1.0), "b": case("b", 2.0)}, rounds=3, warmup=1)
+    assert calls == ["a", "b", "a", "b", "b", "a", "a", "b"]
+    assert rate(res["a"], "n") == pytest.approx(10.0) and rate(res["b"], "n") == pytest.approx(5.0)
+    assert ratio(res["a"], res["b"], "n") == pytest.approx(2.0)
+    # One disturbed round does not move the median.
+    a = [Sample(1.0, 1.0, {"n": 1}), Sample(5.0, 1.0, {"n": 1}), Sample(1.0, 1.0, {"n": 1})]
+    b = [Sample(2.0, 2.0, {"n": 1})] * 3
+    assert ratio(a, b, "n") == pytest.approx(2.0)
+    assert ratio(a, b, "n", clock="cpu") == pytest.approx(2.0)
+
+
+def test_loop_instrument_restores_the_loop_module_even_on_error():
+    import parl.training.loop as loop
+    from parl.bench.training import LoopInstrument
+    names = ("Collector", "sac_update", "evaluate", "TensorDictReplayBuffer", "save_atomic")
+    before = {k: getattr(loop, k) for k in names}
+    with pytest.raises(RuntimeError):
+        with LoopInstrument():
+            assert all(getattr(loop, k) is not before[k] for k in names)
+            raise RuntimeError("boom")
+    assert all(getattr(loop, k) is before[k] for k in names)
+
+
+def test_targets_and_projection_from_figures():
+    figs = {"physics.contact.controlled_over_raw": 0.9, "env.tcp_vel.torchrl_over_bare": 0.5,
+            "sac.torchrl_over_plain": 0.95, "e2e.tcp_vel.grad_steps_steady_over_reference": 0.9,
+            "e2e.apf.physics_steps_per_s": 20000.0, "e2e.apf.wall_s": 10.0, "e2e.apf.share.eval": 0.5,
+            "e2e.apf.eval_physics_steps_per_s": 40000.0}
+    ctx = {"e2e": {"apf": {"evals": 2, "eval_physics_steps": 40000, "physics_steps": 100000}}}
+    report.add_projections(figs, ctx, {"evals": 21, "episodes_per_eval": 27})
+    assert figs["projection.apf_5e6_wall_s"] == pytest.approx(250.0)
+    # 5e6 at 100000 / 5 s = 20000/s -> 250 s, plus 21*27*20000 steps at 40000/s -> 283.5 s.
+    assert figs["projection.apf_5e6_wall_s_paper_eval"] == pytest.approx(250.0 + 283.5)
+    passed = {t["figure"]: t["pass"] for t in report.evaluate_targets(figs)}
+    assert passed == {"physics.contact.controlled_over_raw": True, "env.tcp_vel.torchrl_over_bare": False,
+                      "sac.torchrl_over_plain": True, "e2e.tcp_vel.grad_steps_steady_over_reference": True,
+                      "projection.apf_5e6_wall_s": True}
