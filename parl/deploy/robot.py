@@ -1,0 +1,129 @@
+"""The robot contract of the deployment runtime: what a robot must offer to run an exported policy.
+
+A robot is anything implementing `RobotInterface`:
+
+    state = robot.read_state()                     # RobotState, at 100 Hz
+    x_d, xdot_d, K, D = runtime.tick(state)        # parl.deploy.runtime.PolicyRuntime
+    robot.command(x_d, xdot_d, K, D)               # returns when the next state is due
+
+Frames and units (SI throughout)
+  task frame   a fixed Cartesian frame with z up (against gravity), in which the hole estimate
+               `goal_hat`, the workspace origin and every position below are expressed. In
+               simulation it is MuJoCo's world frame (`SimRobot`); on a real cell it is whatever
+               frame the hole estimate comes in (e.g. the Franka base frame), rotated so z is up.
+  tip_pos      (3,) m, the peg tip (the controlled point) in the task frame.
+  tip_vel      (3,) m/s, its linear velocity in the task frame.
+  wrench       (6,) (f_x, f_y, f_z, tau_x, tau_y, tau_z) in N and N m, from the wrist F/T sensor,
+               tared for the tool's weight at the current orientation (a free hold reads ~0), in
+               the sensor frame: z along the peg from flange to tip, so pressing down reads +f_z.
+  time         s, monotonic, of the sample.
+
+Rates
+  `read_state` and `command` alternate at 100 Hz (period 10 ms, `COMMAND_PERIOD`). The robot's
+  own 1 kHz Cartesian impedance controller tracks the last commanded equilibrium between
+  commands: F = K (x_d - p) + D (xdot_d - v) on the translation, orientation held fixed (peg on
+  the insertion axis), null space regulated. `command` blocks until the next period (a real
+  adapter waits for the robot's tick; `SimRobot` advances 10 physics steps of 1 ms).
+
+Commands
+  x_d (3,) m and xdot_d (3,) m/s: the equilibrium and its velocity, task frame.
+  stiffness, damping (3,) N/m and N s/m, translational, diagonal in the task frame; None means
+  the nominal gains the policy was trained with (policy.json "controller"). Only variable-
+  impedance interfaces (VICES) send gains.
+
+Safety bounds (held by every command `PolicyRuntime.tick` returns; `SafetyLimits` checks them)
+  ||xdot_d|| <= v_max, ||x_d - tip_pos|| <= l_max (tip_pos: the state read this tick), and
+  x_d inside the workspace box (task frame), from policy.json "reference". With the defaults
+  (v_max 0.03 m/s, l_max 10 mm, K 1000 N/m) the spring force of the commanded equilibrium stays
+  below K l_max = 10 N. As in training, xdot_d is the saturated desired velocity even while a
+  constraint holds x_d (BoundedReference.xdot_d, not xdot_eff), so the damping term D (xdot_d - v)
+  can hold the tip up to D v_max / K (3.3 mm with the defaults) beyond a workspace face or the
+  lead ball; the worst-case test (tests/test_deploy.py) sees 2.3 mm at the face. An adapter must
+  still keep the robot's own protections (joint, velocity and torque limits, contact reflexes)
+  and should stop the robot if a command arrives late or violates these bounds
+  (`SafetyLimits.violations`).
+
+A real Franka adapter (libfranka's Cartesian impedance example or a ROS 2 controller behind a
+topic) is one class implementing `read_state` and `command` with these frames and units; parl
+ships no real-robot code. `parl.deploy.sim_robot.SimRobot` is the simulated implementation the
+tests run against.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional, Protocol, runtime_checkable
+
+import numpy as np
+
+COMMAND_PERIOD = 0.01   # s: read_state/command rate of the contract (100 Hz)
+
+
+@dataclass(frozen=True)
+class RobotState:
+    """One state sample (see the module docstring for frames and units)."""
+
+    time: float            # s
+    tip_pos: np.ndarray    # (3,) m, task frame
+    tip_vel: np.ndarray    # (3,) m/s, task frame
+    wrench: np.ndarray     # (6,) N, N m; tared, sensor frame
+
+    def validated(self) -> "RobotState":
+        """A copy with float64 arrays of the right shapes; ValueError on wrong shapes or non-finite values."""
+        out = {}
+        for name, n in (("tip_pos", 3), ("tip_vel", 3), ("wrench", 6)):
+            a = np.array(getattr(self, name), dtype=np.float64)
+            if a.shape != (n,):
+                raise ValueError(f"RobotState.{name}: shape {a.shape}; allowed: ({n},)")
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"RobotState.{name}: non-finite value {a.tolist()}")
+            out[name] = a
+        t = float(self.time)
+        if not math.isfinite(t):
+            raise ValueError(f"RobotState.time: {self.time!r}; allowed: finite seconds")
+        return RobotState(time=t, **out)
+
+
+@runtime_checkable
+class RobotInterface(Protocol):
+    """What the runtime drives: state in, bounded equilibrium out, at 100 Hz."""
+
+    def read_state(self) -> RobotState:
+        """The latest state sample (task frame, SI units)."""
+        ...
+
+    def command(self, x_d: np.ndarray, xdot_d: np.ndarray, stiffness: Optional[np.ndarray] = None,
+                damping: Optional[np.ndarray] = None) -> None:
+        """Set the impedance equilibrium (and optionally the translational gains) for the next
+        period; returns when the next state is due."""
+        ...
+
+
+@dataclass(frozen=True)
+class SafetyLimits:
+    """The bounds every command obeys (policy.json "reference", workspace placed in the task frame)."""
+
+    v_max: float           # m/s
+    l_max: float           # m
+    ws_low: np.ndarray     # (3,) m, task frame
+    ws_high: np.ndarray    # (3,) m, task frame
+
+    def violations(self, x_d, xdot_d, tip_pos, tol: float = 1e-9) -> list[str]:
+        """Human-readable list of the bounds a command breaks (empty: the command is safe)."""
+        x_d, xdot_d, p = (np.asarray(v, dtype=np.float64) for v in (x_d, xdot_d, tip_pos))
+        out = []
+        if not (np.all(np.isfinite(x_d)) and np.all(np.isfinite(xdot_d))):
+            return [f"non-finite command x_d={x_d.tolist()} xdot_d={xdot_d.tolist()}"]
+        v = float(np.linalg.norm(xdot_d))
+        if v > self.v_max + tol:
+            out.append(f"||xdot_d|| = {v:.6g} m/s > v_max = {self.v_max} m/s")
+        lead = float(np.linalg.norm(x_d - p))
+        if lead > self.l_max + tol:
+            out.append(f"||x_d - p|| = {lead:.6g} m > l_max = {self.l_max} m")
+        if np.any(x_d < self.ws_low - tol) or np.any(x_d > self.ws_high + tol):
+            out.append(f"x_d = {x_d.tolist()} outside the workspace [{self.ws_low.tolist()}, {self.ws_high.tolist()}]")
+        return out
+
+    def contains(self, p, tol: float = 0.0) -> bool:
+        p = np.asarray(p, dtype=np.float64)
+        return bool(np.all(p >= self.ws_low - tol) and np.all(p <= self.ws_high + tol))

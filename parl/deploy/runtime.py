@@ -1,0 +1,260 @@
+"""The control-side loop: an exported policy (parl.export) driving a robot at 100 Hz.
+
+    runtime = PolicyRuntime("outputs/runs/<run>/export_best", goal_hat=estimate, workspace_origin=hole_top)
+    while not finished:
+        x_d, xdot_d, K, D = runtime.tick(robot.read_state())
+        robot.command(x_d, xdot_d, K, D)
+
+Each `tick(state)`:
+  1. at the interface's decision rate (every 2 s for APF, 16 ms for the baselines), builds the
+     observation exactly as the training env does (policy.json "observation": goal_rel, wrench,
+     tcp_vel and the interface's own entries derived from the physical action now applied),
+     queries the TorchScript policy for the deterministic normalized action and decodes it with
+     the interface's numpy `decode` (`begin_decision`);
+  2. evaluates the interface's numpy reference law at the measured tip
+     (`desired_velocity`: the APF field g_v F_APF(p), or the commanded velocity);
+  3. runs the BoundedReference (saturate to v_max, integrate, clamp to the lead ball l_max around
+     the tip, project into the workspace box) and returns the bounded equilibrium
+     (x_d, xdot_d) and, for variable-impedance interfaces, the gains (K, D); otherwise None, None
+     (the nominal gains).
+
+Timing. The reference runs at the command period (10 ms), which is APF's reference period, so
+for APF (decisions every 200 ticks) the runtime reproduces the training env's schedule exactly.
+The baselines were trained with one reference update per 16 ms decision: at a 10 ms command
+period their decisions are taken on the first tick at or after each multiple of 16 ms (10 or 20 ms
+apart, 62.5 Hz on average) and the reference integrates at 10 ms; `exact_timing` tells which case
+applies. A robot that accepts commands every 16 ms can pass `command_period=0.016` to get the
+training schedule.
+
+Imports: numpy, torch (only to run the TorchScript module), json, parl.control and the numpy
+half of parl.interfaces; no TorchRL, Hydra or MuJoCo.
+"""
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from parl.control.reference import BoundedReference
+from parl.deploy.robot import COMMAND_PERIOD, RobotState, SafetyLimits
+from parl.interfaces import get_interface
+
+POLICY_FILE = "policy.pt"
+SPEC_FILE = "policy.json"
+SPEC_FORMAT = "parl-policy/1"
+
+
+def load_spec(artifact_dir) -> dict:
+    path = Path(artifact_dir) / SPEC_FILE
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: not found (write it with python -m parl.export <run dir>)")
+    spec = json.loads(path.read_text())
+    if spec.get("format") != SPEC_FORMAT:
+        raise ValueError(f"{path}: format {spec.get('format')!r}; this runtime reads {SPEC_FORMAT!r}")
+    return spec
+
+
+class _Gains:
+    """The controller gains the interface laws see (ImpedanceGains.damping, without MuJoCo)."""
+
+    def __init__(self, c: dict):
+        self.stiffness = tuple(float(k) for k in c["stiffness"])
+        self.damping_ratio = float(c["damping_ratio"])
+        self.effective_mass = float(c["effective_mass"])
+
+    def damping(self, stiffness=None, ratio=None) -> np.ndarray:
+        k = np.asarray(self.stiffness if stiffness is None else stiffness, dtype=float)
+        z = self.damping_ratio if ratio is None else ratio
+        return 2.0 * np.asarray(z, dtype=float) * np.sqrt(k * self.effective_mass)
+
+
+class _GainCommand:
+    """Stands in for the simulator's controller: records the gains a variable-impedance law sets."""
+
+    def __init__(self, gains: _Gains):
+        self.gains = gains
+        self.K: np.ndarray | None = None
+        self.D: np.ndarray | None = None
+
+    def reset_gains(self) -> None:
+        self.K = self.D = None
+
+    def set_translational_gains(self, stiffness, damping) -> None:
+        self.K = np.array(stiffness, dtype=float)
+        self.D = np.array(damping, dtype=float)
+
+
+class _LawContext:
+    """The `sim` argument of the interfaces' numpy laws on the robot side: goal_hat and gains."""
+
+    def __init__(self, goal_hat: np.ndarray, gains: _Gains):
+        self.goal_hat = goal_hat
+        self.controller = _GainCommand(gains)
+
+
+def _vec(name: str, v, n: int = 3) -> np.ndarray:
+    a = np.array(v, dtype=np.float64)
+    if a.shape != (n,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: {np.asarray(v).tolist()}; allowed: {n} finite values")
+    return a
+
+
+class PolicyRuntime:
+    """Exported policy + interface law + bounded reference, ticked at the command rate.
+
+    artifact_dir      a directory written by parl.export (policy.pt, policy.json).
+    goal_hat          (3,) m, task frame: the estimated insertion goal (the hole top's centre,
+                      policy.json reference.goal_depth below it), fixed for the episode.
+    workspace_origin  (3,) m, task frame: the nominal hole top the workspace box is placed around
+                      (policy.json reference.workspace is relative to it). Default: the estimated
+                      hole top, goal_hat + goal_depth z.
+    command_period    s, the tick period (default policy.json timing.command_period_s, 10 ms).
+    """
+
+    def __init__(self, artifact_dir, goal_hat, workspace_origin=None, command_period: float | None = None):
+        self.artifact_dir = Path(artifact_dir)
+        self.spec = spec = load_spec(self.artifact_dir)
+        with warnings.catch_warnings():   # torch 2.13 deprecates torch.jit; loading still works (parl.export)
+            warnings.filterwarnings("ignore", message=r"`torch\.jit\.", category=DeprecationWarning)
+            self.policy = torch.jit.load(str(self.artifact_dir / POLICY_FILE), map_location="cpu").eval()
+        it = spec["interface"]
+        self.interface = get_interface(it["name"], **it["kwargs"])
+        obs = spec["observation"]
+        self.obs_keys = [e["key"] for e in obs["keys"]]
+        if tuple(self.obs_keys) != tuple(self.interface.obs_keys):
+            raise ValueError(f"{SPEC_FILE}: observation keys {self.obs_keys} differ from interface "
+                             f"{it['name']!r}'s {list(self.interface.obs_keys)}")
+        if self.interface.action_dim != spec["policy"]["output_dim"]:
+            raise ValueError(f"{SPEC_FILE}: policy output {spec['policy']['output_dim']} != action dim "
+                             f"{self.interface.action_dim}")
+        self.obs_dims = {e["key"]: int(e["dim"]) for e in obs["keys"]}
+        self.obs_dim = int(obs["dim"])
+        sc = obs["scales"]
+        self._length, self._force, self._torque = float(sc["length"]), float(sc["force"]), float(sc["torque"])
+        self._v_scale = float(sc["v_max"])
+
+        ref = spec["reference"]
+        self.goal_hat = _vec("goal_hat", goal_hat)
+        if workspace_origin is None:
+            workspace_origin = self.goal_hat + np.array([0.0, 0.0, float(ref["goal_depth"])])
+        origin = _vec("workspace_origin", workspace_origin)
+        ws = ref["workspace"]
+        self.limits = SafetyLimits(float(ref["v_max"]), float(ref["l_max"]), origin + np.asarray(ws["low"], float),
+                                   origin + np.asarray(ws["high"], float))
+        tm = spec["timing"]
+        self.period = float(command_period if command_period is not None else tm.get("command_period_s", COMMAND_PERIOD))
+        if not (math.isfinite(self.period) and self.period > 0):
+            raise ValueError(f"command_period={command_period}: must be > 0 s")
+        self.decision_period = float(tm["decision_period_s"])
+        ratio = self.decision_period / self.period
+        self._decision_every = int(round(ratio)) if abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1 else None
+        self.exact_timing = (self._decision_every is not None
+                             and abs(float(tm["reference_period_s"]) - self.period) < 1e-12)
+        self.reference = BoundedReference(self.limits.v_max, self.limits.l_max, self.limits.ws_low,
+                                          self.limits.ws_high, self.period)
+        self._ctx = _LawContext(self.goal_hat, _Gains(spec["controller"]))
+        self.reset()
+
+    # -- episode ------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Start a new episode on the next tick (the reference restarts at that tick's tip), with
+        the same goal_hat and workspace; for a new hole estimate build a new PolicyRuntime."""
+        self.ticks = 0
+        self.decisions = 0
+        self._started = False
+        self._next_decision_t = 0.0
+        self.last_observation: np.ndarray | None = None
+        self.last_action: np.ndarray | None = None       # normalized, as the policy returned it
+
+    def _start(self, s: RobotState) -> None:
+        if not self.limits.contains(s.tip_pos):
+            raise ValueError(f"tip {s.tip_pos.tolist()} m is outside the workspace "
+                             f"[{self.limits.ws_low.tolist()}, {self.limits.ws_high.tolist()}]; not starting")
+        self.interface.reset(self._ctx)
+        self.reference.reset(s.tip_pos, s.tip_pos)
+        self._started = True
+
+    # -- the policy's input -------------------------------------------------------------------
+    def observation(self, state: RobotState) -> np.ndarray:
+        """The flat float32 observation the policy was trained on, for this state and the
+        physical action now applied (same float operations as PegInHoleEnv + InterfaceTransform)."""
+        s = state
+        last = np.asarray(self.interface.action, dtype=np.float32)
+        parts = {
+            "goal_rel": ((self.goal_hat - s.tip_pos) / self._length).astype(np.float32),
+            "wrench": np.concatenate([s.wrench[:3] / self._force, s.wrench[3:] / self._torque]).astype(np.float32),
+            "tcp_vel": (s.tip_vel / self._v_scale).astype(np.float32),
+            "last_action": last,
+        }
+        parts.update(self.interface.extra_observations(last))
+        out = np.concatenate([np.asarray(parts[k], dtype=np.float32).reshape(-1) for k in self.obs_keys])
+        if out.shape != (self.obs_dim,):
+            raise RuntimeError(f"observation has {out.shape[0]} entries, {SPEC_FILE} says {self.obs_dim}")
+        return out
+
+    def act(self, observation: np.ndarray) -> np.ndarray:
+        """The policy's deterministic normalized action for one observation."""
+        with torch.no_grad():
+            a = self.policy(torch.from_numpy(np.ascontiguousarray(observation, dtype=np.float32)))
+        a = a.numpy().astype(np.float64)
+        if a.shape != (self.interface.action_dim,) or not np.all(np.isfinite(a)):
+            raise RuntimeError(f"policy returned {a.tolist()}: not {self.interface.action_dim} finite values; "
+                               "nothing commanded")
+        return a
+
+    # -- the 100 Hz tick ----------------------------------------------------------------------
+    def _decision_due(self) -> bool:
+        if self._decision_every is not None:
+            return self.ticks % self._decision_every == 0
+        if self.ticks * self.period + 1e-9 >= self._next_decision_t:
+            self._next_decision_t += self.decision_period
+            return True
+        return False
+
+    def tick(self, state: RobotState):
+        """One command period: returns (x_d (3,) m, xdot_d (3,) m/s, K (3,) N/m | None, D (3,) N s/m | None)."""
+        s = state.validated()
+        if not self._started:
+            self._start(s)
+        if self._decision_due():
+            obs = self.observation(s)
+            a = self.act(obs)
+            self.interface.begin_decision(self.interface.decode(a), self._ctx)
+            self.last_observation, self.last_action = obs, a
+            self.decisions += 1
+        v_des = self.interface.desired_velocity(s.tip_pos, s.tip_vel, self._ctx)
+        x_d, xdot_d = self.reference.step(v_des, s.tip_pos)
+        self.ticks += 1
+        c = self._ctx.controller
+        K = None if c.K is None else c.K.copy()
+        D = None if c.D is None else c.D.copy()
+        return x_d, xdot_d, K, D
+
+
+def run_episode(robot, runtime: PolicyRuntime, max_ticks: int, done=None, check: bool = True) -> dict:
+    """Drive `robot` with `runtime` for up to max_ticks command periods (or until `done()`).
+
+    With `check`, every command is checked against `runtime.limits` before it is sent and a
+    violation raises (nothing is sent). Returns the log: time, tip_pos, tip_vel, x_d, xdot_d per tick.
+    """
+    log = {k: [] for k in ("time", "tip_pos", "tip_vel", "x_d", "xdot_d")}
+    for _ in range(int(max_ticks)):
+        if done is not None and done():
+            break
+        s = robot.read_state()
+        x_d, xdot_d, K, D = runtime.tick(s)
+        if check:
+            bad = runtime.limits.violations(x_d, xdot_d, s.tip_pos)
+            if bad:
+                raise RuntimeError(f"tick {runtime.ticks}: unsafe command not sent: {'; '.join(bad)}")
+        log["time"].append(s.time)
+        log["tip_pos"].append(np.asarray(s.tip_pos, dtype=float))
+        log["tip_vel"].append(np.asarray(s.tip_vel, dtype=float))
+        log["x_d"].append(x_d)
+        log["xdot_d"].append(xdot_d)
+        robot.command(x_d, xdot_d, K, D)
+    return {k: np.asarray(v) for k, v in log.items()}

@@ -1,0 +1,96 @@
+"""SimRobot: the RobotInterface over the MuJoCo simulation (parl.sim.task.PegInHoleSim).
+
+The task frame is MuJoCo's world frame. `command` holds the commanded equilibrium (and gains)
+for `steps_per_command` physics steps (10 x 1 ms: the 100 Hz contract) while the 1 kHz Cartesian
+impedance controller recomputes the torque every step, exactly as the training env's inner loop
+does between two reference updates. Episode bookkeeping (success held for 2 s, timeout,
+simulation faults) is the simulator's own; `done` says when it ended the episode.
+
+`read_state` reports the state at the current simulation time: tip position and velocity from
+the current joint positions and velocities (forward kinematics and the site Jacobian), and the
+tared wrench of the physics step that just ended (a sensor sample needs the dynamics), with the
+Table I sensor noise unless the task's noise is frozen.
+"""
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from parl.deploy.robot import COMMAND_PERIOD, RobotState
+from parl.sim.impedance import ImpedanceGains
+from parl.sim.task import AdvanceResult, PegInHoleSim, TaskConfig
+
+
+class SimRobot:
+    """A simulated Panda with the peg, behind the RobotInterface (see parl.deploy.robot)."""
+
+    def __init__(self, task: TaskConfig | None = None, gains: ImpedanceGains | None = None,
+                 steps_per_command: int | None = None, seed: int = 0):
+        self.sim = PegInHoleSim(task, gains)
+        self.sim.seed(seed)
+        n = int(round(COMMAND_PERIOD / self.sim.dt)) if steps_per_command is None else int(steps_per_command)
+        if n < 1:
+            raise ValueError(f"steps_per_command={steps_per_command}: must be >= 1")
+        self.steps_per_command = n
+        self._site = self.sim.scene.ids.peg_tip
+        self._jacp = np.zeros((3, self.sim.m.nv))
+        self.done = True
+        self.result = AdvanceResult()
+
+    @property
+    def command_period(self) -> float:
+        return self.steps_per_command * self.sim.dt
+
+    @property
+    def goal_hat(self) -> np.ndarray:
+        """The estimated goal of this episode (what a perception system would hand the runtime)."""
+        return self.sim.goal_hat.copy()
+
+    @property
+    def nominal_hole_top(self) -> np.ndarray:
+        """Where the hole nominally is (the workspace origin of the training env)."""
+        return self.sim.scene.nominal_hole_pos.copy()
+
+    def reset(self, hole_offset=None, estimate_error=None) -> None:
+        """New episode: hole offset and goal-estimate error (m, x/y) as PegInHoleSim.reset."""
+        self.sim.reset(None if hole_offset is None else np.asarray(hole_offset, float),
+                       None if estimate_error is None else np.asarray(estimate_error, float))
+        self.done = False
+        self.result = AdvanceResult()
+
+    # -- RobotInterface -----------------------------------------------------------------------
+    def read_state(self) -> RobotState:
+        s, m, d = self.sim, self.sim.m, self.sim.d
+        wrench = s.observe_wrench().copy()          # before the kinematics below: uses the step's frame
+        mujoco.mj_kinematics(m, d)                  # site pose of the current qpos (mj_step2 left it one step behind)
+        mujoco.mj_comPos(m, d)                      # cdof / subtree_com for the Jacobian
+        mujoco.mj_jacSite(m, d, self._jacp, None, self._site)
+        return RobotState(time=s.tick * s.dt, tip_pos=d.site_xpos[self._site].copy(),
+                          tip_vel=self._jacp @ d.qvel, wrench=wrench)
+
+    def command(self, x_d, xdot_d, stiffness=None, damping=None) -> None:
+        if self.done:
+            raise RuntimeError("SimRobot: the episode is over (success, timeout or fault); call reset()")
+        x_d = np.array(x_d, dtype=np.float64)
+        xdot_d = np.array(xdot_d, dtype=np.float64)
+        for name, v in (("x_d", x_d), ("xdot_d", xdot_d)):
+            if v.shape != (3,) or not np.all(np.isfinite(v)):
+                raise ValueError(f"SimRobot.command: {name}={v.tolist()}; allowed: 3 finite values")
+        ctrl = self.sim.controller
+        if (stiffness is None) != (damping is None):
+            raise ValueError("SimRobot.command: give both stiffness and damping, or neither")
+        if stiffness is None:
+            ctrl.reset_gains()
+        else:
+            K, D = np.array(stiffness, dtype=np.float64), np.array(damping, dtype=np.float64)
+            if K.shape != (3,) or D.shape != (3,) or not (np.all(K > 0) and np.all(D > 0)):
+                raise ValueError(f"SimRobot.command: stiffness={K.tolist()} damping={D.tolist()}; allowed: 3 values > 0 each")
+            ctrl.set_translational_gains(K, D)
+        n = self.steps_per_command
+        res = self.sim.advance(n, lambda p, v: (x_d, xdot_d), n)
+        self.result = res
+        self.done = bool(res.success or res.timeout or res.sim_error)
+
+    def trajectory(self) -> dict:
+        """The episode so far at 1 kHz (PegInHoleSim.episode_trajectory)."""
+        return self.sim.episode_trajectory()

@@ -1,0 +1,277 @@
+"""parl.deploy: PolicyRuntime (exported policy + numpy interface law + bounded reference) driving
+SimRobot (the RobotInterface over the MuJoCo simulation).
+
+* With the same hole offset, zero noise and the same policy, the runtime's peg trajectory is the
+  training env's (TorchRL, deterministic actor) trajectory, tick for tick.
+* Over whole episodes at 100 Hz, every command obeys ||xdot_d|| <= v_max, ||x_d - p|| <= l_max
+  and x_d in the workspace, including under constant worst-case actions that drive each bound
+  active, and nothing is NaN.
+* The runtime imports neither TorchRL, TensorDict, Hydra, OmegaConf nor MuJoCo.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from omegaconf import OmegaConf
+from torch import nn
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from parl.agents.sac import make_actor_critic
+from parl.config import env_kwargs, validate
+from parl.deploy.robot import RobotInterface, RobotState
+from parl.deploy.runtime import PolicyRuntime, run_episode
+from parl.deploy.sim_robot import SimRobot
+from parl.envs.factory import make_env
+from parl.export import export
+
+ROOT = Path(__file__).resolve().parents[1]
+FAST = ["budget_physics_steps=1000", "eval.every_physics_steps=1000"]   # baselines: ~60 decisions
+OVERRIDES = {"apf": [], "tcp_vel": FAST, "vices": FAST}
+
+
+
+def smoke_run(action: str, base: Path, overrides=()) -> Path:
+    """A real smoke training run (what `python -m parl.main action=... experiment=smoke` does), made
+    once per pytest session: test_export and test_deploy share runs under the session's basetemp."""
+    import hashlib
+
+    from hydra import compose, initialize_config_dir
+
+    from parl.training.loop import train
+
+    overrides = [f"action={action}", "experiment=smoke", *overrides]
+    out = base / f"{action}_{hashlib.sha1(' '.join(overrides).encode()).hexdigest()[:8]}"
+    if (out / "summary.json").is_file():
+        return out
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        cfg = compose("config", overrides=overrides)
+    validate(cfg)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    train(cfg, out)
+    assert (out / "best.pt").is_file() and (out / "checkpoint.pt").is_file()
+    return out
+
+
+@pytest.fixture(scope="module")
+def artifacts(tmp_path_factory):
+    base = tmp_path_factory.getbasetemp() / "smoke_runs"
+    out = {}
+    for a, ov in OVERRIDES.items():
+        run = smoke_run(a, base, ov)
+        out[a] = (run, export(run, "best", tmp_path_factory.mktemp(f"{a}_artifact")))
+    return out
+
+
+def check_bounds(log: dict, limits) -> None:
+    for k, v in log.items():
+        assert np.all(np.isfinite(v)), f"non-finite {k}"
+    speed = np.linalg.norm(log["xdot_d"], axis=1)
+    lead = np.linalg.norm(log["x_d"] - log["tip_pos"], axis=1)
+    assert speed.max() <= limits.v_max * (1 + 1e-12), speed.max()
+    assert lead.max() <= limits.l_max * (1 + 1e-12), lead.max()
+    assert np.all(log["x_d"] >= limits.ws_low) and np.all(log["x_d"] <= limits.ws_high)
+
+
+# -- runtime == training env ------------------------------------------------------------------
+def env_rollout(run: Path, task, offset, n_decisions: int):
+    """Deterministic training actor in the TorchRL env: (1 kHz trajectory, observations per decision)."""
+    cfg = OmegaConf.load(run / "config.yaml")
+    kw = {**env_kwargs(cfg), "task": task}
+    env = make_env(**kw)
+    actor, _ = make_actor_critic(env, list(cfg.algo.hidden_sizes))
+    actor.load_state_dict(torch.load(run / "best.pt", weights_only=False)["actor"])
+    env.base_env.next_hole_offset = np.asarray(offset, dtype=float)
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        td = env.rollout(n_decisions, actor, break_when_any_done=True)
+    return env.base_env.episode_trajectory(), td["observation"].numpy(), kw
+
+
+@pytest.mark.parametrize("action,steps,n_decisions,atol", [
+    ("apf", 10, 3, 1e-7),       # 100 Hz: APF's own reference period; 3 decisions = 6 s = 600 ticks
+    ("tcp_vel", 16, 60, 1e-5),  # a 16 ms command period gives the baselines their training schedule
+    ("vices", 16, 60, 1e-5),    # ... and exercises the variable-gain path (K, D per decision)
+])
+def test_runtime_reproduces_training_env(artifacts, action, steps, n_decisions, atol):
+    run, art = artifacts[action]
+    cfg = OmegaConf.load(run / "config.yaml")
+    task = dataclasses.replace(env_kwargs(cfg)["task"], frozen_noise=True, timeout=10.0)
+    offset = (0.012, -0.007)
+    tr_env, obs_env, kw = env_rollout(run, task, offset, n_decisions)
+
+    robot = SimRobot(task, kw["gains"], steps_per_command=steps)
+    assert isinstance(robot, RobotInterface)
+    robot.reset(hole_offset=offset)
+    rt = PolicyRuntime(art, robot.goal_hat, workspace_origin=robot.nominal_hole_top, command_period=steps * 1e-3)
+    assert rt.exact_timing
+    seen = []
+    act = rt.act
+    rt.act = lambda o: (seen.append(o.copy()), act(o))[1]
+    n_ticks = len(tr_env["t"]) // steps
+    assert n_ticks * steps == len(tr_env["t"])
+    log = run_episode(robot, rt, n_ticks)
+    tr_rt = robot.trajectory()
+
+    assert rt.decisions == n_decisions == len(obs_env)
+    assert len(tr_rt["t"]) == len(tr_env["t"])
+    # The first observation is the reset state: bitwise the env's. Later ones differ by the env's
+    # convention of observing the last recorded tick (1 ms before the decision) vs the robot's
+    # current state, i.e. by ~1 ms of motion (goal_rel: v dt / 0.05 m < 1e-3; tcp_vel: a dt / v_max).
+    np.testing.assert_array_equal(seen[0], obs_env[0])
+    np.testing.assert_allclose(np.array(seen), obs_env, atol=2e-2, rtol=0)
+    np.testing.assert_allclose(tr_rt["pos"], tr_env["pos"], atol=atol, rtol=0)
+    np.testing.assert_allclose(tr_rt["x_d"], tr_env["x_d"], atol=atol, rtol=0)
+    path = np.linalg.norm(np.diff(tr_env["pos"], axis=0), axis=1).sum()
+    assert path > 1e-3, "the peg barely moved: the comparison would be vacuous"
+    check_bounds(log, rt.limits)
+
+
+# -- bounds over whole episodes -----------------------------------------------------------------
+@pytest.mark.parametrize("action", ["apf", "tcp_vel", "vices"])
+def test_episode_at_100hz_holds_bounds(artifacts, action):
+    run, art = artifacts[action]
+    kw = env_kwargs(OmegaConf.load(run / "config.yaml"))   # the run's own task: Table I noise, random hole
+    robot = SimRobot(kw["task"], kw["gains"], seed=3)
+    robot.reset()
+    rt = PolicyRuntime(art, robot.goal_hat, workspace_origin=robot.nominal_hole_top)
+    log = run_episode(robot, rt, 100_000, done=lambda: robot.done)
+    check_bounds(log, rt.limits)
+    assert robot.done and (robot.result.timeout or robot.result.success) and not robot.result.sim_error
+    n = len(log["time"])
+    assert n == int(np.ceil(robot.sim.tick / 10))
+    np.testing.assert_allclose(np.diff(log["time"]), 0.01, atol=1e-12)
+    expected = {"apf": -(-n // 200), "tcp_vel": -(-n * 10 // 16), "vices": -(-n * 10 // 16)}[action]
+    assert abs(rt.decisions - expected) <= 1
+    assert rt.exact_timing == (action == "apf")
+    assert np.all(np.isfinite(robot.trajectory()["pos"]))
+
+
+class ConstantPolicy(nn.Module):
+    def __init__(self, action):
+        super().__init__()
+        self.register_buffer("a", torch.as_tensor(action, dtype=torch.float32))
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        return self.a + 0.0 * observation[..., :1]
+
+
+def constant_artifact(src: Path, dst: Path, action) -> Path:
+    shutil.copytree(src, dst)
+    torch.jit.save(torch.jit.script(ConstantPolicy(action)), str(dst / "policy.pt"))
+    return dst
+
+
+# APF normalized action: linear attractor offset (3), two Gaussian offsets (6), weights (3), sigmas (2).
+APF_FAR_CORNER = [1, 1, 1] + [0] * 6 + [1, -1, -1] + [0, 0]     # attractor 50 mm beyond the goal in x, y
+APF_INTO_BLOCK = [0, 0, -1] + [0] * 6 + [1, -1, -1] + [0, 0]    # attractor 10 mm below the goal estimate
+
+
+@pytest.mark.parametrize("case", ["workspace", "lead", "speed"])
+def test_bounds_active_under_worst_case_actions(artifacts, tmp_path, case):
+    """Constant actions that push each bound: the bound is reached, and never exceeded."""
+    action = "tcp_vel" if case == "speed" else "apf"
+    run, art = artifacts[action]
+    kw = env_kwargs(OmegaConf.load(run / "config.yaml"))
+    a = {"workspace": APF_FAR_CORNER, "lead": APF_INTO_BLOCK, "speed": [1.0, 1.0, 1.0]}[case]
+    art = constant_artifact(art, tmp_path / "const", a)
+    # Long enough to reach the bound (workspace face ~3.5 s, block top ~1.5 s, speed at once).
+    task = dataclasses.replace(kw["task"], timeout={"workspace": 4.0, "lead": 2.5, "speed": 1.0}[case])
+    robot = SimRobot(task, kw["gains"], seed=0)
+    if case == "workspace":     # hole 40 mm off in x and y: the attractor lies 90 mm out, the box ends at 75
+        robot.reset(hole_offset=(0.04, 0.04), estimate_error=(0.0, 0.0))
+        goal_hat = robot.goal_hat
+    else:                       # a goal estimate 30 mm beside the hole: the peg lands on the block's top
+        robot.reset(hole_offset=(0.0, 0.0), estimate_error=(0.0, 0.0))
+        goal_hat = robot.goal_hat + np.array([0.03, 0.0, 0.0])
+    rt = PolicyRuntime(art, goal_hat, workspace_origin=robot.nominal_hole_top)
+    log = run_episode(robot, rt, 100_000, done=lambda: robot.done)
+    check_bounds(log, rt.limits)
+    lim = rt.limits
+    if case == "workspace":
+        assert np.isclose(log["x_d"][:, 0].max(), lim.ws_high[0], atol=1e-12)
+        assert np.isclose(log["x_d"][:, 1].max(), lim.ws_high[1], atol=1e-12)
+        assert log["tip_pos"][-1, 0] > lim.ws_high[0] - 0.005       # the tip followed to the face
+        # ... and beyond it by at most the damping feed-forward's offset D v_max / K (parl.deploy.robot).
+        c = rt.spec["controller"]
+        assert (log["tip_pos"][:, :2] - lim.ws_high[:2]).max() <= c["damping"][0] * lim.v_max / c["stiffness"][0] + 1e-3
+    elif case == "lead":
+        lead = np.linalg.norm(log["x_d"] - log["tip_pos"], axis=1)
+        assert np.sum(np.isclose(lead, lim.l_max, rtol=0, atol=1e-9)) > 50   # pressing on the block
+        top = robot.nominal_hole_top[2]
+        assert abs(log["tip_pos"][-1, 2] - top) < 0.002 and robot.sim.observe_wrench()[2] > 5.0
+    else:
+        speed = np.linalg.norm(log["xdot_d"], axis=1)
+        np.testing.assert_allclose(speed, lim.v_max, rtol=1e-12)     # (30, 30, 30) mm/s saturated every tick
+
+
+# -- the runtime's contract ---------------------------------------------------------------------
+def test_runtime_imports_without_torchrl_hydra_mujoco(artifacts):
+    _, art = artifacts["apf"]
+    code = r"""
+import importlib.abc, json, sys
+BLOCK = ("torchrl", "tensordict", "hydra", "omegaconf", "mujoco", "numba")
+class Block(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in BLOCK:
+            raise ImportError("blocked: " + name)
+sys.meta_path.insert(0, Block())
+import numpy as np
+from parl.deploy.robot import RobotState
+from parl.deploy.runtime import PolicyRuntime
+spec = json.load(open(sys.argv[1] + "/policy.json"))
+top = np.array(spec["reference"]["sim_nominal_hole_top"])
+goal = top - np.array([0.0, 0.0, spec["reference"]["goal_depth"]])
+rt = PolicyRuntime(sys.argv[1], goal, top)
+x_d, xdot_d, K, D = rt.tick(RobotState(0.0, top + np.array([0.0, 0.0, 0.03]), np.zeros(3), np.zeros(6)))
+print(json.dumps({"x_d": x_d.tolist(), "xdot_d": xdot_d.tolist(), "K": K}))
+"""
+    r = subprocess.run([sys.executable, "-c", code, str(art)], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-3000:]
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    spec = json.loads((art / "policy.json").read_text())
+    top = np.array(spec["reference"]["sim_nominal_hole_top"])
+    rt = PolicyRuntime(art, top - np.array([0.0, 0.0, 0.02]), top)
+    x_d, xdot_d, K, _ = rt.tick(RobotState(0.0, top + np.array([0.0, 0.0, 0.03]), np.zeros(3), np.zeros(6)))
+    np.testing.assert_array_equal(out["x_d"], x_d)
+    np.testing.assert_array_equal(out["xdot_d"], xdot_d)
+    assert out["K"] is None and K is None
+
+
+def test_runtime_refuses_bad_inputs(artifacts, tmp_path):
+    _, art = artifacts["apf"]
+    spec = json.loads((art / "policy.json").read_text())
+    top = np.array(spec["reference"]["sim_nominal_hole_top"])
+    goal = top - np.array([0.0, 0.0, 0.02])
+    start = RobotState(0.0, top + np.array([0.0, 0.0, 0.03]), np.zeros(3), np.zeros(6))
+    rt = PolicyRuntime(art, goal, top)
+    with pytest.raises(ValueError, match="outside the workspace"):
+        rt.tick(RobotState(0.0, top + np.array([0.2, 0.0, 0.03]), np.zeros(3), np.zeros(6)))
+    with pytest.raises(ValueError, match="tip_vel"):
+        rt.tick(RobotState(0.0, start.tip_pos, np.array([np.nan, 0.0, 0.0]), np.zeros(6)))
+    with pytest.raises(ValueError, match="wrench"):
+        rt.tick(RobotState(0.0, start.tip_pos, np.zeros(3), np.zeros(3)))
+    assert rt.ticks == 0                      # nothing was commanded
+    with pytest.raises(ValueError, match="goal_hat"):
+        PolicyRuntime(art, [0.0, 0.0])
+    bad = tmp_path / "bad"
+    shutil.copytree(art, bad)
+    spec["interface"]["name"] = "tcp_vel"
+    spec["interface"]["kwargs"] = {}
+    (bad / "policy.json").write_text(json.dumps(spec))
+    with pytest.raises(ValueError, match="observation keys"):
+        PolicyRuntime(bad, goal, top)
+    spec["format"] = "something-else"
+    (bad / "policy.json").write_text(json.dumps(spec))
+    with pytest.raises(ValueError, match="format"):
+        PolicyRuntime(bad, goal, top)
+    robot = SimRobot(steps_per_command=10)
+    with pytest.raises(RuntimeError, match="episode is over"):
+        robot.command(np.zeros(3), np.zeros(3))

@@ -1,0 +1,153 @@
+"""parl.export: the TorchScript artifact reproduces the training actor's deterministic action, and
+policy.json describes the observation, action, timing and bounds the runtime needs.
+
+The runs are real (in-process) smoke trainings: Hydra composition of conf/ with experiment=smoke,
+validated, then parl.training.loop.train, which writes best.pt and checkpoint.pt.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from omegaconf import OmegaConf
+from tensordict import TensorDict
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from parl.agents.sac import make_actor_critic, make_sac
+from parl.config import env_kwargs, validate
+from parl.envs.factory import make_env
+from parl.export import export, main as export_main
+
+ROOT = Path(__file__).resolve().parents[1]
+# Baselines decide every 16 ms: a shorter budget keeps their smoke run at ~60 decisions.
+OVERRIDES = {"apf": [], "tcp_vel": ["budget_physics_steps=1000", "eval.every_physics_steps=1000"]}
+LIM32 = float(np.float32(1.0 - 1e-6))
+
+
+
+def smoke_run(action: str, base: Path, overrides=()) -> Path:
+    """A real smoke training run (what `python -m parl.main action=... experiment=smoke` does), made
+    once per pytest session: test_export and test_deploy share runs under the session's basetemp."""
+    import hashlib
+
+    from hydra import compose, initialize_config_dir
+
+    from parl.training.loop import train
+
+    overrides = [f"action={action}", "experiment=smoke", *overrides]
+    out = base / f"{action}_{hashlib.sha1(' '.join(overrides).encode()).hexdigest()[:8]}"
+    if (out / "summary.json").is_file():
+        return out
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        cfg = compose("config", overrides=overrides)
+    validate(cfg)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    train(cfg, out)
+    assert (out / "best.pt").is_file() and (out / "checkpoint.pt").is_file()
+    return out
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    base = tmp_path_factory.getbasetemp() / "smoke_runs"
+    return {a: smoke_run(a, base, OVERRIDES[a]) for a in ("apf", "tcp_vel")}
+
+
+@pytest.fixture(scope="module")
+def artifacts(runs, tmp_path_factory):
+    return {(a, c): export(runs[a], c, tmp_path_factory.mktemp(f"{a}_{c}")) for a in runs for c in ("best", "last")}
+
+
+def training_actor(run: Path, checkpoint: str):
+    """The actor as training builds it, loaded the way the loop saves/resumes (independent of parl.export)."""
+    cfg = OmegaConf.load(run / "config.yaml")
+    env = make_env(**env_kwargs(cfg))
+    actor, qvalue = make_actor_critic(env, list(cfg.algo.hidden_sizes))
+    if checkpoint == "best":
+        actor.load_state_dict(torch.load(run / "best.pt", weights_only=False)["actor"])
+    else:
+        a = cfg.algo
+        loss, _, _ = make_sac(actor, qvalue, a.gamma, a.tau, a.lr, a.alpha_init)
+        loss.load_state_dict(torch.load(run / "checkpoint.pt", weights_only=False)["loss"])
+    return cfg, env, actor
+
+
+@pytest.mark.parametrize("checkpoint", ["best", "last"])
+@pytest.mark.parametrize("action", ["apf", "tcp_vel"])
+def test_exported_policy_equals_training_actor(runs, artifacts, action, checkpoint):
+    out = artifacts[action, checkpoint]
+    policy = torch.jit.load(str(out / "policy.pt"))
+    assert isinstance(policy, torch.jit.ScriptModule)
+    cfg, env, actor = training_actor(runs[action], checkpoint)
+    D = env.observation_spec["observation"].shape[-1]
+    gen = torch.Generator().manual_seed(7)
+    # O(1) observations plus large ones that saturate the tanh (exercises TorchRL's safe-tanh clamp).
+    obs = torch.cat([torch.randn(400, D, generator=gen), 200.0 * torch.randn(100, D, generator=gen)])
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        ref = actor(TensorDict({"observation": obs}, batch_size=[obs.shape[0]]))["action"]
+        got = policy(obs)
+        single = policy(obs[0])
+    torch.testing.assert_close(got, ref, atol=1e-6, rtol=0.0)
+    torch.testing.assert_close(single, ref[0], atol=1e-6, rtol=0.0)
+    assert got.shape == (obs.shape[0], env.action_spec.shape[-1]) and got.dtype == torch.float32
+    assert float(ref.abs().max()) == LIM32          # the clamp at 1 - 1e-6 was hit and reproduced
+    # Not vacuous: a freshly initialised actor acts differently.
+    fresh, _ = make_actor_critic(env, list(cfg.algo.hidden_sizes))
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        other = fresh(TensorDict({"observation": obs[:50]}, batch_size=[50]))["action"]
+    assert float((other - ref[:50]).abs().max()) > 1e-3
+
+
+@pytest.mark.parametrize("action", ["apf", "tcp_vel"])
+def test_policy_json_describes_runtime_inputs(runs, artifacts, action):
+    out = artifacts[action, "best"]
+    spec = json.loads((out / "policy.json").read_text())
+    cfg = OmegaConf.load(runs[action] / "config.yaml")
+    env = make_env(**env_kwargs(cfg))
+    base = env.base_env
+    iface = base.interface
+    # Embedded copy in the TorchScript archive equals the file.
+    extra = {"policy.json": ""}
+    torch.jit.load(str(out / "policy.pt"), _extra_files=extra)
+    assert json.loads(extra["policy.json"]) == spec
+    assert spec["format"] == "parl-policy/1"
+    assert spec["interface"]["name"] == action
+    assert spec["interface"]["kwargs"] == {k: v for k, v in OmegaConf.to_container(cfg.action).items() if k != "name"}
+    np.testing.assert_array_equal(spec["interface"]["low"], iface.low)
+    np.testing.assert_array_equal(spec["interface"]["high"], iface.high)
+    tm = spec["timing"]
+    assert tm["decision_period_s"] == pytest.approx({"apf": 2.0, "tcp_vel": 0.016}[action])
+    assert tm["reference_period_s"] == pytest.approx({"apf": 0.01, "tcp_vel": 0.016}[action])
+    # Observation layout: keys in order, offsets consistent, and they index the env's real observation.
+    keys = [e["key"] for e in spec["observation"]["keys"]]
+    assert keys == list(iface.obs_keys)
+    td = env.reset()
+    flat = td["observation"]
+    assert spec["observation"]["dim"] == flat.shape[-1] == spec["policy"]["input_dim"]
+    for e in spec["observation"]["keys"]:
+        torch.testing.assert_close(flat[e["offset"]:e["offset"] + e["dim"]], td[e["key"]], atol=0, rtol=0)
+    sc = spec["observation"]["scales"]
+    assert (sc["length"], sc["force"], sc["torque"], sc["v_max"]) == (0.05, 10.0, 1.0, 0.03)
+    # Reference bounds with the numbers of conf/env/peg_in_hole.yaml.
+    ref = spec["reference"]
+    assert (ref["v_max"], ref["l_max"]) == (0.03, 0.010)
+    np.testing.assert_allclose(ref["workspace"]["low"], [-0.075, -0.075, -0.020], atol=1e-12)
+    np.testing.assert_allclose(ref["workspace"]["high"], [0.075, 0.075, 0.060], atol=1e-12)
+    np.testing.assert_allclose(np.array(ref["sim_nominal_hole_top"]) + ref["workspace"]["low"], base.sim.ws_low)
+    assert spec["controller"]["stiffness"] == [1000.0, 1000.0, 1000.0]
+    np.testing.assert_allclose(spec["controller"]["damping"], base.sim.controller.gains.damping())
+    assert spec["versions"]["torch"] == torch.__version__ and spec["versions"]["parl"]
+    assert spec["source"]["checkpoint"] == "best" and spec["policy"]["export_check"]["max_abs_error"] <= 1e-6
+
+
+def test_cli(runs, tmp_path, capsys):
+    out = tmp_path / "cli"
+    assert export_main([str(runs["tcp_vel"]), "--checkpoint", "last", "--out", str(out)]) == 0
+    assert (out / "policy.pt").is_file() and (out / "policy.json").is_file()
+    assert "tcp_vel policy (15 -> 3)" in capsys.readouterr().out
+    assert export_main([str(tmp_path / "nothing_here")]) == 2
+    assert "no such checkpoint" in capsys.readouterr().err
