@@ -111,6 +111,9 @@ class BoundedReference:
     def step(self, xdot_desired, p_c) -> tuple[np.ndarray, np.ndarray]:
         """Advance one period: returns copies of (x_d [m], xdot_d [m/s]).
 
+        xdot_d is the target's actual motion over the period, saturated at v_max; it equals
+        sat(xdot_desired) whenever no constraint is active.
+
         xdot_desired: unsaturated velocity [m/s], e.g. g_v * F_APF(p_c); p_c: measured position [m].
         """
         if self.x_d is None:
@@ -122,5 +125,8 @@ class BoundedReference:
         x_new = project_box(clamp_lead(x_new, p, self.l_max), self.ws_low, self.ws_high)
         self.xdot_eff = (x_new - self.x_d) / self.dt
         self.x_d = x_new
-        self.xdot_d = xdot
-        return x_new.copy(), xdot.copy()
+        # The velocity handed to the impedance law is the target's own (bounded) motion: while a
+        # constraint pins the target (workspace face, lead ball) the saturated desired velocity
+        # would keep pushing through the damping term (up to D * v_max = 3.3 N past the face).
+        self.xdot_d = sat_norm(self.xdot_eff, self.v_max)
+        return x_new.copy(), self.xdot_d.copy()
