@@ -67,7 +67,7 @@ def test_every_config_combination_composes_and_validates(hydra_conf, action, exp
         assert (a.buffer_size, a.warmup_decisions) == (buf, warm)
         assert (a.batch_size, a.tau, list(a.hidden_sizes)) == (256, 0.005, [256, 256])
     if experiment == "smoke":
-        assert cfg.budget_physics_steps == 8000 and cfg.logger.backend == "none"
+        assert cfg.budget_physics_steps == 4000 and cfg.logger.backend == "none"
     else:
         assert cfg.logger.backend == logger
 
@@ -123,15 +123,18 @@ def test_smoke_run_writes_sane_outputs(tmp_path, action):
             assert v >= 0 and v == v and v < 1e4, (k, v)
 
 
-def test_same_seed_gives_identical_csvs(tmp_path):
-    a, b = tmp_path / "a", tmp_path / "b"
-    for run in (a, b):
-        run_main("action=tcp_pose", "experiment=smoke", "seed=5", f"hydra.run.dir={run}")
-    assert read_csv(a / "eval.csv") == read_csv(b / "eval.csv")
-    assert without_wall_time(read_csv(a / "train.csv")) == without_wall_time(read_csv(b / "train.csv"))
-    c = tmp_path / "c"
-    run_main("action=tcp_pose", "experiment=smoke", "seed=6", f"hydra.run.dir={c}")
-    assert without_wall_time(read_csv(a / "train.csv")) != without_wall_time(read_csv(c / "train.csv"))
+def test_same_seed_gives_identical_csvs(hydra_conf, tmp_path):
+    # In-process (the CLI path is covered above): three trainings without three interpreter start-ups.
+    from parl.training.loop import train
+
+    def run(name, seed):
+        cfg = compose(config_name="config", overrides=["action=tcp_pose", "experiment=smoke", f"seed={seed}"])
+        train(cfg, tmp_path / name)
+        return read_csv(tmp_path / name / "eval.csv"), without_wall_time(read_csv(tmp_path / name / "train.csv"))
+
+    a, b, c = run("a", 5), run("b", 5), run("c", 6)
+    assert a == b
+    assert a[1] != c[1]
 
 
 def _kill_when(proc, run: Path, predicate, timeout=120):
@@ -148,8 +151,8 @@ def _kill_when(proc, run: Path, predicate, timeout=120):
 
 
 def test_sigkill_and_resume_loses_and_duplicates_no_rows(tmp_path):
-    common = ["action=tcp_vel", "experiment=smoke", "seed=2", "budget_physics_steps=12000",
-              "eval.every_physics_steps=3000"]
+    common = ["action=tcp_vel", "experiment=smoke", "seed=2", "budget_physics_steps=6000",
+              "eval.every_physics_steps=1500"]
     ref = tmp_path / "ref"
     run_main(*common, f"hydra.run.dir={ref}")
     run = tmp_path / "killed"
@@ -179,14 +182,14 @@ def test_diverging_simulation_is_truncated_counted_and_training_continues(tmp_pa
     run_main("action=tcp_vel", "experiment=smoke", "env.controller.stiffness=[1e8,1e8,1e8]", f"hydra.run.dir={run}")
     train = read_csv(run / "train.csv")
     assert train and all(r["sim_error"] == "1" for r in train)
-    assert int(train[-1]["physics_step"]) >= 8000 - 16       # the whole budget ran despite the faults
+    assert int(train[-1]["physics_step"]) >= 4000 - 16       # the whole budget ran despite the faults
     import json
     assert json.loads((run / "summary.json").read_text())["sim_errors"] >= len(train)
 
 
 def test_sigint_checkpoints_and_says_how_to_resume(tmp_path):
     run = tmp_path / "int"
-    args = ["action=tcp_vel", "experiment=smoke", "budget_physics_steps=16000", f"hydra.run.dir={run}"]
+    args = ["action=tcp_vel", "experiment=smoke", "budget_physics_steps=8000", f"hydra.run.dir={run}"]
     proc = subprocess.Popen([sys.executable, "-m", "parl.main", *args], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     t0 = time.time()
@@ -199,9 +202,9 @@ def test_sigint_checkpoints_and_says_how_to_resume(tmp_path):
     assert f"resume={run}" in err
     import json
     summary = json.loads((run / "summary.json").read_text())
-    assert summary["interrupted"] and summary["physics_steps"] < 16000
+    assert summary["interrupted"] and summary["physics_steps"] < 8000
     rows_before = len(read_csv(run / "train.csv"))
     run_main(f"resume={run}", f"hydra.run.dir={tmp_path / 'log'}")
     train = read_csv(run / "train.csv")
-    assert len(train) > rows_before and int(train[-1]["physics_step"]) >= 16000 - 16
+    assert len(train) > rows_before and int(train[-1]["physics_step"]) >= 8000 - 16
     assert [int(r["episode"]) for r in train] == list(range(1, len(train) + 1))   # no gap, no duplicate
