@@ -112,8 +112,9 @@ def train(cfg, run_dir: Path) -> dict:
     warm = int(a.warmup_decisions)
     warm_left = max(0, warm - st["decisions"])
     warm_left = -(-warm_left // F) * F
+    # The MLP policy needs no InitTracker/recurrent-state transforms: opt out of auto-registration.
     collector = Collector(train_env, actor, frames_per_batch=F, total_frames=-1,
-                          init_random_frames=warm_left or None)
+                          init_random_frames=warm_left or None, auto_register_policy_transforms=False)
     if resumed:
         set_rng_state(train_env, ck["rng"])
     collector.reset()
