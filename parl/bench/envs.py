@@ -5,10 +5,13 @@ Four paths, each with its own env instance, all fed the same random actions and 
 offsets / estimation errors at every reset, so the physics they run is the same state by state:
   bare      interface.begin_decision + sim.advance (+ the env's reset logic without observations)
   env_step  PegInHoleEnv._step: bare + reward, observation buffer, output TensorDict (parl code)
-  base      PegInHoleEnv.step: + TorchRL EnvBase.step (done handling, "next" nesting)
-  torchrl   TransformedEnv.step: + InterfaceTransform (action map, flat observation): what the
-            collector calls
-The blocks of the four paths are interleaved round by round.
+  base      PegInHoleEnv.step_and_maybe_reset: + TorchRL EnvBase (done handling, "next"
+            nesting, step_mdp carrier, reset on done)
+  torchrl   TransformedEnv.step_and_maybe_reset: + InterfaceTransform (action map, flat
+            observation): the env side of what the Collector runs per frame
+The TorchRL paths are driven like the collector drives them: the carrier returned by
+step_and_maybe_reset gets the next action and is passed back in. The blocks of the four paths
+are interleaved round by round.
 """
 from __future__ import annotations
 
@@ -54,10 +57,18 @@ class Path:
             return
         b.next_hole_offset, b.next_estimate_error = self.offsets[k], self.errors[k]
         if self.kind == "torchrl":
-            self.env.reset()
+            self.td = self.env.reset()
+        elif self.kind == "base":
+            self.td = b.reset()
         else:
             b.reset()
-        self.td = TensorDict({"action": self.a_norm[0] if self.kind == "torchrl" else self.a_phys[0]}, [])
+            self.td = TensorDict({"action": self.a_phys[0]}, [])
+
+    def _arm_next_reset(self) -> None:
+        """TorchRL resets inside step_and_maybe_reset: preset the next episode's offsets (the env
+        consumes them only when it resets)."""
+        k = self.episode % len(self.offsets)
+        self.base.next_hole_offset, self.base.next_estimate_error = self.offsets[k], self.errors[k]
 
     def block(self, n: int) -> Sample:
         sim, iface = self.sim, self.iface
@@ -75,21 +86,36 @@ class Path:
                     if res.success or res.timeout or res.sim_error:
                         self.episodes_done += 1
                         self._reset()
+            elif self.kind == "env_step":
+                td, step = self.td, self.base._step
+                for _ in range(n):
+                    td.set("action", self.a_phys[self.i % len(self.a_phys)])
+                    self.i += 1
+                    t0 = sim.tick
+                    out = step(td)
+                    steps += sim.tick - t0
+                    if out.get("done").item():
+                        self.episodes_done += 1
+                        self._reset()
+                        td = self.td
             else:
+                env = self.env if self.kind == "torchrl" else self.base
                 acts = self.a_norm if self.kind == "torchrl" else self.a_phys
-                step = {"torchrl": self.env.step, "base": self.base.step, "env_step": self.base._step}[self.kind]
                 td = self.td
                 for _ in range(n):
                     td.set("action", acts[self.i % len(acts)])
                     self.i += 1
                     t0 = sim.tick
-                    out = step(td)
-                    steps += sim.tick - t0
-                    nxt = out if self.kind == "env_step" else out.get("next")
+                    self._arm_next_reset()
+                    out, td = env.step_and_maybe_reset(td)
+                    nxt = out.get("next")
                     if nxt.get("done").item():
+                        steps += int(nxt.get("physics_steps").item())
                         self.episodes_done += 1
-                        self._reset()
-                        td = self.td
+                        self.episode += 1
+                    else:
+                        steps += sim.tick - t0
+                self.td = td
         return c.sample(decisions=n, steps=steps)
 
 

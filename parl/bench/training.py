@@ -9,7 +9,6 @@ loop changes; the wrappers cost a perf_counter pair per call.
 """
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import tempfile
@@ -213,31 +212,35 @@ def e2e_tcp_vel_with_reference(quick: bool) -> tuple[dict, dict]:
     return figs, ctx
 
 
-def child_peak_rss(overrides: list[str], timeout: float = 600.0) -> tuple[float, float, int]:
-    """Runs `python -m parl.main <overrides>` in a child; returns (peak RSS MiB, wall s, exit code)
-    from that child's own rusage (os.wait4: not mixed with other children of this process)."""
+# Linux carries a process's RSS high-water mark across fork+exec: a child forked from this
+# (large) bench process would report at least the bench's own RSS. So a small launcher (python -S,
+# stdlib only) is started first; it forks the training run and reports RUSAGE_CHILDREN, i.e. the
+# peak RSS of that run alone.
+_LAUNCHER = """
+import json, resource, subprocess, sys
+p = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL)
+print(json.dumps({"returncode": p.returncode,
+                  "child_maxrss_kib": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss,
+                  "launcher_maxrss_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))
+"""
+
+
+def child_peak_rss(overrides: list[str], timeout: float = 600.0) -> tuple[float, float, dict]:
+    """Runs `python -m parl.main <overrides>` as a child of a small launcher; returns (peak RSS of
+    the training process in MiB, wall s, launcher report)."""
+    import json
     with tempfile.TemporaryDirectory(prefix="parl_bench_rss_") as tmp:
-        cmd = [sys.executable, "-m", "parl.main", *overrides, f"hydra.run.dir={tmp}/run"]
+        cmd = [sys.executable, "-S", "-c", _LAUNCHER,
+               sys.executable, "-m", "parl.main", *overrides, f"hydra.run.dir={tmp}/run"]
         t0 = time.perf_counter()
-        proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        deadline = t0 + timeout
-        while True:
-            pid, status, ru = os.wait4(proc.pid, os.WNOHANG)
-            if pid:
-                break
-            if time.perf_counter() > deadline:
-                proc.kill()
-                pid, status, ru = os.wait4(proc.pid, 0)
-                break
-            time.sleep(0.05)
+        proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=timeout)
         wall = time.perf_counter() - t0
-        code = os.waitstatus_to_exitcode(status)
-        proc.returncode = code
-        err = proc.stderr.read().decode(errors="replace")
-        proc.stderr.close()
-    if code != 0:
-        raise RuntimeError(f"bench: child training {' '.join(overrides)} failed ({code}):\n{err[-2000:]}")
-    return ru.ru_maxrss / 1024.0, wall, code   # Linux: ru_maxrss in KiB
+    lines = proc.stdout.strip().splitlines()
+    rep = json.loads(lines[-1]) if proc.returncode == 0 and lines else {}
+    if rep.get("returncode") != 0:
+        raise RuntimeError(f"bench: child training {' '.join(overrides)} failed ({rep or proc.returncode}):\n"
+                           f"{proc.stderr[-2000:]}")
+    return rep["child_maxrss_kib"] / 1024.0, wall, rep   # Linux: ru_maxrss in KiB
 
 
 def rss(quick: bool) -> tuple[dict, dict]:
@@ -250,8 +253,8 @@ def rss(quick: bool) -> tuple[dict, dict]:
                               "eval.every_physics_steps=8000"]
     figs, ctx = {}, {}
     for name, ov in runs.items():
-        mib, wall, _ = child_peak_rss(ov)
+        mib, wall, rep = child_peak_rss(ov)
         figs[f"rss.{name}_peak_mib"] = mib
-        ctx[name] = {"overrides": ov, "child_wall_s": wall}
+        ctx[name] = {"overrides": ov, "child_wall_s": wall, "launcher_peak_mib": rep["launcher_maxrss_kib"] / 1024.0}
     return figs, ctx
 
