@@ -3,7 +3,7 @@
 * breakdown of one 1 kHz tick, in contact: the loop built up layer by layer from the same
   snapshot (mj_step1+mj_step2, + controller.apply, + record_tick, full PegInHoleSim.advance),
   interleaved, and the pieces called alone (mj_jacSite, impedance_kernel, record_tick);
-* cProfile of a tcp_vel TransformedEnv.step loop, of sac_update (batch 256, 2x256), of the
+* cProfile of a tcp_vel TransformedEnv.step_and_maybe_reset loop, of sac_update (batch 256, 2x256), of the
   training Collector (tcp_vel, policy-driven) and of one evaluation episode (env.rollout).
 Reports go to <out>/profile_<timestamp>/ and the top entries are printed.
 """
@@ -107,19 +107,18 @@ def _profile(fn, path: Path, top: int) -> str:
 
 
 def env_step_loop(n: int):
+    """The env side of collection: step_and_maybe_reset on the carrier it returns."""
     from parl.envs.factory import make_env
-    from tensordict import TensorDict
     env = make_env(action="tcp_vel", seed=0)
     g = torch.Generator().manual_seed(0)
     acts = torch.rand(n, 3, generator=g) * 2 - 1
-    env.reset()
-    td = TensorDict({"action": acts[0]}, [])
+    state = {"td": env.reset()}
 
     def run():
+        td = state["td"]
         for i in range(n):
             td.set("action", acts[i])
-            if env.step(td).get(("next", "done")).item():
-                env.reset()
+            _, td = env.step_and_maybe_reset(td)
     return run
 
 
