@@ -44,6 +44,15 @@ class ObsScale:
     torque: float = 1.0    # N m
 
 
+class _Counters:
+    __slots__ = ("episode_return", "last_obs_bad", "sim_errors")
+
+    def __init__(self):
+        self.episode_return = 0.0
+        self.last_obs_bad = False
+        self.sim_errors = 0
+
+
 class PegInHoleEnv(EnvBase):
     def __init__(self, interface: ActionInterface, task: TaskConfig | None = None,
                  gains: ImpedanceGains | None = None, bounds: ReferenceBounds | None = None,
@@ -58,8 +67,9 @@ class PegInHoleEnv(EnvBase):
                                           interface.ref_every * dt)
         self.next_hole_offset: np.ndarray | None = None      # evaluator hooks, consumed by the next reset
         self.next_estimate_error: np.ndarray | None = None
-        self.sim_errors = 0
-        self._episode_return = 0.0
+        # Per-step scalars live in a plain object: EnvBase is an nn.Module, whose __setattr__
+        # costs ~12 us per assignment, every decision.
+        self.counters = _Counters()
         self._make_specs()
         self._ref_fn = self._reference_update
         if seed is not None:
@@ -110,19 +120,20 @@ class PegInHoleEnv(EnvBase):
         k = 12 + A
         buf[k] = s.distance()
         buf[k + 1:k + 3] = s.tip_pos[:2] - s.goal[:2]
-        buf[k + 3] = self._episode_return
+        buf[k + 3] = self.counters.episode_return
         if not np.isfinite(buf).all():
             # A diverged state must not reach the replay buffer: zero the bad entries and flag
             # the step as a simulation error (the episode then ends as truncated).
             np.nan_to_num(buf, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
             sim_error = True
-        self._last_obs_bad = sim_error
+        self.counters.last_obs_bad = sim_error
         t = torch.from_numpy(buf)
+        flags = torch.from_numpy(np.array([s.success, sim_error]))
+        g, w, v, la, dist, err, ret = t.split([3, 6, 3, A, 1, 2, 1])
         return {
-            "goal_rel": t[0:3], "wrench": t[3:9], "tcp_vel": t[9:12], "last_action": t[12:k],
-            "distance": t[k:k + 1], "goal_err_xy": t[k + 1:k + 3], "episode_reward": t[k + 3:k + 4],
-            "success": torch.tensor([s.success]), "sim_error": torch.tensor([sim_error]),
-            "physics_steps": torch.tensor([physics_steps], dtype=torch.int64),
+            "goal_rel": g, "wrench": w, "tcp_vel": v, "last_action": la, "distance": dist, "goal_err_xy": err,
+            "episode_reward": ret, "success": flags[0:1], "sim_error": flags[1:2],
+            "physics_steps": torch.from_numpy(np.array([physics_steps], dtype=np.int64)),
         }
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
@@ -132,11 +143,11 @@ class PegInHoleEnv(EnvBase):
         self.interface.reset(s)
         x0 = self.reference.reset(s.tip_pos, s.tip_pos)
         s.controller.set_target(x0, np.zeros(3))
-        self._episode_return = 0.0
+        self.counters.episode_return = 0.0
         out = self._observation(0, False)
         f = torch.zeros(1, dtype=torch.bool)
         out.update(done=f, terminated=f.clone(), truncated=f.clone())
-        return TensorDict._new_unsafe(out, batch_size=torch.Size([]))
+        return TensorDict._new_unsafe(out, batch_size=torch.Size([]), device=self.device)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action").detach().cpu().numpy().astype(np.float64)
@@ -150,22 +161,26 @@ class PegInHoleEnv(EnvBase):
         reward = self.sim.reward()
         if not np.isfinite(reward):
             reward, sim_error = 0.0, True
-        self._episode_return += reward
+        self.counters.episode_return += reward
         out = self._observation(res.steps, sim_error)
-        sim_error = self._last_obs_bad
+        sim_error = self.counters.last_obs_bad
         if sim_error:
-            self.sim_errors += 1
+            self.counters.sim_errors += 1
         terminated = bool(res.success) and not sim_error
         truncated = (bool(res.timeout) or sim_error) and not terminated
-        out["reward"] = torch.tensor([reward], dtype=torch.float32)
-        out["terminated"] = torch.tensor([terminated])
-        out["truncated"] = torch.tensor([truncated])
-        out["done"] = torch.tensor([terminated or truncated])
-        return TensorDict._new_unsafe(out, batch_size=torch.Size([]))
+        out["reward"] = torch.from_numpy(np.array([reward], dtype=np.float32))
+        d = torch.from_numpy(np.array([terminated, truncated, terminated or truncated]))
+        out["terminated"], out["truncated"], out["done"] = d[0:1], d[1:2], d[2:3]
+        return TensorDict._new_unsafe(out, batch_size=torch.Size([]), device=self.device)
 
     def _set_seed(self, seed: int | None) -> None:
         self.sim.seed(0 if seed is None else int(seed))
         self._seed = seed
+
+    @property
+    def sim_errors(self) -> int:
+        """Decisions that ended in a simulation fault since this env was built."""
+        return self.counters.sim_errors
 
     # -- evaluator access ----------------------------------------------------------------------
     def episode_trajectory(self) -> dict:
