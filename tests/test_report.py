@@ -1,9 +1,9 @@
 """parl.report: run discovery and grouping, best-checkpoint selection and summaries on hand-written
-CSVs, CLI errors, and the full report (figures + results.md + notebook) on two real smoke runs."""
+CSVs, CLI errors, and the full report (figures + results.md) on two real smoke runs (the session
+fixture `real_sweep` of conftest.py; the notebooks are executed on it in test_notebooks.py)."""
 from __future__ import annotations
 
 import csv
-import json
 import math
 import re
 import subprocess
@@ -178,6 +178,44 @@ def test_curves_on_hand_written_runs(tmp_path):
     assert F.mean_std([4.0]) == (4.0, 0.0)
 
 
+def test_motion_vs_best_baseline(tmp_path):
+    """Best baseline: highest success among non-apf methods, ties -> lower final distance."""
+    def run(action, seed, succ, dist, pf, tv, acc, pl):
+        return make_run(tmp_path / f"{action}_s{seed}", action, seed, [train_row(100, 1, 1.0, 0)],
+                        [eval_row(0, succ, dist, pf=pf, tv=tv, acc=acc, pl=pl)])
+
+    run("apf", 0, 1, 0.001, pf=6.5, tv=0.001, acc=0.2, pl=0.12)     # best overall, but not a baseline
+    run("apf", 1, 1, 0.001, pf=6.5, tv=0.003, acc=0.2, pl=0.12)     # apf means: 6.5, 0.002, 0.2, 0.12
+    run("tcp_vel", 0, 1, 0.004, pf=1.0, tv=1.0, acc=1.0, pl=1.0)    # success 100 %, but farther: not best
+    run("tcp_pose", 0, 1, 0.002, pf=10.0, tv=0.004, acc=0.25, pl=0.1)
+    run("tcp_pose", 1, 1, 0.002, pf=10.0, tv=0.004, acc=0.15, pl=0.1)   # means 10, 0.004, 0.2, 0.1
+    run("vices", 0, 0, 0.0005, pf=2.0, tv=2.0, acc=2.0, pl=2.0)     # nearest, but 0 % success
+    groups = load([tmp_path])
+    assert F.best_baseline(groups) == "tcp_pose"
+    table = F.motion_vs_baseline_table(groups)
+    assert "Best baseline: **TCP-Pose**" in table
+    rows = {ln.split("|")[1].strip(): [c.strip() for c in ln.strip().strip("|").split("|")[1:]]
+            for ln in table.splitlines() if ln.startswith("| ") and not ln.startswith("| Method")}
+    # columns: peak force, torque variation, path length, RMS acceleration (MOTION_METRICS order)
+    assert [k for k, _, _ in F.MOTION_METRICS] == ["peak_force", "torque_variation", "path_length",
+                                                    "rms_acceleration"]
+    assert rows["PA-RL"] == ["-35 %", "-50 %", "+20 %", "±0 %"]
+    assert rows["TCP-Pose"] == ["baseline"] * 4
+    assert rows["TCP-Vel"] == ["-90 %", "+24900 %", "+900 %", "+400 %"]
+    assert rows["VICES"][0] == "-80 %"
+    assert F.relative_change(1.0, 0.0) != F.relative_change(1.0, 0.0)   # nan
+    # one baseline: it is the best one whatever its numbers; only apf: no comparison
+    groups2 = load([tmp_path / "tcp_vel_s0", tmp_path / "apf_s0"])
+    assert F.best_baseline(groups2) == "tcp_vel"
+    assert "no comparison" in F.motion_vs_baseline_table(load([tmp_path / "apf_s0"]))
+    # results.md carries the table
+    out = tmp_path / "out"
+    assert report_main([str(tmp_path / n) for n in ("apf_s0", "apf_s1", "tcp_pose_s0", "tcp_pose_s1")]
+                       + ["--out", str(out)]) == 0
+    md = (out / "results.md").read_text()
+    assert "## Motion quality vs best baseline" in md and "| PA-RL | -35 % | -50 % | +20 % | ±0 % |" in md
+
+
 # ------------------------------------------------------------------------------------------------
 # CLI errors and a report without trajectory files
 
@@ -214,18 +252,6 @@ def test_cli_without_trajectories(tmp_path):
 
 # ------------------------------------------------------------------------------------------------
 # real runs
-
-
-@pytest.fixture(scope="module")
-def real_sweep(tmp_path_factory):
-    """Two real tcp_vel smoke trainings (seeds 1, 2) in one Hydra multirun: a real sweep layout."""
-    d = tmp_path_factory.mktemp("sweep")
-    cmd = [sys.executable, "-m", "parl.main", "-m", "action=tcp_vel", "experiment=smoke", "seed=1,2",
-           "budget_physics_steps=2000", "eval.every_physics_steps=1000", "eval.at_start=true",
-           "env.task.timeout=1.0", "env.task.success_hold=0.2", f"hydra.sweep.dir={d}"]
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=240, cwd=REPO)
-    assert p.returncode == 0, p.stderr[-3000:]
-    return d
 
 
 def direct_best(eval_csv: Path) -> dict:
@@ -286,14 +312,31 @@ def test_report_on_real_runs(real_sweep, tmp_path):
 
 
 @pytest.mark.slow
-def test_notebook_runs_on_real_runs(real_sweep, monkeypatch):
-    nb = json.loads((REPO / "notebooks" / "results.ipynb").read_text())
-    assert nb["nbformat"] == 4 and any(c["cell_type"] == "markdown" for c in nb["cells"])
-    code = "\n".join(ln for c in nb["cells"] if c["cell_type"] == "code"
-                     for ln in "".join(c["source"]).splitlines() if not ln.lstrip().startswith("%"))
-    assert "parl.report" in code and "parl.training" not in code and "parl.main" not in code
-    monkeypatch.setenv("PARL_REPORT_RUNS", str(real_sweep))
-    monkeypatch.setenv("MPLBACKEND", "Agg")
-    ns: dict = {}
-    exec(compile(code, "results.ipynb", "exec"), ns)
-    assert list(ns["groups"]) == ["tcp_vel"] and len(ns["groups"]["tcp_vel"]) == 2
+def test_video_of_best_checkpoint(real_sweep, tmp_path, monkeypatch, capsys):
+    """`python -m parl.report video`: an MP4 (or, without imageio, a PNG sequence) of one
+    deterministic episode of best.pt, or, where offscreen GL is unavailable, exit 3 with one message."""
+    run = real_sweep / "tcp_vel_s1"
+    assert (run / "best.pt").is_file()
+    out = tmp_path / "ep.mp4"
+    p = subprocess.run([sys.executable, "-m", "parl.report", "video", str(run), "--checkpoint", "best",
+                        "--out", str(out), "--grid-x", "2", "--grid-y", "-2", "--width", "160", "--height", "128",
+                        "--fps", "5"],
+                       capture_output=True, text=True, timeout=180, cwd=REPO)
+    assert "Traceback" not in p.stderr, p.stderr[-3000:]
+    if p.returncode == 0:
+        frames = out.with_suffix("").parent / (out.stem + "_frames")
+        assert (out.is_file() and out.stat().st_size > 1000) or len(list(frames.glob("*.png"))) > 1, p.stdout
+        assert "wrote" in p.stdout and "hole offset (+2, -2) mm" in p.stdout
+    else:
+        assert p.returncode == 3, (p.returncode, p.stderr[-3000:])
+        assert "offscreen rendering unavailable" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    # a run dir without best.pt: exit 2 naming the file, before any rendering
+    (tmp_path / "config.yaml").write_text("seed: 0\n")
+    assert report_main(["video", str(tmp_path)]) == 2
+    assert "best.pt: no such file" in capsys.readouterr().err
+    # no usable GL backend: exit 3 with a one-line message (the probe runs in a child process)
+    (tmp_path / "best.pt").write_bytes(b"")
+    monkeypatch.setenv("MUJOCO_GL", "no_such_backend")
+    assert report_main(["video", str(tmp_path)]) == 3
+    err = capsys.readouterr().err
+    assert "offscreen rendering unavailable" in err and len(err.strip().splitlines()) == 1, err

@@ -2,6 +2,8 @@
 
 CLI: ``python -m parl.report <run or sweep dirs...> --out <dir>``. Library: :func:`load` finds and
 groups runs, :mod:`parl.report.figures` builds the figures and the results table.
+``python -m parl.report video <run> --checkpoint best`` renders one evaluation episode
+(:mod:`parl.report.video`).
 """
 from parl.report.load import METHOD_LABELS, METHOD_ORDER, ReportError, Run, find_run_dirs, group_runs, load, load_run
 

@@ -1,4 +1,5 @@
 """python -m parl.report <run or sweep dirs...> --out <dir>
+   python -m parl.report video <run> --checkpoint best [--out file.mp4]  (see parl.report.video)
 
 Reads train.csv, eval.csv, config.yaml and trajectories/ of every run dir found below the given
 paths and writes the figures (PNG) and results.md into --out. Exit status 2 with a message naming
@@ -68,7 +69,8 @@ def build_report(paths, out, seed: int | None = None, window: int = 10, duplicat
           "checkpoint (completion time: successful episodes only). Table values are mean ± sample "
           "std (ddof=1) across seeds. *First 100 % success*: the first physics step at which a seed's "
           "evaluation success rate reached 100 %, averaged over the seeds that reached it.", "",
-          "## Summary (best checkpoint)", "", F.results_table(groups), "## Figures", ""]
+          "## Summary (best checkpoint)", "", F.results_table(groups),
+          "## Motion quality vs best baseline", "", F.motion_vs_baseline_table(groups), "## Figures", ""]
     for title, name in pngs:
         md += [f"### {title}", "", f"![{title}]({name})", ""]
     if notes:
@@ -81,6 +83,10 @@ def build_report(paths, out, seed: int | None = None, window: int = 10, duplicat
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv and argv[0] == "video":
+        from parl.report.video import main as video_main
+        return video_main(argv[1:])
     p = argparse.ArgumentParser(prog="python -m parl.report", description=__doc__.splitlines()[0])
     p.add_argument("paths", nargs="+", help="run dirs, sweep dirs or outputs/ (searched recursively)")
     p.add_argument("--out", required=True, help="directory for the PNGs and results.md")

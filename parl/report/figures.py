@@ -463,3 +463,60 @@ def results_table(groups: dict[str, list[Run]]) -> str:
                        f"| `{r.path}` |")
         out.append("")
     return "\n".join(out)
+
+
+# ----------------------------------------------------------------------------------------------
+# motion quality against the best baseline
+
+
+def best_baseline(groups: dict[str, list[Run]], summaries: dict | None = None) -> str | None:
+    """The best baseline: the non-``apf`` method with the highest across-seed mean best-checkpoint
+    success rate, ties to the lower mean final distance (then the paper's order). None when no
+    baseline has an evaluated seed."""
+    summaries = summaries or {a: method_summary(r) for a, r in groups.items()}
+    cand = [a for a in groups if a != "apf" and np.isfinite(summaries[a]["success_rate"][0])]
+    if not cand:
+        return None
+
+    def key(a):
+        fd = summaries[a]["final_distance"][0]
+        return (-summaries[a]["success_rate"][0], fd if np.isfinite(fd) else math.inf)
+
+    return min(cand, key=key)   # min() keeps the first of equal keys: groups are in the paper's order
+
+
+def relative_change(value: float, reference: float) -> float:
+    """(value - reference) / |reference|, as a fraction; nan when either is not finite or reference is 0."""
+    if not (np.isfinite(value) and np.isfinite(reference)) or reference == 0:
+        return math.nan
+    return (value - reference) / abs(reference)
+
+
+def _pct(x: float) -> str:
+    if not np.isfinite(x):
+        return "n/a"
+    return f"{100 * x:+.0f} %".replace("+0 %", "±0 %").replace("-0 %", "±0 %")
+
+
+def motion_vs_baseline_table(groups: dict[str, list[Run]]) -> str:
+    """Markdown table, one row per method, of the relative change of the across-seed mean of each
+    motion-quality metric (best checkpoint) against the best baseline (:func:`best_baseline`)."""
+    summaries = {a: method_summary(r) for a, r in groups.items()}
+    base = best_baseline(groups, summaries)
+    if base is None:
+        return "No baseline (non-PA-RL method) with an evaluation: no comparison.\n"
+    b = summaries[base]
+    sr, fd = b["success_rate"][0], b["final_distance"][0]
+    head = "| Method | " + " | ".join(f"{t.split(' $')[0]} vs best baseline" for _, t, _ in MOTION_METRICS) + " |"
+    lines = [f"Best baseline: **{label(base)}** (`{base}`; best-checkpoint success rate {sr:.1f} %, final "
+             f"distance {fd:.2f} mm, means across seeds). Relative change of each method's mean "
+             "best-checkpoint metric: (method - baseline) / baseline; negative = lower than the baseline "
+             "(lower is smoother / gentler for all four).", "", head, "|" + "---|" * (len(MOTION_METRICS) + 1)]
+    for a in groups:
+        s = summaries[a]
+        if a == base:
+            cells = ["baseline"] * len(MOTION_METRICS)
+        else:
+            cells = [_pct(relative_change(s[k][0], b[k][0])) for k, _, _ in MOTION_METRICS]
+        lines.append(f"| {label(a)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,62 @@
+"""Every notebook in notebooks/ runs top to bottom (nbclient, a real ipykernel) on a real sweep of
+smoke trainings (the session fixture `real_sweep` of conftest.py), with no cell error, and shows
+its figures inline."""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+NOTEBOOKS = sorted((REPO / "notebooks").glob("*.ipynb"))
+EXPECTED = {"learning_efficiency.ipynb", "task_performance.ipynb", "motion_quality.ipynb"}
+
+nbformat = pytest.importorskip("nbformat", reason="pip install -e '.[test]' (nbformat, nbclient, ipykernel)")
+nbclient = pytest.importorskip("nbclient")
+pytest.importorskip("ipykernel")
+
+
+@pytest.fixture(scope="module")
+def kernel_dir(tmp_path_factory):
+    """A 'python3' kernelspec running this interpreter (the venv's), found first through
+    JUPYTER_PATH: works from a fresh clone without `ipykernel install`, and never picks up a
+    system-wide python3 kernel of another interpreter."""
+    d = tmp_path_factory.mktemp("jupyter")
+    spec = d / "kernels" / "python3"
+    spec.mkdir(parents=True)
+    (spec / "kernel.json").write_text(json.dumps({
+        "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
+        "display_name": "Python 3 (parl test)", "language": "python"}))
+    return d
+
+
+def test_the_three_notebooks_exist_and_use_parl_report():
+    assert {p.name for p in NOTEBOOKS} == EXPECTED
+    for p in NOTEBOOKS:
+        nb = nbformat.read(p, as_version=4)
+        first = "".join(nb.cells[0].source)
+        assert nb.cells[0].cell_type == "code" and "RUNS = " in first and "PARL_REPORT_RUNS" in first, p.name
+        code = "\n".join("".join(c.source) for c in nb.cells if c.cell_type == "code")
+        assert "parl.report" in code and "parl.training" not in code and "parl.main" not in code, p.name
+        assert "import matplotlib.pyplot" not in code and ".subplots(" not in code, p.name  # no copied plotting
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_notebook_executes_on_real_sweep(path, real_sweep, kernel_dir, monkeypatch):
+    monkeypatch.setenv("PARL_REPORT_RUNS", str(real_sweep))
+    monkeypatch.setenv("JUPYTER_PATH", str(kernel_dir))
+    monkeypatch.setenv("PYDEVD_DISABLE_FILE_VALIDATION", "1")
+    nb = nbformat.read(path, as_version=4)
+    client = nbclient.NotebookClient(nb, kernel_name="python3", timeout=120, startup_timeout=120,
+                                     resources={"metadata": {"path": str(path.parent)}})
+    client.execute()     # raises CellExecutionError on any cell error
+    outs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
+    assert not [o for o in outs if o.output_type == "error"]
+    text = "".join(o.get("text", "") for o in outs if o.output_type == "stream")
+    assert "TCP-Vel" in text and "seeds [1, 2]" in text, text    # it read the sweep, not outputs/
+    pngs = [o for o in outs if o.output_type in ("display_data", "execute_result") and "image/png" in o.data]
+    n_fig = {"learning_efficiency": 2, "task_performance": 2, "motion_quality": 1}[path.stem]
+    assert len(pngs) >= n_fig, path.name
