@@ -88,6 +88,11 @@ def validate(cfg) -> None:
         raise ConfigError(f"algo.tau={a.tau}: allowed range (0, 1]")
     if a.warmup_decisions < 0:
         raise ConfigError(f"algo.warmup_decisions={a.warmup_decisions}: must be >= 0")
+    n_env, backend = a.get("num_envs", 1), a.get("collector_backend", "serial")
+    if not (isinstance(n_env, int) and n_env >= 1) or a.frames_per_batch % n_env:
+        raise ConfigError(f"algo.num_envs={n_env}: must be an integer >= 1 dividing algo.frames_per_batch={a.frames_per_batch}")
+    if backend not in ("serial", "parallel"):
+        raise ConfigError(f"algo.collector_backend={backend!r}: allowed: serial, parallel")
     if len(a.hidden_sizes) == 0 or min(a.hidden_sizes) < 1:
         raise ConfigError(f"algo.hidden_sizes={list(a.hidden_sizes)}: need at least one layer of >= 1 units")
     if cfg.budget_physics_steps <= 0:

@@ -13,3 +13,8 @@ warmup_decisions: 30000    # random-action decisions before learning starts
 utd_ratio: 1.0             # gradient steps per collected decision
 frames_per_batch: 16       # decisions collected between update rounds
 alpha_init: 1.0            # initial entropy temperature (auto-tuned towards -dim(A))
+num_envs: 1                # training envs collected from in parallel; 1: one env in-process (exact resume).
+                           # > 1: frames_per_batch must be a multiple of it; worker i seeded seed + i;
+                           # resume continues but is not bit-exact (simulator RNGs live in the workers)
+collector_backend: serial  # with num_envs > 1: parallel (ParallelEnv, one process per env: multi-core)
+                           # | serial (SerialEnv, all envs in this process)

@@ -5,10 +5,19 @@ unit shared by interfaces deciding at 0.5 Hz and 62.5 Hz; decisions are logged t
 Exact resume: checkpoints are taken at batch boundaries right after an evaluation, and the
 training env is reset right after every checkpoint, in the uninterrupted run as in a resumed
 one. With the RNG states restored, a resumed run regenerates exactly the rows an uninterrupted
-run writes (train.csv's wall_time column aside).
+run writes (train.csv's wall_time column aside). This holds for algo.num_envs == 1 only.
+
+Multi-core collection (algo.num_envs > 1): the Collector drives a ParallelEnv (one worker process
+per env) or a SerialEnv (algo.collector_backend) of make_env, worker i seeded with seed + i. Its
+batches are [num_envs, F / num_envs]; they are flattened time-major (step 0 of env 0, 1, ..., then
+step 1 ...), so train.csv rows are ordered by collection step, then env index, and the cumulated
+physics_step of a row counts every env's steps up to that point. The simulators' RNGs live in the
+workers and are not checkpointed: a resumed run continues correctly but not bit-exactly.
+Evaluation always uses one separate env.
 """
 from __future__ import annotations
 
+import functools
 import json
 import signal
 import time
@@ -20,6 +29,7 @@ from omegaconf import OmegaConf
 from tensordict import TensorDict
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.envs import ParallelEnv, SerialEnv
 
 from parl.agents.sac import make_actor_critic, make_sac, sac_update
 from parl.config import env_kwargs
@@ -62,14 +72,29 @@ class StopRequested:
 
 
 def rng_state(train_env) -> dict:
-    return {"torch": torch.get_rng_state(), "numpy": np.random.get_state(),
-            "sim": train_env.base_env.sim.rng.bit_generator.state}
+    # A batched train env keeps its simulators' RNGs in the workers: not saved (no exact resume).
+    sim = None if train_env.batch_size.numel() > 1 else train_env.base_env.sim.rng.bit_generator.state
+    return {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "sim": sim}
 
 
 def set_rng_state(train_env, st: dict) -> None:
     torch.set_rng_state(st["torch"])
     np.random.set_state(st["numpy"])
-    train_env.base_env.sim.rng.bit_generator.state = st["sim"]
+    if st.get("sim") is not None and train_env.batch_size.numel() == 1:
+        train_env.base_env.sim.rng.bit_generator.state = st["sim"]
+
+
+def make_train_env(kw: dict, seed: int, num_envs: int = 1, backend: str = "serial"):
+    """The training env: make_env itself for num_envs == 1; otherwise a ParallelEnv/SerialEnv of
+    num_envs copies, worker i seeded with seed + i through its constructor (not the batched env's
+    set_seed, which chains seeds: worker i + 1 gets the seed worker i's set_seed returns)."""
+    if num_envs == 1:
+        return make_env(**kw, seed=seed)
+    cls = {"parallel": ParallelEnv, "serial": SerialEnv}[backend]
+    # A functools.partial pickles natively: no EnvCreator, which would build a shadow env here and
+    # refuses per-worker kwargs.
+    return cls(num_envs, functools.partial(make_env, **kw),
+               create_env_kwargs=[{"seed": seed + i} for i in range(num_envs)])
 
 
 def train(cfg, run_dir: Path) -> dict:
@@ -80,12 +105,13 @@ def train(cfg, run_dir: Path) -> dict:
     np.random.seed(int(cfg.seed))
     a, e = cfg.algo, cfg.eval
     kw = env_kwargs(cfg)
-    train_env = make_env(**kw, seed=int(cfg.seed))
+    num_envs = int(a.get("num_envs", 1))
+    train_env = make_train_env(kw, int(cfg.seed), num_envs, str(a.get("collector_backend", "serial")))
     eval_env = make_env(**kw, seed=int(e.seed))
-    iface = train_env.base_env.interface
-    dt = train_env.base_env.sim.dt
+    iface = eval_env.base_env.interface
+    dt = eval_env.base_env.sim.dt
 
-    actor, qvalue = make_actor_critic(train_env, a.hidden_sizes)
+    actor, qvalue = make_actor_critic(train_env if num_envs == 1 else eval_env, a.hidden_sizes)
     loss, target_updater, optimizer = make_sac(actor, qvalue, a.gamma, a.tau, a.lr, a.alpha_init)
     rb = TensorDictReplayBuffer(storage=LazyTensorStorage(int(a.buffer_size)), batch_size=int(a.batch_size))
 
@@ -168,6 +194,8 @@ def train(cfg, run_dir: Path) -> dict:
         it = iter(collector)
         while st["physics"] < budget:
             batch = next(it)
+            if batch.ndim > 1:   # [num_envs, F / num_envs] -> [F], time-major (see the module doc)
+                batch = batch.transpose(0, 1).reshape(-1)
             nxt = batch["next"]
             steps = nxt["physics_steps"].reshape(-1)
             done = nxt["done"].reshape(-1)
@@ -223,6 +251,6 @@ def train(cfg, run_dir: Path) -> dict:
                "physics_steps": st["physics"], "decisions": st["decisions"], "episodes": st["episodes"],
                "updates": st["updates"], "wall_time_s": round(wall, 2), "interrupted": interrupted,
                "last_eval_success": last_eval.get("success_rate"), "best": st["best"],
-               "sim_errors": train_env.base_env.sim_errors}
+               "sim_errors": train_env.base_env.sim_errors if num_envs == 1 else None}
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     return summary
