@@ -29,10 +29,19 @@ def register(name: str):
     return deco
 
 
-def get_interface(name: str, **kwargs) -> "ActionInterface":
+def get_interface(name: str, obs_exclude=(), **kwargs) -> "ActionInterface":
+    """Build an interface. obs_exclude: observation keys to drop from its obs_keys (ablations, e.g.
+    ("wrench",) for a policy without force-torque input); every key must be one it observes."""
     if name not in INTERFACES:
         raise ValueError(f"action.name={name!r}: unknown interface; allowed: {sorted(INTERFACES)}")
-    return INTERFACES[name](**kwargs)
+    iface = INTERFACES[name](**kwargs)
+    drop = tuple(obs_exclude or ())
+    bad = [k for k in drop if k not in iface.obs_keys]
+    if bad or len(drop) >= len(iface.obs_keys):
+        raise ValueError(f"action.obs_exclude={list(drop)}: allowed: a proper subset of {list(iface.obs_keys)}")
+    if drop:
+        iface.obs_keys = tuple(k for k in iface.obs_keys if k not in drop)
+    return iface
 
 
 class ActionInterface(abc.ABC):
