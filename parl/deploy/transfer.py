@@ -1,0 +1,292 @@
+"""Sim-to-sim transfer check: an exported policy, through the deployment runtime, on a perturbed simulator.
+
+    python -m parl.deploy.transfer <run dir> [--checkpoint best|last] [--out DIR]
+                                   [--conditions nominal,friction_0.5,...] [--grid 3] [--workers 1]
+
+The policy is exported with parl.export (to DIR/export_<checkpoint>), loaded by `PolicyRuntime`
+and run at 100 Hz against `SimRobot` (the same path a real robot would take), under each
+condition below. Every condition runs the same trials with the same seeds (paired comparison).
+
+Conditions (each alone, and `all` = every perturbation together, with friction x1.5 since the
+two friction scales exclude each other; `nominal` = none):
+  friction_0.5, friction_1.5  geom_friction (sliding, torsional, rolling) of the peg geom and of
+                              every hole-block geom scaled by 0.5 / 1.5. MuJoCo combines the two
+                              geoms' friction by max, so both sides are scaled.
+  ft_bias                     +0.5 N added to each force axis (f_x, f_y, f_z) of the wrench the
+                              robot reports (a sensor offset left after taring); the physics and
+                              the logged contact forces are unchanged.
+  latency                     10 ms (one command period) action latency: `LatentRobot` applies
+                              each command one tick late; the first tick holds the reset
+                              equilibrium (the tip where the episode starts, zero velocity).
+  tilt                        hole block tilted 1 degree about the world x axis (its mocap quat,
+                              set through the model's body_quat, which mj_resetData copies into
+                              mocap_quat each reset), rotating about the centre of the opening.
+                              Success is still judged at the untilted goal (the tilted axis is
+                              0.35 mm away at the 20 mm goal depth, inside the 2.8 mm tolerance).
+
+Grid: the paper's real-robot experiment varies the robot's *start* offset with the hole fixed.
+The simulator's start posture is solved once for the nominal hole (PegInHoleSim.q_start), so a
+start offset s is realised as the hole moved by -s: the peg-to-hole geometry is the same, the
+workspace box stays around the nominal hole (as in training), and the arm posture at the start is
+the nominal one (a real start offset changes the posture slightly). Offsets are an n x n grid over
++-max|eval.grid_mm| (n = --grid; 3 gives the paper's 3x3 grid of +-50 mm; 1 gives the centre only),
+one trial per offset. Each trial k uses seed --seed + k for the sim (goal-estimate error drawn
+from Table I, F/T noise); the same k and seed in every condition.
+
+Observation order: runs trained before commit ba2bd80 (e.g. one started before 18:17 on
+2026-12-13) saw their observation entries sorted by key name; pass --obs-order sorted for them
+(`SortedObsPolicy`). Without it such a policy gets permuted inputs and fails everywhere.
+
+Per trial: final distance (m), peak force (N, the measured force with Table I noise, without the
+injected bias; peak_force_true: noise-free), completion time (s, NaN unless successful), success. A command the runtime's SafetyLimits reject
+ends the trial as a failure ("safety stop" in sim_error), as a real adapter would stop the robot.
+Outputs under --out (default <run dir>/transfer): trials.csv, summary.csv (per-condition success
+rate and means) and summary.md (markdown tables), also printed.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from parl.deploy.robot import RobotState
+
+PERTURBATIONS = ("friction_0.5", "friction_1.5", "ft_bias", "latency", "tilt")
+CONDITIONS = ("nominal",) + PERTURBATIONS + ("all",)
+FT_BIAS_N = 0.5
+TILT_DEG = 1.0
+TRIAL_COLUMNS = ["condition", "trial", "start_dx_mm", "start_dy_mm", "seed", "success", "final_distance",
+                 "peak_force", "peak_force_true", "completion_time", "sim_time", "sim_error"]
+
+
+def perturbations_of(condition: str) -> dict:
+    """The perturbation settings of a condition name."""
+    if condition not in CONDITIONS:
+        raise ValueError(f"condition {condition!r}: allowed: {', '.join(CONDITIONS)}")
+    names = PERTURBATIONS if condition == "all" else (() if condition == "nominal" else (condition,))
+    p = {"friction": 1.0, "ft_bias": 0.0, "latency_ticks": 0, "tilt_deg": 0.0}
+    for n in names:
+        if n.startswith("friction_"):
+            # `all` cannot have both friction scales: it takes x1.5 (more friction, more jamming).
+            p["friction"] = float(n.split("_")[1]) if condition != "all" else 1.5
+        elif n == "ft_bias":
+            p["ft_bias"] = FT_BIAS_N
+        elif n == "latency":
+            p["latency_ticks"] = 1
+        elif n == "tilt":
+            p["tilt_deg"] = TILT_DEG
+    return p
+
+
+class BiasedRobot:
+    """Adds a constant bias to the wrench the robot reports."""
+
+    def __init__(self, robot, bias):
+        self.robot = robot
+        self.bias = np.asarray(bias, dtype=float)
+
+    def read_state(self) -> RobotState:
+        s = self.robot.read_state()
+        return RobotState(time=s.time, tip_pos=s.tip_pos, tip_vel=s.tip_vel, wrench=s.wrench + self.bias)
+
+    def command(self, *args, **kw) -> None:
+        self.robot.command(*args, **kw)
+
+
+class LatentRobot:
+    """Applies every command `ticks` command periods late (a FIFO); until the first command arrives
+    the robot keeps the equilibrium it starts with (the tip at the first read, zero velocity)."""
+
+    def __init__(self, robot, ticks: int = 1):
+        self.robot = robot
+        self.ticks = int(ticks)
+        self.queue: list = []
+
+    def read_state(self) -> RobotState:
+        s = self.robot.read_state()
+        if not self.queue and self.ticks > 0:   # episode start: the reset equilibrium
+            self.queue = [((s.tip_pos.copy(), np.zeros(3)), {})] * self.ticks
+        return s
+
+    def command(self, x_d, xdot_d, stiffness=None, damping=None) -> None:
+        self.queue.append(((np.array(x_d, float), np.array(xdot_d, float)), {"stiffness": stiffness, "damping": damping}))
+        args, kw = self.queue.pop(0)
+        self.robot.command(*args, **kw)
+
+
+def perturb_sim(robot, p: dict) -> None:
+    """Scale the contact friction and tilt the hole of a SimRobot's model (persistent across resets)."""
+    import mujoco
+    m = robot.sim.m
+    peg = (m.geom_contype == 2)          # class "peg" (assets/peg_in_hole.xml)
+    env = (m.geom_conaffinity == 2)      # class "env": the hole block
+    sel = peg | env
+    if not sel.any() or not peg.any() or not env.any():
+        raise RuntimeError("transfer: no peg/env contact geoms found in the scene")
+    m.geom_friction[sel] *= float(p["friction"])
+    if p["tilt_deg"]:
+        q = np.zeros(4)
+        mujoco.mju_axisAngle2Quat(q, np.array([1.0, 0.0, 0.0]), math.radians(p["tilt_deg"]))
+        hole = m.body("hole").id
+        m.body_quat[hole] = q
+
+
+def grid_offsets(n: int, half_range_mm: float) -> list[tuple[float, float]]:
+    vals = [0.0] if n == 1 else list(np.linspace(-half_range_mm, half_range_mm, n))
+    return [(float(x), float(y)) for x in vals for y in vals]
+
+
+class SortedObsPolicy:
+    """For checkpoints trained before commit ba2bd80: the training env then concatenated the
+    observation with TorchRL's CatTensors, which sorts its keys by name (sort=True), so those
+    policies take the entries in sorted-key order (APF: apf_offsets, goal_rel, wrench), while
+    policy.json / the runtime now lay them out in obs_keys order. This permutes the runtime's
+    observation into the sorted layout before the exported network sees it."""
+
+    def __init__(self, policy, keys, dims):
+        off, o = {}, 0
+        for k in keys:
+            off[k], o = o, o + dims[k]
+        import torch
+        self.perm = torch.tensor([i for k in sorted(keys) for i in range(off[k], off[k] + dims[k])])
+        self.policy = policy
+
+    def __call__(self, obs):
+        return self.policy(obs[..., self.perm])
+
+
+def run_trial(art, task, gains, p: dict, start_mm, seed: int, sorted_obs: bool = False) -> dict:
+    from parl.deploy.runtime import PolicyRuntime, run_episode
+    from parl.deploy.sim_robot import SimRobot
+    from parl.evaluation.metrics import episode_metrics
+
+    sim_robot = SimRobot(task, gains, seed=seed)
+    perturb_sim(sim_robot, p)
+    sim_robot.reset(hole_offset=-np.asarray(start_mm, float) / 1000.0)
+    if p["tilt_deg"]:
+        hole = sim_robot.sim.m.body("hole")
+        assert np.allclose(sim_robot.sim.d.mocap_quat[hole.mocapid[0]], sim_robot.sim.m.body_quat[hole.id])
+    robot = sim_robot
+    if p["ft_bias"]:
+        robot = BiasedRobot(robot, [p["ft_bias"]] * 3 + [0.0] * 3)
+    if p["latency_ticks"]:
+        robot = LatentRobot(robot, p["latency_ticks"])
+    rt = PolicyRuntime(art, sim_robot.goal_hat, workspace_origin=sim_robot.nominal_hole_top)
+    if sorted_obs:
+        rt.policy = SortedObsPolicy(rt.policy, rt.obs_keys, rt.obs_dims)
+    max_ticks = sim_robot.sim.max_ticks // sim_robot.steps_per_command + 2
+    stop = ""
+    try:
+        run_episode(robot, rt, max_ticks, done=lambda: sim_robot.done)
+    except RuntimeError as e:    # a command violating the safety bounds: a real adapter stops the robot here
+        stop = f"safety stop: {e}"
+    s = sim_robot.sim
+    tr = sim_robot.trajectory()
+    mtr = episode_metrics(tr, s.goal, s.success, dt=s.dt, success_time=s.success_time)
+    return {"seed": seed, "success": int(mtr["success"]), "final_distance": mtr["final_distance"],
+            "peak_force": mtr["peak_force"], "peak_force_true": mtr["peak_force_true"],
+            "completion_time": mtr["completion_time"], "sim_time": round(s.tick * s.dt, 3),
+            "sim_error": stop or sim_robot.result.sim_error}
+
+
+def _job(args):
+    art, task, gains, cond, k, start, seed, sorted_obs = args
+    import torch
+    torch.set_num_threads(1)
+    r = run_trial(art, task, gains, perturbations_of(cond), start, seed, sorted_obs)
+    return {"condition": cond, "trial": k, "start_dx_mm": start[0], "start_dy_mm": start[1], **r}
+
+
+def summarize(rows: list[dict], conditions) -> list[dict]:
+    out = []
+    for c in conditions:
+        rs = [r for r in rows if r["condition"] == c]
+        ct = [r["completion_time"] for r in rs if r["success"]]
+        out.append({"condition": c, "trials": len(rs), "success_rate": float(np.mean([r["success"] for r in rs])),
+                    "final_distance_mm": 1000 * float(np.mean([r["final_distance"] for r in rs])),
+                    "peak_force": float(np.mean([r["peak_force"] for r in rs])),
+                    "completion_time": float(np.mean(ct)) if ct else float("nan")})
+    return out
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return "nan" if math.isnan(v) else f"{v:.4g}"
+    return str(v)
+
+
+def markdown(rows: list[dict], summary: list[dict]) -> str:
+    def table(rs, cols):
+        lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+        lines += ["| " + " | ".join(_fmt(r[c]) for c in cols) + " |" for r in rs]
+        return "\n".join(lines)
+    per = [dict(r, final_distance_mm=1000 * r["final_distance"]) for r in rows]
+    return ("## Per condition\n\n" + table(summary, list(summary[0])) + "\n\n"
+            "(final_distance_mm, peak_force in N and completion_time in s are means; completion time over successes)\n\n"
+            "## Per trial\n\n" + table(per, ["condition", "trial", "start_dx_mm", "start_dy_mm", "success",
+                                           "final_distance_mm", "peak_force", "completion_time", "sim_error"]) + "\n")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m parl.deploy.transfer", description=__doc__.split("\n\n")[0])
+    ap.add_argument("run_dir")
+    ap.add_argument("--checkpoint", default="best", choices=["best", "last"])
+    ap.add_argument("--out", default=None, help="output directory (default: <run dir>/transfer)")
+    ap.add_argument("--conditions", default=",".join(CONDITIONS), help=f"comma-separated subset of {','.join(CONDITIONS)}")
+    ap.add_argument("--grid", type=int, default=3, help="start offsets per axis (n x n grid; 1: centre only)")
+    ap.add_argument("--seed", type=int, default=12345, help="base seed; trial k uses seed + k in every condition")
+    ap.add_argument("--workers", type=int, default=1, help="processes running trials in parallel")
+    ap.add_argument("--obs-order", choices=["keys", "sorted"], default="keys",
+                    help="keys: policy.json order (runs trained since commit ba2bd80); sorted: the name-sorted "
+                         "order of older runs (SortedObsPolicy)")
+    a = ap.parse_args(argv)
+    from parl.config import env_kwargs
+    from parl.export import export, load_run
+
+    conds = [c.strip() for c in a.conditions.split(",") if c.strip()]
+    try:
+        for c in conds:
+            perturbations_of(c)
+        if a.grid < 1:
+            raise ValueError(f"--grid={a.grid}: must be >= 1")
+        run_dir = Path(a.run_dir)
+        out = Path(a.out) if a.out else run_dir / "transfer"
+        cfg, _, _ = load_run(run_dir, a.checkpoint)
+        art = export(run_dir, a.checkpoint, out / f"export_{a.checkpoint}")
+    except (FileNotFoundError, KeyError, ValueError, RuntimeError) as e:
+        print(f"parl.deploy.transfer: {e}", file=sys.stderr)
+        return 2
+    kw = env_kwargs(cfg)
+    half = max(abs(float(x)) for x in cfg.eval.grid_mm)
+    starts = grid_offsets(a.grid, half)
+    jobs = [(str(art), kw["task"], kw["gains"], c, k, s, a.seed + k, a.obs_order == "sorted")
+            for c in conds for k, s in enumerate(starts)]
+    t0 = time.perf_counter()
+    if a.workers > 1:
+        import multiprocessing as mp
+        with mp.get_context("spawn").Pool(a.workers) as pool:
+            rows = pool.map(_job, jobs, chunksize=1)
+    else:
+        rows = [_job(j) for j in jobs]
+    summary = summarize(rows, conds)
+    out.mkdir(parents=True, exist_ok=True)
+    for name, rs, cols in (("trials.csv", rows, TRIAL_COLUMNS), ("summary.csv", summary, list(summary[0]))):
+        with open(out / name, "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=cols)
+            w.writeheader()
+            w.writerows(rs)
+    md = (f"# Sim-to-sim transfer: {run_dir} [{a.checkpoint}]\n\n{len(starts)} start offsets per condition "
+          f"(grid {a.grid}x{a.grid}, +-{half:g} mm), 1 trial each, seeds {a.seed}+k, observation order {a.obs_order}; "
+          f"{time.perf_counter() - t0:.0f} s wall.\n\n" + markdown(rows, summary))
+    (out / "summary.md").write_text(md)
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,114 @@
+"""python -m parl.deploy.transfer on a real smoke-run artifact (reduced: two conditions, centre
+start only), and the perturbation wrappers; the ablation presets compose with the paper's sweeps."""
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from parl.config import env_kwargs, validate
+from parl.deploy import transfer
+from parl.deploy.robot import RobotState
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _compose(*overrides, hydra=False):
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        return compose("config", overrides=list(overrides), return_hydra_config=hydra)
+
+
+def test_transfer_on_smoke_run(tmp_path):
+    from parl.training.loop import train
+    cfg = _compose("action=apf", "experiment=smoke")
+    validate(cfg)
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    train(cfg, run)
+    out = tmp_path / "transfer"
+    assert transfer.main([str(run), "--conditions", "nominal,friction_0.5", "--grid", "1", "--out", str(out)]) == 0
+    with open(out / "trials.csv") as f:
+        r = csv.DictReader(f)
+        assert r.fieldnames == transfer.TRIAL_COLUMNS
+        rows = list(r)
+    assert [x["condition"] for x in rows] == ["nominal", "friction_0.5"]
+    assert all(x["seed"] == "12345" and x["start_dx_mm"] == "0.0" for x in rows)
+    for x in rows:
+        assert x["success"] in ("0", "1") and float(x["final_distance"]) > 0 and float(x["peak_force"]) >= 0
+        assert 0 < float(x["sim_time"]) <= cfg.env.task.timeout + 1e-9
+    with open(out / "summary.csv") as f:
+        r = csv.DictReader(f)
+        assert r.fieldnames == ["condition", "trials", "success_rate", "final_distance_mm", "peak_force",
+                                "completion_time"]
+        assert [x["trials"] for x in r] == ["1", "1"]
+    md = (out / "summary.md").read_text()
+    assert "| nominal | 1 |" in md and "| friction_0.5 | 1 |" in md
+    assert (out / "export_best" / "policy.pt").is_file()
+    assert transfer.main([str(run), "--conditions", "bogus"]) == 2
+
+
+def test_conditions_and_wrappers():
+    assert len(transfer.grid_offsets(3, 50.0)) == 9 and transfer.grid_offsets(1, 50.0) == [(0.0, 0.0)]
+    p = transfer.perturbations_of("all")
+    assert p == {"friction": 1.5, "ft_bias": 0.5, "latency_ticks": 1, "tilt_deg": 1.0}
+    assert transfer.perturbations_of("nominal") == {"friction": 1.0, "ft_bias": 0.0, "latency_ticks": 0, "tilt_deg": 0.0}
+
+    class Fake:
+        def __init__(self):
+            self.sent = []
+
+        def read_state(self):
+            return RobotState(0.0, np.array([1.0, 2.0, 3.0]), np.zeros(3), np.zeros(6))
+
+        def command(self, x_d, xdot_d, stiffness=None, damping=None):
+            self.sent.append(np.asarray(x_d))
+
+    f = Fake()
+    lat = transfer.LatentRobot(transfer.BiasedRobot(f, [0.5] * 3 + [0.0] * 3), 1)
+    s = lat.read_state()
+    np.testing.assert_array_equal(s.wrench, [0.5, 0.5, 0.5, 0, 0, 0])
+    lat.command(np.array([9.0, 9.0, 9.0]), np.zeros(3))
+    lat.command(np.array([8.0, 8.0, 8.0]), np.zeros(3))
+    np.testing.assert_array_equal(f.sent[0], [1.0, 2.0, 3.0])   # first tick: the reset equilibrium
+    np.testing.assert_array_equal(f.sent[1], [9.0, 9.0, 9.0])   # then each command one tick late
+
+
+def test_perturbed_sim_friction_and_tilt():
+    from parl.deploy.sim_robot import SimRobot
+    r = SimRobot(seed=0)
+    f0 = r.sim.m.geom_friction.copy()
+    transfer.perturb_sim(r, {"friction": 0.5, "tilt_deg": 1.0})
+    r.reset(hole_offset=np.zeros(2))
+    m = r.sim.m
+    changed = np.any(m.geom_friction != f0, axis=1)
+    assert changed[m.geom("peg").id] and changed.sum() > 10
+    np.testing.assert_allclose(m.geom_friction[changed], 0.5 * f0[changed])
+    q = r.sim.d.mocap_quat[m.body("hole").mocapid[0]]
+    assert np.isclose(2 * np.degrees(np.arccos(q[0])), 1.0) and np.isclose(q[1], np.sin(np.radians(0.5)))
+
+
+@pytest.mark.parametrize("name, key, values", [
+    ("ablation_num_gaussians", "action.num_gaussians", "0,1,2,4"),
+    ("ablation_decision_period", "action.decision_period", "0.5,1.0,2.0,4.0"),
+    ("ablation_no_ft", "seed", "0,1,2"),
+])
+def test_ablation_presets_compose(name, key, values):
+    cfg = _compose(f"experiment={name}", hydra=True)
+    assert dict(cfg.hydra.sweeper.params) == {key: values}
+    assert cfg.action.name == "apf"
+    for v in values.split(","):   # every sweep point is a valid run config (interface built, validated)
+        c = _compose(f"experiment={name}", f"{key}={v}")
+        validate(c)
+        if key.startswith("action."):
+            assert float(OmegaConf.select(c, key)) == float(v)
+    if name == "ablation_no_ft":
+        from parl.envs.factory import make_env
+        kw = env_kwargs(_compose(f"experiment={name}"))
+        assert "wrench" not in make_env(**kw).base_env.interface.obs_keys
+        full = make_env(**env_kwargs(_compose())).observation_spec["observation"].shape[-1]
+        assert make_env(**kw).observation_spec["observation"].shape[-1] == full - 6
