@@ -20,3 +20,29 @@ def real_sweep(tmp_path_factory):
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=240, cwd=REPO)
     assert p.returncode == 0, p.stderr[-3000:]
     return d
+
+
+def smoke_run(action: str, base: Path, overrides=()) -> Path:
+    """A real smoke training run (what `python -m parl.main action=... experiment=smoke` does), made
+    once per pytest session: test_export and test_deploy share runs under the session's basetemp."""
+    import hashlib
+
+    from hydra import compose, initialize_config_dir
+
+    from omegaconf import OmegaConf
+
+    from parl.config import validate
+    from parl.training.loop import train
+
+    overrides = [f"action={action}", "experiment=smoke", *overrides]
+    out = base / f"{action}_{hashlib.sha1(' '.join(overrides).encode()).hexdigest()[:8]}"
+    if (out / "summary.json").is_file():
+        return out
+    with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
+        cfg = compose("config", overrides=overrides)
+    validate(cfg)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    train(cfg, out)
+    assert (out / "best.pt").is_file() and (out / "checkpoint.pt").is_file()
+    return out

@@ -21,34 +21,13 @@ from parl.config import env_kwargs, validate
 from parl.envs.factory import make_env
 from parl.export import export, main as export_main
 
+from conftest import smoke_run  # noqa: E402  (shared with test_export/test_deploy)
+
 ROOT = Path(__file__).resolve().parents[1]
 # Baselines decide every 16 ms: a shorter budget keeps their smoke run at ~60 decisions.
 OVERRIDES = {"apf": [], "tcp_vel": ["budget_physics_steps=1000", "eval.every_physics_steps=1000"]}
 LIM32 = float(np.float32(1.0 - 1e-6))
 
-
-
-def smoke_run(action: str, base: Path, overrides=()) -> Path:
-    """A real smoke training run (what `python -m parl.main action=... experiment=smoke` does), made
-    once per pytest session: test_export and test_deploy share runs under the session's basetemp."""
-    import hashlib
-
-    from hydra import compose, initialize_config_dir
-
-    from parl.training.loop import train
-
-    overrides = [f"action={action}", "experiment=smoke", *overrides]
-    out = base / f"{action}_{hashlib.sha1(' '.join(overrides).encode()).hexdigest()[:8]}"
-    if (out / "summary.json").is_file():
-        return out
-    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-        cfg = compose("config", overrides=overrides)
-    validate(cfg)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
-    train(cfg, out)
-    assert (out / "best.pt").is_file() and (out / "checkpoint.pt").is_file()
-    return out
 
 
 @pytest.fixture(scope="module")

@@ -12,6 +12,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from parl.sim.validation import toward  # x_d moves toward a target, at most `lead` ahead of the tip
 from parl.sim.task import PegInHoleSim, TaskConfig
 
 DT = 0.001
@@ -27,19 +28,6 @@ def hold_at(target):
     target = np.array(target, dtype=float)
     zero = np.zeros(3)
     return lambda p, v: (target, zero)
-
-
-def toward(target, lead=LEAD):
-    """x_d moves toward `target` at most `lead` ahead of the current tip position."""
-    target = np.array(target, dtype=float)
-    zero = np.zeros(3)
-
-    def ref(p, v):
-        d = target - p
-        n = float(np.linalg.norm(d))
-        return (target if n <= lead else p + d * (lead / n)), zero
-
-    return ref
 
 
 def frozen_sim(**task_kw) -> PegInHoleSim:
