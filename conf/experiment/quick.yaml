@@ -1,10 +1,10 @@
 # @package _global_
-# The `make run` default (with the default action=apf): a real PA-RL run of a few minutes on 2
-# cores. 2e6 physics steps (1000 decisions) instead of the paper's 5e6, so the warm-up is cut from
-# 888 to 100 decisions to leave ~900 gradient steps (documented deviation).
-budget_physics_steps: 2000000
-algo:
-  warmup_decisions: 100
+# The `make run` default (with the default action=apf): the paper's PA-RL training protocol
+# (5e6 physics steps, 888 warm-up decisions) with a sparser evaluation (every 1e6 steps instead
+# of 2.5e5). PA-RL makes one decision per 2 s, so this is ~2,500 decisions: about 6-8 minutes
+# on two free cores of this class of machine. A shorter budget does not show learning: in the
+# run documented in docs/results, eval success first rose above 0 after ~4e6 steps.
+budget_physics_steps: 5000000
 eval:
-  every_physics_steps: 500000
+  every_physics_steps: 1000000
   at_start: true
