@@ -66,10 +66,10 @@ def test_every_config_combination_composes_and_validates(hydra_conf, action, exp
         assert cfg.budget_physics_steps == 5_000_000
         assert (a.buffer_size, a.warmup_decisions) == (buf, warm)
         assert (a.batch_size, a.tau, list(a.hidden_sizes)) == (256, 0.005, [256, 256])
-    if experiment == "smoke":
-        assert cfg.budget_physics_steps == 4000 and cfg.logger.backend == "none"
     if experiment == "quick":
         assert cfg.budget_physics_steps == 5_000_000 and cfg.eval.every_physics_steps == 1_000_000
+    if experiment == "smoke":
+        assert cfg.budget_physics_steps == 4000 and cfg.logger.backend == "none"
     else:
         assert cfg.logger.backend == logger
 
