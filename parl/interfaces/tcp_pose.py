@@ -16,9 +16,8 @@ from parl.interfaces.tcp_vel import MotionCommandInterface
 @register("tcp_pose")
 class TCPPoseInterface(MotionCommandInterface):
     def __init__(self, max_increment: float = 0.002, decision_period: float = 0.016, physics_dt: float = 0.001):
-        if not (np.isfinite(max_increment) and max_increment > 0):
-            raise ValueError(f"action.max_increment={max_increment}: must be finite and > 0 (m)")
-        super().__init__(-max_increment * np.ones(3), max_increment * np.ones(3), decision_period, physics_dt)
+        super().__init__(*self.symmetric_box("action.max_increment", max_increment, "m"), decision_period,
+                         physics_dt)
 
     def desired_velocity(self, p_c, v_c, sim) -> np.ndarray:
         return self.action[:3] / self.decision_period

@@ -27,6 +27,13 @@ class MotionCommandInterface(ActionInterface):
         self.ref_every = self.decision_steps
         self.decision_period = self.decision_steps * physics_dt
 
+    @staticmethod
+    def symmetric_box(name: str, limit: float, unit: str) -> tuple[np.ndarray, np.ndarray]:
+        """[-limit, limit]^3, with a clear error for a non-positive limit."""
+        if not (np.isfinite(limit) and limit > 0):
+            raise ValueError(f"{name}={limit}: must be finite and > 0 ({unit})")
+        return -limit * np.ones(3), limit * np.ones(3)
+
     def initial_action(self) -> np.ndarray:
         a = 0.5 * (self.low + self.high)
         a[:3] = 0.0   # motion part at rest
@@ -42,9 +49,7 @@ class MotionCommandInterface(ActionInterface):
 @register("tcp_vel")
 class TCPVelInterface(MotionCommandInterface):
     def __init__(self, max_speed: float = 0.03, decision_period: float = 0.016, physics_dt: float = 0.001):
-        if not (np.isfinite(max_speed) and max_speed > 0):
-            raise ValueError(f"action.max_speed={max_speed}: must be finite and > 0 (m/s)")
-        super().__init__(-max_speed * np.ones(3), max_speed * np.ones(3), decision_period, physics_dt)
+        super().__init__(*self.symmetric_box("action.max_speed", max_speed, "m/s"), decision_period, physics_dt)
 
     def desired_velocity(self, p_c, v_c, sim) -> np.ndarray:
         return self.action

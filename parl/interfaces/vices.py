@@ -21,13 +21,12 @@ class VICESInterface(MotionCommandInterface):
     def __init__(self, max_increment: float = 0.002, stiffness_low=(200.0, 200.0, 250.0),
                  stiffness_high=(800.0, 800.0, 900.0), damping_low=(0.70, 0.70, 0.80),
                  damping_high=(1.60, 1.60, 1.85), decision_period: float = 0.016, physics_dt: float = 0.001):
-        if not (np.isfinite(max_increment) and max_increment > 0):
-            raise ValueError(f"action.max_increment={max_increment}: must be finite and > 0 (m)")
+        inc_low, inc_high = self.symmetric_box("action.max_increment", max_increment, "m")
         for name, v in [("stiffness_low", stiffness_low), ("damping_low", damping_low)]:
             if np.min(v) <= 0:
                 raise ValueError(f"action.{name}={list(v)}: must be > 0")
-        low = np.concatenate([-max_increment * np.ones(3), stiffness_low, damping_low])
-        high = np.concatenate([max_increment * np.ones(3), stiffness_high, damping_high])
+        low = np.concatenate([inc_low, stiffness_low, damping_low])
+        high = np.concatenate([inc_high, stiffness_high, damping_high])
         super().__init__(low, high, decision_period, physics_dt)
 
     def begin_decision(self, action, sim) -> None:
