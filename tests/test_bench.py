@@ -42,7 +42,8 @@ def expected_figures() -> list[str]:
                                                 "checkpoint", "other")]
     keys += ["e2e.tcp_vel.reference_sac_updates_per_s", "e2e.tcp_vel.grad_steps_over_reference",
              "e2e.tcp_vel.grad_steps_steady_over_reference", "rss.smoke_peak_mib",
-             "projection.apf_5e6_wall_s", "projection.apf_5e6_wall_s_paper_eval"]
+             "projection.apf_5e6_wall_s", "projection.apf_5e6_wall_s_paper_eval",
+             "multirun.one_job_wall_s", "multirun.two_jobs_wall_s", "multirun.two_job_speedup"]
     return keys
 
 

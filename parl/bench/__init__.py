@@ -5,7 +5,7 @@ controlled loop (PegInHoleSim.advance) against it on the same state, (3) decisio
 every interface from the bare simulation up to the TorchRL env, (4) SAC updates/s of the TorchRL
 loss against a plain-PyTorch reference, (5) end-to-end training throughput of apf and tcp_vel
 with the wall time split into collection / update / evaluation, (6) peak RSS of training runs
-in child processes. Prints a table (with informational PASS/FAIL target ratios) and writes
+in child processes, (7) the throughput of a 2-job joblib multirun against one job. Prints a table (with informational PASS/FAIL target ratios) and writes
 <out>/bench_<timestamp>.json and <out>/latest.json.
 
 Machine load: comparisons are ratios of blocks interleaved within the run (see timing.py), and
@@ -24,7 +24,7 @@ import sys
 import time
 from pathlib import Path
 
-SECTIONS = ("physics", "env", "sac", "e2e", "rss")
+SECTIONS = ("physics", "env", "sac", "e2e", "rss", "multirun")
 
 
 def _versions() -> dict:
@@ -92,6 +92,9 @@ def run(quick: bool, out: Path, sections=SECTIONS) -> dict:
         section("e2e", e2e)
     if "rss" in sections:
         section("rss", lambda: training.rss(quick))
+    if "multirun" in sections:
+        from parl.bench import multirun
+        section("multirun", lambda: multirun.run(quick))
     from parl.bench import report
     paper = paper_protocol() if "e2e" in sections else None
     report.add_projections(figs, ctx, paper)

@@ -19,6 +19,8 @@ TARGETS = [
      "training-loop gradient steps/s after warm-up, evaluations excluded, over standalone sac_update/s"),
     ("APF full budget (5e6 physics steps) projected wall", "projection.apf_5e6_wall_s", "<=", 300.0,
      "5e6 / measured APF end-to-end physics steps/s"),
+    ("2-job multirun vs one job (joblib, 2 cores)", "multirun.two_job_speedup", ">=", 1.6,
+     "2 x wall(one tcp_vel smoke job) / wall(two such jobs through hydra/launcher=local2)"),
 ]
 
 
