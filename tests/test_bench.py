@@ -156,7 +156,7 @@ def test_targets_and_projection_from_figures():
     figs = {"physics.contact.controlled_over_raw": 0.9, "env.tcp_vel.torchrl_over_bare": 0.5,
             "sac.torchrl_over_plain": 0.95, "e2e.tcp_vel.grad_steps_steady_over_reference": 0.9,
             "e2e.apf.physics_steps_per_s": 20000.0, "e2e.apf.wall_s": 10.0, "e2e.apf.share.eval": 0.5,
-            "e2e.apf.eval_physics_steps_per_s": 40000.0}
+            "e2e.apf.eval_physics_steps_per_s": 40000.0, "multirun.two_job_speedup": 1.5}
     ctx = {"e2e": {"apf": {"evals": 2, "eval_physics_steps": 40000, "physics_steps": 100000}}}
     report.add_projections(figs, ctx, {"evals": 21, "episodes_per_eval": 27})
     assert figs["projection.apf_5e6_wall_s"] == pytest.approx(250.0)
@@ -165,4 +165,4 @@ def test_targets_and_projection_from_figures():
     passed = {t["figure"]: t["pass"] for t in report.evaluate_targets(figs)}
     assert passed == {"physics.contact.controlled_over_raw": True, "env.tcp_vel.torchrl_over_bare": False,
                       "sac.torchrl_over_plain": True, "e2e.tcp_vel.grad_steps_steady_over_reference": True,
-                      "projection.apf_5e6_wall_s": True}
+                      "projection.apf_5e6_wall_s": True, "multirun.two_job_speedup": False}
