@@ -139,7 +139,7 @@ def plain_policy(actor) -> DeterministicPolicy:
         raise TypeError(f"unexpected distribution {prob.distribution_class.__name__}: expected TanhNormal")
     kw = dict(prob.distribution_kwargs)
     if kw.get("tanh_loc", False):
-        raise NotImplementedError("TanhNormal(tanh_loc=True) is not exported (parl's actor uses tanh_loc=False)")
+        raise ValueError("TanhNormal(tanh_loc=True) is not supported by the exporter (parl's actor uses tanh_loc=False)")
     mlp = net[0]
     layers = nn.Sequential(*[copy.deepcopy(m) for m in mlp.children()])
     action_dim = [m for m in layers if isinstance(m, nn.Linear)][-1].out_features // 2
@@ -330,7 +330,7 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     try:
         out = export(args.run_dir, args.checkpoint, args.out)
-    except (FileNotFoundError, KeyError, ValueError, TypeError, NotImplementedError, RuntimeError) as e:
+    except (FileNotFoundError, KeyError, ValueError, TypeError, RuntimeError) as e:
         print(f"parl.export: {e}", file=sys.stderr)
         return 2
     spec = json.loads((out / SPEC_FILE).read_text())

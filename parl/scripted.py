@@ -25,6 +25,7 @@ CLI::
 """
 from __future__ import annotations
 
+import abc
 import argparse
 import time
 from dataclasses import dataclass
@@ -35,7 +36,7 @@ GRID_MM = (-50.0, 0.0, 50.0)
 POLICIES = ("apf", "tcp_vel", "apf_direct", "tcp_vel_direct")
 
 
-class ScriptedPolicy:
+class ScriptedPolicy(abc.ABC):
     """Base: maps the env's (unbatched) tensordict to a normalized action tensor."""
 
     action: str = ""
@@ -66,8 +67,9 @@ class ScriptedPolicy:
             self.descending = True
         return g if self.descending else g + np.array([0.0, 0.0, self.approach_height])
 
+    @abc.abstractmethod
     def __call__(self, td):
-        raise NotImplementedError
+        """Write the normalized action for the observation in `td` (TorchRL policy call)."""
 
 
 class ScriptedAPF(ScriptedPolicy):
