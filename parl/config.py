@@ -60,22 +60,26 @@ def interface_kwargs(cfg) -> tuple[str, dict]:
     return name, a
 
 
-def env_kwargs(cfg) -> dict:
-    """Keyword arguments of parl.envs.factory.make_env, validated."""
+def _env_parts(cfg):
+    """make_env's keyword arguments, validated, and the interface they build (built once)."""
     name, kw = interface_kwargs(cfg)
     out = dict(action=name, action_kwargs=kw, task=task_config(cfg), gains=controller_gains(cfg),
                bounds=reference_bounds(cfg), obs_scale=obs_scale(cfg))
     try:
-        out["gains"].validate()
-        get_interface(name, **kw)        # builds (and validates) the interface once
+        iface = get_interface(name, **kw)
     except (TypeError, ValueError) as e:
         raise ConfigError(str(e)) from None
-    return out
+    return out, iface
+
+
+def env_kwargs(cfg) -> dict:
+    """Keyword arguments of parl.envs.factory.make_env, validated."""
+    return _env_parts(cfg)[0]
 
 
 def validate(cfg) -> None:
     """Every check that can be made before a run starts."""
-    env_kwargs(cfg)
+    _, iface = _env_parts(cfg)
     a = cfg.algo
     positive = {"batch_size": a.batch_size, "buffer_size": a.buffer_size, "lr": a.lr, "tau": a.tau,
                 "frames_per_batch": a.frames_per_batch, "utd_ratio": a.utd_ratio, "alpha_init": a.alpha_init}
@@ -97,8 +101,6 @@ def validate(cfg) -> None:
         raise ConfigError(f"algo.hidden_sizes={list(a.hidden_sizes)}: need at least one layer of >= 1 units")
     if cfg.budget_physics_steps <= 0:
         raise ConfigError(f"budget_physics_steps={cfg.budget_physics_steps}: must be > 0")
-    _, kw = interface_kwargs(cfg)
-    iface = get_interface(cfg.action.name, **kw)
     warm_steps = a.warmup_decisions * iface.decision_steps
     if warm_steps >= cfg.budget_physics_steps:
         raise ConfigError(f"algo.warmup_decisions={a.warmup_decisions} ({warm_steps} physics steps) must be smaller "
