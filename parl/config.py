@@ -77,6 +77,11 @@ def env_kwargs(cfg) -> dict:
     return _env_parts(cfg)[0]
 
 
+def warmup_decisions(algo) -> int:
+    """Random-action decisions before learning: the tuned warm-up times algo.warmup_scale."""
+    return int(round(float(algo.warmup_decisions) * float(algo.get("warmup_scale", 1.0))))
+
+
 def validate(cfg) -> None:
     """Every check that can be made before a run starts."""
     _, iface = _env_parts(cfg)
@@ -92,6 +97,8 @@ def validate(cfg) -> None:
         raise ConfigError(f"algo.tau={a.tau}: allowed range (0, 1]")
     if a.warmup_decisions < 0:
         raise ConfigError(f"algo.warmup_decisions={a.warmup_decisions}: must be >= 0")
+    if not (a.get("warmup_scale", 1.0) > 0):
+        raise ConfigError(f"algo.warmup_scale={a.warmup_scale}: must be > 0")
     n_env, backend = a.get("num_envs", 1), a.get("collector_backend", "serial")
     if not (isinstance(n_env, int) and n_env >= 1) or a.frames_per_batch % n_env:
         raise ConfigError(f"algo.num_envs={n_env}: must be an integer >= 1 dividing algo.frames_per_batch={a.frames_per_batch}")
@@ -101,9 +108,11 @@ def validate(cfg) -> None:
         raise ConfigError(f"algo.hidden_sizes={list(a.hidden_sizes)}: need at least one layer of >= 1 units")
     if cfg.budget_physics_steps <= 0:
         raise ConfigError(f"budget_physics_steps={cfg.budget_physics_steps}: must be > 0")
-    warm_steps = a.warmup_decisions * iface.decision_steps
+    warm = warmup_decisions(a)
+    warm_steps = warm * iface.decision_steps
     if warm_steps >= cfg.budget_physics_steps:
-        raise ConfigError(f"algo.warmup_decisions={a.warmup_decisions} ({warm_steps} physics steps) must be smaller "
+        raise ConfigError(f"algo.warmup_decisions={a.warmup_decisions} x algo.warmup_scale={a.get('warmup_scale', 1.0)} "
+                          f"= {warm} decisions ({warm_steps} physics steps) must be smaller "
                           f"than budget_physics_steps={cfg.budget_physics_steps}")
     e = cfg.eval
     if len(e.grid_mm) == 0:

@@ -10,6 +10,8 @@ lr: 3.0e-4                 # Adam learning rate for actor, critics and temperatu
 gamma: 0.995               # discount per decision
 buffer_size: 200000        # replay capacity in decisions
 warmup_decisions: 30000    # random-action decisions before learning starts
+warmup_scale: 1.0          # fraction of warmup_decisions actually used (rounded); < 1 only for budgets
+                           # shorter than the paper's: scales every method's tuned warm-up alike
 utd_ratio: 1.0             # gradient steps per collected decision
 frames_per_batch: 16       # decisions collected between update rounds
 alpha_init: 1.0            # initial entropy temperature (auto-tuned towards -dim(A))

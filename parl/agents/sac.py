@@ -2,26 +2,28 @@
 from __future__ import annotations
 
 import torch
-from tensordict.nn import InteractionType, TensorDictModule
+from tensordict.nn import InteractionType
 from tensordict.nn.distributions import NormalParamExtractor
 from torch import nn
 from torchrl.envs.utils import ExplorationType, set_exploration_type
-from torchrl.modules import MLP, ProbabilisticActor, ValueOperator
+from torchrl.modules import MLP, ProbabilisticActor
 from torchrl.modules.distributions import TanhNormal
 from torchrl.objectives import SACLoss, SoftUpdate, group_optimizers
 
+from parl.agents.tensor_outputs import TensorOutputModule, TensorOutputValueOperator
 
-def make_actor_critic(env, hidden_sizes=(256, 256)) -> tuple[ProbabilisticActor, ValueOperator]:
+
+def make_actor_critic(env, hidden_sizes=(256, 256)) -> tuple[ProbabilisticActor, TensorOutputValueOperator]:
     action_spec = env.action_spec_unbatched
     n_act = action_spec.shape[-1]
     net = nn.Sequential(MLP(num_cells=list(hidden_sizes), out_features=2 * n_act, activation_class=nn.ReLU),
                         NormalParamExtractor(scale_mapping="biased_softplus_1.0", scale_lb=1e-4))
     actor = ProbabilisticActor(
-        module=TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"]),
+        module=TensorOutputModule(net, in_keys=["observation"], out_keys=["loc", "scale"]),
         spec=action_spec, in_keys=["loc", "scale"], distribution_class=TanhNormal,
         distribution_kwargs={"low": action_spec.space.low, "high": action_spec.space.high, "tanh_loc": False},
         default_interaction_type=InteractionType.RANDOM, return_log_prob=False)
-    qvalue = ValueOperator(module=MLP(num_cells=list(hidden_sizes), out_features=1, activation_class=nn.ReLU),
+    qvalue = TensorOutputValueOperator(module=MLP(num_cells=list(hidden_sizes), out_features=1, activation_class=nn.ReLU),
                            in_keys=["action", "observation"])
     with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
         td = env.fake_tensordict()

@@ -7,8 +7,10 @@ import itertools
 
 import numpy as np
 import torch
+from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from parl.envs.factory import interface_transform
 from parl.evaluation.metrics import episode_metrics
 
 
@@ -16,25 +18,64 @@ def grid_positions(grid_mm) -> list[tuple[float, float]]:
     return [(x, y) for x, y in itertools.product(grid_mm, grid_mm)]
 
 
+def observation_policy(policy):
+    """observation tensor -> normalized action. parl's TanhNormal actor becomes its deterministic
+    head as a plain module (parl.export.plain_policy: the same arithmetic as TorchRL's
+    DETERMINISTIC path, without building a distribution and a TensorDict per decision); any other
+    TensorDict policy is called on {"observation": obs} under DETERMINISTIC exploration; anything
+    else is taken to map observations to actions already."""
+    from tensordict.nn import TensorDictModuleBase
+    from torchrl.modules import ProbabilisticActor
+
+    if isinstance(policy, ProbabilisticActor):
+        from parl.export import plain_policy
+        return plain_policy(policy)
+    if not isinstance(policy, TensorDictModuleBase):
+        return policy
+
+    def call(obs: torch.Tensor) -> torch.Tensor:
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            return policy(TensorDict({"observation": obs}, batch_size=obs.shape[:-1])).get("action")
+    return call
+
+
 def run_episode(env, policy, seed: int, hole_offset_m: np.ndarray) -> tuple[dict, float]:
-    """One deterministic episode; returns its per-tick trajectory and its return."""
+    """One deterministic episode; returns its per-tick trajectory and its return.
+
+    The same transitions as `env.rollout(..., break_when_any_done=True)` with the actor under
+    DETERMINISTIC exploration (test_evaluation checks the rows are identical), driven through the
+    base env's `_reset`/`_step` and the interface transform directly: EnvBase.step's spec checks
+    and key shuffling plus the distribution module cost ~2.3 ms per decision, four times the
+    physics of a 62.5 Hz decision, and an evaluation runs 27 episodes of up to 1250 decisions.
+    """
+    act = observation_policy(policy)
     base = env.base_env
+    tf = interface_transform(env)
     env.set_seed(seed)
     base.next_hole_offset = np.asarray(hole_offset_m, dtype=float)
     max_steps = base.sim.max_ticks // base.interface.decision_steps + 2
-    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        td = env.rollout(max_steps, policy, break_when_any_done=True)
-    ret = float(td["next", "reward"].sum())
+    rewards = []
+    with torch.no_grad():
+        obs = tf._call(base._reset())
+        for _ in range(max_steps):
+            action = act(obs.get("observation"))
+            nxt = base._step(TensorDict({"action": tf._inv_apply_transform(action)}, batch_size=[]))
+            rewards.append(nxt.get("reward"))
+            if bool(nxt.get("done")):
+                break
+            obs = tf._call(nxt)
+    ret = float(torch.stack(rewards).sum())
     return base.episode_trajectory(), ret
 
 
 def evaluate(env, policy, grid_mm, trials: int, seed: int, dt: float) -> tuple[list[dict], list[dict]]:
     """Rows (one per episode: grid x/y in mm, trial, metrics, return) and their trajectories."""
     rows, trajs = [], []
+    act = observation_policy(policy)
     k = 0
     for gx, gy in grid_positions(grid_mm):
         for trial in range(trials):
-            traj, ret = run_episode(env, policy, seed + k, np.array([gx, gy]) / 1000.0)
+            traj, ret = run_episode(env, act, seed + k, np.array([gx, gy]) / 1000.0)
             m = episode_metrics(traj, traj["goal"], traj["success"], dt=dt, success_time=traj["success_time"])
             m["success"] = int(m["success"])   # 0/1 in the CSV, like train.csv
             rows.append({"grid_x_mm": gx, "grid_y_mm": gy, "trial": trial, **m, "return": ret})

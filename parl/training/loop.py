@@ -32,7 +32,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import ParallelEnv, SerialEnv
 
 from parl.agents.sac import make_actor_critic, make_sac, sac_update
-from parl.config import env_kwargs
+from parl.config import env_kwargs, warmup_decisions
 from parl.envs.factory import make_env
 from parl.evaluation.grid import evaluate, pack_trajectories
 from parl.evaluation.metrics import aggregate
@@ -135,7 +135,7 @@ def train(cfg, run_dir: Path) -> dict:
                          OmegaConf.to_container(cfg, resolve=True))
 
     F = int(a.frames_per_batch)
-    warm = int(a.warmup_decisions)
+    warm = warmup_decisions(a)
     warm_left = max(0, warm - st["decisions"])
     warm_left = -(-warm_left // F) * F
     # The MLP policy needs no InitTracker/recurrent-state transforms: opt out of auto-registration.

@@ -1,0 +1,50 @@
+"""The lean evaluation episode (parl.evaluation.grid.run_episode) must produce exactly the
+transitions of TorchRL's own path: env.rollout with the actor under DETERMINISTIC exploration."""
+import numpy as np
+import pytest
+import torch
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from parl.agents.sac import make_actor_critic
+from parl.envs.factory import make_env
+from parl.evaluation.grid import observation_policy, run_episode
+from parl.sim.task import TaskConfig
+
+
+def rollout_episode(env, actor, seed, hole):
+    base = env.base_env
+    env.set_seed(seed)
+    base.next_hole_offset = np.asarray(hole, dtype=float)
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        td = env.rollout(10_000, actor, break_when_any_done=True)
+    return base.episode_trajectory(), float(td["next", "reward"].sum()), td
+
+
+@pytest.mark.parametrize("action", ["tcp_vel", "apf", "vices"])
+def test_lean_episode_equals_rollout(action):
+    torch.manual_seed(3)
+    env = make_env(action=action, task=TaskConfig(timeout=4.0), seed=0)
+    actor, _ = make_actor_critic(env)
+    with torch.no_grad():   # a non-trivial policy: the untrained one barely moves
+        for p in actor.parameters():
+            p.mul_(3.0)
+    hole = np.array([0.02, -0.01])
+    tr_ref, ret_ref, td = rollout_episode(env, actor, 7, hole)
+    tr, ret = run_episode(env, actor, 7, hole)
+    assert len(tr["t"]) == len(tr_ref["t"]) > 0
+    for k in ("pos", "vel", "force", "tau", "goal"):
+        np.testing.assert_array_equal(tr[k], tr_ref[k], err_msg=k)
+    assert ret == ret_ref
+    assert tr["success"] == tr_ref["success"]
+    # the episode really ran under the policy: the tip moved
+    assert np.linalg.norm(tr["pos"][-1] - tr["pos"][0]) > 1e-4
+
+
+def test_observation_policy_matches_actor():
+    env = make_env(action="tcp_vel", seed=0)
+    actor, _ = make_actor_critic(env)
+    obs = torch.randn(64, env.observation_spec["observation"].shape[-1]) * 3
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        ref = actor(env.fake_tensordict().expand(64).clone().set("observation", obs))["action"]
+        got = observation_policy(actor)(obs)
+    torch.testing.assert_close(got, ref, rtol=0, atol=0)
