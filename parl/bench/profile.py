@@ -22,7 +22,7 @@ import torch
 
 from parl.bench.timing import Clock, interleave, rate
 from parl.sim.impedance import impedance_kernel
-from parl.sim.task import record_tick
+from parl.sim.native_loop import record_tick
 
 
 def tick_breakdown(n: int, rounds: int) -> list[tuple[str, float, float]]:

@@ -10,9 +10,9 @@ from typing import Callable
 import mujoco
 import numpy as np
 
-import numba
 
-from parl.sim.ft_sensor import FTSensor, tare_wrench
+from parl.sim import native_loop
+from parl.sim.ft_sensor import FTSensor
 from parl.sim.impedance import CartesianImpedance, ImpedanceGains
 from parl.sim.model import NJ, Scene
 
@@ -88,28 +88,6 @@ class Trajectory:
         out["force"] = noisy[:, :3]
         out["force_true"] = out["wrench_true"][:, :3]
         return out
-
-
-@numba.njit(cache=True)
-def record_tick(i, t, p, twist, sd, fa, ta, R_site, hold_world, com, tau, x_d, qacc,
-                T_t, T_pos, T_vel, T_wr, T_tau, T_xd, goal, lat_tol, depth_tol):
-    """Writes tick i of the trajectory; returns 1 if inserted, 2 if the state is non-finite."""
-    T_t[i] = t
-    for k in range(3):
-        T_pos[i, k] = p[k]
-        T_vel[i, k] = twist[k]
-        T_xd[i, k] = x_d[k]
-    for k in range(tau.shape[0]):
-        T_tau[i, k] = tau[k]
-    tare_wrench(sd, fa, ta, R_site, hold_world, com, T_wr[i])
-    for k in range(qacc.shape[0]):
-        if not np.isfinite(qacc[k]):
-            return 2
-    dx = p[0] - goal[0]
-    dy = p[1] - goal[1]
-    if dx * dx + dy * dy <= lat_tol * lat_tol and abs(p[2] - goal[2]) <= depth_tol:
-        return 1
-    return 0
 
 
 @dataclass
@@ -239,55 +217,55 @@ class PegInHoleSim:
     def advance(self, n_steps: int, reference: ReferenceFn, ref_every: int) -> AdvanceResult:
         """Run up to n_steps physics steps; query `reference` every `ref_every` steps (counted
         from the episode start), recompute the impedance torque every step, record every tick,
-        and stop early on success (held for success_hold), timeout or a simulation fault."""
-        m, d, ctrl, traj = self.m, self.d, self.controller, self.traj
+        and stop early on success (held for success_hold), timeout or a simulation fault.
+        The ticks between two reference queries run as one compiled call (parl.sim.native_loop)."""
+        m, d, ctrl, traj, sensor = self.m, self.d, self.controller, self.traj, self.sensor
         site = self.scene.ids.peg_tip
-        sensor = self.sensor
-        dt = self.dt
-        R_site = d.site_xmat[self.scene.ids.ft_site].reshape(3, 3)   # a view: follows the state
-        goal = self.goal
-        lat_tol, depth_tol = self.cfg.success_lateral_tol, self.cfg.success_depth_tol
+        g = ctrl.gains
+        p = d.site_xpos[site]                                   # views: they follow the state
+        R = d.site_xmat[site].reshape(3, 3)
+        R_site = d.site_xmat[self.scene.ids.ft_site].reshape(3, 3)
+        gains = np.array([g.rot_stiffness, g.rot_damping, g.null_stiffness, g.null_damping])
+        c = self.cfg
+        st = np.array([self.tick, self.inserted_ticks, self.sat_ticks, traj.n], dtype=np.int64)
         res = AdvanceResult()
-        for _ in range(n_steps):
-            if self.tick >= self.max_ticks:
-                res.timeout = True
+        code = native_loop.RAN
+        while res.steps < n_steps:
+            if st[native_loop.TICK] >= self.max_ticks:
+                code = native_loop.TIMEOUT
                 break
-            mujoco.mj_step1(m, d)
-            p = d.site_xpos[site]
-            if self.tick % ref_every == 0:
+            phase = int(st[native_loop.TICK]) % ref_every
+            first = phase == 0
+            if first:
+                mujoco.mj_step1(m, d)
+                # the reference law may read the sim (interfaces get it): bring it up to date
+                self.tick, self.inserted_ticks, self.sat_ticks, traj.n = (int(v) for v in st)
                 self._p[:] = p
                 x_d, xdot_d = reference(self._p, self._v)
                 ctrl.set_target(x_d, xdot_d)
-            ctrl.apply()
-            mujoco.mj_step2(m, d)
-            # Record the state this tick's torque was computed from (time t = tick * dt).
-            i = traj.n
-            flag = record_tick(i, self.tick * dt, p, ctrl.twist, d.sensordata, sensor.fa, sensor.ta, R_site,
-                               sensor.hold_world, sensor.com, ctrl.tau, ctrl.x_d, d.qacc, traj.t, traj.pos,
-                               traj.vel, traj.wrench, traj.tau, traj.x_d, goal, lat_tol, depth_tol)
-            traj.n = i + 1
-            self.tick += 1
-            res.steps += 1
-            # Faults: a diverging simulation ends the episode instead of poisoning the data.
-            if flag == 2:
-                res.sim_error = "non-finite acceleration"
+            ran, code = native_loop.run_ticks(
+                m._address, d._address, ctrl._jacp.ctypes.data, ctrl._jacr.ctypes.data, site,
+                min(ref_every - phase, n_steps - res.steps), first, st, self.max_ticks, self.hold_ticks,
+                self.sat_ticks_limit, self.dt, ctrl._jacp, ctrl._jacr, d.qpos, d.qvel, p, R, ctrl.x_d, ctrl.xdot_d,
+                ctrl.R_d, ctrl.K, ctrl.D, gains, ctrl.q_null, d.qfrc_bias, ctrl.tau_max, ctrl.tau, ctrl.twist,
+                d.ctrl, d.sensordata, sensor.fa, sensor.ta, R_site, sensor.hold_world, sensor.com, d.qacc,
+                traj.t, traj.pos, traj.vel, traj.wrench, traj.tau, traj.x_d, self.goal,
+                c.success_lateral_tol, c.success_depth_tol)
+            res.steps += ran
+            if code != native_loop.RAN:
                 break
-            if ctrl.saturated:
-                self.sat_ticks += 1
-                if self.sat_ticks >= self.sat_ticks_limit:
-                    res.sim_error = "torque limit hit continuously"
-                    break
-            else:
-                self.sat_ticks = 0
-            if flag == 1:
-                self.inserted_ticks += 1
-                if self.inserted_ticks >= self.hold_ticks:
-                    self.success = True
-                    self.success_time = self.tick * dt
-                    res.success = True
-                    break
-            else:
-                self.inserted_ticks = 0
+        self.tick, self.inserted_ticks, self.sat_ticks, traj.n = (int(v) for v in st)
+        ctrl.saturated = self.sat_ticks > 0
+        if code == native_loop.TIMEOUT:
+            res.timeout = True
+        elif code == native_loop.NONFINITE:
+            res.sim_error = "non-finite acceleration"
+        elif code == native_loop.SATURATED:
+            res.sim_error = "torque limit hit continuously"
+        elif code == native_loop.SUCCESS:
+            self.success = True
+            self.success_time = self.tick * self.dt
+            res.success = True
         n = traj.n
         if n:
             self._p[:] = traj.pos[n - 1]

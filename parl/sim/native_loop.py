@@ -1,0 +1,114 @@
+"""The 1 kHz loop between two reference updates as one compiled call.
+
+Per tick: mj_step1 -> mj_jacSite -> impedance law -> ctrl -> mj_step2 -> record the tick ->
+fault / insertion / timeout bookkeeping. MuJoCo's C functions are called from numba by symbol
+(`numba.types.ExternalFunction`) after libmujoco -- the library the mujoco wheel ships -- is
+loaded into the process with llvmlite, so nothing is built at install time and numba can still
+cache the compiled loop on disk (a symbol, unlike a ctypes address, is the same in every
+process). Called from Python once per reference period (10 ticks for PA-RL at 100 Hz, one
+decision for the baselines) instead of five Python->C transitions per tick: the per-tick Python
+overhead was ~22 us on ~44 us of MuJoCo work in contact (parl.bench).
+
+The arithmetic is that of CartesianImpedance.apply (the same kernel) in the same order as the
+Python loop it replaced (tests/test_native_loop.py checks trajectories bit for bit against it).
+"""
+from __future__ import annotations
+
+import glob
+import os
+
+import llvmlite.binding as llvm
+import mujoco
+import numba
+import numpy as np
+from numba import types
+
+from parl.sim.ft_sensor import tare_wrench
+from parl.sim.impedance import impedance_kernel
+
+
+def _load_libmujoco() -> str:
+    found = sorted(glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*")))
+    if not found:
+        raise ImportError(f"parl.sim.native_loop: no libmujoco.so* next to {mujoco.__file__}; "
+                          "the mujoco wheel is expected to ship it")
+    llvm.load_library_permanently(found[0])
+    return found[0]
+
+
+LIBMUJOCO = _load_libmujoco()
+_step_sig = types.void(types.voidptr, types.voidptr)
+mj_step1 = types.ExternalFunction("mj_step1", _step_sig)
+mj_step2 = types.ExternalFunction("mj_step2", _step_sig)
+mj_jacSite = types.ExternalFunction(
+    "mj_jacSite", types.void(types.voidptr, types.voidptr, types.voidptr, types.voidptr, types.int32))
+
+# state[] slots (int64), shared with PegInHoleSim.advance
+TICK, INSERTED, SAT, TRAJ_N = 0, 1, 2, 3
+# return codes
+RAN, SUCCESS, TIMEOUT, NONFINITE, SATURATED = 0, 1, 2, 3, 4
+
+
+@numba.njit(cache=True)
+def record_tick(i, t, p, twist, sd, fa, ta, R_site, hold_world, com, tau, x_d, qacc,
+                T_t, T_pos, T_vel, T_wr, T_tau, T_xd, goal, lat_tol, depth_tol):
+    """Writes tick i of the trajectory; returns 1 if inserted, 2 if the state is non-finite."""
+    T_t[i] = t
+    for k in range(3):
+        T_pos[i, k] = p[k]
+        T_vel[i, k] = twist[k]
+        T_xd[i, k] = x_d[k]
+    for k in range(tau.shape[0]):
+        T_tau[i, k] = tau[k]
+    tare_wrench(sd, fa, ta, R_site, hold_world, com, T_wr[i])
+    for k in range(qacc.shape[0]):
+        if not np.isfinite(qacc[k]):
+            return 2
+    dx = p[0] - goal[0]
+    dy = p[1] - goal[1]
+    if dx * dx + dy * dy <= lat_tol * lat_tol and abs(p[2] - goal[2]) <= depth_tol:
+        return 1
+    return 0
+
+
+@numba.njit(cache=True)
+def run_ticks(m_ptr, d_ptr, jacp_ptr, jacr_ptr, site, n, step1_done, state, max_ticks, hold_ticks, sat_limit, dt,
+              jacp, jacr, qpos, qvel, p, R, x_d, xdot_d, R_d, K, D, gains, q_null, bias, tau_max, tau, twist,
+              ctrl, sd, fa, ta, R_site, hold_world, com, qacc,
+              T_t, T_pos, T_vel, T_wr, T_tau, T_xd, goal, lat_tol, depth_tol):
+    """Up to n ticks; returns (ticks run, code). `step1_done`: the first tick's mj_step1 already
+    ran (the caller queried the reference from its kinematics). gains = (kr, dr, kn, dn)."""
+    nj = tau.shape[0]
+    for k in range(n):
+        if state[TICK] >= max_ticks:
+            return k, TIMEOUT
+        if k > 0 or not step1_done:
+            mj_step1(m_ptr, d_ptr)
+        mj_jacSite(m_ptr, d_ptr, jacp_ptr, jacr_ptr, site)
+        saturated = impedance_kernel(jacp, jacr, qpos, qvel, p, R, x_d, xdot_d, R_d, K, D, gains[0], gains[1],
+                                     gains[2], gains[3], q_null, bias, tau_max, tau, twist)
+        for j in range(nj):
+            ctrl[j] = tau[j]
+        mj_step2(m_ptr, d_ptr)
+        # Record the state this tick's torque was computed from (time t = tick * dt).
+        i = state[TRAJ_N]
+        flag = record_tick(i, state[TICK] * dt, p, twist, sd, fa, ta, R_site, hold_world, com, tau, x_d, qacc,
+                           T_t, T_pos, T_vel, T_wr, T_tau, T_xd, goal, lat_tol, depth_tol)
+        state[TRAJ_N] = i + 1
+        state[TICK] += 1
+        # Faults: a diverging simulation ends the episode instead of poisoning the data.
+        if flag == 2:
+            return k + 1, NONFINITE
+        if saturated:
+            state[SAT] += 1
+            if state[SAT] >= sat_limit:
+                return k + 1, SATURATED
+        else:
+            state[SAT] = 0
+        if flag == 1:
+            state[INSERTED] += 1
+            if state[INSERTED] >= hold_ticks:
+                return k + 1, SUCCESS
+        else:
+            state[INSERTED] = 0
+    return n, RAN
