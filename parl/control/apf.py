@@ -39,6 +39,7 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
+import numba
 import numpy as np
 
 __all__ = [
@@ -180,18 +181,36 @@ def apf_field(x, goal_hat, params: APFParams, length_scale: float = DEFAULT_LENG
     wn, centres, _, neg_wg, inv_2sig2 = _normalized(params, length_scale)
     if wn is None:
         return np.zeros(3)
-    xt = (x - goal_hat) / length_scale
-    f = wn[0] * (centres[0] - xt)
-    if neg_wg.shape[0]:
-        d = xt - centres[1:]  # (N, 3)
-        r2 = np.einsum("ij,ij->i", d, d)
-        denom = np.sqrt(r2)
-        denom += eps
-        if eps == 0.0:
-            # At a centre the direction is undefined; define the term as 0 there.
-            denom[denom == 0.0] = np.inf
-        f += (neg_wg * np.exp(-r2 * inv_2sig2) / denom) @ d
-    return f
+    g = np.asarray(goal_hat, dtype=np.float64)
+    if g.shape != (3,):
+        g = np.broadcast_to(g, (3,)).copy()
+    out = np.empty(3)
+    _field_point(x, g, length_scale, eps, wn, centres, neg_wg, inv_2sig2, out)
+    return out
+
+
+@numba.njit(cache=True)
+def _field_point(x, goal_hat, length_scale, eps, wn, centres, neg_wg, inv_2sig2, out):
+    """apf_field at one point, compiled: it runs at 100 Hz inside every PA-RL decision, where the
+    numpy version's per-call overhead (~30 us) was a third of the physics between two updates."""
+    xt0 = (x[0] - goal_hat[0]) / length_scale
+    xt1 = (x[1] - goal_hat[1]) / length_scale
+    xt2 = (x[2] - goal_hat[2]) / length_scale
+    out[0] = wn[0] * (centres[0, 0] - xt0)
+    out[1] = wn[0] * (centres[0, 1] - xt1)
+    out[2] = wn[0] * (centres[0, 2] - xt2)
+    for i in range(neg_wg.shape[0]):
+        d0 = xt0 - centres[i + 1, 0]
+        d1 = xt1 - centres[i + 1, 1]
+        d2 = xt2 - centres[i + 1, 2]
+        r2 = d0 * d0 + d1 * d1 + d2 * d2
+        denom = math.sqrt(r2) + eps
+        if denom == 0.0:
+            continue    # at a centre with eps = 0 the direction is undefined: the term is 0 there
+        c = neg_wg[i] * math.exp(-r2 * inv_2sig2[i]) / denom
+        out[0] += c * d0
+        out[1] += c * d1
+        out[2] += c * d2
 
 
 def apf_field_batch(xs, goal_hat, params: APFParams, length_scale: float = DEFAULT_LENGTH_SCALE,

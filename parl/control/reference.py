@@ -13,13 +13,15 @@ after the projection whenever the measured position p_c lies inside X. If p_c is
 two sets may not intersect; the workspace then takes precedence (x_d stays in X, the lead bound
 may be exceeded), because X is the hard safety limit of the commanded equilibrium.
 
-Pure numpy so the same code runs in simulation and on a real-robot runtime.
+numpy and one compiled (numba) step, no torch: the same code runs in simulation and on a
+real-robot runtime.
 """
 
 from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 __all__ = ["sat_norm", "project_box", "clamp_lead", "BoundedReference"]
@@ -118,15 +120,53 @@ class BoundedReference:
         """
         if self.x_d is None:
             raise RuntimeError("BoundedReference.step called before reset(x_d0)")
-        v = _vec3("xdot_desired", xdot_desired)
-        p = _vec3("p_c", p_c)
-        xdot = sat_norm(v, self.v_max)
-        x_new = self.x_d + self.dt * xdot
-        x_new = project_box(clamp_lead(x_new, p, self.l_max), self.ws_low, self.ws_high)
-        self.xdot_eff = (x_new - self.x_d) / self.dt
-        self.x_d = x_new
-        # The velocity handed to the impedance law is the target's own (bounded) motion: while a
-        # constraint pins the target (workspace face, lead ball) the saturated desired velocity
-        # would keep pushing through the damping term (up to D * v_max = 3.3 N past the face).
-        self.xdot_d = sat_norm(self.xdot_eff, self.v_max)
-        return x_new.copy(), self.xdot_d.copy()
+        v = np.asarray(xdot_desired, dtype=np.float64)
+        p = np.asarray(p_c, dtype=np.float64)
+        if v.shape != (3,):
+            _vec3("xdot_desired", v)
+        if p.shape != (3,):
+            _vec3("p_c", p)
+        x_new, xdot_d, xdot_eff = np.empty(3), np.empty(3), np.empty(3)
+        bad = _bounded_step(self.x_d, v, p, self.v_max, self.l_max, self.ws_low, self.ws_high, self.dt,
+                            x_new, xdot_d, xdot_eff)
+        if bad:
+            _vec3("xdot_desired" if bad == 1 else "p_c", v if bad == 1 else p)   # raises, naming the input
+        self.x_d, self.xdot_d, self.xdot_eff = x_new, xdot_d, xdot_eff
+        return x_new.copy(), xdot_d.copy()
+
+
+@numba.njit(cache=True)
+def _norm3(a, b, c):
+    # Scaled like math.hypot: no overflow for components ~1e300 (sqrt of the squares would be inf).
+    m = max(abs(a), abs(b), abs(c))
+    if m == 0.0:
+        return 0.0
+    a, b, c = a / m, b / m, c / m
+    return m * math.sqrt(a * a + b * b + c * c)
+
+
+@numba.njit(cache=True)
+def _bounded_step(x_d, v, p, v_max, l_max, low, high, dt, x_new, xdot_d, xdot_eff):
+    """One period of the reference (the docstring of BoundedReference.step), compiled: it runs at
+    100 Hz in every PA-RL decision. Returns 1 / 2 if xdot_desired / p_c is not finite, else 0."""
+    for k in range(3):
+        if not math.isfinite(v[k]):
+            return 1
+        if not math.isfinite(p[k]):
+            return 2
+    n = _norm3(v[0], v[1], v[2])
+    s = v_max / n if n > v_max else 1.0                       # sat_norm(v, v_max)
+    for k in range(3):
+        x_new[k] = x_d[k] + dt * (v[k] * s)
+    d0, d1, d2 = x_new[0] - p[0], x_new[1] - p[1], x_new[2] - p[2]
+    n = _norm3(d0, d1, d2)
+    if n > l_max:                                             # clamp_lead(x_new, p, l_max)
+        x_new[0], x_new[1], x_new[2] = p[0] + d0 * (l_max / n), p[1] + d1 * (l_max / n), p[2] + d2 * (l_max / n)
+    for k in range(3):                                        # project_box(., low, high)
+        x_new[k] = min(max(x_new[k], low[k]), high[k])
+        xdot_eff[k] = (x_new[k] - x_d[k]) / dt
+    n = _norm3(xdot_eff[0], xdot_eff[1], xdot_eff[2])
+    s = v_max / n if n > v_max else 1.0                       # sat_norm(xdot_eff, v_max)
+    for k in range(3):
+        xdot_d[k] = xdot_eff[k] * s
+    return 0

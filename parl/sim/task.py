@@ -142,6 +142,7 @@ class PegInHoleSim:
         self.success_time = None
         self._p = np.zeros(3)
         self._v = np.zeros(3)
+        self._loop_args = None      # built on first use (parl.sim.native_loop)
 
     # -- episode -----------------------------------------------------------------------------
     def seed(self, seed: int) -> None:
@@ -160,7 +161,7 @@ class PegInHoleSim:
         self.hole_top = self.scene.nominal_hole_pos + np.array([hole_offset[0], hole_offset[1], 0.0])
         self.scene.set_hole(self.hole_top)
         mujoco.mj_forward(m, d)
-        self.goal = self.hole_top - np.array([0.0, 0.0, c.goal_depth])
+        self.goal[:] = self.hole_top - np.array([0.0, 0.0, c.goal_depth])   # in place: _loop_args holds it
         self.goal_hat = self.goal + np.array([estimate_error[0], estimate_error[1], 0.0])
         p = d.site_xpos[self.scene.ids.peg_tip]
         self.controller.reset_gains()
@@ -214,19 +215,33 @@ class PegInHoleSim:
         return self.traj.as_dict(rng if rng is not None else self.rng, self.sensor)
 
     # -- the 1 kHz loop ------------------------------------------------------------------------
+    def _native_loop_args(self) -> tuple[tuple, tuple, np.ndarray]:
+        """The compiled loop's arguments before and after (n, step1_done, state): arrays are views
+        of MjData / the controller's buffers (fixed for the sim's lifetime, updated in place), so
+        they are gathered once -- each MjData attribute access builds a new array object."""
+        m, d, ctrl, traj, sensor, c = self.m, self.d, self.controller, self.traj, self.sensor, self.cfg
+        g = ctrl.gains
+        site = self.scene.ids.peg_tip
+        tip = d.site_xpos[site]
+        pre = (m._address, d._address, ctrl._jacp.ctypes.data, ctrl._jacr.ctypes.data, site)
+        post = (self.max_ticks, self.hold_ticks, self.sat_ticks_limit, self.dt, ctrl._jacp, ctrl._jacr, d.qpos,
+                d.qvel, tip, d.site_xmat[site].reshape(3, 3), ctrl.x_d, ctrl.xdot_d, ctrl.R_d, ctrl.K,
+                ctrl.D, np.array([g.rot_stiffness, g.rot_damping, g.null_stiffness, g.null_damping]), ctrl.q_null,
+                d.qfrc_bias, ctrl.tau_max, ctrl.tau, ctrl.twist, d.ctrl, d.sensordata, sensor.fa, sensor.ta,
+                d.site_xmat[self.scene.ids.ft_site].reshape(3, 3), sensor.hold_world, sensor.com, d.qacc,
+                traj.t, traj.pos, traj.vel, traj.wrench, traj.tau, traj.x_d, self.goal,
+                c.success_lateral_tol, c.success_depth_tol)
+        return pre, post, tip
+
     def advance(self, n_steps: int, reference: ReferenceFn, ref_every: int) -> AdvanceResult:
         """Run up to n_steps physics steps; query `reference` every `ref_every` steps (counted
         from the episode start), recompute the impedance torque every step, record every tick,
         and stop early on success (held for success_hold), timeout or a simulation fault.
         The ticks between two reference queries run as one compiled call (parl.sim.native_loop)."""
-        m, d, ctrl, traj, sensor = self.m, self.d, self.controller, self.traj, self.sensor
-        site = self.scene.ids.peg_tip
-        g = ctrl.gains
-        p = d.site_xpos[site]                                   # views: they follow the state
-        R = d.site_xmat[site].reshape(3, 3)
-        R_site = d.site_xmat[self.scene.ids.ft_site].reshape(3, 3)
-        gains = np.array([g.rot_stiffness, g.rot_damping, g.null_stiffness, g.null_damping])
-        c = self.cfg
+        m, d, ctrl, traj = self.m, self.d, self.controller, self.traj
+        if self._loop_args is None:
+            self._loop_args = self._native_loop_args()
+        pre, post, p = self._loop_args          # p: the peg-tip site position (a view of MjData)
         st = np.array([self.tick, self.inserted_ticks, self.sat_ticks, traj.n], dtype=np.int64)
         res = AdvanceResult()
         code = native_loop.RAN
@@ -243,14 +258,7 @@ class PegInHoleSim:
                 self._p[:] = p
                 x_d, xdot_d = reference(self._p, self._v)
                 ctrl.set_target(x_d, xdot_d)
-            ran, code = native_loop.run_ticks(
-                m._address, d._address, ctrl._jacp.ctypes.data, ctrl._jacr.ctypes.data, site,
-                min(ref_every - phase, n_steps - res.steps), first, st, self.max_ticks, self.hold_ticks,
-                self.sat_ticks_limit, self.dt, ctrl._jacp, ctrl._jacr, d.qpos, d.qvel, p, R, ctrl.x_d, ctrl.xdot_d,
-                ctrl.R_d, ctrl.K, ctrl.D, gains, ctrl.q_null, d.qfrc_bias, ctrl.tau_max, ctrl.tau, ctrl.twist,
-                d.ctrl, d.sensordata, sensor.fa, sensor.ta, R_site, sensor.hold_world, sensor.com, d.qacc,
-                traj.t, traj.pos, traj.vel, traj.wrench, traj.tau, traj.x_d, self.goal,
-                c.success_lateral_tol, c.success_depth_tol)
+            ran, code = native_loop.run_ticks(*pre, min(ref_every - phase, n_steps - res.steps), first, st, *post)
             res.steps += ran
             if code != native_loop.RAN:
                 break
