@@ -340,3 +340,19 @@ def test_video_of_best_checkpoint(real_sweep, tmp_path, monkeypatch, capsys):
     assert report_main(["video", str(tmp_path)]) == 3
     err = capsys.readouterr().err
     assert "offscreen rendering unavailable" in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_best_run_of_a_method_across_seeds(tmp_path):
+    from parl.report.best import best_run_dir
+    tr = [train_row(100, 1, 1.0, 0)]
+    # seed 0: 0/1 then 1/1 at 0.004 m; seed 1: 1/1 at 0.002 m (best); seed 2: 0/1; another method better still
+    make_run(tmp_path / "s0", "tcp_vel", 0, tr, [eval_row(0, 0, 0.05), eval_row(100, 1, 0.004)])
+    make_run(tmp_path / "s1", "tcp_vel", 1, tr, [eval_row(0, 1, 0.002)])
+    make_run(tmp_path / "s2", "tcp_vel", 2, tr, [eval_row(0, 0, 0.001)])
+    make_run(tmp_path / "a0", "apf", 0, tr, [eval_row(0, 1, 0.0001)])
+    make_run(tmp_path / "v0", "vices", 0, tr)                 # not evaluated yet
+    path, best = best_run_dir([tmp_path], "tcp_vel")
+    assert path == (tmp_path / "s1").resolve() and best["final_distance"] == pytest.approx(0.002)
+    assert best_run_dir([tmp_path], "apf")[0] == (tmp_path / "a0").resolve()
+    with pytest.raises(ReportError, match="no evaluated vices run"):
+        best_run_dir([tmp_path], "vices")

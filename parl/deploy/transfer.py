@@ -234,7 +234,10 @@ def markdown(rows: list[dict], summary: list[dict]) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m parl.deploy.transfer", description=__doc__.split("\n\n")[0])
-    ap.add_argument("run_dir")
+    ap.add_argument("run_dir", help="a training run dir, or (with --action) a sweep dir")
+    ap.add_argument("--action", default=None,
+                    help="run_dir is a sweep: use this method's best run there (highest eval success of its best "
+                         "checkpoint, then lower final distance)")
     ap.add_argument("--checkpoint", default="best", choices=["best", "last"])
     ap.add_argument("--out", default=None, help="output directory (default: <run dir>/transfer)")
     ap.add_argument("--conditions", default=",".join(CONDITIONS), help=f"comma-separated subset of {','.join(CONDITIONS)}")
@@ -247,6 +250,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     from parl.config import env_kwargs
     from parl.export import export, load_run
+    from parl.report.load import ReportError
 
     conds = [c.strip() for c in a.conditions.split(",") if c.strip()]
     try:
@@ -255,10 +259,15 @@ def main(argv=None) -> int:
         if a.grid < 1:
             raise ValueError(f"--grid={a.grid}: must be >= 1")
         run_dir = Path(a.run_dir)
+        if a.action is not None:
+            from parl.report.best import best_run_dir
+            run_dir, best = best_run_dir([run_dir], a.action)
+            print(f"parl.deploy.transfer: best {a.action} run: {run_dir} (eval success {best['success_rate']:.3f}, "
+                  f"final distance {1000 * best['final_distance']:.1f} mm at step {best['step']})", file=sys.stderr)
         out = Path(a.out) if a.out else run_dir / "transfer"
         cfg, _, _ = load_run(run_dir, a.checkpoint)
         art = export(run_dir, a.checkpoint, out / f"export_{a.checkpoint}")
-    except (FileNotFoundError, KeyError, ValueError, RuntimeError) as e:
+    except (FileNotFoundError, KeyError, ValueError, RuntimeError, ReportError) as e:
         print(f"parl.deploy.transfer: {e}", file=sys.stderr)
         return 2
     kw = env_kwargs(cfg)
