@@ -36,10 +36,7 @@ import argparse
 import copy
 import dataclasses
 import json
-import platform
-import subprocess
 import sys
-from importlib import metadata
 from pathlib import Path
 
 import warnings
@@ -49,6 +46,7 @@ import torch
 from torch import nn
 
 from parl.deploy.runtime import POLICY_FILE, SPEC_FILE, SPEC_FORMAT
+from parl.provenance import versions
 
 CHECKPOINTS = {"best": "best.pt", "last": "checkpoint.pt"}
 _EXPORT_ATOL = 1e-6
@@ -175,22 +173,6 @@ def _jsonable(x):
     return x
 
 
-def _versions() -> dict:
-    out = {"python": platform.python_version(), "torch": torch.__version__, "numpy": np.__version__}
-    for dist in ("parl", "torchrl", "tensordict", "mujoco"):
-        try:
-            out[dist] = metadata.version(dist)
-        except metadata.PackageNotFoundError:
-            out[dist] = None
-    try:
-        root = Path(__file__).resolve().parents[1]
-        rev = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5)
-        out["parl_git_commit"] = rev.stdout.strip() or None
-    except (OSError, subprocess.SubprocessError):
-        out["parl_git_commit"] = None
-    return out
-
-
 _EXTRA_DEFINITIONS = {
     "apf_offsets": "last_action[0:3(N+1)] / action.length_scale (attractor offsets now applied, m -> normalized)",
     "prev_action": "2 (last_action - low) / (high - low) - 1 (the physical action now applied, normalized)",
@@ -246,7 +228,7 @@ def policy_spec(cfg, env, policy: DeterministicPolicy, source: dict) -> dict:
             "input_dtype": "float32", "output_dim": policy.action_dim, "output_dtype": "float32",
             "output": "deterministic normalized action in [-1, 1]: clamp(tanh(loc), -(1 - 1e-6), 1 - 1e-6), "
                       "loc = first half of the MLP output (TanhNormal.deterministic_sample, TorchRL "
-                      f"{_versions().get('torchrl')})",
+                      f"{versions().get('torchrl')})",
             "hidden_sizes": list(cfg.algo.hidden_sizes),
         },
         "interface": {
@@ -284,7 +266,7 @@ def policy_spec(cfg, env, policy: DeterministicPolicy, source: dict) -> dict:
         "task": dataclasses.asdict(task),
         "source": source,
         "run_config": OmegaConf.to_container(cfg, resolve=True),
-        "versions": _versions(),
+        "versions": versions(),
     })
 
 

@@ -356,3 +356,17 @@ def test_best_run_of_a_method_across_seeds(tmp_path):
     assert best_run_dir([tmp_path], "apf")[0] == (tmp_path / "a0").resolve()
     with pytest.raises(ReportError, match="no evaluated vices run"):
         best_run_dir([tmp_path], "vices")
+
+
+def test_runs_table_from_summaries(tmp_path):
+    import json
+    from parl.report.load import load
+    from parl.report.runs_table import runs_table
+    d = simple_run(tmp_path / "a", "tcp_vel", 3)
+    (d / "summary.json").write_text(json.dumps({"physics_steps": 200, "decisions": 13, "updates": 7,
+                                                "wall_time_s": 12.4, "interrupted": False,
+                                                "versions": {"parl_git_commit": "0123456789abcdef"}}))
+    simple_run(tmp_path / "b", "apf", 0)            # still running: no summary.json
+    t = runs_table(load([tmp_path]))
+    assert "| TCP-Vel | 3 | 200 | 13 | 7 | 12 | `0123456789ab` |" in t
+    assert "| PA-RL | 0 | 200 (running or interrupted) | - |" in t

@@ -18,33 +18,13 @@ from __future__ import annotations
 import argparse
 import datetime as _dt
 import os
-import platform
-import subprocess
 import sys
 import time
 from pathlib import Path
 
+from parl.provenance import git_commit, versions
+
 SECTIONS = ("physics", "env", "sac", "e2e", "rss", "multirun")
-
-
-def _versions() -> dict:
-    import mujoco
-    import numba
-    import numpy
-    import tensordict
-    import torch
-    import torchrl
-    return {"python": platform.python_version(), "torch": torch.__version__, "torchrl": torchrl.__version__,
-            "tensordict": tensordict.__version__, "mujoco": mujoco.__version__, "numba": numba.__version__,
-            "numpy": numpy.__version__}
-
-
-def _git_commit() -> str | None:
-    try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).resolve().parents[2],
-                              capture_output=True, text=True, timeout=10).stdout.strip() or None
-    except (OSError, subprocess.SubprocessError):
-        return None
 
 
 def paper_protocol() -> dict:
@@ -65,7 +45,7 @@ def run(quick: bool, out: Path, sections=SECTIONS) -> dict:
     meta = {"timestamp": _dt.datetime.now().strftime("%Y%m%d-%H%M%S"), "quick": quick, "argv": sys.argv,
             "sections": list(sections), "cpu_count": os.cpu_count(), "loadavg_start": list(os.getloadavg()),
             "torch_num_threads": torch.get_num_threads(), "torch_num_threads_default": threads_default,
-            "git_commit": _git_commit(), "versions": _versions()}
+            "git_commit": git_commit(), "versions": versions()}
     figs: dict[str, float] = {}
     ctx: dict = {}
 

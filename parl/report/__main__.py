@@ -17,6 +17,7 @@ matplotlib.use("Agg")
 
 from parl.report import figures as F  # noqa: E402
 from parl.report.load import ReportError, label, load  # noqa: E402
+from parl.report.runs_table import runs_table  # noqa: E402
 
 
 def build_report(paths, out, seed: int | None = None, window: int = 10, duplicates: str = "error") -> Path:
@@ -70,7 +71,8 @@ def build_report(paths, out, seed: int | None = None, window: int = 10, duplicat
           "std (ddof=1) across seeds. *First 100 % success*: the first physics step at which a seed's "
           "evaluation success rate reached 100 %, averaged over the seeds that reached it.", "",
           "## Summary (best checkpoint)", "", F.results_table(groups),
-          "## Motion quality vs best baseline", "", F.motion_vs_baseline_table(groups), "## Figures", ""]
+          "## Motion quality vs best baseline", "", F.motion_vs_baseline_table(groups),
+          "## Runs", "", runs_table(groups), "## Figures", ""]
     for title, name in pngs:
         md += [f"### {title}", "", f"![{title}]({name})", ""]
     if notes:

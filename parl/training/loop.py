@@ -36,6 +36,7 @@ from parl.config import env_kwargs, warmup_decisions
 from parl.envs.factory import make_env
 from parl.evaluation.grid import evaluate, pack_trajectories
 from parl.evaluation.metrics import aggregate
+from parl.provenance import versions
 from parl.training.checkpoint import load, save_atomic
 from parl.training.csv_rows import RowWriter, truncate_rows
 from parl.training.loggers import make_logger
@@ -251,6 +252,6 @@ def train(cfg, run_dir: Path) -> dict:
                "physics_steps": st["physics"], "decisions": st["decisions"], "episodes": st["episodes"],
                "updates": st["updates"], "wall_time_s": round(wall, 2), "interrupted": interrupted,
                "last_eval_success": last_eval.get("success_rate"), "best": st["best"],
-               "sim_errors": train_env.base_env.sim_errors if num_envs == 1 else None}
+               "sim_errors": train_env.base_env.sim_errors if num_envs == 1 else None, "versions": versions()}
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     return summary
