@@ -39,8 +39,9 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
-import numba
 import numpy as np
+
+from parl.control.jit import njit
 
 __all__ = [
     "APFParams",
@@ -189,7 +190,7 @@ def apf_field(x, goal_hat, params: APFParams, length_scale: float = DEFAULT_LENG
     return out
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _field_point(x, goal_hat, length_scale, eps, wn, centres, neg_wg, inv_2sig2, out):
     """apf_field at one point, compiled: it runs at 100 Hz inside every PA-RL decision, where the
     numpy version's per-call overhead (~30 us) was a third of the physics between two updates."""

@@ -13,16 +13,17 @@ after the projection whenever the measured position p_c lies inside X. If p_c is
 two sets may not intersect; the workspace then takes precedence (x_d stays in X, the lead bound
 may be exceeded), because X is the hard safety limit of the commanded equilibrium.
 
-numpy and one compiled (numba) step, no torch: the same code runs in simulation and on a
-real-robot runtime.
+numpy and one kernel compiled by numba where it is installed (parl.control.jit), no torch: the
+same code runs in simulation and on a real-robot runtime.
 """
 
 from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from parl.control.jit import njit
 
 __all__ = ["sat_norm", "project_box", "clamp_lead", "BoundedReference"]
 
@@ -135,7 +136,7 @@ class BoundedReference:
         return x_new.copy(), xdot_d.copy()
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _norm3(a, b, c):
     # Scaled like math.hypot: no overflow for components ~1e300 (sqrt of the squares would be inf).
     m = max(abs(a), abs(b), abs(c))
@@ -145,7 +146,7 @@ def _norm3(a, b, c):
     return m * math.sqrt(a * a + b * b + c * c)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _bounded_step(x_d, v, p, v_max, l_max, low, high, dt, x_new, xdot_d, xdot_eff):
     """One period of the reference (the docstring of BoundedReference.step), compiled: it runs at
     100 Hz in every PA-RL decision. Returns 1 / 2 if xdot_desired / p_c is not finite, else 0."""
