@@ -39,8 +39,9 @@ def make_sac(actor, qvalue, gamma: float, tau: float, lr: float, alpha_init: flo
     target_updater = SoftUpdate(loss, tau=tau)
     critic_params = list(loss.qvalue_network_params.flatten_keys().values())
     actor_params = list(loss.actor_network_params.flatten_keys().values())
-    optimizer = group_optimizers(torch.optim.Adam(actor_params, lr=lr), torch.optim.Adam(critic_params, lr=lr),
-                                 torch.optim.Adam([loss.log_alpha], lr=lr))
+    # fused: one kernel per parameter group instead of a Python loop over tensors (~5 % of an update)
+    optimizer = group_optimizers(*(torch.optim.Adam(p, lr=lr, fused=True)
+                                   for p in (actor_params, critic_params, [loss.log_alpha])))
     return loss, target_updater, optimizer
 
 

@@ -6,7 +6,7 @@ softplus-biased scale, as NormalParamExtractor "biased_softplus_1.0"), twin Q ML
 cat(action, observation) with Polyak-averaged targets, clipped double-Q TD(0) target with the
 entropy term, actor loss alpha * log pi - min Q (critic parameters frozen for that term),
 temperature loss towards -dim(A), one backward of the summed losses, three Adam optimizers,
-then the soft target update. `PlainSAC.from_torchrl` copies the TorchRL weights, so with the same
+then the soft target update (fused Adam on both sides). `PlainSAC.from_torchrl` copies the TorchRL weights, so with the same
 torch seed both draw the same noise and give the same losses (checked in tests/test_bench.py).
 """
 from __future__ import annotations
@@ -45,9 +45,9 @@ class PlainSAC:
         self.target_entropy = -float(act_dim)
         self.scale_bias = math.log(math.expm1(1.0 - 0.01))   # softplus(0 + b) + 0.01 = 1
         self.q_params = list(self.q.parameters())
-        self.opt_actor = torch.optim.Adam(self.actor.parameters(), lr=lr)
-        self.opt_q = torch.optim.Adam(self.q_params, lr=lr)
-        self.opt_alpha = torch.optim.Adam([self.log_alpha], lr=lr)
+        self.opt_actor = torch.optim.Adam(self.actor.parameters(), lr=lr, fused=True)   # as make_sac
+        self.opt_q = torch.optim.Adam(self.q_params, lr=lr, fused=True)
+        self.opt_alpha = torch.optim.Adam([self.log_alpha], lr=lr, fused=True)
 
     @classmethod
     def from_torchrl(cls, loss, **kw) -> "PlainSAC":
