@@ -22,7 +22,7 @@ import sys
 import time
 from pathlib import Path
 
-from parl.provenance import git_commit, versions
+from parl.provenance import versions
 
 SECTIONS = ("physics", "env", "sac", "e2e", "rss", "multirun")
 
@@ -42,10 +42,11 @@ def run(quick: bool, out: Path, sections=SECTIONS) -> dict:
     threads_default = torch.get_num_threads()
     torch.set_num_threads(1)
     t_start = time.perf_counter()
+    vers = versions()   # one git lookup for both fields
     meta = {"timestamp": _dt.datetime.now().strftime("%Y%m%d-%H%M%S"), "quick": quick, "argv": sys.argv,
             "sections": list(sections), "cpu_count": os.cpu_count(), "loadavg_start": list(os.getloadavg()),
             "torch_num_threads": torch.get_num_threads(), "torch_num_threads_default": threads_default,
-            "git_commit": git_commit(), "versions": versions()}
+            "git_commit": vers["parl_git_commit"], "versions": vers}
     figs: dict[str, float] = {}
     ctx: dict = {}
 

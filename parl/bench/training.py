@@ -107,20 +107,10 @@ class LoopInstrument:
 
         class TimedReplayBuffer(real_rb):
             def sample(self, *a, **k):
-                t0 = time.perf_counter()
-                try:
-                    return super().sample(*a, **k)
-                finally:
-                    inst.t["rb_sample"] += time.perf_counter() - t0
-                    inst.calls["rb_sample"] += 1
+                return inst._timed("rb_sample", super().sample)(*a, **k)
 
             def extend(self, *a, **k):
-                t0 = time.perf_counter()
-                try:
-                    return super().extend(*a, **k)
-                finally:
-                    inst.t["rb_extend"] += time.perf_counter() - t0
-                    inst.calls["rb_extend"] += 1
+                return inst._timed("rb_extend", super().extend)(*a, **k)
 
         loop.Collector = collector
         loop.sac_update = sac_update
