@@ -10,7 +10,6 @@ from typing import Callable
 import mujoco
 import numpy as np
 
-
 from parl.sim import native_loop
 from parl.sim.ft_sensor import FTSensor
 from parl.sim.impedance import CartesianImpedance, ImpedanceGains
