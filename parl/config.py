@@ -36,12 +36,9 @@ def controller_gains(cfg) -> ImpedanceGains:
 
 
 def reference_bounds(cfg) -> ReferenceBounds:
-    b = _build("env.bounds", ReferenceBounds, _plain(cfg.env.bounds))
-    for name in ("v_max", "l_max"):
-        v = getattr(b, name)
-        if not (v > 0):
-            raise ConfigError(f"env.bounds.{name}={v}: must be > 0")
-    return b
+    """env.bounds: v_max, l_max (> 0, finite) and integration (tick | update); ReferenceBounds.validate
+    names the field. Which bounds apply is per interface (action.reference_bounds, get_interface)."""
+    return _build("env.bounds", ReferenceBounds, _plain(cfg.env.bounds))
 
 
 def obs_scale(cfg) -> ObsScale:

@@ -8,8 +8,10 @@ from parl.sim.native_loop import record_tick
 from parl.sim.task import AdvanceResult, PegInHoleSim, TaskConfig
 
 
-def advance_python(sim, n_steps, reference, ref_every) -> AdvanceResult:
-    """Reference: one Python iteration per tick (ctrl.apply + record_tick), as before the native loop."""
+def advance_python(sim, n_steps, reference, ref_every, integrator=None) -> AdvanceResult:
+    """Reference: one Python iteration per tick (ctrl.apply + record_tick), as before the native loop.
+    With an integrator: the desired velocity from `reference` is held between queries and the
+    BoundedReference steps once per tick (integration at the control rate)."""
     m, d, ctrl, traj, sensor = sim.m, sim.d, sim.controller, sim.traj, sim.sensor
     site = sim.scene.ids.peg_tip
     R_site = d.site_xmat[sim.scene.ids.ft_site].reshape(3, 3)
@@ -23,7 +25,12 @@ def advance_python(sim, n_steps, reference, ref_every) -> AdvanceResult:
         p = d.site_xpos[site]
         if sim.tick % ref_every == 0:
             sim._p[:] = p
-            ctrl.set_target(*reference(sim._p, sim._v))
+            if integrator is None:
+                ctrl.set_target(*reference(sim._p, sim._v))
+            else:
+                sim._v_cmd[:] = reference(sim._p, sim._v)
+        if integrator is not None:
+            ctrl.set_target(*integrator.step(sim._v_cmd, p))
         ctrl.apply()
         mujoco.mj_step2(m, d)
         i = traj.n
@@ -90,6 +97,62 @@ def test_native_loop_matches_python_loop(ref_every, chunk, aim_mm):
     assert sims[0].success == sims[1].success and sims[0].success_time == sims[1].success_time
     assert np.array_equal(sims[0].d.qpos, sims[1].d.qpos) and np.array_equal(sims[0].d.qvel, sims[1].d.qvel)
     # the scenarios really exercised what they are for: centred insertion, contact off-centre
+    if aim_mm == 0.0:
+        assert sims[0].success
+    else:
+        assert np.abs(a["wrench_true"][:, :3]).max() > 1.0
+
+
+def toward_velocity(goal_fn, v=0.05):
+    """A desired velocity towards the goal, above v_max far away (the saturation is exercised)."""
+    def ref(p, _v):
+        d = goal_fn() - p
+        n = np.linalg.norm(d)
+        return d / n * min(v, 2.0 * n) if n > 1e-9 else np.zeros(3)
+    return ref
+
+
+@pytest.mark.parametrize("ref_every,chunk,aim_mm,l_max", [(10, 2000, 0.0, 0.01), (16, 16, 0.0, None),
+                                                          (10, 37, 3.0, 0.01), (16, 23, -3.0, None)])
+def test_native_tick_integration_matches_python_loop(ref_every, chunk, aim_mm, l_max):
+    """Target integration at every tick (env.bounds.integration: tick): the compiled loop's per-tick
+    reference step is bit-identical to BoundedReference.step called per tick from Python, with and
+    without the lead bound, in free motion, insertion and contact; and x_d moves by at most
+    v_max * 1 ms per tick while the lead bound is inactive (here: always, when it does not apply)."""
+    from parl.control.reference import BoundedReference
+
+    task = TaskConfig(timeout=5.0, success_hold=1.0, frozen_noise=True)
+    sims = [PegInHoleSim(task) for _ in range(2)]
+    results, refs = [], []
+    for sim, native in zip(sims, (True, False)):
+        sim.reset(np.zeros(2), np.zeros(2))
+        ref = BoundedReference(0.03, l_max, sim.ws_low, sim.ws_high, sim.dt)
+        ref.reset(sim.tip_pos, sim.tip_pos)
+        refs.append(ref)
+        goal = toward_velocity(lambda s=sim: s.goal + np.array([aim_mm * 1e-3, 0.0, -0.002]))
+        out = []
+        while True:
+            if native:
+                r = sim.advance(chunk, goal, ref_every, ref)
+            else:
+                r = advance_python(sim, chunk, goal, ref_every, ref)
+            out.append((r.steps, r.success, r.timeout, r.sim_error))
+            if r.success or r.timeout or r.sim_error:
+                break
+        results.append(out)
+    assert results[0] == results[1]
+    a, b = (s.episode_trajectory() for s in sims)
+    for k in ("t", "pos", "vel", "wrench_true", "tau", "x_d"):
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    np.testing.assert_array_equal(refs[0].x_d, refs[1].x_d)
+    np.testing.assert_array_equal(sims[0].controller.xdot_d, sims[1].controller.xdot_d)
+    # x_d moves every tick (no 10 / 16 ms plateaus) ...
+    step = np.linalg.norm(np.diff(a["x_d"], axis=0), axis=1)
+    assert (step[:500] > 0).all()
+    # ... by at most v_max * dt per tick whenever the lead bound is not active
+    lead = np.linalg.norm(a["x_d"] - a["pos"], axis=1)
+    free = lead[1:] < 0.0099 if l_max else np.ones(step.shape, bool)
+    assert step[free].max() <= 0.03 * sim.dt * (1 + 1e-9)
     if aim_mm == 0.0:
         assert sims[0].success
     else:

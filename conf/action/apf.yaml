@@ -13,6 +13,8 @@ action:
   eps: 1.0e-6                           # Gaussian-basis singularity guard (normalized units)
   decision_period: 2.0                  # s, parameters held per decision (paper: 2 s)
   reference_period: 0.01                # s, field re-evaluation (paper: 100 Hz)
+  reference_bounds: [v_max, l_max]      # the APF module's bounded reference: sat(v_max) + lead l_max (+ X always;
+                                        # paper Sec. Motion Planning and Control; env.bounds holds the values)
 algo:                                   # paper's tuned PA-RL settings
   lr: 5.0e-4
   gamma: 0.6

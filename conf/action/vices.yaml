@@ -7,6 +7,7 @@ action:
   stiffness_high: [800.0, 800.0, 900.0]
   damping_low: [0.70, 0.70, 0.80]        # damping ratio (paper)
   damping_high: [1.60, 1.60, 1.85]
+  reference_bounds: []               # only its own +-2 mm per decision + workspace X (paper): no v_max, no l_max
   decision_period: 0.016             # s (62.5 Hz)
 algo:
   lr: 3.0e-4

@@ -26,9 +26,12 @@ controller:
   rot_damping: 2.0              # N m s/rad
   null_stiffness: 10.0          # N m/rad, null-space posture regulation
   null_damping: 2.0             # N m s/rad
-bounds:
-  v_max: 0.03                   # m/s, reference velocity bound for every interface (paper's TCP-Vel bound)
-  l_max: 0.010                  # m, max lead ||x_d - p_c||; K * l_max = 10 N ~ paper's peak force
+bounds:                         # which of v_max / l_max an interface obeys: action.reference_bounds (X always)
+  v_max: 0.03                   # m/s, reference velocity bound (paper's TCP-Vel bound; PA-RL's sat_vmax, TCP-Vel's ||v||)
+  l_max: 0.010                  # m, max lead ||x_d - p_c|| of PA-RL's reference; K * l_max = 10 N ~ paper's peak force
+  integration: tick             # tick: x_d += dt xdot_d at every 1 ms control tick from the latest reference
+                                #   velocity (100 Hz APF field / 62.5 Hz baseline command), bounds applied every
+                                #   tick (SPEC-NOTES 11); update: x_d jumps once per reference update (10/16 ms)
 obs_scale:
   length: 0.05                  # m; goal_rel is divided by this
   force: 10.0                   # N; force part of the wrench is divided by this

@@ -7,6 +7,17 @@
 
 Units: positions in metres, velocities in m/s, dt in seconds. X is an axis-aligned box.
 
+Which bounds apply is per interface (SPEC-NOTES 3, docs/design.md): PA-RL's reference (the APF
+module, paper Sec. "Motion Planning and Control") has all three; TCP-Vel has its own
+||v|| <= 0.03 m/s and X; TCP-Pose/VICES only X (their +-2 mm per decision is the action box).
+A bound that does not apply is passed as None (it then acts as +inf).
+
+Integration rate (SPEC-NOTES 11, `env.bounds.integration`): with dt = the reference period the
+target jumps once per update ("update"); with dt = the 1 ms physics step and the latest desired
+velocity held between updates, the same step runs at every control tick ("tick", the default:
+x_d moves by at most dt * v_max per tick while the lead bound is inactive). The simulator's
+compiled tick loop (parl.sim.native_loop) calls the same kernel `_bounded_step`.
+
 The constraints are enforced as "clamp to the lead ball around p_c, then project onto X".
 Box projection is non-expansive and leaves p_c fixed when p_c is in X, so both constraints hold
 after the projection whenever the measured position p_c lies inside X. If p_c is outside X the
@@ -79,26 +90,36 @@ def _positive(name: str, value, unit: str) -> float:
 class BoundedReference:
     """Stateful bounded reference x_d for the equilibrium of a Cartesian impedance controller.
 
-    v_max: velocity-norm bound [m/s]; l_max: lead bound ||x_d - p_c|| [m];
-    ws_low/ws_high: workspace box X [m]; dt: reference period [s] (0.01 for the 100 Hz loop).
+    v_max: velocity-norm bound [m/s] or None (not applied); l_max: lead bound ||x_d - p_c|| [m]
+    or None (not applied); ws_low/ws_high: workspace box X [m] (always applied); dt: integration
+    step [s] (0.01 for one jump per 100 Hz update, 0.001 for integration at the control ticks).
 
     Attributes after ``reset``/``step``: ``x_d`` (m), ``xdot_d`` (the saturated commanded
     velocity, m/s) and ``xdot_eff`` ((x_d_new - x_d_old) / dt, m/s: differs from ``xdot_d`` when a
-    constraint was active, e.g. the target is pulled along with a moving p_c).
+    constraint was active, e.g. the target is pulled along with a moving p_c). The three are
+    fixed arrays updated in place (the compiled tick loop writes into them); ``step`` and
+    ``reset`` return copies.
     """
 
-    def __init__(self, v_max: float, l_max: float, ws_low, ws_high, dt: float) -> None:
-        self.v_max = _positive("v_max", v_max, "m/s")
-        self.l_max = _positive("l_max", l_max, "m")
+    def __init__(self, v_max: float | None, l_max: float | None, ws_low, ws_high, dt: float) -> None:
+        self.v_max = math.inf if v_max is None else _positive("v_max", v_max, "m/s")
+        self.l_max = math.inf if l_max is None else _positive("l_max", l_max, "m")
         self.dt = _positive("dt", dt, "s")
         self.ws_low = _vec3("ws_low", ws_low)
         self.ws_high = _vec3("ws_high", ws_high)
         if np.any(self.ws_low >= self.ws_high):
             raise ValueError(f"ws_low/ws_high: {self.ws_low.tolist()} / {self.ws_high.tolist()} m; "
                              "allowed: ws_low < ws_high on every axis")
-        self.x_d: np.ndarray | None = None
+        self.x_d = np.zeros(3)
         self.xdot_d = np.zeros(3)
         self.xdot_eff = np.zeros(3)
+        self._x_new = np.zeros(3)
+        self._ready = False
+
+    @property
+    def applies(self) -> tuple[str, ...]:
+        """The bounds this reference enforces besides the workspace: a subset of (v_max, l_max)."""
+        return tuple(n for n in ("v_max", "l_max") if math.isfinite(getattr(self, n)))
 
     def reset(self, x_d0, p_c=None) -> np.ndarray:
         """Start the reference at ``x_d0`` [m], projected into X (and first clamped to the lead ball
@@ -106,9 +127,10 @@ class BoundedReference:
         x = _vec3("x_d0", x_d0)
         if p_c is not None:
             x = clamp_lead(x, _vec3("p_c", p_c), self.l_max)
-        self.x_d = project_box(x, self.ws_low, self.ws_high)
-        self.xdot_d = np.zeros(3)
-        self.xdot_eff = np.zeros(3)
+        self.x_d[:] = project_box(x, self.ws_low, self.ws_high)
+        self.xdot_d[:] = 0.0
+        self.xdot_eff[:] = 0.0
+        self._ready = True
         return self.x_d.copy()
 
     def step(self, xdot_desired, p_c) -> tuple[np.ndarray, np.ndarray]:
@@ -119,7 +141,7 @@ class BoundedReference:
 
         xdot_desired: unsaturated velocity [m/s], e.g. g_v * F_APF(p_c); p_c: measured position [m].
         """
-        if self.x_d is None:
+        if not self._ready:
             raise RuntimeError("BoundedReference.step called before reset(x_d0)")
         v = np.asarray(xdot_desired, dtype=np.float64)
         p = np.asarray(p_c, dtype=np.float64)
@@ -127,13 +149,12 @@ class BoundedReference:
             _vec3("xdot_desired", v)
         if p.shape != (3,):
             _vec3("p_c", p)
-        x_new, xdot_d, xdot_eff = np.empty(3), np.empty(3), np.empty(3)
         bad = _bounded_step(self.x_d, v, p, self.v_max, self.l_max, self.ws_low, self.ws_high, self.dt,
-                            x_new, xdot_d, xdot_eff)
+                            self._x_new, self.xdot_d, self.xdot_eff)
         if bad:
             _vec3("xdot_desired" if bad == 1 else "p_c", v if bad == 1 else p)   # raises, naming the input
-        self.x_d, self.xdot_d, self.xdot_eff = x_new, xdot_d, xdot_eff
-        return x_new.copy(), xdot_d.copy()
+        self.x_d[:] = self._x_new
+        return self.x_d.copy(), self.xdot_d.copy()
 
 
 @njit(cache=True)
@@ -149,7 +170,9 @@ def _norm3(a, b, c):
 @njit(cache=True)
 def _bounded_step(x_d, v, p, v_max, l_max, low, high, dt, x_new, xdot_d, xdot_eff):
     """One period of the reference (the docstring of BoundedReference.step), compiled: it runs at
-    100 Hz in every PA-RL decision. Returns 1 / 2 if xdot_desired / p_c is not finite, else 0."""
+    100 Hz in every PA-RL decision, or at every 1 kHz tick inside parl.sim.native_loop. v_max /
+    l_max may be +inf (bound not applied). x_new must not alias x_d. Returns 1 / 2 if
+    xdot_desired / p_c is not finite (nothing written), else 0."""
     for k in range(3):
         if not math.isfinite(v[k]):
             return 1

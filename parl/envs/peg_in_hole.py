@@ -2,7 +2,9 @@
 
 Inside `_step` the 1 kHz physics + impedance controller run in numpy/numba, with the
 interface's reference law queried at its reference rate through the bounded reference
-generator (v_max, l_max, workspace X). Torch is touched once per decision.
+generator (the workspace X, and v_max / l_max where the interface's `reference_bounds` name
+them); the target is integrated at every 1 ms tick from the latest reference velocity, or jumps
+once per update (`ReferenceBounds.integration`). Torch is touched once per decision.
 
 Observations (float32, scaled to O(1) for a network):
   goal_rel  (3)  (estimated goal - peg tip, noisy) / obs_length_scale  (default 0.05 m)
@@ -29,12 +31,26 @@ from parl.sim.impedance import ImpedanceGains
 from parl.sim.task import PegInHoleSim, TaskConfig
 
 
+INTEGRATION_MODES = ("tick", "update")
+
+
 @dataclass
 class ReferenceBounds:
-    """Bounds every interface's reference obeys (SPEC-NOTES 3)."""
+    """The reference bounds (SPEC-NOTES 3) and how the target is integrated (SPEC-NOTES 11).
+    Which of v_max / l_max applies is the interface's (`action.reference_bounds`); X always."""
 
-    v_max: float = 0.03    # m/s, the paper's TCP-Vel bound, for every interface
-    l_max: float = 0.010   # m, lead distance: K * l_max = 10 N, about the paper's peak force
+    v_max: float = 0.03    # m/s, velocity bound: PA-RL's reference and TCP-Vel's ||v|| (the paper's TCP-Vel bound)
+    l_max: float = 0.010   # m, lead distance of PA-RL's reference: K * l_max = 10 N, about the paper's peak force
+    integration: str = "tick"   # tick: x_d += dt xdot_d at every 1 ms tick from the latest reference
+                                # velocity (constraints every tick); update: x_d jumps once per update
+
+    def validate(self) -> None:
+        for name in ("v_max", "l_max"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+                raise ValueError(f"{name}={v!r}: must be finite and > 0")
+        if self.integration not in INTEGRATION_MODES:
+            raise ValueError(f"integration={self.integration!r}: allowed: {list(INTEGRATION_MODES)}")
 
 
 @dataclass
@@ -61,17 +77,23 @@ class PegInHoleEnv(EnvBase):
         self.interface = interface
         self.sim = PegInHoleSim(task, gains)
         self.bounds = bounds or ReferenceBounds()
+        self.bounds.validate()
         self.obs_scale = obs_scale or ObsScale()
         dt = self.sim.dt
-        self.reference = BoundedReference(self.bounds.v_max, self.bounds.l_max, self.sim.ws_low, self.sim.ws_high,
-                                          interface.ref_every * dt)
+        applies = interface.reference_bounds
+        self.tick_integration = self.bounds.integration == "tick"
+        self.reference = BoundedReference(self.bounds.v_max if "v_max" in applies else None,
+                                          self.bounds.l_max if "l_max" in applies else None,
+                                          self.sim.ws_low, self.sim.ws_high,
+                                          dt if self.tick_integration else interface.ref_every * dt)
+        self._integrator = self.reference if self.tick_integration else None
         self.next_hole_offset: np.ndarray | None = None      # evaluator hooks, consumed by the next reset
         self.next_estimate_error: np.ndarray | None = None
         # Per-step scalars live in a plain object: EnvBase is an nn.Module, whose __setattr__
         # costs ~12 us per assignment, every decision.
         self.counters = _Counters()
         self._make_specs()
-        self._ref_fn = self._reference_update
+        self._ref_fn = self._desired_velocity if self.tick_integration else self._reference_update
         if seed is not None:
             self.set_seed(seed)
 
@@ -104,6 +126,9 @@ class PegInHoleEnv(EnvBase):
     # -- core --------------------------------------------------------------------------------
     def _reference_update(self, p_c: np.ndarray, v_c: np.ndarray):
         return self.reference.step(self.interface.desired_velocity(p_c, v_c, self.sim), p_c)
+
+    def _desired_velocity(self, p_c: np.ndarray, v_c: np.ndarray):
+        return self.interface.desired_velocity(p_c, v_c, self.sim)
 
     def _observation(self, physics_steps: int, sim_error: bool) -> dict:
         # One float32 buffer, one tensor, then views: building a dozen small tensors per
@@ -156,7 +181,7 @@ class PegInHoleEnv(EnvBase):
                              "nothing was sent to the simulator")
         action = np.clip(action, self.interface.low, self.interface.high)
         self.interface.begin_decision(action, self.sim)
-        res = self.sim.advance(self.interface.decision_steps, self._ref_fn, self.interface.ref_every)
+        res = self.sim.advance(self.interface.decision_steps, self._ref_fn, self.interface.ref_every, self._integrator)
         sim_error = bool(res.sim_error)
         reward = self.sim.reward()
         if not np.isfinite(reward):

@@ -3,7 +3,10 @@
 Physical action (5N+4): attractor offsets from the estimated goal (3(N+1), m, in the
 goal-relative envelope), weights (N+1), Gaussian sigmas (N, m). Parameters are held for one
 decision (2 s) while the field is re-evaluated at 100 Hz at the current peg tip:
-xdot_des = g_v F_APF(p_c) (then saturated/integrated/constrained by the bounded reference).
+xdot_des = g_v F_APF(p_c), then saturated (v_max), integrated and constrained (lead l_max, X) by
+the bounded reference of the APF module (paper Sec. Motion Planning and Control). Between two
+evaluations the latest xdot_d is integrated at every 1 ms control tick (default,
+`env.bounds.integration: tick`) or applied as one 10 ms jump (`update`).
 Observations: goal_rel, wrench, and the offsets now applied (normalized by length_scale).
 """
 from __future__ import annotations

@@ -29,12 +29,29 @@ def register(name: str):
     return deco
 
 
-def get_interface(name: str, obs_exclude=(), **kwargs) -> "ActionInterface":
+REFERENCE_BOUNDS = ("v_max", "l_max")   # the env.bounds an interface's reference may obey (X always)
+
+
+def check_reference_bounds(value) -> tuple[str, ...]:
+    """`action.reference_bounds` as a tuple; ValueError naming the field and what is allowed."""
+    names = [value] if isinstance(value, str) else value
+    ok = isinstance(names, (list, tuple)) and all(isinstance(n, str) for n in names)
+    if not ok or any(n not in REFERENCE_BOUNDS for n in names) or len(set(names)) != len(names):
+        raise ValueError(f"action.reference_bounds={value!r}: allowed: a list of distinct names from "
+                         f"{list(REFERENCE_BOUNDS)} (possibly empty; the workspace X always applies)")
+    return tuple(n for n in REFERENCE_BOUNDS if n in names)
+
+
+def get_interface(name: str, obs_exclude=(), reference_bounds=None, **kwargs) -> "ActionInterface":
     """Build an interface. obs_exclude: observation keys to drop from its obs_keys (ablations, e.g.
-    ("wrench",) for a policy without force-torque input); every key must be one it observes."""
+    ("wrench",) for a policy without force-torque input); every key must be one it observes.
+    reference_bounds: which of env.bounds' v_max / l_max its reference obeys (None: the
+    interface's own default, the paper's; see ActionInterface.reference_bounds)."""
     if name not in INTERFACES:
         raise ValueError(f"action.name={name!r}: unknown interface; allowed: {sorted(INTERFACES)}")
     iface = INTERFACES[name](**kwargs)
+    if reference_bounds is not None:
+        iface.reference_bounds = check_reference_bounds(reference_bounds)
     drop = tuple(obs_exclude or ())
     bad = [k for k in drop if k not in iface.obs_keys]
     if bad or len(drop) >= len(iface.obs_keys):
@@ -53,6 +70,10 @@ class ActionInterface(abc.ABC):
     decision_steps: int = 16     # physics steps (1 ms) per policy decision
     ref_every: int = 16          # physics steps per reference update
     obs_keys: tuple[str, ...] = ("goal_rel", "wrench")   # what the policy sees, in order
+    # Which of env.bounds' v_max / l_max the reference of this interface obeys; the workspace X
+    # always applies (SPEC-NOTES 3). Subclasses set the paper's bounds for their interface;
+    # `action.reference_bounds` overrides (e.g. conf/experiment/shared_reference.yaml).
+    reference_bounds: tuple[str, ...] = ("v_max", "l_max")
 
     @property
     def action_dim(self) -> int:

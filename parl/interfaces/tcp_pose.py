@@ -1,8 +1,12 @@
 """TCP-Pose baseline: the policy commands a Cartesian position increment at 62.5 Hz.
 
-Physical action: delta in [-2, 2] mm per component. The increment is spread over the decision
-(xdot_des = delta / T_decision) so the same bounded reference (v_max, l_max, workspace) applies
-to it as to every other interface.
+Physical action: delta in [-2, 2] mm per component, an increment of the impedance target:
+x_d <- proj_X(x_d + delta) per decision (paper Sec. Action Space: "each component constrained to
+[-2, 2] mm"). Its own bounds are the action box and the workspace X; v_max and l_max (the APF
+module's bounded reference) do not apply unless `action.reference_bounds` names them (the
+`shared_reference` ablation). The increment is written as a velocity held over the decision
+(xdot_des = delta / T_decision): with `env.bounds.integration: tick` the target moves by
+delta / 16 per 1 ms tick, with `update` it jumps by delta once per decision.
 Observations: goal_rel, wrench, tip velocity, previous action (normalized) -> 15.
 """
 from __future__ import annotations
@@ -15,6 +19,8 @@ from parl.interfaces.tcp_vel import MotionCommandInterface
 
 @register("tcp_pose")
 class TCPPoseInterface(MotionCommandInterface):
+    reference_bounds = ()     # +-2 mm per component per decision (the action box) and X only
+
     def __init__(self, max_increment: float = 0.002, decision_period: float = 0.016, physics_dt: float = 0.001):
         super().__init__(*self.symmetric_box("action.max_increment", max_increment, "m"), decision_period,
                          physics_dt)

@@ -1,7 +1,9 @@
 """TCP-Vel baseline: the policy commands the peg-tip velocity directly at 62.5 Hz.
 
-Physical action: v in [-v_max, v_max]^3 (m/s); the bounded reference then enforces
-||v|| <= 0.03 m/s (the paper's bound), integrates it and keeps it within l_max of the tip.
+Physical action: v in [-max_speed, max_speed]^3 (m/s); the reference then enforces
+||v|| <= env.bounds.v_max = 0.03 m/s (the paper's bound, Sec. Action Space) and the workspace X,
+and integrates it (per 1 ms tick by default, `env.bounds.integration`). The lead bound l_max
+belongs to the APF module and does not apply unless `action.reference_bounds` names it.
 Observations: goal_rel, wrench, tip velocity, previous action (normalized) -> 15.
 """
 from __future__ import annotations
@@ -14,7 +16,9 @@ from parl.interfaces.base import ActionInterface, normalized, period_to_steps, r
 
 
 class MotionCommandInterface(ActionInterface):
-    """Shared shape of the three 62.5 Hz baselines: one reference update per decision."""
+    """Shared shape of the three 62.5 Hz baselines: one reference update per decision (the
+    command is held over the decision and integrated per tick or applied at once,
+    `env.bounds.integration`)."""
 
     obs_keys = ("goal_rel", "wrench", "tcp_vel", "prev_action")
 
@@ -48,6 +52,8 @@ class MotionCommandInterface(ActionInterface):
 
 @register("tcp_vel")
 class TCPVelInterface(MotionCommandInterface):
+    reference_bounds = ("v_max",)   # ||v|| <= 0.03 m/s and X
+
     def __init__(self, max_speed: float = 0.03, decision_period: float = 0.016, physics_dt: float = 0.001):
         super().__init__(*self.symmetric_box("action.max_speed", max_speed, "m/s"), decision_period, physics_dt)
 

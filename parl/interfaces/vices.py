@@ -2,7 +2,10 @@
 
 Physical action (9): delta in [-2, 2] mm (as TCP-Pose), stiffness K in [200,200,250]-[800,800,900]
 N/m, damping ratio zeta in [0.70,0.70,0.80]-[1.60,1.60,1.85]; D = 2 zeta sqrt(K m_eff) with the
-controller's effective mass. Rotational impedance stays fixed.
+controller's effective mass. Rotational impedance stays fixed. As TCP-Pose, the increment moves
+the target (x_d <- proj_X(x_d + delta) per decision) with no v_max or l_max unless
+`action.reference_bounds` names them: the spring force is then K (x_d - p), bounded by the
+torque limits rather than by K * l_max.
 Observations: goal_rel, wrench, tip velocity, previous action, normalized K and zeta -> 27.
 """
 from __future__ import annotations
@@ -17,6 +20,7 @@ from parl.interfaces.tcp_vel import MotionCommandInterface
 @register("vices")
 class VICESInterface(MotionCommandInterface):
     obs_keys = ("goal_rel", "wrench", "tcp_vel", "prev_action", "stiffness", "damping_ratio")
+    reference_bounds = ()     # +-2 mm per component per decision (the action box) and X only
 
     def __init__(self, max_increment: float = 0.002, stiffness_low=(200.0, 200.0, 250.0),
                  stiffness_high=(800.0, 800.0, 900.0), damping_low=(0.70, 0.70, 0.80),

@@ -11,6 +11,12 @@ overhead was ~22 us on ~44 us of MuJoCo work in contact (parl.bench).
 
 The arithmetic is that of CartesianImpedance.apply (the same kernel) in the same order as the
 Python loop it replaced (tests/test_native_loop.py checks trajectories bit for bit against it).
+
+Target integration at the control rate (`integrate`, SPEC-NOTES 11): every tick, after mj_step1,
+the bounded reference advances by one physics step from the latest desired velocity `v_cmd`
+(parl.control.reference._bounded_step with dt = 1 ms: sat v_max, lead l_max around this tick's
+tip, workspace X, each where it applies) and the impedance target (x_d, xdot_d) follows; without
+it the target stays where the last reference update put it (one jump per update).
 """
 from __future__ import annotations
 
@@ -23,6 +29,7 @@ import numba
 import numpy as np
 from numba import types
 
+from parl.control.reference import _bounded_step
 from parl.sim.ft_sensor import tare_wrench
 from parl.sim.impedance import impedance_kernel
 
@@ -75,9 +82,12 @@ def record_tick(i, t, p, twist, sd, fa, ta, R_site, hold_world, com, tau, x_d, q
 def run_ticks(m_ptr, d_ptr, jacp_ptr, jacr_ptr, site, n, step1_done, state, max_ticks, hold_ticks, sat_limit, dt,
               jacp, jacr, qpos, qvel, p, R, x_d, xdot_d, R_d, K, D, gains, q_null, bias, tau_max, tau, twist,
               ctrl, sd, fa, ta, R_site, hold_world, com, qacc,
-              T_t, T_pos, T_vel, T_wr, T_tau, T_xd, goal, lat_tol, depth_tol):
+              T_t, T_pos, T_vel, T_wr, T_tau, T_xd, goal, lat_tol, depth_tol,
+              integrate, ref_x, v_cmd, v_max, l_max, ws_low, ws_high, ref_dt, ref_xnew, ref_xdot, ref_xeff):
     """Up to n ticks; returns (ticks run, code). `step1_done`: the first tick's mj_step1 already
-    ran (the caller queried the reference from its kinematics). gains = (kr, dr, kn, dn)."""
+    ran (the caller queried the reference from its kinematics). gains = (kr, dr, kn, dn).
+    integrate: advance the reference (state ref_x, ref_xdot, ref_xeff; scratch ref_xnew) by ref_dt
+    from v_cmd at every tick and track it (the module docstring); v_cmd must be finite."""
     nj = tau.shape[0]
     for k in range(n):
         if state[TICK] >= max_ticks:
@@ -85,6 +95,13 @@ def run_ticks(m_ptr, d_ptr, jacp_ptr, jacr_ptr, site, n, step1_done, state, max_
         if k > 0 or not step1_done:
             mj_step1(m_ptr, d_ptr)
         mj_jacSite(m_ptr, d_ptr, jacp_ptr, jacr_ptr, site)
+        if integrate:
+            if _bounded_step(ref_x, v_cmd, p, v_max, l_max, ws_low, ws_high, ref_dt, ref_xnew, ref_xdot, ref_xeff):
+                return k, NONFINITE
+            for i in range(3):
+                ref_x[i] = ref_xnew[i]
+                x_d[i] = ref_xnew[i]
+                xdot_d[i] = ref_xdot[i]
         saturated = impedance_kernel(jacp, jacr, qpos, qvel, p, R, x_d, xdot_d, R_d, K, D, gains[0], gains[1],
                                      gains[2], gains[3], q_null, bias, tau_max, tau, twist)
         for j in range(nj):

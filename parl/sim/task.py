@@ -15,8 +15,10 @@ from parl.sim.ft_sensor import FTSensor
 from parl.sim.impedance import CartesianImpedance, ImpedanceGains
 from parl.sim.model import NJ, Scene
 
-# A reference generator: (p_c, v_c) -> (x_d, xdot_d), called every `ref_every` physics steps.
-ReferenceFn = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+# A reference generator, called every `ref_every` physics steps: (p_c, v_c) -> (x_d, xdot_d), the
+# impedance target held until the next call; or, when `advance` is given an integrator (target
+# integration at the control rate), (p_c, v_c) -> the desired velocity (3,) m/s it integrates.
+ReferenceFn = Callable[[np.ndarray, np.ndarray], "tuple[np.ndarray, np.ndarray] | np.ndarray"]
 
 
 @dataclass
@@ -142,6 +144,10 @@ class PegInHoleSim:
         self._p = np.zeros(3)
         self._v = np.zeros(3)
         self._loop_args = None      # built on first use (parl.sim.native_loop)
+        self._v_cmd = np.zeros(3)   # latest desired velocity of an integrated reference (held between updates)
+        self._ref_args = (None, None)   # (integrator, its native-loop arguments)
+        self._no_ref = (False, np.zeros(3), self._v_cmd, 0.0, 0.0, np.zeros(3), np.ones(3), 1.0, np.zeros(3),
+                        np.zeros(3), np.zeros(3))
 
     # -- episode -----------------------------------------------------------------------------
     def seed(self, seed: int) -> None:
@@ -173,6 +179,7 @@ class PegInHoleSim:
         self.traj.n = 0
         self._p[:] = p
         self._v[:] = 0.0
+        self._v_cmd[:] = 0.0
 
     # -- state ---------------------------------------------------------------------------------
     @property
@@ -232,15 +239,31 @@ class PegInHoleSim:
                 c.success_lateral_tol, c.success_depth_tol)
         return pre, post, tip
 
-    def advance(self, n_steps: int, reference: ReferenceFn, ref_every: int) -> AdvanceResult:
+    def _integrator_args(self, integrator) -> tuple:
+        if integrator is None:
+            return self._no_ref
+        if self._ref_args[0] is not integrator:
+            r = integrator
+            self._ref_args = (r, (True, r.x_d, self._v_cmd, r.v_max, r.l_max, r.ws_low, r.ws_high, r.dt, r._x_new,
+                                  r.xdot_d, r.xdot_eff))
+        return self._ref_args[1]
+
+    def advance(self, n_steps: int, reference: ReferenceFn, ref_every: int, integrator=None) -> AdvanceResult:
         """Run up to n_steps physics steps; query `reference` every `ref_every` steps (counted
         from the episode start), recompute the impedance torque every step, record every tick,
         and stop early on success (held for success_hold), timeout or a simulation fault.
-        The ticks between two reference queries run as one compiled call (parl.sim.native_loop)."""
+        The ticks between two reference queries run as one compiled call (parl.sim.native_loop).
+
+        integrator: None -- `reference` returns the target (x_d, xdot_d), held until the next
+        query (one jump per update). A parl.control.reference.BoundedReference (already reset,
+        its dt the physics step) -- `reference` returns the desired velocity, held until the next
+        query, and the integrator advances by one step at every tick with this tick's tip; the
+        impedance target follows it (integration at the control rate, SPEC-NOTES 11)."""
         m, d, ctrl, traj = self.m, self.d, self.controller, self.traj
         if self._loop_args is None:
             self._loop_args = self._native_loop_args()
         pre, post, p = self._loop_args          # p: the peg-tip site position (a view of MjData)
+        ref_args = self._integrator_args(integrator)
         st = np.array([self.tick, self.inserted_ticks, self.sat_ticks, traj.n], dtype=np.int64)
         res = AdvanceResult()
         code = native_loop.RAN
@@ -255,9 +278,16 @@ class PegInHoleSim:
                 # the reference law may read the sim (interfaces get it): bring it up to date
                 self.tick, self.inserted_ticks, self.sat_ticks, traj.n = (int(v) for v in st)
                 self._p[:] = p
-                x_d, xdot_d = reference(self._p, self._v)
-                ctrl.set_target(x_d, xdot_d)
-            ran, code = native_loop.run_ticks(*pre, min(ref_every - phase, n_steps - res.steps), first, st, *post)
+                if integrator is None:
+                    x_d, xdot_d = reference(self._p, self._v)
+                    ctrl.set_target(x_d, xdot_d)
+                else:
+                    v = np.asarray(reference(self._p, self._v), dtype=np.float64)
+                    if v.shape != (3,) or not np.all(np.isfinite(v)):
+                        raise ValueError(f"xdot_desired: {v.tolist()}; allowed: 3 finite values (m/s)")
+                    self._v_cmd[:] = v
+            ran, code = native_loop.run_ticks(*pre, min(ref_every - phase, n_steps - res.steps), first, st, *post,
+                                              *ref_args)
             res.steps += ran
             if code != native_loop.RAN:
                 break
