@@ -10,7 +10,8 @@ writes DIR (default: <run dir>/export_<checkpoint>/):
   policy.json  what the runtime needs besides the network: interface name and kwargs, physical
                action bounds and the decoding, decision and reference periods, the observation
                layout (keys in order, dims, offsets, scales), the reference bounds (v_max, l_max,
-               workspace box relative to the nominal hole top), the controller gains, the source
+               which of them apply to the interface, workspace box relative to the nominal hole
+               top), the target integration rule (tick | update), the controller gains, the source
                run and checkpoint, and the torch/TorchRL/parl versions.
 
 Why TorchScript: it needs no dependency beyond torch (onnx is not installed here), the archive
@@ -258,8 +259,17 @@ def policy_spec(cfg, env, policy: DeterministicPolicy, source: dict) -> dict:
             "goal_depth": task.goal_depth, "start_height": task.start_height,
             "goal": "goal = hole top - goal_depth * z: the peg tip goal_depth below the top surface on the hole axis",
             "sim_nominal_hole_top": top,
-            "law": "xdot_d = sat_vmax(law(p)); x_d <- proj_X(clamp_lead(x_d + dt xdot_d, p, l_max)) "
-                   "(parl.control.reference.BoundedReference)",
+            "applies": list(iface.reference_bounds),
+            "integration": bounds.integration,
+            "law": "at each reference update (reference_period_s): v = law(p); then "
+                   + ("at every control tick (dt = physics_dt_s, v held between updates) " if bounds.integration == "tick"
+                      else "once per update (dt = reference_period_s) ")
+                   + "x_new = proj_X(clamp_lead(x_d + dt sat_vmax(v), p, l_max)); xdot_d = sat_vmax((x_new - x_d) / dt) "
+                   "(the target's actual motion, saturated; = sat_vmax(v) while no constraint is active); "
+                   "x_d = x_new. sat_vmax and clamp_lead only where 'applies' names v_max / l_max, proj_X always "
+                   "(parl.control.reference.BoundedReference). Robot side (parl.deploy.robot): integration "
+                   "'tick' -- the 1 kHz controller moves its equilibrium linearly to each commanded x_d over "
+                   "the command period; 'update' -- it holds the commanded x_d",
         },
         "controller": {**dataclasses.asdict(gains), "damping": gains.damping(),
                        "law": "F = K (x_d - p) + D (xdot_d - v), D = 2 zeta sqrt(K m_eff)"},

@@ -9,6 +9,11 @@ Two hand-written controllers, each driving the real TorchRL env through its norm
   position.
 * ``tcp_vel``: v = sat_{v_max}(k * (target - tip)) from the observed goal-relative position,
   mapped with the interface's ``encode`` (the bounded reference enforces ||v|| <= v_max again).
+* ``tcp_pose``: the increment delta = T * sat_{speed}(k * (target - tip)), clipped to the
+  interface's +-2 mm, with T the 16 ms decision and speed 0.03 m/s (the same pace as the other
+  two, well inside TCP-Pose's own 0.125 m/s per component). The increments move the impedance
+  target, so the target leads the lagging tip: a P law on the tip through an integrator, stable
+  and slightly underdamped at k = 6 /s with the 1000 N/m controller.
 
 Both go through an approach waypoint: the target (the linear attractor's offset for ``apf``) sits
 ``approach_height`` above the estimated goal until the tip is within ``lateral_tol`` of the
@@ -18,10 +23,17 @@ stalls about mu * goal_depth ~ 6-7 mm from the hole axis (the pull towards a goa
 is mostly normal to it). The ``*_direct`` variants keep the target at the estimated goal from the
 start (approach_height = 0) and show that failure.
 
+Each episode also reports the paper's motion metrics at 1 kHz (parl.evaluation.metrics: peak
+measured force, D_tau, A_RMS) and the largest per-tick step of the impedance target x_d.
+``--reference-bounds shared`` routes the interface through PA-RL's bounded reference (the
+``shared_reference`` ablation) and ``--integration update`` makes the target jump once per
+reference update (protocol v1), so protocol versions can be compared on one grid.
+
 CLI::
 
-    python -m parl.scripted --policy apf|tcp_vel|apf_direct|tcp_vel_direct \
-        --estimate-error-std 0.0015 --trials 3 [--seed 0] [--frozen-noise]
+    python -m parl.scripted --policy apf|tcp_vel|tcp_pose|apf_direct|tcp_vel_direct \
+        --estimate-error-std 0.0015 --trials 3 [--seed 0] [--frozen-noise] \
+        [--reference-bounds paper|shared] [--integration tick|update]
 """
 from __future__ import annotations
 
@@ -33,7 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 GRID_MM = (-50.0, 0.0, 50.0)
-POLICIES = ("apf", "tcp_vel", "apf_direct", "tcp_vel_direct")
+POLICIES = ("apf", "tcp_vel", "tcp_pose", "apf_direct", "tcp_vel_direct")
 
 
 class ScriptedPolicy(abc.ABC):
@@ -121,11 +133,35 @@ class ScriptedTCPVel(ScriptedPolicy):
         return torch.as_tensor(base.interface.encode(v), dtype=torch.float32)
 
 
+class ScriptedTCPPose(ScriptedPolicy):
+    """Target increment towards the waypoint: T * sat_speed(gain * (target - tip)), clipped to +-2 mm."""
+
+    action = "tcp_pose"
+
+    def __init__(self, gain: float = 6.0, speed: float = 0.03, **kw):
+        super().__init__(**kw)
+        for name, v, unit in (("gain", gain, "1/s"), ("speed", speed, "m/s")):
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{name}={v}: must be finite and > 0 ({unit})")
+        self.gain, self.speed = float(gain), float(speed)
+
+    def __call__(self, td):
+        import torch
+
+        from parl.control.reference import sat_norm
+
+        itf = self.env.base_env.interface
+        delta = itf.decision_period * sat_norm(self.gain * self.target_rel(td), self.speed)
+        return torch.as_tensor(itf.encode(np.clip(delta, itf.low, itf.high)), dtype=torch.float32)
+
+
 def make_policy(name: str) -> ScriptedPolicy:
     if name == "apf":
         return ScriptedAPF()
     if name == "tcp_vel":
         return ScriptedTCPVel()
+    if name == "tcp_pose":
+        return ScriptedTCPPose()
     if name == "apf_direct":
         return ScriptedAPF(approach_height=0.0)
     if name == "tcp_vel_direct":
@@ -144,6 +180,10 @@ class EpisodeResult:
     final_distance_mm: float
     decisions: int
     sim_error: bool
+    peak_force: float = float("nan")         # N, max ||measured force|| (Table I noise)
+    torque_variation: float = float("nan")   # N m, D_tau at 1 kHz
+    rms_acceleration: float = float("nan")   # m/s^2, A_RMS at 1 kHz
+    max_target_step_mm: float = float("nan")  # largest per-tick step of the impedance target x_d
 
 
 def run_episode(env, policy: ScriptedPolicy, hole_offset, estimate_error) -> dict:
@@ -165,21 +205,35 @@ def run_episode(env, policy: ScriptedPolicy, hole_offset, estimate_error) -> dic
         if bool(nxt.get("done").item()):
             break
         td = step_mdp(td)
+    from parl.evaluation.metrics import episode_metrics
+
     s = base.sim
+    tr = base.episode_trajectory()
+    m = episode_metrics(tr, tr["goal"], tr["success"], dt=s.dt, success_time=tr["success_time"])
+    step = np.linalg.norm(np.diff(tr["x_d"], axis=0), axis=1)
     return dict(success=bool(s.success), success_time=s.success_time, sim_time=s.tick * s.dt,
-                final_distance=s.distance(), decisions=n, sim_error=sim_error)
+                final_distance=s.distance(), decisions=n, sim_error=sim_error, peak_force=m["peak_force"],
+                torque_variation=m["torque_variation"], rms_acceleration=m["rms_acceleration"],
+                max_target_step_mm=float(step.max() * 1e3) if step.size else 0.0)
 
 
 def run_grid(policy_name: str, estimate_error_std: float = 0.0, trials: int = 1, seed: int = 0,
-             frozen_noise: bool = False, grid_mm=GRID_MM) -> list[EpisodeResult]:
+             frozen_noise: bool = False, grid_mm=GRID_MM, reference_bounds: str = "paper",
+             integration: str = "tick") -> list[EpisodeResult]:
     """The 3x3 grid of hole offsets (x, y in grid_mm), `trials` episodes per cell, through the real env.
 
     Each episode's goal-estimate error is drawn N(0, estimate_error_std) per horizontal axis from a
     generator seeded with `seed` (so runs are reproducible). The task otherwise uses the Table I
     defaults: observation and F/T noise on, unless `frozen_noise` (then the estimate error must be 0).
+    reference_bounds: "paper" (each interface its own bounds) or "shared" (PA-RL's bounded
+    reference for every interface); integration: "tick" or "update" (env.bounds.integration).
     """
     from parl.envs.factory import make_env
+    from parl.envs.peg_in_hole import ReferenceBounds
     from parl.sim.task import TaskConfig
+
+    if reference_bounds not in ("paper", "shared"):
+        raise ValueError(f"reference_bounds={reference_bounds!r}: allowed: paper, shared")
 
     if not (np.isfinite(estimate_error_std) and estimate_error_std >= 0):
         raise ValueError(f"estimate_error_std={estimate_error_std}: must be finite and >= 0 (m)")
@@ -189,7 +243,9 @@ def run_grid(policy_name: str, estimate_error_std: float = 0.0, trials: int = 1,
         raise ValueError("frozen_noise=True runs without estimation error; use estimate_error_std=0")
     policy = make_policy(policy_name)
     task = TaskConfig(goal_estimate_std=float(estimate_error_std), frozen_noise=bool(frozen_noise))
-    env = make_env(policy.action, task=task, seed=seed)
+    kw = {"reference_bounds": ["v_max", "l_max"]} if reference_bounds == "shared" else {}
+    env = make_env(policy.action, action_kwargs=kw, task=task, bounds=ReferenceBounds(integration=integration),
+                   seed=seed)
     rng = np.random.default_rng(seed)
     out = []
     for x in grid_mm:
@@ -199,7 +255,8 @@ def run_grid(policy_name: str, estimate_error_std: float = 0.0, trials: int = 1,
                 r = run_episode(env, policy, np.array([x, y]) * 1e-3, err)
                 out.append(EpisodeResult((float(x), float(y)), k, tuple(float(e) * 1e3 for e in err), r["success"],
                                          r["success_time"], r["sim_time"], r["final_distance"] * 1e3,
-                                         r["decisions"], r["sim_error"]))
+                                         r["decisions"], r["sim_error"], r["peak_force"], r["torque_variation"],
+                                         r["rms_acceleration"], r["max_target_step_mm"]))
     env.close()
     return out
 
@@ -219,6 +276,13 @@ def format_table(results: list[EpisodeResult], grid_mm=GRID_MM) -> str:
         lines.append(f"{y:>10.0f} " + "".join(row))
     n_ok = sum(r.success for r in results)
     lines.append(f"success rate: {n_ok}/{len(results)} = {n_ok / max(1, len(results)):.3f}")
+    means = {k: np.mean([getattr(r, k) for r in results]) for k in
+             ("final_distance_mm", "peak_force", "torque_variation", "rms_acceleration")}
+    if np.isfinite(means["peak_force"]):
+        lines.append(f"means: final distance {means['final_distance_mm']:.2f} mm, peak force "
+                     f"{means['peak_force']:.2f} N, D_tau {means['torque_variation']:.5f} N m, "
+                     f"A_RMS {means['rms_acceleration']:.4f} m/s^2; largest target step per tick "
+                     f"{max(r.max_target_step_mm for r in results):.4f} mm")
     ok_t = [r.success_time for r in results if r.success]
     if ok_t:
         lines.append(f"mean success time: {np.mean(ok_t):.2f} s (simulated, incl. the hold)")
@@ -238,11 +302,17 @@ def main(argv=None) -> int:
     p.add_argument("--trials", type=int, default=1, help="episodes per grid cell")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--frozen-noise", action="store_true", help="no observation/F-T noise (needs error std 0)")
+    p.add_argument("--reference-bounds", choices=("paper", "shared"), default="paper",
+                   help="paper: each interface its own bounds; shared: PA-RL's bounded reference for all")
+    p.add_argument("--integration", choices=("tick", "update"), default="tick",
+                   help="target integrated at every 1 ms tick, or one jump per reference update")
     args = p.parse_args(argv)
     t0 = time.perf_counter()
-    res = run_grid(args.policy, args.estimate_error_std, args.trials, args.seed, args.frozen_noise)
+    res = run_grid(args.policy, args.estimate_error_std, args.trials, args.seed, args.frozen_noise,
+                   reference_bounds=args.reference_bounds, integration=args.integration)
     print(f"policy={args.policy} estimate_error_std={args.estimate_error_std * 1e3:.2f} mm "
-          f"trials/cell={args.trials} seed={args.seed} noise={'off' if args.frozen_noise else 'on'}")
+          f"trials/cell={args.trials} seed={args.seed} noise={'off' if args.frozen_noise else 'on'} "
+          f"reference_bounds={args.reference_bounds} integration={args.integration}")
     print(format_table(res))
     print(f"wall time: {time.perf_counter() - t0:.1f} s")
     return 0

@@ -1,6 +1,9 @@
-"""The reference every interface produces inside the env obeys the paper's bounds
-(Sec. "Motion Planning and Control"): ||xdot_d|| <= v_max, ||x_d - p_c|| <= l_max, x_d in X,
-and the decoded parameters stay inside their ranges, for any (also out-of-range) policy output.
+"""The reference every interface produces inside the env obeys that interface's own bounds
+(SPEC-NOTES 3): PA-RL ||xdot_d|| <= v_max, ||x_d - p_c|| <= l_max and x_d in X (paper Sec.
+"Motion Planning and Control"); TCP-Vel ||xdot_d|| <= v_max and X; TCP-Pose and VICES at most
+2 mm per component per decision and X (Sec. "Action Space"); and the decoded parameters stay
+inside their ranges, for any (also out-of-range) policy output, with the target integrated at
+every tick (default) or jumping once per update.
 
 Two levels:
 * property tests (hypothesis) on the numpy side the env runs at the reference rate: the
@@ -86,15 +89,35 @@ def dist_to_box(p, lo, hi) -> float:
     return float(np.linalg.norm(p - np.clip(p, lo, hi)))
 
 
+OWN_BOUNDS = {"apf": ("v_max", "l_max"), "tcp_vel": ("v_max",), "tcp_pose": (), "vices": ()}
+
+
 def assert_reference_bounds(base, p_c, x_d, xdot_d) -> None:
-    b, s = base.bounds, base.sim
+    """The bounds that apply to the interface (base.reference: +inf where one does not)."""
+    r, s = base.reference, base.sim
     assert np.all(np.isfinite(x_d)) and np.all(np.isfinite(xdot_d))
-    assert np.linalg.norm(xdot_d) <= b.v_max * (1 + TOL), xdot_d
+    assert np.linalg.norm(xdot_d) <= r.v_max * (1 + TOL), xdot_d
     assert np.all(x_d >= s.ws_low) and np.all(x_d <= s.ws_high), x_d
     # Lead bound; if p_c has left X the workspace takes precedence (x_d = proj_X of a point in
     # the lead ball, so it is within l_max + dist(p_c, X) of p_c).
     lead = np.linalg.norm(x_d - p_c)
-    assert lead <= b.l_max * (1 + TOL) + dist_to_box(p_c, s.ws_low, s.ws_high) + TOL, lead
+    assert lead <= r.l_max * (1 + TOL) + dist_to_box(p_c, s.ws_low, s.ws_high) + TOL, lead
+
+
+@pytest.mark.parametrize("name", INTERFACES)
+def test_each_interface_gets_its_own_bounds(name):
+    """Defaults per the paper; the values are env.bounds', the workspace X is the env's for all."""
+    base = get_env(name).base_env
+    assert base.interface.reference_bounds == OWN_BOUNDS[name]
+    assert base.reference.applies == OWN_BOUNDS[name]
+    r, b = base.reference, base.bounds
+    assert r.v_max == (b.v_max if "v_max" in OWN_BOUNDS[name] else np.inf)
+    assert r.l_max == (b.l_max if "l_max" in OWN_BOUNDS[name] else np.inf)
+    np.testing.assert_array_equal(r.ws_low, base.sim.ws_low)
+    np.testing.assert_array_equal(r.ws_high, base.sim.ws_high)
+    assert b.integration == "tick" and r.dt == base.sim.dt
+    shared = make_env(name, {"reference_bounds": ["v_max", "l_max"]}, task=TaskConfig(), seed=0).base_env
+    assert shared.reference.applies == ("v_max", "l_max") and shared.reference.l_max == b.l_max
 
 
 # ------------------------------------------------------------------ numpy-side properties
@@ -146,9 +169,15 @@ def _check_numpy_side(name, data):
                 c = s.goal_hat + itf.params.offsets[centre]
                 if np.all(c >= s.ws_low) and np.all(c <= s.ws_high):
                     p_c = c
+            x_old = base.reference.x_d.copy()
             x_d, xdot_d = base._reference_update(p_c, np.array(v))
             assert_reference_bounds(base, p_c, x_d, xdot_d)
             np.testing.assert_array_equal(base.reference.x_d, x_d)
+            if name in ("tcp_pose", "vices"):
+                # one reference step (1 ms tick) moves the target by at most its share dt / T of
+                # the +-2 mm increment, per component (X's projection only shortens it)
+                share = base.reference.dt / itf.decision_period
+                assert np.all(np.abs(x_d - x_old) <= share * np.abs(itf.action[:3]) * (1 + 1e-9) + TOL)
 
 
 @pytest.mark.parametrize("name", INTERFACES)
@@ -187,59 +216,73 @@ PHYS_KW = {"apf": {"decision_period": 0.1}, "tcp_vel": {}, "tcp_pose": {}, "vice
 PHYS_DECISIONS = {"apf": 40, "tcp_vel": 260, "tcp_pose": 260, "vices": 260}   # 4 s / 4.2 s
 
 
+@pytest.mark.parametrize("integration", ["tick", "update"])
 @pytest.mark.parametrize("name", INTERFACES)
-def test_reference_bounded_under_extreme_switching_physics(name):
-    env = make_env(name, PHYS_KW[name], task=TaskConfig(), seed=3)
+def test_reference_bounded_under_extreme_switching_physics(name, integration):
+    from parl.envs.peg_in_hole import ReferenceBounds
+
+    env = make_env(name, PHYS_KW[name], task=TaskConfig(), bounds=ReferenceBounds(integration=integration), seed=3)
     base = env.base_env
     s, itf = base.sim, base.interface
+    ref = base.reference
     A = itf.action_dim
-    updates = []
-    orig = base._ref_fn
-
-    def spy(p_c, v_c):
-        x_d, xdot_d = orig(p_c, v_c)
-        updates.append((s.tick, p_c.copy(), x_d.copy(), xdot_d.copy()))
-        return x_d, xdot_d
-
-    base._ref_fn = spy
     rng = np.random.default_rng(0)
     td = env.reset()
     n = PHYS_DECISIONS[name]
+    starts, deltas = [], []           # first tick of each decision, its increment (TCP-Pose, VICES)
     for k in range(n):
         a = rng.choice([-1.0, 1.0], size=A)           # a vertex of the action box, new every decision
         if k < 3 * n // 4:
             a[2] = -1.0                                # downward first (APF: attractor below the goal), into contact
         if k % 7 == 3:
             a = a * 1e6                                # far outside [-1, 1]
+        starts.append(s.tick)
         td = env.step(td.set("action", torch.as_tensor(a, dtype=torch.float32)))
+        deltas.append(itf.action[:3].copy())
         nxt = td["next"]
         assert not nxt["sim_error"].item()
         assert_params_in_bounds(name, itf, s)
-        ref = base.reference
-        assert np.linalg.norm(ref.xdot_d) <= base.bounds.v_max * (1 + TOL)
+        assert np.linalg.norm(ref.xdot_d) <= ref.v_max * (1 + TOL)
         assert np.all(ref.x_d >= s.ws_low) and np.all(ref.x_d <= s.ws_high)
         if nxt["done"].item():
             break
         td = step_mdp(td)
-    # every reference update the controller received
-    assert len(updates) >= PHYS_DECISIONS[name] // 2
-    for _, p_c, x_d, xdot_d in updates:
-        assert_reference_bounds(base, p_c, x_d, xdot_d)
     # every tick the controller tracked (x_d as recorded at 1 kHz)
     tr = base.episode_trajectory()
     X, P = tr["x_d"], tr["pos"]
-    assert X.shape[0] == s.tick > 0
+    assert X.shape[0] == s.tick > 100
     assert np.all(X >= s.ws_low) and np.all(X <= s.ws_high)
-    ticks = np.array([u[0] for u in updates])
-    np.testing.assert_array_equal(X[ticks], np.array([u[2] for u in updates]))   # what the controller got
-    np.testing.assert_array_equal(P[ticks], np.array([u[1] for u in updates]))   # p_c = recorded tip
-    for i in ticks:
-        lead = np.linalg.norm(X[i] - P[i])
-        assert lead <= base.bounds.l_max * (1 + TOL) + dist_to_box(P[i], s.ws_low, s.ws_high) + TOL
-    # the extremes actually drove the reference to its bounds (the test is not vacuous): full
-    # speed in free space, and the lead bound active once the peg is pushed into the block
-    speeds = np.array([np.linalg.norm(u[3]) for u in updates])
-    leads = np.array([np.linalg.norm(u[2] - u[1]) for u in updates])
-    assert speeds.max() >= 0.99 * base.bounds.v_max
-    assert leads.max() >= 0.99 * base.bounds.l_max
+    step = np.linalg.norm(np.diff(X, axis=0), axis=1)
+    lead = np.linalg.norm(X - P, axis=1)
+    ref_dt = ref.dt if integration == "tick" else itf.ref_every * s.dt
+    if integration == "tick":
+        assert ref.dt == s.dt and np.all(step > 0)   # the target moves at every tick
+    else:
+        moved = np.flatnonzero(step > 0) + 1
+        assert np.all(moved % itf.ref_every == 0)    # ... or only at the reference updates
+    if "l_max" in itf.reference_bounds:
+        # the tip stays in X here: the lead bound holds at every tick it is applied at -- each
+        # tick (tick integration) or each update (the tip moves on between two updates)
+        at = lead if integration == "tick" else lead[::itf.ref_every]
+        assert at.max() <= base.bounds.l_max * (1 + TOL) + TOL
+        assert lead.max() >= 0.99 * base.bounds.l_max
+    else:                                            # no lead bound: the target may lead by more
+        assert lead.max() > 1.5 * base.bounds.l_max or name == "tcp_vel"
+    if "v_max" in itf.reference_bounds:
+        # x_d moves by at most v_max * (its step) wherever the lead bound did not bind; with no
+        # lead bound (TCP-Vel) everywhere (X's projection is non-expansive)
+        free = lead[1:] < 0.999 * ref.l_max
+        assert free.mean() > 0.3
+        assert step[free].max() <= base.bounds.v_max * ref_dt * (1 + 1e-9)
+        assert step[free].max() >= 0.99 * base.bounds.v_max * ref_dt   # full speed reached
+    else:
+        # TCP-Pose / VICES: at most 2 mm per component per decision, whatever the integration
+        starts.append(s.tick)
+        X0 = np.vstack([tr["x_d"][:1], X])             # x_d before tick 0 = the reset target
+        for (i, j), d in zip(zip(starts[:-1], starts[1:]), deltas):
+            move = np.abs(X0[j] - X0[i])               # X0[i]: the target before decision tick i
+            assert np.all(move <= DELTA_MAX * (1 + 1e-9)), move
+            assert np.all(move <= np.abs(d) * (1 + 1e-9) + TOL)
+        moves = np.array([np.abs(X0[j] - X0[i]).max() for i, j in zip(starts[:-1], starts[1:])])
+        assert moves.max() >= 0.99 * DELTA_MAX        # the full +-2 mm is used (it was 0.48 mm under v_max)
     env.close()

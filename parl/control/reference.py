@@ -5,6 +5,10 @@
     x_d <- x_d + dt * xdot_d                            (eq. target_integration)
     x_d in X,  ||x_d - p_c|| <= l_max                   (eq. target_constraints)
 
+The velocity reported with the target (``xdot_d`` of ``step``, fed to the impedance damping term)
+is the target's actual motion saturated at v_max, sat_{v_max}((x_d_new - x_d_old) / dt): equal to
+the saturated desired velocity above while no constraint is active.
+
 Units: positions in metres, velocities in m/s, dt in seconds. X is an axis-aligned box.
 
 Which bounds apply is per interface (SPEC-NOTES 3, docs/design.md): PA-RL's reference (the APF
@@ -94,9 +98,11 @@ class BoundedReference:
     or None (not applied); ws_low/ws_high: workspace box X [m] (always applied); dt: integration
     step [s] (0.01 for one jump per 100 Hz update, 0.001 for integration at the control ticks).
 
-    Attributes after ``reset``/``step``: ``x_d`` (m), ``xdot_d`` (the saturated commanded
-    velocity, m/s) and ``xdot_eff`` ((x_d_new - x_d_old) / dt, m/s: differs from ``xdot_d`` when a
-    constraint was active, e.g. the target is pulled along with a moving p_c). The three are
+    Attributes after ``reset``/``step``: ``x_d`` (m), ``xdot_eff`` ((x_d_new - x_d_old) / dt, m/s:
+    the target's actual motion over the step) and ``xdot_d`` (sat_vmax(xdot_eff), m/s: the velocity
+    handed to the impedance law with x_d). xdot_d equals sat_vmax(xdot_desired) only while no
+    constraint is active; it is 0 while a workspace face holds the target, and follows p_c while
+    the lead ball drags the target along (then it may be below |xdot_eff|). The three are
     fixed arrays updated in place (the compiled tick loop writes into them); ``step`` and
     ``reset`` return copies.
     """

@@ -20,25 +20,38 @@ Frames and units (SI throughout)
 
 Rates
   `read_state` and `command` alternate at 100 Hz (period 10 ms, `COMMAND_PERIOD`). The robot's
-  own 1 kHz Cartesian impedance controller tracks the last commanded equilibrium between
-  commands: F = K (x_d - p) + D (xdot_d - v) on the translation, orientation held fixed (peg on
-  the insertion axis), null space regulated. `command` blocks until the next period (a real
-  adapter waits for the robot's tick; `SimRobot` advances 10 physics steps of 1 ms).
+  own 1 kHz Cartesian impedance controller tracks its equilibrium x_e between commands:
+  F = K (x_e - p) + D (xdot_e - v) on the translation, orientation held fixed (peg on the
+  insertion axis), null space regulated. `command` blocks until the next period (a real adapter
+  waits for the robot's tick; `SimRobot` advances 10 physics steps of 1 ms).
 
 Commands
-  x_d (3,) m and xdot_d (3,) m/s: the equilibrium and its velocity, task frame.
+  x_d (3,) m and xdot_d (3,) m/s: the equilibrium at the end of the period and its velocity,
+  task frame. How x_e follows is policy.json reference.integration (`PolicyRuntime.integration`,
+  the rule the policy was trained with, SPEC-NOTES 11):
+    "tick"    at every 1 kHz tick x_e advances by dt (x_d - x_e0) / period from its value x_e0 at
+              the command, reaching x_d at the end of the period; xdot_e = (x_d - x_e0) / period,
+              which equals xdot_d while no bound is active. x_e is continuous: its per-tick step
+              is at most v_max * 1 ms wherever v_max applies and the lead bound was inactive.
+              The segment between two commanded points stays in the (convex) workspace box.
+    "update"  x_e = x_d and xdot_e = xdot_d, held for the period (the target jumps per command).
   stiffness, damping (3,) N/m and N s/m, translational, diagonal in the task frame; None means
   the nominal gains the policy was trained with (policy.json "controller"). Only variable-
   impedance interfaces (VICES) send gains.
 
 Safety bounds (held by every command `PolicyRuntime.tick` returns; `SafetyLimits` checks them)
-  ||xdot_d|| <= v_max, ||x_d - tip_pos|| <= l_max (tip_pos: the state read this tick), and
-  x_d inside the workspace box (task frame), from policy.json "reference". With the defaults
-  (v_max 0.03 m/s, l_max 10 mm, K 1000 N/m) the spring force of the commanded equilibrium stays
-  below K l_max = 10 N. As in training, xdot_d is the saturated desired velocity even while a
-  constraint holds x_d (BoundedReference.xdot_d, not xdot_eff), so the damping term D (xdot_d - v)
-  can hold the tip up to D v_max / K (3.3 mm with the defaults) beyond a workspace face or the
-  lead ball; the worst-case test (tests/test_deploy.py) sees 2.3 mm at the face. An adapter must
+  x_d inside the workspace box (task frame) for every interface, and where policy.json
+  reference.applies names them (the interface's own bounds, as in training):
+  ||xdot_d|| <= v_max and ||x_d - tip_pos|| <= l_max (tip_pos: the state read this tick); a
+  bound that does not apply is +inf in `SafetyLimits`. For PA-RL with the defaults (v_max
+  0.03 m/s, l_max 10 mm, K 1000 N/m) the spring force of the commanded equilibrium stays below
+  K l_max = 10 N; TCP-Vel has v_max and X; TCP-Pose and VICES only X (their +-2 mm per decision
+  is the action box), so their spring force is bounded by the torque limits. As in training,
+  xdot_d is the target's actual motion over the period saturated at v_max
+  (BoundedReference.xdot_d = sat_vmax(xdot_eff)), not the desired velocity: it is 0 while a
+  workspace face holds x_d and follows the tip while the lead ball drags x_d. The tip can still
+  overshoot a face by its tracking dynamics; the test bound is D v_max / K + 1 mm (4.3 mm with
+  the defaults) and the worst-case test (tests/test_deploy.py) sees about 2.3 mm. An adapter must
   still keep the robot's own protections (joint, velocity and torque limits, contact reflexes)
   and should stop the robot if a command arrives late or violates these bounds
   (`SafetyLimits.violations`).

@@ -13,13 +13,26 @@ Each `tick(state)`:
      the interface's numpy `decode` (`begin_decision`);
   2. evaluates the interface's numpy reference law at the measured tip
      (`desired_velocity`: the APF field g_v F_APF(p), or the commanded velocity);
-  3. runs the BoundedReference (saturate to v_max, integrate, clamp to the lead ball l_max around
-     the tip, project into the workspace box) and returns the bounded equilibrium
-     (x_d, xdot_d) and, for variable-impedance interfaces, the gains (K, D); otherwise None, None
-     (the nominal gains).
+  3. runs the BoundedReference over the command period (saturate to v_max, integrate, clamp to
+     the lead ball l_max around the tip, project into the workspace box; v_max and l_max only
+     where policy.json reference.applies names them, as in training) and returns the bounded
+     equilibrium at the end of the period (x_d, xdot_d) and, for variable-impedance interfaces,
+     the gains (K, D); otherwise None, None (the nominal gains).
+
+Target integration (policy.json reference.integration, the training env's env.bounds.integration).
+"tick": in training the target advanced at every 1 ms tick from the latest reference velocity; on
+the robot side the 1 kHz controller moves its equilibrium from where it is to each commanded x_d
+along a straight line over the command period, i.e. at (x_d - x_prev) / period, which is xdot_d
+whenever no bound was active -- the equilibrium is continuous (no step over v_max * 1 ms while
+the lead bound is inactive) and ends each period where the runtime's reference is, so the two
+never drift apart. "update": the robot holds each commanded x_d for the period (the training
+target jumped once per update). `PolicyRuntime.integration` says which; run_episode refuses a
+robot whose `integration` differs. Artifacts written before the field existed are "update".
 
 Timing. The reference runs at the command period (10 ms), which is APF's reference period, so
-for APF (decisions every 200 ticks) the runtime reproduces the training env's schedule exactly.
+for APF (decisions every 200 ticks) the runtime reproduces the training env's schedule exactly
+(with integration "tick": exactly while no bound is active inside a period -- the runtime applies
+the lead bound and X at the command instants, the training env at every tick).
 The baselines were trained with one reference update per 16 ms decision: at a 10 ms command
 period their decisions are taken on the first tick at or after each multiple of 16 ms (10 or 20 ms
 apart, 62.5 Hz on average) and the reference integrates at 10 ms; `exact_timing` tells which case
@@ -42,6 +55,7 @@ import torch
 from parl.control.reference import BoundedReference
 from parl.deploy.robot import COMMAND_PERIOD, RobotState, SafetyLimits
 from parl.interfaces import get_interface
+from parl.interfaces.base import check_reference_bounds
 
 POLICY_FILE = "policy.pt"
 SPEC_FILE = "policy.json"
@@ -138,13 +152,20 @@ class PolicyRuntime:
         self._v_scale = float(sc["v_max"])
 
         ref = spec["reference"]
+        # Which bounds the interface's reference obeys; artifacts from before protocol v2 had both.
+        applies = tuple(ref.get("applies", ("v_max", "l_max")))
+        self.interface.reference_bounds = check_reference_bounds(list(applies))
+        self.integration = ref.get("integration", "update")
+        if self.integration not in ("tick", "update"):
+            raise ValueError(f"{SPEC_FILE}: reference.integration={self.integration!r}; allowed: tick, update")
         self.goal_hat = _vec("goal_hat", goal_hat)
         if workspace_origin is None:
             workspace_origin = self.goal_hat + np.array([0.0, 0.0, float(ref["goal_depth"])])
         origin = _vec("workspace_origin", workspace_origin)
         ws = ref["workspace"]
-        self.limits = SafetyLimits(float(ref["v_max"]), float(ref["l_max"]), origin + np.asarray(ws["low"], float),
-                                   origin + np.asarray(ws["high"], float))
+        self.limits = SafetyLimits(float(ref["v_max"]) if "v_max" in applies else math.inf,
+                                   float(ref["l_max"]) if "l_max" in applies else math.inf,
+                                   origin + np.asarray(ws["low"], float), origin + np.asarray(ws["high"], float))
         tm = spec["timing"]
         self.period = float(command_period if command_period is not None else tm.get("command_period_s", COMMAND_PERIOD))
         if not (math.isfinite(self.period) and self.period > 0):
@@ -154,8 +175,8 @@ class PolicyRuntime:
         self._decision_every = int(round(ratio)) if abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1 else None
         self.exact_timing = (self._decision_every is not None
                              and abs(float(tm["reference_period_s"]) - self.period) < 1e-12)
-        self.reference = BoundedReference(self.limits.v_max, self.limits.l_max, self.limits.ws_low,
-                                          self.limits.ws_high, self.period)
+        self.reference = BoundedReference(*(v if math.isfinite(v) else None for v in (self.limits.v_max, self.limits.l_max)),
+                                          self.limits.ws_low, self.limits.ws_high, self.period)
         self._ctx = _LawContext(self.goal_hat, _Gains(spec["controller"]))
         self.reset()
 
@@ -241,6 +262,10 @@ def run_episode(robot, runtime: PolicyRuntime, max_ticks: int, done=None, check:
     With `check`, every command is checked against `runtime.limits` before it is sent and a
     violation raises (nothing is sent). Returns the log: time, tip_pos, tip_vel, x_d, xdot_d per tick.
     """
+    mode = getattr(robot, "integration", None)
+    if mode is not None and mode != runtime.integration:
+        raise ValueError(f"robot integrates the target per {mode!r}, the policy was trained with "
+                         f"{runtime.integration!r} (policy.json reference.integration)")
     log = {k: [] for k in ("time", "tip_pos", "tip_vel", "x_d", "xdot_d")}
     for _ in range(int(max_ticks)):
         if done is not None and done():

@@ -1,9 +1,11 @@
 """SimRobot: the RobotInterface over the MuJoCo simulation (parl.sim.task.PegInHoleSim).
 
-The task frame is MuJoCo's world frame. `command` holds the commanded equilibrium (and gains)
-for `steps_per_command` physics steps (10 x 1 ms: the 100 Hz contract) while the 1 kHz Cartesian
-impedance controller recomputes the torque every step, exactly as the training env's inner loop
-does between two reference updates. Episode bookkeeping (success held for 2 s, timeout,
+The task frame is MuJoCo's world frame. `command` sets the gains and moves the equilibrium for
+`steps_per_command` physics steps (10 x 1 ms: the 100 Hz contract) while the 1 kHz Cartesian
+impedance controller recomputes the torque every step. With `integration="tick"` (the default,
+the training env's default) the equilibrium moves linearly from where it is to the commanded
+x_d over the period, one step per tick (parl.deploy.robot, "Commands"); with "update" it is held
+at the commanded x_d, xdot_d for the period (a jump per command). Episode bookkeeping (success held for 2 s, timeout,
 simulation faults) is the simulator's own; `done` says when it ended the episode.
 
 `read_state` reports the state at the current simulation time: tip position and velocity from
@@ -16,6 +18,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from parl.control.reference import BoundedReference
 from parl.deploy.robot import COMMAND_PERIOD, RobotState
 from parl.sim.impedance import ImpedanceGains
 from parl.sim.task import AdvanceResult, PegInHoleSim, TaskConfig
@@ -25,7 +28,10 @@ class SimRobot:
     """A simulated Panda with the peg, behind the RobotInterface (see parl.deploy.robot)."""
 
     def __init__(self, task: TaskConfig | None = None, gains: ImpedanceGains | None = None,
-                 steps_per_command: int | None = None, seed: int = 0):
+                 steps_per_command: int | None = None, seed: int = 0, integration: str = "tick"):
+        if integration not in ("tick", "update"):
+            raise ValueError(f"integration={integration!r}: allowed: tick, update")
+        self.integration = integration
         self.sim = PegInHoleSim(task, gains)
         self.sim.seed(seed)
         n = int(round(COMMAND_PERIOD / self.sim.dt)) if steps_per_command is None else int(steps_per_command)
@@ -36,6 +42,10 @@ class SimRobot:
         self._jacp = np.zeros((3, self.sim.m.nv))
         self.done = True
         self.result = AdvanceResult()
+        # The robot's equilibrium between commands (tick integration): no bounds of its own (the
+        # runtime's commands carry them), a box far beyond the cell only because one is required.
+        far = np.full(3, 1e3)
+        self._equilibrium = BoundedReference(None, None, -far, far, self.sim.dt)
 
     @property
     def command_period(self) -> float:
@@ -57,6 +67,7 @@ class SimRobot:
                        None if estimate_error is None else np.asarray(estimate_error, float))
         self.done = False
         self.result = AdvanceResult()
+        self._equilibrium.reset(self.sim.controller.x_d)    # the tip at reset (PegInHoleSim.reset)
 
     # -- RobotInterface -----------------------------------------------------------------------
     def read_state(self) -> RobotState:
@@ -87,7 +98,11 @@ class SimRobot:
                 raise ValueError(f"SimRobot.command: stiffness={K.tolist()} damping={D.tolist()}; allowed: 3 values > 0 each")
             ctrl.set_translational_gains(K, D)
         n = self.steps_per_command
-        res = self.sim.advance(n, lambda p, v: (x_d, xdot_d), n)
+        if self.integration == "tick":
+            ramp = (x_d - self._equilibrium.x_d) / (n * self.sim.dt)
+            res = self.sim.advance(n, lambda p, v: ramp, n, self._equilibrium)
+        else:
+            res = self.sim.advance(n, lambda p, v: (x_d, xdot_d), n)
         self.result = res
         self.done = bool(res.success or res.timeout or res.sim_error)
 
