@@ -196,3 +196,74 @@ def test_apf_reference_with_perfect_tracking_reaches_goal():
         p_c, v = ref.step(apf_velocity(p_c, goal, params, gain=0.3), p_c)
         assert np.linalg.norm(v) <= 0.03 + TOL
     assert np.linalg.norm(p_c - goal) < 1e-3
+
+
+# ----------------------------------------------------------------------------- per-interface bounds, tick integration
+
+
+def test_bounds_that_do_not_apply_are_infinite():
+    ref = BoundedReference(None, None, LOW, HIGH, 0.016)
+    assert ref.applies == () and ref.v_max == np.inf and ref.l_max == np.inf
+    x0 = np.array([0.0, 0.0, 0.05])
+    ref.reset(x0, p_c=x0 + 0.5)               # no lead ball: the start is only projected into X
+    np.testing.assert_array_equal(ref.x_d, x0)
+    # TCP-Pose's +2 mm increment as a velocity over the 16 ms decision: one jump of exactly 2 mm
+    x, v = ref.step([0.125, 0.0, -0.125], p_c=x0 + 0.05)
+    np.testing.assert_allclose(x, x0 + [0.002, 0.0, -0.002], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(v, [0.125, 0.0, -0.125], rtol=1e-12)
+    assert BoundedReference(0.03, None, LOW, HIGH, 0.001).applies == ("v_max",)
+    with pytest.raises(ValueError, match="v_max"):
+        BoundedReference(float("inf"), None, LOW, HIGH, 0.001)   # "not applied" is None, not inf
+
+
+tick_config = st.fixed_dictionaries({
+    "v_max": st.one_of(st.none(), st.floats(1e-3, 1.0)),
+    "l_max": st.one_of(st.none(), st.floats(1e-3, 0.05)),
+})
+
+
+@settings(max_examples=400, deadline=None)
+@given(cfg=tick_config, u0=frac, updates=st.lists(st.tuples(vec, frac, st.floats(0.0, 5e-4)), min_size=1, max_size=12),
+       every=st.sampled_from([10, 16]))
+def test_tick_integration_bounds_and_continuity(cfg, u0, updates, every):
+    """The reference stepped at every 1 ms tick from a desired velocity held over `every` ticks
+    (any, also huge): the bounds that apply hold at every tick, and the target never steps by
+    more than v_max * dt + 2 |dp| (dp: the tip's motion over the tick; non-expansive projections),
+    i.e. by at most v_max * dt while the tip stands still or the lead bound does not apply."""
+    dt = 0.001
+    ref = BoundedReference(ws_low=LOW, ws_high=HIGH, dt=dt, **cfg)
+    p_c = inside(u0)
+    ref.reset(p_c, p_c)
+    for v, u, speed in updates:
+        aim = inside(u)
+        for _ in range(every):
+            p_new = p_c + np.clip(aim - p_c, -speed, speed)     # the tip moves <= speed per tick, in X
+            x_old = ref.x_d.copy()
+            ref.step(v, p_new)
+            dp = np.linalg.norm(p_new - p_c)
+            p_c = p_new
+            assert np.linalg.norm(ref.xdot_d) <= ref.v_max * (1 + TOL)
+            assert np.all(ref.x_d >= LOW) and np.all(ref.x_d <= HIGH)
+            assert np.linalg.norm(ref.x_d - p_c) <= ref.l_max * (1 + TOL) + TOL
+            step = np.linalg.norm(ref.x_d - x_old)
+            if cfg["v_max"] is not None:
+                lead_free = cfg["l_max"] is None
+                bound = cfg["v_max"] * dt + (0.0 if lead_free else 2.0 * dp)
+                assert step <= bound * (1 + 1e-9) + TOL, (step, bound)
+            else:                                                 # no saturation: the unsaturated step
+                assert step <= np.linalg.norm(v) * dt * (1 + 1e-9) + (2.0 * dp if cfg["l_max"] else 0.0) + TOL
+
+
+def test_tick_integration_equals_update_jump_in_free_motion():
+    """Without active constraints, `every` steps of dt land where one step of every * dt lands."""
+    v = np.array([0.02, -0.01, -0.015])
+    x0 = np.array([0.0, 0.0, 0.05])
+    tick = BoundedReference(0.03, 0.01, LOW, HIGH, 0.001)
+    upd = BoundedReference(0.03, 0.01, LOW, HIGH, 0.010)
+    tick.reset(x0)
+    upd.reset(x0)
+    xs = [tick.step(v, x0)[0] for _ in range(10)]
+    x_upd, _ = upd.step(v, x0)
+    np.testing.assert_allclose(xs[-1], x_upd, rtol=0, atol=1e-15)
+    steps = np.linalg.norm(np.diff(np.vstack([x0, *xs]), axis=0), axis=1)
+    np.testing.assert_allclose(steps, np.linalg.norm(v) * 0.001, rtol=1e-9)   # a ramp, no jump
