@@ -254,3 +254,54 @@ def test_runtime_refuses_bad_inputs(artifacts, tmp_path):
     robot = SimRobot(steps_per_command=10)
     with pytest.raises(RuntimeError, match="episode is over"):
         robot.command(np.zeros(3), np.zeros(3))
+
+
+# -- the target integration rule of the contract (policy.json reference.integration) ------------
+def test_tick_contract_moves_the_equilibrium_continuously(artifacts, tmp_path):
+    run, art = artifacts["apf"]
+    kw = env_kwargs(OmegaConf.load(run / "config.yaml"))
+    robot = SimRobot(kw["task"], kw["gains"], seed=1)
+    robot.reset()
+    rt = PolicyRuntime(art, robot.goal_hat, workspace_origin=robot.nominal_hole_top)
+    ref = rt.spec["reference"]
+    assert rt.integration == robot.integration == "tick" and ref["applies"] == ["v_max", "l_max"]
+    log = run_episode(robot, rt, 300, done=lambda: robot.done)
+    check_bounds(log, rt.limits)
+    tr = robot.trajectory()
+    n = len(log["time"]) * 10
+    X, P = tr["x_d"][:n], tr["pos"][:n]
+    step = np.linalg.norm(np.diff(X, axis=0), axis=1)
+    assert np.count_nonzero(step > 0) > 0.9 * step.size          # it moves every tick, no 10 ms plateaus
+    # the equilibrium ends each period at the commanded x_d
+    np.testing.assert_allclose(X[9::10][: len(log["x_d"])], log["x_d"][: len(X[9::10])], rtol=0, atol=1e-12)
+    # per tick at most v_max * 1 ms in every period where the lead bound did not bind
+    lead = np.linalg.norm(log["x_d"] - log["tip_pos"], axis=1)
+    for k in range(1, len(log["time"])):
+        if lead[k] < 0.95 * rt.limits.l_max and lead[k - 1] < 0.95 * rt.limits.l_max:
+            assert step[10 * k - 1:10 * k + 9].max() <= rt.limits.v_max * 1e-3 * (1 + 1e-6)
+    # a robot that holds each command (the 'update' rule) is refused for a 'tick' policy
+    other = SimRobot(kw["task"], kw["gains"], seed=1, integration="update")
+    other.reset()
+    with pytest.raises(ValueError, match="integration"):
+        run_episode(other, rt, 1)
+    with pytest.raises(ValueError, match="integration"):
+        SimRobot(kw["task"], kw["gains"], integration="per_tick")
+    # an artifact written before protocol v2 (no 'applies', no 'integration') reads as it was trained
+    old = tmp_path / "old"
+    shutil.copytree(art, old)
+    spec = json.loads((old / "policy.json").read_text())
+    del spec["reference"]["applies"], spec["reference"]["integration"]
+    (old / "policy.json").write_text(json.dumps(spec))
+    rt_old = PolicyRuntime(old, robot.goal_hat, workspace_origin=robot.nominal_hole_top)
+    assert rt_old.integration == "update" and (rt_old.limits.v_max, rt_old.limits.l_max) == (0.03, 0.01)
+
+
+def test_baseline_own_bounds_in_the_runtime(artifacts):
+    """VICES (trained with its own bounds): no v_max / l_max in the runtime's limits, X kept."""
+    _, art = artifacts["vices"]
+    rt = PolicyRuntime(art, np.zeros(3), workspace_origin=np.zeros(3))
+    assert rt.spec["reference"]["applies"] == [] and rt.interface.reference_bounds == ()
+    assert rt.limits.v_max == np.inf and rt.limits.l_max == np.inf
+    assert rt.reference.applies == () and np.all(np.isfinite(rt.limits.ws_low))
+    assert rt.limits.violations([0.0, 0.0, 0.01], [0.5, 0.0, 0.0], [0.0, 0.0, 0.0]) == []   # fast, far ahead: allowed
+    assert rt.limits.violations([1.0, 0.0, 0.01], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])          # outside X: not

@@ -114,6 +114,10 @@ def test_policy_json_describes_runtime_inputs(runs, artifacts, action):
     # Reference bounds with the numbers of conf/env/peg_in_hole.yaml.
     ref = spec["reference"]
     assert (ref["v_max"], ref["l_max"]) == (0.03, 0.010)
+    # ... which of them apply to this interface, and the integration rule it was trained with
+    assert ref["applies"] == {"apf": ["v_max", "l_max"], "tcp_vel": ["v_max"]}[action] == list(iface.reference_bounds)
+    assert ref["integration"] == "tick" and "at every control tick" in ref["law"]
+    assert "xdot_d = sat_vmax((x_new - x_d) / dt)" in ref["law"]   # the velocity actually sent with x_d
     np.testing.assert_allclose(ref["workspace"]["low"], [-0.075, -0.075, -0.020], atol=1e-12)
     np.testing.assert_allclose(ref["workspace"]["high"], [0.075, 0.075, 0.060], atol=1e-12)
     np.testing.assert_allclose(np.array(ref["sim_nominal_hole_top"]) + ref["workspace"]["low"], base.sim.ws_low)
