@@ -84,3 +84,32 @@ def test_format_table_and_arguments():
         run_grid("apf", estimate_error_std=-1.0)
     with pytest.raises(ValueError, match="frozen_noise"):
         run_grid("apf", estimate_error_std=0.0015, frozen_noise=True)
+
+
+def test_scripted_tcp_pose_increments_and_episode():
+    """TCP-Pose's scripted policy: an increment T * sat_0.03(6 (target - tip)) within +-2 mm; one
+    centred episode succeeds, the motion metrics are reported and its target moves by at most
+    its own 2 mm / 16 per tick (no v_max / l_max: the paper's bounds for TCP-Pose)."""
+    import torch
+    from tensordict import TensorDict
+
+    from parl.envs.factory import make_env
+
+    env = make_env("tcp_pose", seed=0)
+    pol = make_policy("tcp_pose")
+    env.reset()
+    pol.reset(env)
+    itf = env.base_env.interface
+    d = itf.decode(pol(TensorDict(goal_rel=torch.tensor([1.0, 0.0, -1.0]))).double().numpy())  # far: saturated
+    assert np.linalg.norm(d) == pytest.approx(0.016 * 0.03, rel=1e-6) and np.all(np.abs(d) <= 0.002)
+    d = itf.decode(pol(TensorDict(goal_rel=torch.tensor([0.01, 0.0, 0.0]))).double().numpy())  # 0.5 mm, descending
+    np.testing.assert_allclose(d, [0.016 * 6.0 * 0.0005, 0.0, 0.0], rtol=1e-5, atol=1e-10)
+    env.close()
+    (r,) = run_grid("tcp_pose", estimate_error_std=0.0, trials=1, seed=0, grid_mm=(0.0,))
+    assert r.success and not r.sim_error
+    assert r.peak_force > 0 and r.torque_variation > 0 and r.rms_acceleration > 0
+    assert 0 < r.max_target_step_mm <= 2.0 / 16 * np.sqrt(3) + 1e-9
+    t = format_table([r], grid_mm=(0.0,))
+    assert "means: final distance" in t and "D_tau" in t and "A_RMS" in t
+    with pytest.raises(ValueError, match="reference_bounds"):
+        run_grid("tcp_pose", reference_bounds="apf")
