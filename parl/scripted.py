@@ -13,7 +13,9 @@ Two hand-written controllers, each driving the real TorchRL env through its norm
   interface's +-2 mm, with T the 16 ms decision and speed 0.03 m/s (the same pace as the other
   two, well inside TCP-Pose's own 0.125 m/s per component). The increments move the impedance
   target, so the target leads the lagging tip: a P law on the tip through an integrator, stable
-  and slightly underdamped at k = 6 /s with the 1000 N/m controller.
+  and slightly underdamped at k = 6 /s with the 1000 N/m controller. ``tcp_pose_full`` drops the
+  0.03 m/s pace and uses TCP-Pose's whole +-2 mm per decision (up to 0.125 m/s per component):
+  what its own bounds allow and PA-RL's bounded reference took away (0.48 mm per decision).
 
 Both go through an approach waypoint: the target (the linear attractor's offset for ``apf``) sits
 ``approach_height`` above the estimated goal until the tip is within ``lateral_tol`` of the
@@ -31,7 +33,7 @@ reference update (protocol v1), so protocol versions can be compared on one grid
 
 CLI::
 
-    python -m parl.scripted --policy apf|tcp_vel|tcp_pose|apf_direct|tcp_vel_direct \
+    python -m parl.scripted --policy apf|tcp_vel|tcp_pose|tcp_pose_full|apf_direct|tcp_vel_direct \
         --estimate-error-std 0.0015 --trials 3 [--seed 0] [--frozen-noise] \
         [--reference-bounds paper|shared] [--integration tick|update]
 """
@@ -45,7 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 
 GRID_MM = (-50.0, 0.0, 50.0)
-POLICIES = ("apf", "tcp_vel", "tcp_pose", "apf_direct", "tcp_vel_direct")
+POLICIES = ("apf", "tcp_vel", "tcp_pose", "tcp_pose_full", "apf_direct", "tcp_vel_direct")
 
 
 class ScriptedPolicy(abc.ABC):
@@ -134,16 +136,18 @@ class ScriptedTCPVel(ScriptedPolicy):
 
 
 class ScriptedTCPPose(ScriptedPolicy):
-    """Target increment towards the waypoint: T * sat_speed(gain * (target - tip)), clipped to +-2 mm."""
+    """Target increment towards the waypoint: T * sat_speed(gain * (target - tip)), clipped to
+    +-2 mm (speed None: no pace of its own, only the clip)."""
 
     action = "tcp_pose"
 
-    def __init__(self, gain: float = 6.0, speed: float = 0.03, **kw):
+    def __init__(self, gain: float = 6.0, speed: float | None = 0.03, **kw):
         super().__init__(**kw)
-        for name, v, unit in (("gain", gain, "1/s"), ("speed", speed, "m/s")):
+        for name, v, unit in (("gain", gain, "1/s"), ("speed", 1.0 if speed is None else speed, "m/s")):
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{name}={v}: must be finite and > 0 ({unit})")
-        self.gain, self.speed = float(gain), float(speed)
+        self.gain = float(gain)
+        self.speed = float("inf") if speed is None else float(speed)
 
     def __call__(self, td):
         import torch
@@ -162,6 +166,8 @@ def make_policy(name: str) -> ScriptedPolicy:
         return ScriptedTCPVel()
     if name == "tcp_pose":
         return ScriptedTCPPose()
+    if name == "tcp_pose_full":
+        return ScriptedTCPPose(speed=None)
     if name == "apf_direct":
         return ScriptedAPF(approach_height=0.0)
     if name == "tcp_vel_direct":
