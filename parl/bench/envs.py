@@ -76,12 +76,13 @@ class Path:
         with Clock() as c:
             if self.kind == "bare":
                 ref_fn, ds, re = self.base._ref_fn, iface.decision_steps, iface.ref_every
+                integ = self.base._integrator     # the env's target integration rule (tick: its reference)
                 low, high = iface.low, iface.high
                 for _ in range(n):
                     a = np.clip(self.a_phys64[self.i % len(self.a_phys64)], low, high)
                     self.i += 1
                     iface.begin_decision(a, sim)
-                    res = sim.advance(ds, ref_fn, re)
+                    res = sim.advance(ds, ref_fn, re, integ)
                     steps += res.steps
                     if res.success or res.timeout or res.sim_error:
                         self.episodes_done += 1
