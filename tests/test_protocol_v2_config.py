@@ -78,3 +78,12 @@ def test_shared_reference_runs_from_the_command_line(tmp_path):
     assert (run / "eval.csv").is_file(), sorted(x.name for x in run.iterdir())
     cfg = OmegaConf.load(run / "config.yaml")
     assert list(cfg.action.reference_bounds) == ["v_max", "l_max"] and cfg.env.bounds.integration == "tick"
+
+
+def test_shared_reference_sweeps_every_interface_and_seed():
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        cfg = compose("config", overrides=["experiment=shared_reference"], return_hydra_config=True)
+    GlobalHydra.instance().clear()
+    assert dict(cfg.hydra.sweeper.params) == {"action": "apf,tcp_vel,tcp_pose,vices", "seed": "0,1,2"}
+    assert "sharedref" in cfg.hydra.sweep.subdir

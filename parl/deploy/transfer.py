@@ -161,11 +161,13 @@ class SortedObsPolicy:
 
 
 def run_trial(art, task, gains, p: dict, start_mm, seed: int, sorted_obs: bool = False) -> dict:
-    from parl.deploy.runtime import PolicyRuntime, run_episode
+    from parl.deploy.runtime import PolicyRuntime, load_spec, run_episode
     from parl.deploy.sim_robot import SimRobot
     from parl.evaluation.metrics import episode_metrics
 
-    sim_robot = SimRobot(task, gains, seed=seed)
+    # the robot follows the policy's target integration rule (policy.json reference.integration)
+    integration = load_spec(art)["reference"].get("integration", "update")
+    sim_robot = SimRobot(task, gains, seed=seed, integration=integration)
     perturb_sim(sim_robot, p)
     sim_robot.reset(hole_offset=-np.asarray(start_mm, float) / 1000.0)
     if p["tilt_deg"]:
