@@ -11,8 +11,14 @@ defaults:
   - debug: null           # debug presets: default (tiny, verbose)
 
 seed: 0                   # one seed for torch, numpy, the simulator noise and replay sampling
-budget_physics_steps: 5000000   # training budget in 1 kHz physics steps, equal for every method
-                                # ("5x10^6 environment steps" read as simulation steps, SPEC-NOTES 1)
+budget:                   # training budget (SPEC-NOTES 1; docs/design.md "Budget unit")
+  unit: decisions         # decisions (policy decisions = environment steps of the text, pa-rl.tex l. 207, 426)
+                          # | physics_steps (1 kHz simulation steps: equal simulated time for every method)
+  amount: 5000000         # in budget.unit; the run stops at the first batch boundary at or past it
+                          # (paper: "5x10^6 environment steps", pa-rl.tex l. 474). Presets:
+                          # experiment=paper | equal_time | equal_decisions | quick | smoke
+checkpoint_every_s: 600   # also checkpoint when this many wall-clock seconds passed since the last
+                          # checkpoint (a kill loses at most that much work); 0: only at evaluations
 resume: null              # path of a run dir to continue (checkpoint + CSVs); null starts fresh
 run_name: ${action.name}_s${seed}   # name of the run in loggers
 progress: true            # tqdm progress bar on stderr
@@ -23,6 +29,11 @@ hydra:
     dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S}_${action.name}_s${seed}
   sweep:
     dir: outputs/multirun/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${action.name}_s${seed}
+    # One readable subdir per job, built from the job's overrides (e.g. action=apf,seed=0), so no
+    # two jobs of any sweep share a run dir; overrides that do not change the run are left out.
+    subdir: ${parl_job_dir:${hydra:job.override_dirname}}
   job:
     chdir: false
+    config:
+      override_dirname:
+        exclude_keys: [resume, progress, logger, logger.backend, logger.project, checkpoint_every_s]

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 from parl.envs.peg_in_hole import ObsScale, ReferenceBounds
 from parl.interfaces import INTERFACES, get_interface
@@ -77,9 +77,60 @@ def env_kwargs(cfg) -> dict:
     return _env_parts(cfg)[0]
 
 
+def upgrade_config(cfg: DictConfig) -> DictConfig:
+    """A config written before budget.unit existed (top-level budget_physics_steps and
+    eval.every_physics_steps) in today's fields: budget.unit=physics_steps, same amounts."""
+    if "budget_physics_steps" in cfg and "budget" not in cfg:
+        with open_dict(cfg):
+            cfg.budget = {"unit": "physics_steps", "amount": int(cfg.budget_physics_steps)}
+            del cfg["budget_physics_steps"]
+            if "every_physics_steps" in cfg.eval:
+                cfg.eval.every = int(cfg.eval.every_physics_steps)
+                del cfg.eval["every_physics_steps"]
+            cfg.setdefault("checkpoint_every_s", 0)
+    return cfg
+
+
 def warmup_decisions(algo) -> int:
     """Random-action decisions before learning: the tuned warm-up times algo.warmup_scale."""
     return int(round(float(algo.warmup_decisions) * float(algo.get("warmup_scale", 1.0))))
+
+
+BUDGET_UNITS = ("decisions", "physics_steps")
+
+
+def updates_per_batch(algo) -> int:
+    """Gradient steps after each collected batch: algo.frames_per_batch x algo.utd_ratio, rounded."""
+    return int(round(int(algo.frames_per_batch) * float(algo.utd_ratio)))
+
+
+def min_decisions(cfg, decision_steps: int) -> int:
+    """The fewest policy decisions a run of this budget makes. In physics steps a decision lasts
+    at most `decision_steps` (an episode can end inside one), so a budget B gives >= ceil(B / d)."""
+    amount = int(cfg.budget.amount)
+    return amount if cfg.budget.unit == "decisions" else -(-amount // int(decision_steps))
+
+
+def _validate_budget(cfg, iface) -> None:
+    a, b = cfg.algo, cfg.budget
+    if b.unit not in BUDGET_UNITS:
+        raise ConfigError(f"budget.unit={b.unit!r}: allowed: {', '.join(BUDGET_UNITS)}")
+    if not (isinstance(b.amount, int) and b.amount > 0):
+        raise ConfigError(f"budget.amount={b.amount}: must be an integer > 0 ({b.unit})")
+    if updates_per_batch(a) < 1:
+        raise ConfigError(f"algo.utd_ratio={a.utd_ratio} x algo.frames_per_batch={a.frames_per_batch} rounds to "
+                          f"{updates_per_batch(a)} gradient steps per batch: no update would ever be made "
+                          f"(need utd_ratio > {0.5 / int(a.frames_per_batch):g})")
+    warm = warmup_decisions(a)
+    n = min_decisions(cfg, iface.decision_steps)
+    what = (f"budget.amount={b.amount} decisions" if b.unit == "decisions" else
+            f"budget.amount={b.amount} physics steps (>= {n} {iface.name} decisions of "
+            f"{iface.decision_steps} physics steps)")
+    if n - warm < int(a.batch_size):
+        raise ConfigError(f"{what} leaves {n - warm} decisions after the warm-up of {warm} decisions "
+                          f"(algo.warmup_decisions={a.warmup_decisions} x algo.warmup_scale={a.get('warmup_scale', 1.0)}), "
+                          f"fewer than one batch (algo.batch_size={a.batch_size}): the run would learn "
+                          f"from less than one batch; raise the budget or lower the warm-up or batch size")
 
 
 def validate(cfg) -> None:
@@ -106,21 +157,16 @@ def validate(cfg) -> None:
         raise ConfigError(f"algo.collector_backend={backend!r}: allowed: serial, parallel")
     if len(a.hidden_sizes) == 0 or min(a.hidden_sizes) < 1:
         raise ConfigError(f"algo.hidden_sizes={list(a.hidden_sizes)}: need at least one layer of >= 1 units")
-    if cfg.budget_physics_steps <= 0:
-        raise ConfigError(f"budget_physics_steps={cfg.budget_physics_steps}: must be > 0")
-    warm = warmup_decisions(a)
-    warm_steps = warm * iface.decision_steps
-    if warm_steps >= cfg.budget_physics_steps:
-        raise ConfigError(f"algo.warmup_decisions={a.warmup_decisions} x algo.warmup_scale={a.get('warmup_scale', 1.0)} "
-                          f"= {warm} decisions ({warm_steps} physics steps) must be smaller "
-                          f"than budget_physics_steps={cfg.budget_physics_steps}")
+    _validate_budget(cfg, iface)
     e = cfg.eval
     if len(e.grid_mm) == 0:
         raise ConfigError("eval.grid_mm=[]: the evaluation grid needs at least one position")
     if e.trials < 1:
         raise ConfigError(f"eval.trials={e.trials}: must be >= 1")
-    if e.every_physics_steps <= 0:
-        raise ConfigError(f"eval.every_physics_steps={e.every_physics_steps}: must be > 0")
+    if not (e.every > 0):
+        raise ConfigError(f"eval.every={e.every}: must be > 0 (counted in budget.unit={cfg.budget.unit})")
+    if not (cfg.get("checkpoint_every_s", 0) >= 0):
+        raise ConfigError(f"checkpoint_every_s={cfg.checkpoint_every_s}: must be >= 0 (0: only at evaluations)")
     if max(abs(x) for x in e.grid_mm) > 1000 * cfg.env.task.hole_offset_range + 1e-9:
         raise ConfigError(f"eval.grid_mm={list(e.grid_mm)}: offsets must lie within the training range "
                           f"+-{1000 * cfg.env.task.hole_offset_range} mm (env.task.hole_offset_range)")

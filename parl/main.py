@@ -1,6 +1,16 @@
-"""Hydra entry point: python -m parl.main action=apf seed=0,1,2 -m"""
+"""Hydra entry point: python -m parl.main action=apf seed=0,1,2 -m
+
+A run dir that already holds a checkpoint is continued when it belongs to the same config (this
+is how a rerun multirun with a fixed hydra.sweep.dir resumes its unfinished jobs), skipped when
+its summary.json says it finished, and refused (exit 2, naming the differing fields) when its
+config differs. config.yaml is written only after that check. `resume=<dir>` continues a run dir
+with the config stored there.
+"""
 from __future__ import annotations
 
+import json
+import re
+import signal
 import sys
 from pathlib import Path
 
@@ -10,35 +20,126 @@ from omegaconf import DictConfig, OmegaConf
 
 CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
 
+# Top-level fields that do not change what a run computes: a run dir may be continued with other
+# values of these (the same keys are left out of sweep subdir names, conf/config.yaml).
+NON_IDENTITY = ("resume", "progress", "logger", "checkpoint_every_s")
+
+
+def job_dir_name(override_dirname: str) -> str:
+    """Sweep subdir of a job from Hydra's override_dirname (`action=apf,seed=0`): path separators
+    replaced, `default` for a job without overrides."""
+    name = re.sub(r"[/\\\x00]", "_", str(override_dirname)).strip()
+    return name or "default"
+
+
+if not OmegaConf.has_resolver("parl_job_dir"):
+    OmegaConf.register_new_resolver("parl_job_dir", job_dir_name)
+
+
+def _flat(d, prefix=""):
+    out = {}
+    if isinstance(d, dict):
+        for k, v in d.items():
+            out.update(_flat(v, f"{prefix}{k}."))
+        if not d and prefix:
+            out[prefix[:-1]] = {}
+    else:
+        out[prefix[:-1]] = d
+    return out
+
+
+def config_differences(old: dict, new: dict) -> list[str]:
+    """Dotted fields whose values differ between two resolved configs, NON_IDENTITY left out."""
+    fo, fn = _flat(old), _flat(new)
+    keep = lambda k: k.split(".")[0] not in NON_IDENTITY  # noqa: E731
+    diffs = []
+    for k in sorted(set(fo) | set(fn)):
+        if keep(k) and fo.get(k, "<absent>") != fn.get(k, "<absent>"):
+            diffs.append(f"{k}: {fo.get(k, '<absent>')!r} in the run dir, {fn.get(k, '<absent>')!r} now")
+    return diffs
+
+
+def stored_config(run_dir: Path) -> dict | None:
+    """The config of the checkpoint in run_dir (None if there is none)."""
+    from parl.config import upgrade_config
+    from parl.training.checkpoint import load
+    ck = run_dir / "checkpoint.pt"
+    if not ck.is_file():
+        return None
+    cfg = load(ck).get("config")
+    if cfg is None and (run_dir / "config.yaml").is_file():
+        cfg = OmegaConf.to_container(OmegaConf.load(run_dir / "config.yaml"), resolve=True)
+    return OmegaConf.to_container(upgrade_config(OmegaConf.create(cfg)), resolve=True)
+
+
+def finished_summary(run_dir: Path) -> dict | None:
+    try:
+        s = json.loads((run_dir / "summary.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return s if s.get("finished") else None
+
+
+def resume_override(run_dir) -> str:
+    """`resume=<dir>` as one shell word Hydra parses (sweep subdirs hold '=' and ',')."""
+    d = str(run_dir)
+    return f"resume={d}" if re.fullmatch(r"[\w./+-]+", d) else f"\"resume='{d}'\""
+
+
+def _fail(msg: str):
+    print(f"parl: invalid config: {msg}", file=sys.stderr)
+    sys.exit(2)
+
 
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
 def main(cfg: DictConfig) -> float:
-    from parl.config import ConfigError, validate
+    from parl.config import ConfigError, upgrade_config, validate
     if cfg.resume is not None:
         # Continue with the run's own config: `resume=<dir>` alone is enough.
         run_dir = Path(cfg.resume)
         if not (run_dir / "checkpoint.pt").is_file() or not (run_dir / "config.yaml").is_file():
-            print(f"parl: invalid config: resume={cfg.resume!r}: not a run directory with a checkpoint.pt "
-                  "and config.yaml", file=sys.stderr)
-            sys.exit(2)
-        cfg = OmegaConf.load(run_dir / "config.yaml")
+            _fail(f"resume={cfg.resume!r}: not a run directory with a checkpoint.pt and config.yaml")
+        cfg = upgrade_config(OmegaConf.load(run_dir / "config.yaml"))
         cfg.resume = str(run_dir)
     else:
         run_dir = Path(HydraConfig.get().runtime.output_dir)
     try:
         validate(cfg)
     except ConfigError as e:
-        print(f"parl: invalid config: {e}", file=sys.stderr)
-        sys.exit(2)
+        _fail(str(e))
+    if cfg.resume is None:
+        old = stored_config(run_dir)
+        if old is not None:
+            diffs = config_differences(old, OmegaConf.to_container(cfg, resolve=True))
+            if diffs:
+                more = f" (and {len(diffs) - 12} more)" if len(diffs) > 12 else ""
+                _fail(f"{run_dir} holds a checkpoint of a different config; differing fields: "
+                      + "; ".join(diffs[:12]) + more + ". Use another run dir (hydra.run.dir / hydra.sweep.dir), "
+                      f"or {resume_override(run_dir)} to continue it with its own config.")
+            done = finished_summary(run_dir)
+            if done is not None:
+                print(f"parl: {run_dir}: finished already ({done['decisions']} decisions, {done['physics_steps']} "
+                      "physics steps, summary.json); skipped", file=sys.stderr)
+                return float(done.get("last_eval_success") or 0.0)
+            print(f"parl: {run_dir}: continuing the same config from its checkpoint.pt", file=sys.stderr)
     from parl.training.loop import train
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
     summary = train(cfg, run_dir)
     if summary["interrupted"]:
-        print(f"parl: interrupted; checkpoint saved. Resume with: python -m parl.main resume={run_dir}",
-              file=sys.stderr)
+        print(f"parl: interrupted ({summary['signal']}); checkpoint saved. Continue with: python -m parl.main "
+              f"{resume_override(run_dir)}  (or rerun the same command: an unfinished run dir of the same config "
+              "is continued)", file=sys.stderr)
+        if summary["signal"] in ("SIGTERM", "SIGUSR2"):
+            # Pass the signal on to the handler that was there before (submitit's requeue handler
+            # under hydra-submitit-launcher; it requeues the job and exits). None: exit 0.
+            signum = getattr(signal, summary["signal"])
+            h = signal.getsignal(signum)
+            if callable(h):
+                h(signum, None)
     else:
-        print(f"parl: done: {summary['physics_steps']} physics steps, {summary['episodes']} episodes, "
-              f"{summary['wall_time_s']} s; last eval success {summary['last_eval_success']}; outputs in {run_dir}")
+        print(f"parl: done: {summary['decisions']} decisions, {summary['physics_steps']} physics steps, "
+              f"{summary['updates']} gradient steps, {summary['episodes']} episodes, {summary['wall_time_s']} s; "
+              f"last eval success {summary['last_eval_success']}; outputs in {run_dir}")
     return float(summary["last_eval_success"] or 0.0)
 
 

@@ -40,8 +40,8 @@ def main() -> int:
     a = ap.parse_args()
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    overrides = a.overrides or ["action=tcp_vel", "budget_physics_steps=100000000", "algo.warmup_decisions=2000",
-                                "eval.every_physics_steps=200000", "eval.grid_mm=[0.0]", "eval.trials=1",
+    overrides = a.overrides or ["action=tcp_vel", "budget.unit=physics_steps", "budget.amount=100000000", "algo.warmup_decisions=2000",
+                                "eval.every=200000", "eval.grid_mm=[0.0]", "eval.trials=1",
                                 "logger=csv", "progress=false"]
     cmd = [sys.executable, "-m", "parl.main", *overrides, f"hydra.run.dir={out / 'run'}"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=open(out / "stderr.log", "w"))

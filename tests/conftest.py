@@ -15,7 +15,7 @@ def real_sweep(tmp_path_factory):
     """Two real tcp_vel smoke trainings (seeds 1, 2) in one Hydra multirun: a real sweep layout."""
     d = tmp_path_factory.mktemp("sweep")
     cmd = [sys.executable, "-m", "parl.main", "-m", "action=tcp_vel", "experiment=smoke", "seed=1,2",
-           "budget_physics_steps=2000", "eval.every_physics_steps=1000", "eval.at_start=true",
+           "budget.amount=2000", "eval.every=1000", "eval.at_start=true",
            "env.task.timeout=1.0", "env.task.success_hold=0.2", f"hydra.sweep.dir={d}"]
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=240, cwd=REPO)
     assert p.returncode == 0, p.stderr[-3000:]

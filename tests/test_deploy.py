@@ -35,7 +35,7 @@ from parl.export import export
 from conftest import smoke_run  # noqa: E402  (shared with test_export/test_deploy)
 
 ROOT = Path(__file__).resolve().parents[1]
-FAST = ["budget_physics_steps=1000", "eval.every_physics_steps=1000"]   # baselines: ~60 decisions
+FAST = ["budget.amount=1000", "eval.every=1000"]   # baselines: ~60 decisions
 OVERRIDES = {"apf": [], "tcp_vel": FAST, "vices": FAST}
 
 

@@ -25,7 +25,7 @@ from conftest import smoke_run  # noqa: E402  (shared with test_export/test_depl
 
 ROOT = Path(__file__).resolve().parents[1]
 # Baselines decide every 16 ms: a shorter budget keeps their smoke run at ~60 decisions.
-OVERRIDES = {"apf": [], "tcp_vel": ["budget_physics_steps=1000", "eval.every_physics_steps=1000"]}
+OVERRIDES = {"apf": [], "tcp_vel": ["budget.amount=1000", "eval.every=1000"]}
 LIM32 = float(np.float32(1.0 - 1e-6))
 
 

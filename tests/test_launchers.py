@@ -50,14 +50,15 @@ def test_two_job_multirun(sweeps, launcher):
     multirun = yaml.safe_load((sweep / "multirun.yaml").read_text())
     assert multirun["hydra"]["launcher"]["_target_"].endswith(TARGETS[launcher])
     jobs = sorted(p for p in sweep.iterdir() if p.is_dir() and not p.name.startswith("."))
-    assert [j.name for j in jobs] == ["apf_s0", "apf_s1"]
+    assert [j.name for j in jobs] == ["experiment=smoke,seed=0", "experiment=smoke,seed=1"]
     budgets = []
     for seed, job in enumerate(jobs):
         summary = json.loads((job / "summary.json").read_text())
         assert summary["seed"] == seed and summary["action"] == "apf" and not summary["interrupted"]
         cfg = yaml.safe_load((job / "config.yaml").read_text())
         assert cfg["seed"] == seed
-        assert summary["physics_steps"] >= cfg["budget_physics_steps"]
+        assert cfg["budget"]["unit"] == "physics_steps" and summary["finished"]
+        assert summary["physics_steps"] >= cfg["budget"]["amount"]
         budgets.append(summary["physics_steps"])
         train = _rows(job / "train.csv")
         assert len(train) == summary["episodes"] >= 1

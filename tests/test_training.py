@@ -51,25 +51,34 @@ PAPER_SAC = {"apf": (5e-4, 0.6, 60000, 888), "tcp_vel": (3e-4, 0.995, 200000, 30
              "tcp_pose": (3e-4, 0.995, 200000, 30000), "vices": (3e-4, 0.995, 200000, 30000)}
 
 
+BUDGETS = {None: ("decisions", 5_000_000, 250_000), "paper": ("decisions", 5_000_000, 250_000),
+           "equal_time": ("physics_steps", 5_000_000, 250_000), "equal_decisions": ("decisions", 40_000, 2_000),
+           "quick": ("decisions", 3_000, 500), "smoke": ("physics_steps", 4000, 2000)}
+
+
 @pytest.mark.parametrize("action", ACTIONS)
-@pytest.mark.parametrize("experiment", [None, "smoke", "quick", "paper"])
+@pytest.mark.parametrize("experiment", [None, "smoke", "quick", "paper", "equal_time", "equal_decisions"])
 @pytest.mark.parametrize("logger", ["wandb", "csv", "none"])
 def test_every_config_combination_composes_and_validates(hydra_conf, action, experiment, logger):
+    from parl.config import ConfigError
     overrides = [f"action={action}", f"logger={logger}"] + ([f"experiment={experiment}"] if experiment else [])
     cfg = compose(config_name="config", overrides=overrides)
+    assert (cfg.budget.unit, cfg.budget.amount, cfg.eval.every) == BUDGETS[experiment]
+    if experiment == "quick" and action != "apf":
+        # quick is PA-RL's preset: 3,000 decisions hold no batch after a baseline's 30,000 warm-up.
+        with pytest.raises(ConfigError, match=r"budget\.amount=3000 decisions.*warm-up of 30000.*algo\.batch_size=256"):
+            validate(cfg)
+        return
     validate(cfg)
     assert env_kwargs(cfg)["action"] == action
     a = cfg.algo
     lr, gamma, buf, warm = PAPER_SAC[action]
     assert (a.lr, a.gamma) == (lr, gamma)
-    if experiment in (None, "paper"):
-        assert cfg.budget_physics_steps == 5_000_000
-        assert (a.buffer_size, a.warmup_decisions) == (buf, warm)
+    if experiment in (None, "paper", "equal_time", "equal_decisions", "quick"):
+        assert (a.buffer_size, a.warmup_decisions, a.get("warmup_scale", 1.0)) == (buf, warm, 1.0)
         assert (a.batch_size, a.tau, list(a.hidden_sizes)) == (256, 0.005, [256, 256])
-    if experiment == "quick":
-        assert cfg.budget_physics_steps == 5_000_000 and cfg.eval.every_physics_steps == 1_000_000
     if experiment == "smoke":
-        assert cfg.budget_physics_steps == 4000 and cfg.logger.backend == "none"
+        assert cfg.logger.backend == "none"
     else:
         assert cfg.logger.backend == logger
 
@@ -82,6 +91,10 @@ BAD_CONFIGS = [
     ("action.linear_weight_range=[0.8,0.2]", "linear_weight_range"),
     ("eval.grid_mm=[]", "eval.grid_mm"),
     ("algo.warmup_decisions=100000", "algo.warmup_decisions"),
+    ("budget.unit=seconds", "budget.unit"),
+    ("budget.amount=0", "budget.amount"),
+    ("eval.every=0", "eval.every"),
+    ("checkpoint_every_s=-1", "checkpoint_every_s"),
     ("algo.gamma=1.5", "algo.gamma"),
     ("env.bounds.l_max=-0.01", "l_max"),
     ("env.task.timeout=0.01", "timeout"),
@@ -153,8 +166,7 @@ def _kill_when(proc, run: Path, predicate, timeout=120):
 
 
 def test_sigkill_and_resume_loses_and_duplicates_no_rows(tmp_path):
-    common = ["action=tcp_vel", "experiment=smoke", "seed=2", "budget_physics_steps=6000",
-              "eval.every_physics_steps=1500"]
+    common = ["action=tcp_vel", "experiment=smoke", "seed=2", "budget.amount=6000", "eval.every=1500"]
     ref = tmp_path / "ref"
     run_main(*common, f"hydra.run.dir={ref}")
     run = tmp_path / "killed"
@@ -191,7 +203,7 @@ def test_diverging_simulation_is_truncated_counted_and_training_continues(tmp_pa
 
 def test_sigint_checkpoints_and_says_how_to_resume(tmp_path):
     run = tmp_path / "int"
-    args = ["action=tcp_vel", "experiment=smoke", "budget_physics_steps=8000", f"hydra.run.dir={run}"]
+    args = ["action=tcp_vel", "experiment=smoke", "budget.amount=8000", f"hydra.run.dir={run}"]
     proc = subprocess.Popen([sys.executable, "-m", "parl.main", *args], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     t0 = time.time()

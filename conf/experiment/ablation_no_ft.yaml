@@ -10,5 +10,3 @@ hydra:
   sweeper:
     params:
       seed: 0,1,2
-  sweep:
-    subdir: ${action.name}_noft_s${seed}

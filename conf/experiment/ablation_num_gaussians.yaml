@@ -13,5 +13,3 @@ hydra:
   sweeper:
     params:
       action.num_gaussians: 0,1,2,4
-  sweep:
-    subdir: ${action.name}_N${action.num_gaussians}_s${seed}

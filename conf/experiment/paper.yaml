@@ -1,6 +1,13 @@
 # @package _global_
-# The paper's full protocol: 5e6 physics steps, evaluation on the 27-episode grid.
-budget_physics_steps: 5000000
+# The paper's protocol: 5x10^6 policy decisions per method ("5x10^6 environment steps",
+# pa-rl.tex l. 474, counted in decisions as l. 207 and 426 count them), evaluation on the
+# 27-episode grid every 2.5x10^5 decisions and at the start (21 evaluations).
+# Cost: cluster scale. A PA-RL decision is 2000 physics steps, so a PA-RL run is 10^10 physics
+# steps (~5 days of one core at ~24k physics steps/s) plus 5x10^6 SAC updates; a baseline run is
+# 8x10^7 physics steps plus 5x10^6 SAC updates (~1.5 days of one core at ~37 updates/s).
+budget:
+  unit: decisions
+  amount: 5000000
 eval:
-  every_physics_steps: 250000
+  every: 250000
   at_start: true

@@ -28,13 +28,15 @@ SECTIONS = ("physics", "env", "sac", "e2e", "rss", "multirun")
 
 
 def paper_protocol() -> dict:
-    """Evaluation count and episodes per evaluation of the full APF protocol (experiment=paper)."""
+    """Evaluation count and episodes per evaluation of the 5e6-physics-step APF protocol the
+    projection is made for (experiment=equal_time: the paper's evaluation protocol, budget in
+    physics steps; experiment=paper counts 5e6 decisions, 10^10 physics steps for APF)."""
     from parl.bench.training import compose
-    cfg = compose(["action=apf", "experiment=paper"])
+    cfg = compose(["action=apf", "experiment=equal_time"])
     e = cfg.eval
-    evals = int(cfg.budget_physics_steps) // int(e.every_physics_steps) + (1 if e.at_start else 0)
+    evals = int(cfg.budget.amount) // int(e.every) + (1 if e.at_start else 0)
     return {"evals": evals, "episodes_per_eval": len(e.grid_mm) ** 2 * int(e.trials),
-            "budget_physics_steps": int(cfg.budget_physics_steps)}
+            "budget_amount": int(cfg.budget.amount), "budget_unit": str(cfg.budget.unit)}
 
 
 def run(quick: bool, out: Path, sections=SECTIONS) -> dict:

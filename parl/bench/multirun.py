@@ -16,8 +16,8 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def _overrides(quick: bool) -> list[str]:
     budget = 3000 if quick else 12000
-    return ["action=tcp_vel", "experiment=smoke", f"budget_physics_steps={budget}",
-            f"eval.every_physics_steps={budget}", "torch_threads=1"]
+    return ["action=tcp_vel", "experiment=smoke", f"budget.amount={budget}",
+            f"eval.every={budget}", "torch_threads=1"]
 
 
 def _timed(cmd: list[str]) -> float:

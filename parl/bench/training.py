@@ -131,13 +131,14 @@ def e2e_overrides(action: str, quick: bool) -> tuple[list[str], dict]:
     if action == "apf":
         # One decision = 2000 physics steps: updates start after batch_size decisions, so the
         # quick mode (8 decisions) uses a batch of 4 to make a few gradient steps at all.
-        budget, warm, batch = (2000 * 8, 2, 4) if quick else (2000 * 300, 256, 256)
+        # (A budget must leave >= batch_size decisions after the warm-up: parl.config validates it.)
+        budget, warm, batch = (2000 * 8, 2, 4) if quick else (2000 * 512, 256, 256)
     else:
-        budget, warm, batch = (16 * 320, 256, 256) if quick else (16 * 1500, 300, 256)
+        budget, warm, batch = (16 * 320, 64, 256) if quick else (16 * 1500, 300, 256)
     every = budget if quick else budget // 2
-    ov = [f"action={action}", "logger=none", "progress=false", "seed=0", f"budget_physics_steps={budget}",
+    ov = [f"action={action}", "logger=none", "progress=false", "seed=0", "budget.unit=physics_steps", f"budget.amount={budget}",
           f"algo.warmup_decisions={warm}", f"algo.batch_size={batch}", "eval.grid_mm=[0.0]", "eval.trials=1",
-          f"eval.every_physics_steps={every}", "eval.at_start=false"]
+          f"eval.every={every}", "eval.at_start=false"]
     if quick:   # 4 s episodes (paper: 20 s) keep the one evaluation episode short
         ov += ["env.task.timeout=4.0", "env.task.success_hold=1.0"]
     return ov, {"budget_physics_steps": budget, "warmup_decisions": warm, "batch_size": batch,
@@ -235,12 +236,12 @@ def child_peak_rss(overrides: list[str], timeout: float = 600.0) -> tuple[float,
 
 def rss(quick: bool) -> tuple[dict, dict]:
     # Quick: the smoke run cut to 2000 physics steps (mostly interpreter and library start-up).
-    runs = {"smoke": ["experiment=smoke", "action=tcp_vel"] + (["budget_physics_steps=2000"] if quick else [])}
+    runs = {"smoke": ["experiment=smoke", "action=tcp_vel"] + (["budget.amount=2000"] if quick else [])}
     if not quick:
         # Paper networks, batch and replay capacity (200k decisions, allocated on first extend).
-        runs["paper_size"] = ["action=tcp_vel", "logger=none", "progress=false", "budget_physics_steps=8000",
+        runs["paper_size"] = ["action=tcp_vel", "logger=none", "progress=false", "budget.unit=physics_steps", "budget.amount=8000",
                               "algo.warmup_decisions=256", "eval.grid_mm=[0.0]", "eval.trials=1",
-                              "eval.every_physics_steps=8000"]
+                              "eval.every=8000"]
     figs, ctx = {}, {}
     for name, ov in runs.items():
         mib, wall, rep = child_peak_rss(ov)

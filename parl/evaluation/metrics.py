@@ -244,23 +244,5 @@ def aggregate(rows: Iterable[Mapping[str, Any]]) -> dict[str, float | int]:
     return out
 
 
-def select_best_checkpoint(eval_rows: Iterable[Mapping[str, Any]]) -> int:
-    """Step of the best checkpoint among per-episode evaluation rows.
-
-    eval_rows: one row per evaluation episode with 'step' (physics step of the
-    checkpoint), 'success' and 'final_distance' (m). The best checkpoint has the highest
-    mean success; ties go to the lower mean final distance, then to the earlier step.
-    """
-    groups: dict[int, tuple[list[float], list[float]]] = {}
-    for i, r in enumerate(eval_rows):
-        for k in ("step", "success", "final_distance"):
-            if k not in r:
-                raise ValueError(f"eval_rows[{i}] is missing {k!r}")
-        s, d = groups.setdefault(int(r["step"]), ([], []))
-        s.append(float(bool(r["success"])))
-        d.append(float(r["final_distance"]))
-    if not groups:
-        raise ValueError("eval_rows must contain at least one row")
-    # Success means are k/n computed by one correctly rounded division, so equal rates
-    # compare equal exactly and the tie-break applies.
-    return min(groups, key=lambda st: (-np.mean(groups[st][0]), np.mean(groups[st][1]), st))
+# The best-checkpoint rule lives in one place (parl.evaluation.selection); re-exported here.
+from parl.evaluation.selection import select_best_checkpoint  # noqa: E402,F401

@@ -39,10 +39,10 @@ def build_report(paths, out, seed: int | None = None, window: int = 10, duplicat
     put(F.fig_motion_quality(groups), "motion_quality.png", "Motion quality at the best checkpoint")
     notes = []
     for a, runs in groups.items():
-        budgets = sorted({r.budget for r in runs if r.budget is not None})
+        budgets = sorted({r.budget_label for r in runs if r.budget is not None})
         if len(budgets) > 1:
-            notes.append(f"{label(a)}: seeds have different budgets ({', '.join(f'{b:,}' for b in budgets)} "
-                         "physics steps); curves cover only the range all seeds reach.")
+            notes.append(f"{label(a)}: seeds have different budgets ({', '.join(budgets)}); "
+                         "curves cover only the range all seeds reach.")
         n_ep = sorted({int((r.eval["physics_step"] == s).sum()) for r in runs for s in r.eval_steps()})
         if len(n_ep) > 1:
             notes.append(f"{label(a)}: checkpoints have different numbers of evaluation episodes "

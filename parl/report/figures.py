@@ -18,7 +18,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator, ScalarFormatter
 
-from parl.evaluation.metrics import aggregate, select_best_checkpoint
+from parl.evaluation.metrics import aggregate
+from parl.evaluation.selection import select_best_checkpoint
 from parl.report.load import METHOD_ORDER, ReportError, Run, label
 
 _COLORS = {"apf": "tab:blue", "tcp_vel": "tab:orange", "tcp_pose": "tab:green", "vices": "tab:purple"}
@@ -155,7 +156,7 @@ def method_summary(runs: list[Run]) -> dict:
     per = [(r, best_checkpoint(r)) for r in runs]
     ok = [(r, b) for r, b in per if b is not None]
     out = {"n_seeds": len(runs), "n_evaluated": len(ok), "seeds": [r.seed for r in runs],
-           "budgets": sorted({r.budget for r in runs if r.budget is not None}),
+           "budgets": sorted({r.budget_label for r in runs if r.budget is not None}),
            "per_seed": {r.seed: b for r, b in per}}
     scale = {"success_rate": 100.0, "final_distance": 1000.0}
     for k in ("success_rate", "final_distance", "peak_force", "torque_variation", "rms_acceleration",
@@ -424,7 +425,7 @@ def results_table(groups: dict[str, list[Run]]) -> str:
     metrics, and a per-seed table per method."""
     head = ("| Method | Success rate (%) | Final distance (mm) | Peak force (N) | Torque variation (N m) "
             "| RMS acceleration (m/s²) | Path length (m) | Completion time (s) | First 100 % success (physics step) "
-            "| Seeds | Budget (physics steps) |")
+            "| Seeds | Budget |")
     lines = [head, "|" + "---|" * 11]
     for a, runs in groups.items():
         s = method_summary(runs)
@@ -438,7 +439,7 @@ def results_table(groups: dict[str, list[Run]]) -> str:
             ff = _fmt(s["first_full_success"], ".4g")
             if s["n_full_success"] < n_ev:
                 ff += f" ({s['n_full_success']}/{n_ev} seeds; others never)"
-        budget = ", ".join(f"{b:,}" for b in s["budgets"]) or "n/a"
+        budget = ", ".join(s["budgets"]) or "n/a"
         seeds = f"{s['n_seeds']}" + (f" ({n_ev} evaluated)" if n_ev < s["n_seeds"] else "")
         lines.append(f"| {label(a)} | {_fmt(s['success_rate'], '.1f')} | {_fmt(s['final_distance'], '.2f')} "
                      f"| {_fmt(s['peak_force'])} | {_fmt(s['torque_variation'])} | {_fmt(s['rms_acceleration'])} "

@@ -3,7 +3,8 @@
 A run dir is any directory holding both ``config.yaml`` and ``train.csv`` (what
 ``parl.training.loop.train`` writes); it is found at any depth below the given paths, so a
 single run, a multirun sweep (``outputs/multirun/<date>/<action>_s<seed>/``) or the whole
-``outputs/`` tree can be passed. Runs are grouped by action interface (``action.name`` in
+``outputs/`` tree can be passed. train.csv/eval.csv written before the gradient_step column
+existed load too (the column is optional). Runs are grouped by action interface (``action.name`` in
 config.yaml) and seed (``seed``), methods in the paper's order.
 
 Only numpy, PyYAML (a dependency of omegaconf) and the csv module are used.
@@ -105,8 +106,22 @@ class Run:
 
     @property
     def budget(self) -> int | None:
+        """budget.amount (in budget_unit); older configs: budget_physics_steps."""
+        b = self.config.get("budget")
+        if isinstance(b, dict):
+            return None if b.get("amount") is None else int(b["amount"])
         b = self.config.get("budget_physics_steps")
         return None if b is None else int(b)
+
+    @property
+    def budget_unit(self) -> str:
+        """'decisions' or 'physics_steps' (configs older than budget.unit: 'physics_steps')."""
+        b = self.config.get("budget")
+        return str(b.get("unit", "physics_steps")) if isinstance(b, dict) else "physics_steps"
+
+    @property
+    def budget_label(self) -> str | None:
+        return None if self.budget is None else f"{self.budget:,} {self.budget_unit.replace('_', ' ')}"
 
     @property
     def last_step(self) -> int:

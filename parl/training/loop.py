@@ -1,11 +1,24 @@
 """The training loop: Collector -> replay buffer -> SAC updates, periodic grid evaluation,
-checkpoints, CSV rows. Budget and evaluation period are counted in 1 kHz physics steps, the
-unit shared by interfaces deciding at 0.5 Hz and 62.5 Hz; decisions are logged too.
+checkpoints, CSV rows. Budget and evaluation period are counted in `budget.unit`: policy
+decisions (the text's environment steps) or 1 kHz physics steps (equal simulated time); the run
+stops at the first batch boundary at or past `budget.amount`, so it overshoots by less than one
+batch (algo.frames_per_batch decisions). train.csv and eval.csv carry both counters and the
+gradient steps made so far.
 
-Exact resume: checkpoints are taken at batch boundaries right after an evaluation, and the
-training env is reset right after every checkpoint, in the uninterrupted run as in a resumed
-one. With the RNG states restored, a resumed run regenerates exactly the rows an uninterrupted
-run writes (train.csv's wall_time column aside). This holds for algo.num_envs == 1 only.
+Checkpoints (checkpoint.pt, atomic) are of three kinds, all at batch boundaries:
+- "eval": right after each evaluation; the training env is then reset, in the uninterrupted run
+  as in a resumed one. With the RNG states restored, a run resumed from such a checkpoint
+  regenerates exactly the rows an uninterrupted run writes (train.csv's wall_time column aside).
+  This holds for algo.num_envs == 1 only.
+- "interval": every `checkpoint_every_s` wall-clock seconds. It does not reset the env, so it
+  leaves the uninterrupted run's trajectory untouched (same-seed runs stay identical whatever
+  the wall clock does); a run resumed from it starts a new episode (the one in progress is cut),
+  so from there on it is a valid continuation but not bit-identical to the uninterrupted run.
+- "signal": SIGINT, SIGTERM or SIGUSR2 (what Slurm/submitit send before preemption or timeout)
+  set a flag; the loop checkpoints at the next batch boundary and returns (interrupted). Resume
+  as from an "interval" checkpoint.
+In every case no row is lost or duplicated: on resume the CSVs are cut back to the row counts
+stored in the checkpoint.
 
 Multi-core collection (algo.num_envs > 1): the Collector drives a ParallelEnv (one worker process
 per env) or a SerialEnv (algo.collector_backend) of make_env, worker i seeded with seed + i. Its
@@ -32,40 +45,48 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import ParallelEnv, SerialEnv
 
 from parl.agents.sac import make_actor_critic, make_sac, sac_update
-from parl.config import env_kwargs, warmup_decisions
+from parl.config import env_kwargs, updates_per_batch, warmup_decisions
 from parl.envs.factory import make_env
 from parl.evaluation.grid import evaluate, pack_trajectories
 from parl.evaluation.metrics import aggregate
+from parl.evaluation.selection import checkpoint_score, is_better
 from parl.provenance import versions
 from parl.training.checkpoint import load, save_atomic
 from parl.training.csv_rows import RowWriter, truncate_rows
 from parl.training.loggers import make_logger
 
-TRAIN_COLUMNS = ["physics_step", "decision_step", "episode", "return", "success", "final_distance",
+TRAIN_COLUMNS = ["physics_step", "decision_step", "gradient_step", "episode", "return", "success", "final_distance",
                  "endpoint_err_x", "endpoint_err_y", "sim_error", "wall_time"]
-EVAL_COLUMNS = ["physics_step", "decision_step", "grid_x_mm", "grid_y_mm", "trial", "success", "final_distance",
+EVAL_COLUMNS = ["physics_step", "decision_step", "gradient_step", "grid_x_mm", "grid_y_mm", "trial", "success", "final_distance",
                 "peak_force", "peak_force_true", "torque_variation", "rms_acceleration", "path_length",
                 "completion_time", "return"]
 RB_KEYS = ["observation", "action", ("next", "observation"), ("next", "reward"), ("next", "done"),
            ("next", "terminated")]
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGUSR2)
+
+
 class StopRequested:
-    """SIGINT/SIGTERM set a flag; the loop checkpoints at the next batch boundary and exits."""
+    """SIGINT/SIGTERM/SIGUSR2 set a flag; the loop checkpoints at the next batch boundary and
+    returns. The handlers in place before (e.g. submitit's requeue handler) are restored on exit;
+    parl.main then passes a SIGTERM/SIGUSR2 on to them."""
 
     def __init__(self):
         self.flag = False
+        self.signum = None
         self._old = {}
 
     def __enter__(self):
-        for s in (signal.SIGINT, signal.SIGTERM):
+        for s in STOP_SIGNALS:
             self._old[s] = signal.signal(s, self._handle)
         return self
 
     def _handle(self, signum, frame):
-        if self.flag:  # second Ctrl-C: give up immediately
+        if self.flag and signum == signal.SIGINT:  # second Ctrl-C: give up immediately
             raise KeyboardInterrupt
-        self.flag = True
+        if not self.flag:
+            self.flag, self.signum = True, signum
 
     def __exit__(self, *exc):
         for s, h in self._old.items():
@@ -117,10 +138,14 @@ def train(cfg, run_dir: Path) -> dict:
     rb = TensorDictReplayBuffer(storage=LazyTensorStorage(int(a.buffer_size)), batch_size=int(a.batch_size))
 
     ckpt_path = run_dir / "checkpoint.pt"
-    st = {"physics": 0, "decisions": 0, "episodes": 0, "updates": 0, "next_eval": int(e.every_physics_steps),
+    unit, budget, every = str(cfg.budget.unit), int(cfg.budget.amount), int(e.every)
+    st = {"physics": 0, "decisions": 0, "episodes": 0, "updates": 0, "next_eval": every,
           "train_rows": 0, "eval_rows": 0, "wall": 0.0, "best": None, "evals_done": 0}
     resumed = ckpt_path.exists()
     ck = None
+    if not resumed:   # a fresh start: what an attempt killed before its first checkpoint left goes
+        for name in ("train.csv", "eval.csv", "best.pt"):
+            (run_dir / name).unlink(missing_ok=True)
     if resumed:
         ck = load(ckpt_path)
         loss.load_state_dict(ck["loss"])
@@ -146,14 +171,21 @@ def train(cfg, run_dir: Path) -> dict:
         set_rng_state(train_env, ck["rng"])
     collector.reset()
 
-    budget = int(cfg.budget_physics_steps)
+    def done_so_far() -> int:   # progress in budget.unit
+        return st["decisions"] if unit == "decisions" else st["physics"]
+
     t0 = time.perf_counter() - st["wall"]
+    last_ckpt = time.perf_counter()
+    ckpt_every = float(cfg.get("checkpoint_every_s", 0) or 0)
+    n_upd = updates_per_batch(a)
     last_eval = {"success_rate": float("nan")}
     pbar = None
     if cfg.progress:
         from tqdm import tqdm
-        pbar = tqdm(total=budget, initial=min(st["physics"], budget), unit="step", unit_scale=True,
-                    desc=f"{iface.name} s{cfg.seed}", dynamic_ncols=True)
+        # tqdm's rate and ETA are in budget.unit, measured over this session (the bar starts at
+        # the resumed count).
+        pbar = tqdm(total=budget, initial=min(done_so_far(), budget), unit=" decisions" if unit == "decisions"
+                    else " physics steps", unit_scale=True, desc=f"{iface.name} s{cfg.seed}", dynamic_ncols=True)
 
     def do_eval():
         nonlocal last_eval
@@ -161,7 +193,7 @@ def train(cfg, run_dir: Path) -> dict:
         rows, trajs = evaluate(eval_env, actor, list(e.grid_mm), int(e.trials), int(e.seed), dt)
         actor.train()
         for r in rows:
-            r.update(physics_step=st["physics"], decision_step=st["decisions"])
+            r.update(physics_step=st["physics"], decision_step=st["decisions"], gradient_step=st["updates"])
         eval_rows.write(rows)
         st["eval_rows"] = eval_rows.rows
         every = max(1, int(round(1.0 / (dt * float(e.save_trajectory_hz)))))
@@ -172,28 +204,31 @@ def train(cfg, run_dir: Path) -> dict:
         for k in ("success_rate", "final_distance", "peak_force", "torque_variation", "rms_acceleration",
                   "path_length"):
             logger.log_scalar(f"eval/{k}", float(agg[k]), step=st["physics"])
-        score = (agg["success_rate"], -agg["final_distance"])
-        if st["best"] is None or score > tuple(st["best"]["score"]):
-            st["best"] = {"score": list(score), "physics_step": st["physics"]}
-            save_atomic({"actor": actor.state_dict(), "physics_step": st["physics"], "eval": agg,
+        score = checkpoint_score(agg["success_rate"], agg["final_distance"])   # the one rule (selection.py)
+        if is_better(score, st["best"] and st["best"]["score"]):
+            st["best"] = {"score": list(score), "physics_step": st["physics"], "decision_step": st["decisions"]}
+            save_atomic({"actor": actor.state_dict(), "physics_step": st["physics"], "decision_step": st["decisions"],
+                         "gradient_step": st["updates"], "eval": agg,
                          "config": OmegaConf.to_container(cfg, resolve=True)}, run_dir / "best.pt")
         st["evals_done"] += 1
 
-    def checkpoint():
+    def checkpoint(kind: str):
+        nonlocal last_ckpt
         st["wall"] = time.perf_counter() - t0
         save_atomic({"loss": loss.state_dict(), "optimizer": optimizer.state_dict(),
                      "replay_buffer": rb.state_dict(), "counters": dict(st), "rng": rng_state(train_env),
-                     "config": OmegaConf.to_container(cfg, resolve=True)}, ckpt_path)
+                     "kind": kind, "config": OmegaConf.to_container(cfg, resolve=True)}, ckpt_path)
+        last_ckpt = time.perf_counter()
 
     if not resumed and e.at_start:
         do_eval()
-        checkpoint()
+        checkpoint("eval")
         collector.reset()
 
-    interrupted = False
+    info = {}
     with StopRequested() as stop:
         it = iter(collector)
-        while st["physics"] < budget:
+        while done_so_far() < budget:
             batch = next(it)
             if batch.ndim > 1:   # [num_envs, F / num_envs] -> [F], time-major (see the module doc)
                 batch = batch.transpose(0, 1).reshape(-1)
@@ -206,7 +241,7 @@ def train(cfg, run_dir: Path) -> dict:
                 st["episodes"] += 1
                 err = nxt["goal_err_xy"][i]
                 rows.append({"physics_step": int(cum[i]), "decision_step": st["decisions"] + i + 1,
-                             "episode": st["episodes"], "return": float(nxt["episode_reward"][i]),
+                             "gradient_step": st["updates"], "episode": st["episodes"], "return": float(nxt["episode_reward"][i]),
                              "success": int(nxt["success"][i]), "final_distance": float(nxt["distance"][i]),
                              "endpoint_err_x": float(err[0]), "endpoint_err_y": float(err[1]),
                              "sim_error": int(nxt["sim_error"][i]), "wall_time": round(time.perf_counter() - t0, 3)})
@@ -220,27 +255,27 @@ def train(cfg, run_dir: Path) -> dict:
             st["decisions"] += int(steps.numel())
             rb.extend(batch.reshape(-1).select(*RB_KEYS))
             if st["decisions"] > warm and len(rb) >= int(a.batch_size):
-                for _ in range(int(round(F * float(a.utd_ratio)))):
+                for _ in range(n_upd):
                     info = sac_update(loss, target_updater, optimizer, rb.sample())
                     st["updates"] += 1
-                if st["updates"] % 100 < F:
+                if info and st["updates"] % 100 < n_upd:
                     for k, v in info.items():
                         logger.log_scalar(f"train/{k}", v, step=st["physics"])
             if pbar is not None:
-                pbar.n = min(st["physics"], budget)
-                el = time.perf_counter() - t0
-                pbar.set_postfix(ep=st["episodes"], eval_succ=f"{last_eval['success_rate']:.2f}",
-                                 upd_s=f"{st['updates'] / max(el, 1e-9):.0f}", refresh=False)
-                pbar.refresh()
-            if st["physics"] >= st["next_eval"] or st["physics"] >= budget:
+                pbar.update(min(done_so_far(), budget) - pbar.n)
+                pbar.set_postfix(phys=st["physics"], dec=st["decisions"], upd=st["updates"], ep=st["episodes"],
+                                 eval_succ=f"{last_eval['success_rate']:.2f}", refresh=False)
+            if done_so_far() >= st["next_eval"] or done_so_far() >= budget:
                 do_eval()
-                while st["next_eval"] <= st["physics"]:
-                    st["next_eval"] += int(e.every_physics_steps)
-                checkpoint()
+                while st["next_eval"] <= done_so_far():
+                    st["next_eval"] += every
+                checkpoint("eval")
                 collector.reset()
+            elif stop.flag:
+                checkpoint("signal")
+            elif ckpt_every > 0 and time.perf_counter() - last_ckpt >= ckpt_every:
+                checkpoint("interval")   # no env reset: the trajectory goes on undisturbed
             if stop.flag:
-                checkpoint()
-                interrupted = True
                 break
     collector.shutdown()
     if pbar is not None:
@@ -248,9 +283,14 @@ def train(cfg, run_dir: Path) -> dict:
     train_rows.close()
     eval_rows.close()
     wall = time.perf_counter() - t0
+    finished = done_so_far() >= budget
+    interrupted = not finished   # the loop only stops early on a signal
     summary = {"run_dir": str(run_dir), "action": iface.name, "seed": int(cfg.seed),
+               "budget": {"unit": unit, "amount": budget}, "finished": finished,
                "physics_steps": st["physics"], "decisions": st["decisions"], "episodes": st["episodes"],
-               "updates": st["updates"], "wall_time_s": round(wall, 2), "interrupted": interrupted,
+               "updates": st["updates"], "gradient_steps": st["updates"], "wall_time_s": round(wall, 2),
+               "interrupted": interrupted,
+               "signal": signal.Signals(stop.signum).name if stop.signum is not None else None,
                "last_eval_success": last_eval.get("success_rate"), "best": st["best"],
                "sim_errors": train_env.base_env.sim_errors if num_envs == 1 else None, "versions": versions()}
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
