@@ -16,6 +16,6 @@ setup:                   # shell lines run in the sbatch script before srun, e.g
   - "export OMP_NUM_THREADS=1"
   # - "source /path/to/parl/.venv/bin/activate"
 # Timed-out runs: max_num_timeout: N requeues a run up to N times with the same overrides into the
-# same sweep subdir, where parl.main resumes from checkpoint.pt (the last evaluation boundary);
-# set hydra.sweep.dir to a fixed path (no ${now:...}) for requeued sweeps.
+# same sweep subdir, where parl.main continues from checkpoint.pt (written on submitit's SIGUSR2
+# before submitit requeues; docs/launchers.md); set hydra.sweep.dir to a fixed path (no ${now:...}).
 max_num_timeout: 0
