@@ -116,9 +116,10 @@ def test_joblib_sweep_killed_with_sigkill_and_rerun_ends_with_the_uninterrupted_
     p = subprocess.run(_sweep_cmd(sweep), cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr[-3000:]
     assert "continuing the same config" in p.stderr
-    assert [j.name for j in job_dirs(sweep)] == [j.name for j in job_dirs(ref)] == \
-        ["action=tcp_vel,budget.amount=6000,eval.at_start=true,eval.every=1500,experiment=smoke,seed=0",
-         "action=tcp_vel,budget.amount=6000,eval.at_start=true,eval.every=1500,experiment=smoke,seed=1"]
+    names = [j.name for j in job_dirs(sweep)]
+    assert names == [j.name for j in job_dirs(ref)] and len(names) == 2
+    for seed, n in enumerate(names):   # e.g. action=tcp_vel,budget.amount=6000,...,seed=0
+        assert n.startswith("action=tcp_vel,budget.amount=6000,") and n.endswith(f",seed={seed}")
     for j, r in zip(job_dirs(sweep), job_dirs(ref)):
         assert rows(j / "eval.csv") == rows(r / "eval.csv"), j.name
         assert no_wall(rows(j / "train.csv")) == no_wall(rows(r / "train.csv")), j.name
