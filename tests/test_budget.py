@@ -114,3 +114,13 @@ def test_report_loads_committed_runs_without_gradient_step_column():
     assert (r.budget, r.budget_unit, r.budget_label) == (5_000_000, "physics_steps", "5,000,000 physics steps")
     s = json.loads((ROOT / "docs/results/apf_full_budget/runs/apf_s0/summary.json").read_text())
     assert s["physics_steps"] >= r.budget
+
+
+def test_progress_bar_shows_the_unit_and_an_eta(cfg_of, tmp_path, capsys):
+    cfg = cfg_of("action=tcp_vel", "experiment=smoke", "budget.unit=decisions", "budget.amount=64",
+                 "eval.every=64", "progress=true")
+    run(cfg, tmp_path)
+    err = capsys.readouterr().err
+    last = err.replace("\r", "\n").strip().splitlines()[-1]
+    assert "tcp_vel s0" in last and "64/64" in last and " decisions" in last, last
+    assert "<" in last and "dec=64" in last and "phys=1024" in last, last   # tqdm's elapsed<remaining

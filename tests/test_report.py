@@ -289,7 +289,8 @@ def _check_cell(cell: str, values: list[float]) -> None:
 @pytest.mark.slow
 def test_report_on_real_runs(real_sweep, tmp_path):
     runs = sorted(p for p in real_sweep.iterdir() if (p / "train.csv").is_file())
-    assert [p.name for p in runs] == ["tcp_vel_s1", "tcp_vel_s2"]
+    assert len(runs) == 2 and [p.name.split(",")[0] for p in runs] == ["action=tcp_vel"] * 2
+    assert [p.name.rsplit(",", 1)[1] for p in runs] == ["seed=1", "seed=2"]   # one run dir per job
     out = tmp_path / "report"
     assert report_main([str(real_sweep), "--out", str(out), "--seed", "2"]) == 0
     for name in ("learning_curves", "endpoint_xy", "task_performance", "motion_quality", "trajectories_tcp_vel"):
@@ -303,10 +304,10 @@ def test_report_on_real_runs(real_sweep, tmp_path):
         _check_cell(row[i], [b[k] for b in best])
     if all(b["first_full"] is None for b in best):
         assert row[8].strip() == "never"
-    assert row[9].strip() == "2" and row[10].strip() == "2,000"
+    assert row[9].strip() == "2" and row[10].strip() == "2,000 physics steps"
     # per-seed table: each seed's best checkpoint step
     for p, b in zip(runs, best):
-        seed = int(p.name.rsplit("_s", 1)[1])
+        seed = int(p.name.rsplit("seed=", 1)[1])
         line = next(ln for ln in md.splitlines() if ln.startswith(f"| {seed} | ") and str(p.name) in ln)
         assert line.split("|")[2].strip() == f"{b['step']:,}"
 
@@ -315,7 +316,7 @@ def test_report_on_real_runs(real_sweep, tmp_path):
 def test_video_of_best_checkpoint(real_sweep, tmp_path, monkeypatch, capsys):
     """`python -m parl.report video`: an MP4 (or, without imageio, a PNG sequence) of one
     deterministic episode of best.pt, or, where offscreen GL is unavailable, exit 3 with one message."""
-    run = real_sweep / "tcp_vel_s1"
+    run = next(p for p in sorted(real_sweep.iterdir()) if p.name.endswith(",seed=1"))
     assert (run / "best.pt").is_file()
     out = tmp_path / "ep.mp4"
     p = subprocess.run([sys.executable, "-m", "parl.report", "video", str(run), "--checkpoint", "best",

@@ -178,7 +178,7 @@ def train(cfg, run_dir: Path) -> dict:
     last_ckpt = time.perf_counter()
     ckpt_every = float(cfg.get("checkpoint_every_s", 0) or 0)
     n_upd = updates_per_batch(a)
-    last_eval = {"success_rate": float("nan")}
+    last_eval = {"success_rate": st.get("last_eval_success", float("nan"))}
     pbar = None
     if cfg.progress:
         from tqdm import tqdm
@@ -201,6 +201,7 @@ def train(cfg, run_dir: Path) -> dict:
                             **pack_trajectories(trajs, rows, every))
         agg = aggregate(rows)
         last_eval = agg
+        st["last_eval_success"] = agg["success_rate"]
         for k in ("success_rate", "final_distance", "peak_force", "torque_variation", "rms_acceleration",
                   "path_length"):
             logger.log_scalar(f"eval/{k}", float(agg[k]), step=st["physics"])
@@ -220,15 +221,14 @@ def train(cfg, run_dir: Path) -> dict:
                      "kind": kind, "config": OmegaConf.to_container(cfg, resolve=True)}, ckpt_path)
         last_ckpt = time.perf_counter()
 
-    if not resumed and e.at_start:
-        do_eval()
-        checkpoint("eval")
-        collector.reset()
-
     info = {}
     with StopRequested() as stop:
+        if not resumed and e.at_start:
+            do_eval()
+            checkpoint("eval")
+            collector.reset()
         it = iter(collector)
-        while done_so_far() < budget:
+        while done_so_far() < budget and not stop.flag:
             batch = next(it)
             if batch.ndim > 1:   # [num_envs, F / num_envs] -> [F], time-major (see the module doc)
                 batch = batch.transpose(0, 1).reshape(-1)
@@ -291,7 +291,7 @@ def train(cfg, run_dir: Path) -> dict:
                "updates": st["updates"], "gradient_steps": st["updates"], "wall_time_s": round(wall, 2),
                "interrupted": interrupted,
                "signal": signal.Signals(stop.signum).name if stop.signum is not None else None,
-               "last_eval_success": last_eval.get("success_rate"), "best": st["best"],
+               "last_eval_success": st.get("last_eval_success"), "best": st["best"],
                "sim_errors": train_env.base_env.sim_errors if num_envs == 1 else None, "versions": versions()}
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     return summary
