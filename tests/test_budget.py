@@ -122,5 +122,6 @@ def test_progress_bar_shows_the_unit_and_an_eta(cfg_of, tmp_path, capsys):
     run(cfg, tmp_path)
     err = capsys.readouterr().err
     last = err.replace("\r", "\n").strip().splitlines()[-1]
-    assert "tcp_vel s0" in last and "64/64" in last and " decisions" in last, last
+    import re
+    assert "tcp_vel s0" in last and re.search(r"64(\.0)?/64(\.0)?", last) and "decisions/s" in last, last
     assert "<" in last and "dec=64" in last and "phys=1024" in last, last   # tqdm's elapsed<remaining
