@@ -3,11 +3,13 @@
 # decisions, 6x10^4 buffer) for 3,000 decisions (6x10^6 physics steps), evaluated at the start and
 # every 500 decisions (7 evaluations). Chosen to show PA-RL learning within ~10 minutes of one
 # core: a PA-RL decision costs ~2000 physics steps at ~24k/s (docs/performance.md; ~15k/s measured
-# while other jobs shared the cores) plus one SAC update (~37/s), i.e. ~0.11 s, so 3,000 decisions
-# are ~5.5 min plus ~2.5 min of evaluation (27 episodes of <= 20 s each, 7 times). Evidence that
-# this is enough to see learning: the three 5x10^6-physics-step runs in docs/results/apf_full_budget
-# (~2,500 decisions each, same settings) first rose above 0 eval success at ~2,000 decisions and
-# ended at 51 % mean. A PA-RL preset: a baseline's 30,000 warm-up decisions do not fit (rejected).
+# while other jobs shared the cores) plus one SAC update (~37/s), i.e. ~0.11 s, plus 7 evaluations
+# of 27 episodes of <= 20 s each. Check run (seed 0, 2026-12-14, this preset): 2,422 s of wall
+# clock at ~30 % of a core (load 4-7 on the 2 cores), i.e. ~12 CPU-minutes; eval success 0/27 up
+# to 1,000 decisions, then 7/27 at 2,000, 20/27 at 2,500, 14/27 at 3,000 (mean final distance 25 ->
+# 8 mm); 2,112 gradient steps. Consistent with the three 5x10^6-physics-step runs in
+# docs/results/apf_full_budget (~2,500 decisions each, same settings, 51 % at the end).
+# A PA-RL preset: a baseline's 30,000 warm-up decisions do not fit (rejected by validation).
 budget:
   unit: decisions
   amount: 3000
