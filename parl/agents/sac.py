@@ -1,4 +1,10 @@
-"""SAC from TorchRL parts, built from the env's specs so a new interface needs no code here."""
+"""SAC from TorchRL parts, built from the env's specs so a new interface needs no code here.
+
+The loss is `FastSACLoss` (parl.agents.fast_sac: a SACLoss subclass with a plain-tensor forward,
+the default, algo.loss=fast) or TorchRL's stock `SACLoss` (algo=sac_torchrl, algo.loss=torchrl);
+both have the same parameters, state_dict, target parameters and SoftUpdate, and give the same
+losses and gradients from the same weights, batch and seed (tests/test_fast_sac.py).
+"""
 from __future__ import annotations
 
 import torch
@@ -10,7 +16,22 @@ from torchrl.modules import MLP, ProbabilisticActor
 from torchrl.modules.distributions import TanhNormal
 from torchrl.objectives import SACLoss, SoftUpdate, group_optimizers
 
+from parl.agents.fast_sac import MATMUL_PRECISIONS, FastSACLoss
 from parl.agents.tensor_outputs import TensorOutputModule, TensorOutputValueOperator
+
+LOSSES = ("fast", "torchrl")
+DEVICES = ("auto", "cpu", "cuda")
+
+
+def resolve_device(name: str) -> torch.device:
+    """algo.device: auto -> cuda if a GPU is visible, else cpu."""
+    if name not in DEVICES:
+        raise ValueError(f"device={name!r}: allowed {DEVICES}")
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ValueError("device='cuda' but torch sees no CUDA device")
+    return torch.device(name)
 
 
 def make_actor_critic(env, hidden_sizes=(256, 256)) -> tuple[ProbabilisticActor, TensorOutputValueOperator]:
@@ -32,26 +53,71 @@ def make_actor_critic(env, hidden_sizes=(256, 256)) -> tuple[ProbabilisticActor,
     return actor, qvalue
 
 
-def make_sac(actor, qvalue, gamma: float, tau: float, lr: float, alpha_init: float = 1.0):
-    loss = SACLoss(actor_network=actor, qvalue_network=qvalue, num_qvalue_nets=2, loss_function="l2",
-                   delay_actor=False, delay_qvalue=True, alpha_init=alpha_init)
-    loss.make_value_estimator(gamma=gamma)
-    target_updater = SoftUpdate(loss, tau=tau)
-    critic_params = list(loss.qvalue_network_params.flatten_keys().values())
-    actor_params = list(loss.actor_network_params.flatten_keys().values())
+def make_sac(actor, qvalue, gamma: float, tau: float, lr: float, alpha_init: float = 1.0, *,
+             loss: str = "fast", matmul_precision: str = "fp32", compile: bool = False,
+             cudagraphs: bool = False):
+    """(loss module, SoftUpdate, optimizer) on the device of actor/qvalue.
+
+    loss: fast (FastSACLoss) | torchrl (SACLoss). matmul_precision: fp32 | bf16 (FastSACLoss only:
+    bf16 autocast around the network matmuls). compile / cudagraphs: wrap the whole update step
+    (loss, backward, Adam, target update) in torch.compile / tensordict's CudaGraphModule, as
+    TorchRL's SAC example does; cudagraphs needs CUDA (the optimizer is then capturable)."""
+    if loss not in LOSSES:
+        raise ValueError(f"loss={loss!r}: allowed {LOSSES}")
+    if matmul_precision not in MATMUL_PRECISIONS:
+        raise ValueError(f"matmul_precision={matmul_precision!r}: allowed {MATMUL_PRECISIONS}")
+    if loss == "torchrl" and matmul_precision != "fp32":
+        raise ValueError("matmul_precision=bf16 needs loss=fast (the stock SACLoss runs in fp32)")
+    kw = dict(actor_network=actor, qvalue_network=qvalue, num_qvalue_nets=2, loss_function="l2",
+              delay_actor=False, delay_qvalue=True, alpha_init=alpha_init)
+    mod = FastSACLoss(matmul_precision=matmul_precision, **kw) if loss == "fast" else SACLoss(**kw)
+    mod.make_value_estimator(gamma=gamma)
+    target_updater = SoftUpdate(mod, tau=tau)
+    device = mod.log_alpha.device
+    if cudagraphs and device.type != "cuda":
+        raise ValueError("cudagraphs=True needs the networks on CUDA")
+    critic_params = list(mod.qvalue_network_params.flatten_keys().values())
+    actor_params = list(mod.actor_network_params.flatten_keys().values())
     # fused: one kernel per parameter group instead of a Python loop over tensors (~5 % of an update)
-    optimizer = group_optimizers(*(torch.optim.Adam(p, lr=lr, fused=True)
-                                   for p in (actor_params, critic_params, [loss.log_alpha])))
-    return loss, target_updater, optimizer
+    optimizer = group_optimizers(*(torch.optim.Adam(p, lr=lr, fused=True, capturable=cudagraphs)
+                                   for p in (actor_params, critic_params, [mod.log_alpha])))
+    if compile or cudagraphs:
+        step = _make_step(mod, target_updater, optimizer)
+        if compile:
+            from torchrl._utils import compile_with_warmup
+            step = compile_with_warmup(step, mode="default" if cudagraphs else "reduce-overhead", warmup=1)
+        if cudagraphs:
+            from tensordict.nn import CudaGraphModule
+            step = CudaGraphModule(step, in_keys=[], out_keys=[], warmup=5)
+        mod.__dict__["_parl_update_step"] = step   # plain attribute: not a submodule, not in state_dict
+    return mod, target_updater, optimizer
 
 
-def sac_update(loss, target_updater, optimizer, batch) -> dict[str, float]:
-    """One gradient step on actor, critics and temperature, then the target soft update."""
-    out = loss(batch)
-    total = out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]
-    optimizer.zero_grad(set_to_none=True)
-    total.backward()
-    optimizer.step()
-    target_updater.step()
-    return {"loss_actor": out["loss_actor"].item(), "loss_qvalue": out["loss_qvalue"].item(),
-            "alpha": out["alpha"].item()}
+def _make_step(loss, target_updater, optimizer):
+    def step(batch):
+        out = loss(batch)
+        (out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]).backward()
+        optimizer.step()
+        optimizer.zero_grad(set_to_none=True)
+        target_updater.step()
+        return out.detach()
+    return step
+
+
+def sac_update(loss, target_updater, optimizer, batch) -> dict[str, torch.Tensor]:
+    """One gradient step on actor, critics and temperature, then the target soft update. Returns
+    detached 0-d tensors (no device sync here: call float() when logging)."""
+    step = loss.__dict__.get("_parl_update_step")
+    if step is not None:
+        if batch.device is not None and batch.device.type == "cuda":
+            torch.compiler.cudagraph_mark_step_begin()
+        out = step(batch).clone()
+    else:
+        out = loss(batch)
+        total = out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]
+        optimizer.zero_grad(set_to_none=True)
+        total.backward()
+        optimizer.step()
+        target_updater.step()
+    return {"loss_actor": out["loss_actor"].detach(), "loss_qvalue": out["loss_qvalue"].detach(),
+            "alpha": out["alpha"].detach()}

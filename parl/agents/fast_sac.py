@@ -1,0 +1,174 @@
+"""`FastSACLoss`: TorchRL's `SACLoss` with its forward written as plain tensor maths.
+
+It *is* a `SACLoss` (subclass): the same constructor, parameters (`actor_network_params`, the
+twin critics stacked as `qvalue_network_params` [2, ...], `target_qvalue_network_params`,
+`log_alpha`), state_dict keys, value estimator (`make_value_estimator`, TD(0) with its `gamma`
+buffer), `SoftUpdate` and `group_optimizers` compatibility, in-keys and out-keys
+(loss_actor, loss_qvalue, loss_alpha, alpha, entropy), so checkpoints load into either class.
+Only `forward` differs. TorchRL's forward swaps functional parameters into the modules, builds and
+fills TensorDicts, runs the critics under vmap and makes two TanhNormal objects per update: ~30 %
+of an update on one CPU core at the paper's sizes. This forward reads the same parameters
+directly and computes the same losses:
+
+- the actor MLP with `F.linear`, loc / scale as NormalParamExtractor("biased_softplus_1.0"),
+  the reparametrized sample and its log-probability as `TanhNormal.rsample_and_log_prob` scores
+  it (Normal log-density of the pre-tanh value minus the tanh log-Jacobian; torchrl's
+  `safetanh_noeps` for the squashing);
+- both critics as one batched matmul (`baddbmm` on the [2, ...] stacked weights), three times:
+  target critics on (a', s') without grad, critics on (a, s) for the TD loss, detached critics
+  on (pi(s), s) for the actor loss;
+- the SACLoss v2 target r + gamma (1 - terminated) min_i (Q'_i - alpha log pi'), the sum over
+  critics of the squared TD errors averaged over the batch, alpha log pi - min Q, and
+  -log_alpha (log pi + target entropy).
+
+The random draws happen in SACLoss's order (next-state action first, then the current one), so
+with the same torch seed both classes give the same losses and gradients
+(tests/test_fast_sac.py). `matmul_precision="bf16"` runs the network matmuls under
+`torch.autocast(bfloat16)` only; the losses, optimizer state and master weights stay float32.
+
+Supported: what parl.agents.sac builds (ReLU MLPs, TanhNormal on [-1, 1] without tanh_loc,
+loss_function "l2", reduction "mean", no alpha bounds, no skip_done_states, a TD(0) value
+estimator). Anything else raises at construction or at the first forward; use algo=sac_torchrl.
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+from tensordict import TensorDict, TensorDictBase
+from torch import nn
+from torchrl.modules.distributions.utils import safetanh_noeps
+from torchrl.objectives import SACLoss
+from torchrl.objectives.value import TD0Estimator
+
+MATMUL_PRECISIONS = ("fp32", "bf16")
+_HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
+_LOG2 = math.log(2.0)
+
+
+def _linear_keys(params: TensorDictBase, mlp: nn.Module, prefix: tuple[str, ...]) -> list[tuple]:
+    """[(weight key, bias key), ...] of the Linear layers of `mlp` (an nn.Sequential of Linear and
+    ReLU), found in `params` under `prefix`; refuses any other layer type."""
+    keys = []
+    for name, m in mlp.named_children():
+        if isinstance(m, nn.Linear):
+            keys.append(((*prefix, name, "weight"), (*prefix, name, "bias")))
+        elif not isinstance(m, nn.ReLU):
+            raise ValueError(f"FastSACLoss: MLP layer {name} is {type(m).__name__}; only Linear and ReLU are supported")
+    for wk, bk in keys:
+        if wk not in params.keys(True, True) or bk not in params.keys(True, True):
+            raise ValueError(f"FastSACLoss: parameter {wk} or {bk} not found")
+    return keys
+
+
+class FastSACLoss(SACLoss):
+    """SACLoss with a fused plain-tensor forward (see the module docstring)."""
+
+    def __init__(self, actor_network, qvalue_network, *, matmul_precision: str = "fp32", **kwargs):
+        super().__init__(actor_network, qvalue_network, **kwargs)
+        if matmul_precision not in MATMUL_PRECISIONS:
+            raise ValueError(f"matmul_precision={matmul_precision!r}: allowed {MATMUL_PRECISIONS}")
+        self.matmul_precision = matmul_precision
+        if self._version != 2 or self.num_qvalue_nets != 2:
+            raise ValueError("FastSACLoss: SAC v2 (no value network) with 2 critics only")
+        if self.loss_function != "l2" or self.reduction != "mean" or self.skip_done_states:
+            raise ValueError("FastSACLoss: loss_function='l2', reduction='mean', skip_done_states=False only")
+        if self.min_log_alpha is not None or self.max_log_alpha is not None:
+            raise ValueError("FastSACLoss: alpha bounds are not supported")
+        if self.delay_actor:
+            raise ValueError("FastSACLoss: delay_actor=False only")
+        # Actor: ProbabilisticActor(TensorOutputModule(Sequential(MLP, NormalParamExtractor)), TanhNormal)
+        try:
+            seq = actor_network.module[0].module
+            mlp, extractor = seq[0], seq[1]
+            mapping = extractor.scale_mapping
+            self._scale_bias = float(mapping.bias)
+            self._scale_min = float(mapping.min_val)
+            self._scale_lb = float(extractor.scale_lb)
+        except (AttributeError, IndexError, TypeError) as e:
+            raise ValueError(f"FastSACLoss: unsupported actor layout ({e}); build it with parl.agents.sac") from None
+        dkw = actor_network.module[1].distribution_kwargs
+        low, high = torch.as_tensor(dkw.get("low", -1.0)), torch.as_tensor(dkw.get("high", 1.0))
+        if dkw.get("tanh_loc", False) or not (bool((low == -1).all()) and bool((high == 1).all())):
+            raise ValueError("FastSACLoss: TanhNormal on [-1, 1] without tanh_loc only")
+        self._actor_keys = _linear_keys(self.actor_network_params, mlp, ("module", "0", "module", "0"))
+        self._q_keys = _linear_keys(self.qvalue_network_params, qvalue_network.module, ("module",))
+        if list(qvalue_network.in_keys) != ["action", "observation"] or list(actor_network.in_keys) != ["observation"]:
+            raise ValueError("FastSACLoss: critic in_keys ['action', 'observation'], actor in_keys ['observation'] only")
+
+    # -- networks -------------------------------------------------------------------------
+    @staticmethod
+    def _params(td: TensorDictBase, keys, detach: bool = False) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        out = [(td.get(w), td.get(b)) for w, b in keys]
+        if detach:
+            out = [(w.detach(), b.detach()) for w, b in out]
+        return out
+
+    def _autocast(self, device: torch.device):
+        return torch.autocast(device_type=device.type, dtype=torch.bfloat16,
+                              enabled=self.matmul_precision == "bf16")
+
+    def _policy(self, obs: torch.Tensor, layers) -> tuple[torch.Tensor, torch.Tensor]:
+        """Reparametrized tanh-Gaussian sample and its log-probability (TanhNormal's
+        rsample_and_log_prob)."""
+        x = obs
+        with self._autocast(obs.device):
+            for i, (w, b) in enumerate(layers):
+                x = F.linear(x, w, b)
+                if i < len(layers) - 1:
+                    x = torch.relu(x)
+        loc, s = x.float().chunk(2, -1)
+        scale = (F.softplus(s + self._scale_bias) + self._scale_min).clamp_min(self._scale_lb)
+        eps = torch.randn_like(loc)
+        u = loc + scale * eps
+        log_prob = (-0.5 * eps.square() - scale.log() - _HALF_LOG_2PI).sum(-1)
+        log_prob = log_prob - (2.0 * (_LOG2 - u - F.softplus(-2.0 * u))).sum(-1)
+        return safetanh_noeps(u), log_prob
+
+    def _critics(self, action: torch.Tensor, obs: torch.Tensor, layers) -> torch.Tensor:
+        """Both critics on cat(action, obs) as batched matmuls: [2, B]."""
+        x = torch.cat([action, obs], -1)
+        x = x.unsqueeze(0).expand(len(layers[0][0]), *x.shape)
+        with self._autocast(obs.device):
+            for i, (w, b) in enumerate(layers):
+                x = torch.baddbmm(b.unsqueeze(-2), x, w.transpose(-1, -2))
+                if i < len(layers) - 1:
+                    x = torch.relu(x)
+        return x.float().squeeze(-1)
+
+    # -- loss -----------------------------------------------------------------------------
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        est = self.value_estimator
+        if type(est) is not TD0Estimator:
+            raise ValueError(f"FastSACLoss: TD(0) value estimator only, got {type(est).__name__}")
+        k = self.tensor_keys
+        obs = tensordict.get("observation")
+        act = tensordict.get(k.action)
+        nxt = tensordict.get("next")
+        next_obs = nxt.get("observation")
+        reward = nxt.get(k.reward).squeeze(-1)
+        terminated = nxt.get(k.terminated).squeeze(-1)
+        actor_p = self._params(self.actor_network_params, self._actor_keys)
+        log_alpha = self.log_alpha
+        alpha = log_alpha.detach().exp()
+
+        with torch.no_grad():
+            a2, lp2 = self._policy(next_obs, actor_p)
+            q2 = self._critics(a2, next_obs, self._params(self.target_qvalue_network_params, self._q_keys))
+            v2 = (q2 - alpha * lp2).min(0)[0]
+            target = reward + est.gamma * (~terminated).int() * v2
+
+        q = self._critics(act, obs, self._params(self.qvalue_network_params, self._q_keys))
+        loss_qvalue = (q - target).square().sum(0).mean()
+
+        a, lp = self._policy(obs, actor_p)
+        qa = self._critics(a, obs, self._params(self.qvalue_network_params, self._q_keys, detach=True))
+        loss_actor = (alpha * lp - qa.min(0)[0]).mean()
+        lp = lp.detach()
+        loss_alpha = (-log_alpha * (lp + self.target_entropy)).mean()
+        with torch.no_grad():
+            tensordict.set(k.priority, (q - target).abs().max(0)[0])
+        return TensorDict._new_unsafe({"loss_actor": loss_actor, "loss_qvalue": loss_qvalue,
+                                       "loss_alpha": loss_alpha, "alpha": alpha, "entropy": -lp.mean()},
+                                      batch_size=torch.Size([]))
