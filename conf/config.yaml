@@ -17,6 +17,8 @@ resume: null              # path of a run dir to continue (checkpoint + CSVs); n
 run_name: ${action.name}_s${seed}   # name of the run in loggers
 progress: true            # tqdm progress bar on stderr
 torch_threads: 1          # torch intra-op threads per run (1: two runs share the 2 cores well)
+device: auto              # learner device (networks, replay storage, SAC update): auto (cuda if
+                          # visible, else cpu) | cpu | cuda; collection and evaluation stay on the CPU
 
 hydra:
   run:

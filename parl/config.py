@@ -104,6 +104,23 @@ def validate(cfg) -> None:
         raise ConfigError(f"algo.num_envs={n_env}: must be an integer >= 1 dividing algo.frames_per_batch={a.frames_per_batch}")
     if backend not in ("serial", "parallel"):
         raise ConfigError(f"algo.collector_backend={backend!r}: allowed: serial, parallel")
+    loss, prec = a.get("loss", "fast"), a.get("matmul_precision", "fp32")
+    if loss not in ("fast", "torchrl"):
+        raise ConfigError(f"algo.loss={loss!r}: allowed: fast, torchrl")
+    if prec not in ("fp32", "bf16"):
+        raise ConfigError(f"algo.matmul_precision={prec!r}: allowed: fp32, bf16")
+    if prec == "bf16" and loss != "fast":
+        raise ConfigError(f"algo.matmul_precision=bf16 needs algo.loss=fast (got algo.loss={loss!r})")
+    device = cfg.get("device", "cpu")
+    if device not in ("auto", "cpu", "cuda"):
+        raise ConfigError(f"device={device!r}: allowed: auto, cpu, cuda")
+    if a.get("cudagraphs", False) and device == "cpu":
+        raise ConfigError("algo.cudagraphs=true needs device=cuda (or auto on a machine with a GPU), got device='cpu'")
+    if device == "cuda" or a.get("cudagraphs", False):
+        import torch
+        if not torch.cuda.is_available():
+            raise ConfigError(f"device={device!r}, algo.cudagraphs={a.get('cudagraphs', False)}: "
+                              "needs a CUDA device and torch sees none (use device=auto or cpu)")
     if len(a.hidden_sizes) == 0 or min(a.hidden_sizes) < 1:
         raise ConfigError(f"algo.hidden_sizes={list(a.hidden_sizes)}: need at least one layer of >= 1 units")
     if cfg.budget_physics_steps <= 0:

@@ -31,8 +31,13 @@ def expected_figures() -> list[str]:
             keys += [f"env.{name}.{path}_decisions_per_s", f"env.{name}.{path}_physics_steps_per_s"]
         keys += [f"env.{name}.torchrl_over_bare", f"env.{name}.torchrl_over_bare_cpu",
                  f"env.{name}.env_step_over_bare", f"env.{name}.base_over_bare"]
-    keys += ["sac.torchrl_updates_per_s", "sac.plain_updates_per_s", "sac.torchrl_updates_per_cpu_s",
-             "sac.plain_updates_per_cpu_s", "sac.torchrl_over_plain", "sac.torchrl_over_plain_cpu"]
+    for size in sac_bench.SIZES:
+        for case in sac_bench.CASES:
+            keys += [f"sac.{size}.{case}_updates_per_s", f"sac.{size}.{case}_updates_per_cpu_s"]
+        keys += [f"sac.{size}.{r}" for r in ("train_over_plain", "torchrl_over_plain", "train_over_torchrl",
+                                               "train_bf16_over_plain_bf16", "train_bf16_over_train",
+                                               "train_over_plain_cpu")]
+    keys += ["sac.train_over_plain_min"]
     for a in ("tcp_vel", "apf"):
         keys += [f"e2e.{a}.{k}" for k in ("wall_s", "physics_steps_per_s", "physics_steps_per_cpu_s",
                                           "grad_steps_per_s", "grad_steps_per_s_steady", "decisions_per_s",
@@ -43,6 +48,9 @@ def expected_figures() -> list[str]:
     keys += ["e2e.tcp_vel.reference_sac_updates_per_s", "e2e.tcp_vel.grad_steps_over_reference",
              "e2e.tcp_vel.grad_steps_steady_over_reference", "rss.smoke_peak_mib",
              "projection.apf_5e6_wall_s", "projection.apf_5e6_wall_s_paper_eval",
+             "projection.baseline_full_wall_s", "projection.baseline_full_free_core_s",
+             "projection.comparison_12_runs_2_jobs_s",
+             *[f"projection.baseline_full.share.{k}" for k in ("collect", "update", "eval", "checkpoint")],
              "multirun.one_job_wall_s", "multirun.two_jobs_wall_s", "multirun.two_job_speedup"]
     return keys
 
@@ -81,43 +89,55 @@ def test_quick_bench_writes_complete_positive_json(tmp_path):
         assert k in proc.stdout
 
 
-def test_plain_sac_matches_torchrl_loss_and_gradients():
-    """Same weights and the same torch seed: the plain reference computes TorchRL's SAC losses and
-    gradients, so the bench compares two implementations of one computation."""
+@pytest.mark.parametrize("loss_name", ["torchrl", "fast"])
+def test_plain_oracle_matches_the_loss_modules_losses_and_gradients(loss_name):
+    """Same weights and the same torch seed: the plain reference (benchmarks/plain_sac.py) computes
+    the losses and gradients of TorchRL's SACLoss and of FastSACLoss, so the bench compares
+    implementations of one computation."""
     from parl.agents.sac import make_actor_critic, make_sac
     from parl.envs.factory import make_env
+    oracle = sac_bench.load_oracle()
     torch.manual_seed(0)
     env = make_env(action="tcp_vel", seed=0)
     actor, qvalue = make_actor_critic(env, (64, 64))
-    loss, _, _ = make_sac(actor, qvalue, sac_bench.GAMMA, sac_bench.TAU, sac_bench.LR, alpha_init=0.5)
-    plain = sac_bench.PlainSAC.from_torchrl(loss, hidden=(64, 64), alpha_init=0.5)
+    loss, _, _ = make_sac(actor, qvalue, sac_bench.GAMMA, sac_bench.TAU, sac_bench.LR, alpha_init=0.5, loss=loss_name)
+    plain = oracle.PlainSAC(15, 3, (64, 64), sac_bench.GAMMA, alpha_init=0.5).load_from_sacloss(loss)
     batch = sac_bench.random_batches(1, batch=32)[0]
     torch.manual_seed(7)
     out = loss(batch.clone())
     torch.manual_seed(7)
-    la, lq, lal, alpha = plain.losses(*sac_bench.plain_args(batch))
+    la, lq, lal, alpha = plain.losses(*oracle.plain_args(batch))
     for mine, theirs in ((la, "loss_actor"), (lq, "loss_qvalue"), (lal, "loss_alpha"), (alpha, "alpha")):
         assert mine.item() == pytest.approx(out[theirs].item(), rel=1e-5, abs=1e-6), theirs
     (out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]).backward()
     (la + lq + lal).backward()
     g_actor = [p.grad for p in loss.actor_network_params.flatten_keys().values()]
-    for p, g in zip(plain.actor.parameters(), g_actor, strict=True):
+    for p, g in zip([p for wb in plain.actor for p in wb], g_actor, strict=True):
         torch.testing.assert_close(p.grad, g, rtol=1e-4, atol=1e-6)
     g_q = [p.grad for p in loss.qvalue_network_params.flatten_keys().values()]
-    for i, net in enumerate(plain.q):
-        for p, g in zip(net.parameters(), g_q, strict=True):
-            torch.testing.assert_close(p.grad, g[i], rtol=1e-4, atol=1e-6)
+    for p, g in zip(plain.q_flat, g_q, strict=True):
+        torch.testing.assert_close(p.grad, g, rtol=1e-4, atol=1e-6)
     assert plain.log_alpha.grad.item() == pytest.approx(loss.log_alpha.grad.item(), rel=1e-5)
 
 
-def test_plain_sac_update_moves_targets_and_returns_finite_losses():
-    plain = sac_bench.PlainSAC(hidden=(32, 32))
-    before = [p.clone() for p in plain.q_target.parameters()]
-    info = plain.update(*sac_bench.plain_args(sac_bench.random_batches(1, batch=16)[0]))
-    assert all(math.isfinite(v) for v in info.values())
-    after = list(plain.q_target.parameters())
+def test_plain_oracle_update_moves_targets_and_returns_finite_losses():
+    oracle = sac_bench.load_oracle()
+    plain = oracle.PlainSAC(15, 3, hidden=(32, 32))
+    before = [p.clone() for p in plain.q_target_flat]
+    info = plain.update(*oracle.plain_args(sac_bench.random_batches(1, batch=16)[0]))
+    assert all(math.isfinite(float(v)) for v in info.values())
+    after = plain.q_target_flat
     assert all(not torch.equal(a, b) for a, b in zip(after, before))
-    assert all(not p.requires_grad for p in after) and all(p.requires_grad for p in plain.q_params)
+    assert all(not p.requires_grad for p in after) and all(p.requires_grad for p in plain.q_flat)
+
+
+def test_the_plain_oracle_is_not_part_of_the_package():
+    """The second SAC implementation lives in benchmarks/, which pyproject does not install."""
+    import tomllib
+    assert sac_bench.ORACLE.parent.name == "benchmarks" and sac_bench.ORACLE.is_file()
+    include = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]["find"]["include"]
+    assert include == ["parl*"]
+    assert not any("class PlainSAC" in f.read_text() for f in (ROOT / "parl").rglob("*.py"))
 
 
 def test_interleave_rotates_order_and_ratio_is_per_round_median():
@@ -154,15 +174,34 @@ def test_loop_instrument_restores_the_loop_module_even_on_error():
 
 def test_targets_and_projection_from_figures():
     figs = {"physics.contact.controlled_over_raw": 0.9, "env.tcp_vel.torchrl_over_bare": 0.5,
-            "sac.torchrl_over_plain": 0.95, "e2e.tcp_vel.grad_steps_steady_over_reference": 0.9,
+            "sac.train_over_plain_min": 0.96, "e2e.tcp_vel.grad_steps_steady_over_reference": 0.9,
             "e2e.apf.physics_steps_per_s": 20000.0, "e2e.apf.wall_s": 10.0, "e2e.apf.share.eval": 0.5,
-            "e2e.apf.eval_physics_steps_per_s": 40000.0, "multirun.two_job_speedup": 1.5}
-    ctx = {"e2e": {"apf": {"evals": 2, "eval_physics_steps": 40000, "physics_steps": 100000}}}
-    report.add_projections(figs, ctx, {"evals": 21, "episodes_per_eval": 27})
+            "e2e.apf.eval_physics_steps_per_s": 40000.0, "multirun.two_job_speedup": 1.5,
+            "e2e.tcp_vel.wall_s": 20.0, "sac.tcp_vel.train_updates_per_s": 100.0,
+            "sac.vices.train_updates_per_s": 80.0}
+    # tcp_vel run: 1000 decisions, 500 updates; collect 2 s + extend 1 s + other (20 - 17) 3 s = 6 ms per
+    # decision; update 9 s + sample 1 s = 20 ms per update; 2 s of evaluation over 1000 decisions
+    # (16000 physics steps) = 2 ms per decision; 2 checkpoints of 2 s in all; CPU time 15 of 20 s.
+    tv = {"seconds": {"collect": 2.0, "rb_extend": 1.0, "update": 9.0, "rb_sample": 1.0, "eval": 2.0,
+                      "checkpoint": 2.0}, "decisions": 1000, "updates": 500, "eval_physics_steps": 16000,
+          "calls": {"checkpoint": 2}, "cpu_s": 15.0}
+    ctx = {"e2e": {"apf": {"evals": 2, "eval_physics_steps": 40000, "physics_steps": 100000}, "tcp_vel": tv}}
+    baseline = {"decisions": 10000, "decision_steps": 16, "warmup_decisions": 2000, "evals": 3,
+                "episodes_per_eval": 2, "episode_decisions_max": 100}
+    report.add_projections(figs, ctx, {"evals": 21, "episodes_per_eval": 27}, baseline)
     assert figs["projection.apf_5e6_wall_s"] == pytest.approx(250.0)
     # 5e6 at 100000 / 5 s = 20000/s -> 250 s, plus 21*27*20000 steps at 40000/s -> 283.5 s.
     assert figs["projection.apf_5e6_wall_s_paper_eval"] == pytest.approx(250.0 + 283.5)
+    # 10000 x 6 ms + 8000 x 20 ms + 600 eval decisions x 2 ms + 3 checkpoints x 1 s = 224.2 s
+    base = 60.0 + 160.0 + 1.2 + 3.0
+    assert figs["projection.baseline_full_wall_s"] == pytest.approx(base)
+    assert figs["projection.baseline_full_free_core_s"] == pytest.approx(base * 0.75)
+    assert figs["projection.baseline_full.share.update"] == pytest.approx(160.0 / base)
+    vices = base + 160.0 * (100.0 / 80.0 - 1.0)
+    runs = 6 * base + 3 * vices + 3 * 533.5
+    assert figs["projection.comparison_12_runs_2_jobs_s"] == pytest.approx(runs * 0.75 / 1.5)
     passed = {t["figure"]: t["pass"] for t in report.evaluate_targets(figs)}
     assert passed == {"physics.contact.controlled_over_raw": True, "env.tcp_vel.torchrl_over_bare": False,
-                      "sac.torchrl_over_plain": True, "e2e.tcp_vel.grad_steps_steady_over_reference": True,
-                      "projection.apf_5e6_wall_s": True, "multirun.two_job_speedup": False}
+                      "sac.train_over_plain_min": True, "e2e.tcp_vel.grad_steps_steady_over_reference": True,
+                      "projection.apf_5e6_wall_s": True, "projection.baseline_full_free_core_s": True,
+                      "projection.comparison_12_runs_2_jobs_s": True, "multirun.two_job_speedup": False}

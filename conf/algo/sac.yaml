@@ -1,7 +1,16 @@
-# Soft Actor-Critic (TorchRL SACLoss). Paper: 2x256 ReLU actor and twin critics, batch 256,
-# tau 0.005, one gradient step per decision. lr, gamma, buffer and warm-up are per method
-# (set in action/*.yaml).
+# Soft Actor-Critic. Paper: 2x256 ReLU actor and twin critics, batch 256, tau 0.005, one gradient
+# step per decision. lr, gamma, buffer and warm-up are per method (set in action/*.yaml).
+# algo=sac (this file): parl's FastSACLoss, a TorchRL SACLoss subclass with a plain-tensor
+# forward (same parameters, state_dict, SoftUpdate, losses and gradients; ~1.4x faster on CPU).
+# algo=sac_torchrl: TorchRL's stock SACLoss. See docs/performance.md.
 name: sac
+loss: fast                 # fast (parl.agents.fast_sac.FastSACLoss) | torchrl (torchrl.objectives.SACLoss)
+matmul_precision: fp32     # fp32 | bf16: bf16 autocast around the network matmuls only (losses, Adam and
+                           # master weights stay fp32; loss=fast only). NOT validated for learning yet:
+                           # see docs/performance.md before using it for results
+compile: false             # torch.compile the whole update step (loss+backward+Adam+target update);
+                           # measured no gain on CPU; meant for device=cuda (not measured here)
+cudagraphs: false          # CUDA graphs of the update step (tensordict CudaGraphModule); device=cuda only
 hidden_sizes: [256, 256]   # actor and each critic
 activation: relu
 batch_size: 256

@@ -37,6 +37,21 @@ def paper_protocol() -> dict:
             "budget_physics_steps": int(cfg.budget_physics_steps)}
 
 
+def baseline_protocol() -> dict:
+    """Counts of a full equal-time baseline run (tcp_vel, experiment=paper): decisions, warm-up,
+    evaluations, episodes per evaluation, and the timeout in decisions (longest episode)."""
+    from parl.bench.training import compose
+    from parl.config import warmup_decisions
+    cfg = compose(["action=tcp_vel", "experiment=paper"])
+    e = cfg.eval
+    steps = int(round(float(cfg.action.decision_period) * 1000))
+    evals = int(cfg.budget_physics_steps) // int(e.every_physics_steps) + (1 if e.at_start else 0)
+    return {"decisions": int(cfg.budget_physics_steps) // steps, "decision_steps": steps,
+            "warmup_decisions": warmup_decisions(cfg.algo), "evals": evals,
+            "episodes_per_eval": len(e.grid_mm) ** 2 * int(e.trials),
+            "episode_decisions_max": int(round(float(cfg.env.task.timeout) / float(cfg.action.decision_period)))}
+
+
 def run(quick: bool, out: Path, sections=SECTIONS) -> dict:
     import torch
     threads_default = torch.get_num_threads()
@@ -78,11 +93,13 @@ def run(quick: bool, out: Path, sections=SECTIONS) -> dict:
         section("multirun", lambda: multirun.run(quick))
     from parl.bench import report
     paper = paper_protocol() if "e2e" in sections else None
-    report.add_projections(figs, ctx, paper)
+    baseline = baseline_protocol() if "e2e" in sections else None
+    report.add_projections(figs, ctx, paper, baseline)
     targets = report.evaluate_targets(figs)
     meta["loadavg_end"] = list(os.getloadavg())
     meta["wall_s"] = round(time.perf_counter() - t_start, 2)
-    doc = {"meta": meta, "figures": figs, "targets": targets, "context": ctx, "paper_protocol": paper}
+    doc = {"meta": meta, "figures": figs, "targets": targets, "context": ctx, "paper_protocol": paper,
+           "baseline_protocol": baseline}
     path = report.write_json(out, doc)
     print(report.table(figs, targets, meta))
     print(f"\nbench: wrote {path} and {Path(out) / 'latest.json'} ({meta['wall_s']} s)")

@@ -13,18 +13,68 @@ TARGETS = [
      "PegInHoleSim.advance steps/s over raw mj_step/s, same state"),
     ("TorchRL env vs bare sim, tcp_vel (62.5 Hz)", "env.tcp_vel.torchrl_over_bare", ">=", 0.85,
      "TransformedEnv.step decisions/s over begin_decision+advance (= bare time / TorchRL time)"),
-    ("TorchRL SAC update vs plain PyTorch", "sac.torchrl_over_plain", ">=", 0.90,
-     "make_sac+sac_update updates/s over the plain reference, batch 256, 2x256, 1 thread"),
+    ("training SAC update vs plain PyTorch, worst size", "sac.train_over_plain_min", ">=", 0.95,
+     "make_sac+sac_update (FastSACLoss) updates/s over benchmarks/plain_sac.py, batch 256, 2x256, 1 thread, "
+     "min over the 15/3, 27/9 and 18/14 sizes"),
     ("tcp_vel end-to-end grad steps vs bare sac_update", "e2e.tcp_vel.grad_steps_steady_over_reference", ">=", 0.85,
      "training-loop gradient steps/s after warm-up, evaluations excluded, over standalone sac_update/s"),
     ("APF full budget (5e6 physics steps) projected wall", "projection.apf_5e6_wall_s", "<=", 300.0,
      "5e6 / measured APF end-to-end physics steps/s"),
+    ("baseline full equal-time run, one free core, projected", "projection.baseline_full_free_core_s", "<=", 3600.0,
+     "tcp_vel e2e per-decision/per-update/per-eval-decision costs x 312,500 decisions, 21 evaluations of 27 "
+     "episodes x 1,250 decisions, scaled to CPU time"),
+    ("12-run equal-time comparison, 2 jobs, projected", "projection.comparison_12_runs_2_jobs_s", "<=", 18000.0,
+     "3 seeds x (tcp_vel, tcp_pose, vices, apf) runs at the projected costs, over 2 jobs at the measured 2-job speedup"),
     ("2-job multirun vs one job (joblib, 2 cores)", "multirun.two_job_speedup", ">=", 1.6,
      "2 x wall(one tcp_vel smoke job) / wall(two such jobs through hydra/launcher=local2)"),
 ]
 
 
-def add_projections(figs: dict, ctx: dict, paper: dict | None) -> None:
+def baseline_projection(figs: dict, ctx: dict, baseline: dict) -> None:
+    """Wall clock of one full equal-time baseline run and of the 12-run comparison, from the
+    tcp_vel end-to-end run's measured costs: per decision (collection, replay extension, loop
+    bookkeeping), per gradient step (update, replay sampling), per evaluation decision and per
+    checkpoint, times the counts of the full protocol (`baseline`: decisions, warm-up, evaluations,
+    episodes, the 1,250-decision timeout as episode length: an upper bound). "free core" scales
+    the wall-clock costs by the run's CPU time over its wall time (the time the process really
+    had a core). vices's updates are scaled by the sac section's 27/9 over 15/3 update rate."""
+    t = ctx.get("e2e", {}).get("tcp_vel")
+    if not t or not baseline or t.get("updates", 0) == 0 or t.get("eval_physics_steps", 0) == 0:
+        return
+    sec, d, u = t["seconds"], t["decisions"], t["updates"]
+    wall = figs["e2e.tcp_vel.wall_s"]
+    other = wall - sum(sec.get(k, 0.0) for k in ("collect", "update", "rb_sample", "rb_extend", "eval", "checkpoint"))
+    per_decision = (sec.get("collect", 0.0) + sec.get("rb_extend", 0.0) + max(other, 0.0)) / d
+    per_update = (sec.get("update", 0.0) + sec.get("rb_sample", 0.0)) / u
+    per_eval_decision = sec["eval"] / (t["eval_physics_steps"] / baseline["decision_steps"])
+    per_checkpoint = sec.get("checkpoint", 0.0) / max(t["calls"].get("checkpoint", 1), 1)
+    D, W = baseline["decisions"], baseline["warmup_decisions"]
+    E = baseline["evals"] * baseline["episodes_per_eval"] * baseline["episode_decisions_max"]
+    cpu_frac = min(1.0, t["cpu_s"] / wall)
+    parts = {"collect": D * per_decision, "update": (D - W) * per_update, "eval": E * per_eval_decision,
+             "checkpoint": baseline["evals"] * per_checkpoint}
+    total = sum(parts.values())
+    figs["projection.baseline_full_wall_s"] = total
+    figs["projection.baseline_full_free_core_s"] = total * cpu_frac
+    for k, v in parts.items():
+        figs[f"projection.baseline_full.share.{k}"] = v / total
+    rate_ratio = 1.0
+    if "sac.vices.train_updates_per_s" in figs and "sac.tcp_vel.train_updates_per_s" in figs:
+        rate_ratio = figs["sac.tcp_vel.train_updates_per_s"] / figs["sac.vices.train_updates_per_s"]
+    vices = total + parts["update"] * (rate_ratio - 1.0)
+    ctx["projection_baseline"] = {**baseline, "per_decision_s": per_decision, "per_update_s": per_update,
+                                  "per_eval_decision_s": per_eval_decision, "per_checkpoint_s": per_checkpoint,
+                                  "cpu_over_wall": cpu_frac, "vices_update_cost_ratio": rate_ratio}
+    apf = figs.get("projection.apf_5e6_wall_s_paper_eval", figs.get("projection.apf_5e6_wall_s"))
+    if apf is None:
+        return
+    runs = [total] * 6 + [vices] * 3 + [apf] * 3   # tcp_vel, tcp_pose (15/3), vices (27/9), apf; 3 seeds each
+    speedup = figs.get("multirun.two_job_speedup", 2.0)
+    figs["projection.comparison_12_runs_2_jobs_s"] = max(sum(runs) * cpu_frac / speedup, max(runs) * cpu_frac)
+    ctx["projection_baseline"]["comparison_two_job_speedup_used"] = speedup
+
+
+def add_projections(figs: dict, ctx: dict, paper: dict | None, baseline: dict | None = None) -> None:
     k = "e2e.apf.physics_steps_per_s"
     if k not in figs:
         return
@@ -42,6 +92,7 @@ def add_projections(figs: dict, ctx: dict, paper: dict | None) -> None:
         ctx["projection"] = {"paper_evals": paper["evals"], "paper_episodes_per_eval": paper["episodes_per_eval"],
                              "eval_episode_physics_steps_measured": ep_len,
                              "paper_eval_physics_steps": eval_steps}
+    baseline_projection(figs, ctx, baseline)
 
 
 def evaluate_targets(figs: dict) -> list[dict]:

@@ -1,113 +1,45 @@
-"""Section 4: SAC gradient steps per second, TorchRL loss (parl.agents.sac) against a plain-PyTorch
-reference of the same algorithm on identical networks and batches.
-
-`PlainSAC` mirrors make_sac + sac_update term by term: tanh-Gaussian actor (MLP -> loc and
-softplus-biased scale, as NormalParamExtractor "biased_softplus_1.0"), twin Q MLPs on
-cat(action, observation) with Polyak-averaged targets, clipped double-Q TD(0) target with the
-entropy term, actor loss alpha * log pi - min Q (critic parameters frozen for that term),
-temperature loss towards -dim(A), one backward of the summed losses, three Adam optimizers,
-then the soft target update (fused Adam on both sides). `PlainSAC.from_torchrl` copies the TorchRL weights, so with the same
-torch seed both draw the same noise and give the same losses (checked in tests/test_bench.py).
+"""Section 4: SAC gradient steps per second of the training update (parl.agents.sac.make_sac +
+sac_update: FastSACLoss, algo=sac), TorchRL's stock SACLoss (algo=sac_torchrl) and the plain-
+PyTorch reference (benchmarks/plain_sac.py, outside the package), fp32 and bf16 matmuls, at the
+three network sizes of the comparison: tcp_vel / tcp_pose (observation 15, action 3), vices
+(27, 9) and PA-RL (apf, 18, 14); batch 256, 2x256 ReLU, one thread. All cases of one size start
+from the same weights and run interleaved in one `interleave` call (rotated order, per-round
+ratios, medians).
 """
 from __future__ import annotations
 
 import copy
-import math
+import importlib.util
+import sys
+from pathlib import Path
 
 import torch
-import torch.nn.functional as F
 from tensordict import TensorDict
-from torch import nn
 
 from parl.bench.timing import Clock, Sample, interleave, rate, ratio, spread
 
-OBS_DIM, ACT_DIM, HIDDEN, BATCH = 15, 3, (256, 256), 256
+HIDDEN, BATCH = (256, 256), 256
 GAMMA, TAU, LR = 0.995, 0.005, 3e-4
+SIZES = {"tcp_vel": (15, 3), "vices": (27, 9), "apf": (18, 14)}   # env -> (obs dim, action dim)
+CASES = ("plain", "train", "torchrl", "plain_bf16", "train_bf16")
+ORACLE = Path(__file__).resolve().parents[2] / "benchmarks" / "plain_sac.py"
 
 
-def mlp(n_in: int, n_out: int, hidden=HIDDEN) -> nn.Sequential:
-    layers, k = [], n_in
-    for h in hidden:
-        layers += [nn.Linear(k, h), nn.ReLU()]
-        k = h
-    layers.append(nn.Linear(k, n_out))
-    return nn.Sequential(*layers)
+def load_oracle():
+    """benchmarks/plain_sac.py of this checkout (not installed with the package)."""
+    name = "parl_benchmarks_plain_sac"
+    if name in sys.modules:
+        return sys.modules[name]
+    if not ORACLE.is_file():
+        raise RuntimeError(f"bench: the plain-PyTorch reference {ORACLE} is missing (run the bench from a checkout)")
+    spec = importlib.util.spec_from_file_location(name, ORACLE)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod
 
 
-class PlainSAC:
-    def __init__(self, obs_dim=OBS_DIM, act_dim=ACT_DIM, hidden=HIDDEN, gamma=GAMMA, tau=TAU, lr=LR,
-                 alpha_init: float = 1.0):
-        self.gamma, self.tau = gamma, tau
-        self.actor = mlp(obs_dim, 2 * act_dim, hidden)
-        self.q = nn.ModuleList([mlp(obs_dim + act_dim, 1, hidden) for _ in range(2)])
-        self.q_target = copy.deepcopy(self.q).requires_grad_(False)
-        self.log_alpha = nn.Parameter(torch.tensor(math.log(alpha_init)))
-        self.target_entropy = -float(act_dim)
-        self.scale_bias = math.log(math.expm1(1.0 - 0.01))   # softplus(0 + b) + 0.01 = 1
-        self.q_params = list(self.q.parameters())
-        self.opt_actor = torch.optim.Adam(self.actor.parameters(), lr=lr, fused=True)   # as make_sac
-        self.opt_q = torch.optim.Adam(self.q_params, lr=lr, fused=True)
-        self.opt_alpha = torch.optim.Adam([self.log_alpha], lr=lr, fused=True)
-
-    @classmethod
-    def from_torchrl(cls, loss, **kw) -> "PlainSAC":
-        """Same weights as a SACLoss built by parl.agents.sac.make_sac (same initial state)."""
-        self = cls(**kw)
-        with torch.no_grad():
-            src = list(loss.actor_network_params.flatten_keys().values())
-            for p, s in zip(self.actor.parameters(), src, strict=True):
-                p.copy_(s)
-            for mine, theirs in ((self.q, loss.qvalue_network_params), (self.q_target, loss.target_qvalue_network_params)):
-                stacked = list(theirs.flatten_keys().values())
-                for i, net in enumerate(mine):
-                    for p, s in zip(net.parameters(), stacked, strict=True):
-                        p.copy_(s[i])
-            self.log_alpha.copy_(loss.log_alpha)
-        return self
-
-    def _sample(self, obs):
-        loc, s = self.actor(obs).chunk(2, -1)
-        scale = (F.softplus(s + self.scale_bias) + 0.01).clamp_min(1e-4)
-        u = loc + scale * torch.randn_like(loc)
-        a = torch.tanh(u)
-        log_prob = (-((u - loc) ** 2) / (2 * scale ** 2) - scale.log() - 0.5 * math.log(2 * math.pi)).sum(-1)
-        log_prob = log_prob - (2.0 * (math.log(2.0) - u - F.softplus(-2.0 * u))).sum(-1)
-        return a, log_prob
-
-    def losses(self, obs, act, rew, next_obs, terminated):
-        alpha = self.log_alpha.detach().exp()
-        with torch.no_grad():
-            a2, lp2 = self._sample(next_obs)
-            x2 = torch.cat([a2, next_obs], -1)
-            v2 = torch.min(self.q_target[0](x2), self.q_target[1](x2)).squeeze(-1) - alpha * lp2
-            target = rew + self.gamma * (~terminated).float() * v2
-        x = torch.cat([act, obs], -1)
-        loss_q = sum(F.mse_loss(q(x).squeeze(-1), target, reduction="none") for q in self.q).mean()
-        a, lp = self._sample(obs)
-        for p in self.q_params:              # the actor term must not move the critics
-            p.requires_grad_(False)
-        xa = torch.cat([a, obs], -1)
-        min_q = torch.min(self.q[0](xa), self.q[1](xa)).squeeze(-1)
-        for p in self.q_params:
-            p.requires_grad_(True)
-        loss_actor = (alpha * lp - min_q).mean()
-        loss_alpha = (-self.log_alpha * (lp.detach() + self.target_entropy)).mean()
-        return loss_actor, loss_q, loss_alpha, alpha
-
-    def update(self, obs, act, rew, next_obs, terminated) -> dict[str, float]:
-        loss_actor, loss_q, loss_alpha, alpha = self.losses(obs, act, rew, next_obs, terminated)
-        for o in (self.opt_actor, self.opt_q, self.opt_alpha):
-            o.zero_grad(set_to_none=True)
-        (loss_actor + loss_q + loss_alpha).backward()
-        for o in (self.opt_actor, self.opt_q, self.opt_alpha):
-            o.step()
-        with torch.no_grad():
-            for t, p in zip(self.q_target.parameters(), self.q_params):
-                t.lerp_(p, self.tau)
-        return {"loss_actor": loss_actor.item(), "loss_qvalue": loss_q.item(), "alpha": alpha.item()}
-
-
-def random_batches(n: int, batch=BATCH, obs_dim=OBS_DIM, act_dim=ACT_DIM, seed: int = 0) -> list[TensorDict]:
+def random_batches(n: int, batch=BATCH, obs_dim=15, act_dim=3, seed: int = 0) -> list[TensorDict]:
     """Replay-buffer-shaped batches (the keys the training loop stores), random contents."""
     g = torch.Generator().manual_seed(seed)
     out = []
@@ -122,29 +54,35 @@ def random_batches(n: int, batch=BATCH, obs_dim=OBS_DIM, act_dim=ACT_DIM, seed: 
     return out
 
 
-def plain_args(td: TensorDict):
-    n = td["next"]
-    return (td["observation"], td["action"], n["reward"].squeeze(-1), n["observation"], n["terminated"].squeeze(-1))
-
-
-def build(seed: int = 0, hidden=HIDDEN):
-    """(TorchRL loss, target updater, optimizer) exactly as training builds them, on the tcp_vel
-    env's specs (observation 15, action 3), and a PlainSAC with the same weights."""
+def build(action: str = "tcp_vel", seed: int = 0, hidden=HIDDEN, loss: str = "fast", matmul_precision: str = "fp32"):
+    """(loss, target updater, optimizer) exactly as training builds them, on `action`'s env specs."""
     from parl.agents.sac import make_actor_critic, make_sac
     from parl.envs.factory import make_env
     torch.manual_seed(seed)
-    env = make_env(action="tcp_vel", seed=seed)
-    obs_dim = env.observation_spec["observation"].shape[-1]
-    act_dim = env.action_spec.shape[-1]
-    if (obs_dim, act_dim) != (OBS_DIM, ACT_DIM):
-        raise RuntimeError(f"bench: tcp_vel env has obs {obs_dim}, act {act_dim}; expected {OBS_DIM}, {ACT_DIM}")
+    env = make_env(action=action, seed=seed)
+    dims = (env.observation_spec["observation"].shape[-1], env.action_spec.shape[-1])
+    if action in SIZES and dims != SIZES[action]:
+        raise RuntimeError(f"bench: {action} env has obs/act {dims}; expected {SIZES[action]}")
     actor, qvalue = make_actor_critic(env, hidden)
-    loss, upd, opt = make_sac(actor, qvalue, GAMMA, TAU, LR)
-    plain = PlainSAC.from_torchrl(loss, hidden=hidden)
-    return (loss, upd, opt), plain
+    return make_sac(actor, qvalue, GAMMA, TAU, LR, loss=loss, matmul_precision=matmul_precision)
 
 
-def torchrl_block(sac, batches, n: int) -> Sample:
+def build_all(action: str, hidden=HIDDEN) -> dict:
+    """Every case of one size, from the same initial weights."""
+    oracle = load_oracle()
+    train = build(action, hidden=hidden)
+    sd = train[0].state_dict()
+    out = {"train": train}
+    for name, kw in (("torchrl", {"loss": "torchrl"}), ("train_bf16", {"matmul_precision": "bf16"})):
+        out[name] = build(action, hidden=hidden, **kw)
+        out[name][0].load_state_dict(sd)
+    obs_dim, act_dim = SIZES[action]
+    for name, prec in (("plain", "fp32"), ("plain_bf16", "bf16")):
+        out[name] = oracle.PlainSAC(obs_dim, act_dim, hidden, GAMMA, TAU, LR, matmul_precision=prec).load_from_sacloss(train[0])
+    return out
+
+
+def loss_block(sac, batches, n: int) -> Sample:
     from parl.agents.sac import sac_update
     loss, upd, opt = sac
     with Clock() as c:
@@ -153,7 +91,7 @@ def torchrl_block(sac, batches, n: int) -> Sample:
     return c.sample(updates=n)
 
 
-def plain_block(plain: PlainSAC, args, n: int) -> Sample:
+def plain_block(plain, args, n: int) -> Sample:
     with Clock() as c:
         for i in range(n):
             plain.update(*args[i % len(args)])
@@ -162,32 +100,49 @@ def plain_block(plain: PlainSAC, args, n: int) -> Sample:
 
 def run(quick: bool) -> tuple[dict, dict]:
     n = 10 if quick else 25
-    rounds = 3 if quick else 15
-    sac, plain = build()
-    batches = random_batches(8)
-    args = [plain_args(b) for b in batches]
-    res = interleave({"torchrl": lambda: torchrl_block(sac, batches, n),
-                      "plain": lambda: plain_block(plain, args, n)}, rounds)
-    figs = {"sac.torchrl_updates_per_s": rate(res["torchrl"], "updates"),
-            "sac.plain_updates_per_s": rate(res["plain"], "updates"),
-            "sac.torchrl_updates_per_cpu_s": rate(res["torchrl"], "updates", "cpu"),
-            "sac.plain_updates_per_cpu_s": rate(res["plain"], "updates", "cpu"),
-            "sac.torchrl_over_plain": ratio(res["torchrl"], res["plain"], "updates"),
-            "sac.torchrl_over_plain_cpu": ratio(res["torchrl"], res["plain"], "updates", "cpu")}
-    ctx = {"block_updates": n, "rounds": rounds, "batch_size": BATCH, "hidden_sizes": list(HIDDEN),
-           "obs_dim": OBS_DIM, "act_dim": ACT_DIM, "torch_num_threads": torch.get_num_threads(),
-           "torchrl_over_plain_iqr": spread(res["torchrl"], res["plain"], "updates")}
+    rounds = 3 if quick else 10
+    oracle = load_oracle()
+    figs, ctx = {}, {"block_updates": n, "rounds": rounds, "batch_size": BATCH, "hidden_sizes": list(HIDDEN),
+                     "sizes": {k: list(v) for k, v in SIZES.items()}, "torch_num_threads": torch.get_num_threads(),
+                     "iqr": {}}
+    worst = None
+    for action, (obs_dim, act_dim) in SIZES.items():
+        sacs = build_all(action)
+        batches = random_batches(8, obs_dim=obs_dim, act_dim=act_dim)
+        args = [oracle.plain_args(b) for b in batches]
+        cases = {}
+        for name in CASES:
+            s = sacs[name]
+            cases[name] = ((lambda s=s: plain_block(s, args, n)) if name.startswith("plain")
+                           else (lambda s=s: loss_block(s, batches, n)))
+        res = interleave(cases, rounds)
+        p = f"sac.{action}."
+        for name in CASES:
+            figs[p + f"{name}_updates_per_s"] = rate(res[name], "updates")
+            figs[p + f"{name}_updates_per_cpu_s"] = rate(res[name], "updates", "cpu")
+        for num, den in (("train", "plain"), ("torchrl", "plain"), ("train", "torchrl"),
+                         ("train_bf16", "plain_bf16"), ("train_bf16", "train")):
+            figs[p + f"{num}_over_{den}"] = ratio(res[num], res[den], "updates")
+            ctx["iqr"][f"{action}.{num}_over_{den}"] = spread(res[num], res[den], "updates")
+        figs[p + "train_over_plain_cpu"] = ratio(res["train"], res["plain"], "updates", "cpu")
+        r = figs[p + "train_over_plain"]
+        worst = r if worst is None else min(worst, r)
+    figs["sac.train_over_plain_min"] = worst
     return figs, ctx
 
 
 def update_rate_probe(seconds: float, sac=None, batches=None) -> tuple[Sample, tuple, list]:
-    """sac_update for about `seconds` (reference rate bracketing the end-to-end runs)."""
+    """The training update (sac_update) for about `seconds` at the tcp_vel size (reference rate
+    bracketing the end-to-end runs)."""
     if sac is None:
-        sac, _ = build()
+        sac = build("tcp_vel")
         batches = random_batches(8)
-    torchrl_block(sac, batches, 2)
+    loss_block(sac, batches, 2)
     total = Sample(0.0, 0.0, {"updates": 0})
     while total.wall < seconds:
-        s = torchrl_block(sac, batches, 10)
+        s = loss_block(sac, batches, 10)
         total = Sample(total.wall + s.wall, total.cpu + s.cpu, {"updates": total.units["updates"] + 10})
     return total, sac, batches
+
+
+__all__ = ["build", "build_all", "load_oracle", "random_batches", "run", "update_rate_probe", "copy"]

@@ -181,7 +181,7 @@ def e2e(action: str, quick: bool) -> tuple[dict, dict]:
            "decisions": summary["decisions"], "updates": summary["updates"], "episodes": summary["episodes"],
            "eval_physics_steps": inst.eval_physics_steps, "evals": inst.calls["eval"],
            "seconds": {k: round(v, 3) for k, v in inst.t.items()}, "calls": dict(inst.calls),
-           "warmup_s": start - t0, "steady_s": steady}
+           "warmup_s": start - t0, "steady_s": steady, "cpu_s": cpu}
     return figs, ctx
 
 

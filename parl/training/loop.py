@@ -17,6 +17,7 @@ Evaluation always uses one separate env.
 """
 from __future__ import annotations
 
+import copy
 import functools
 import json
 import signal
@@ -31,7 +32,7 @@ from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import ParallelEnv, SerialEnv
 
-from parl.agents.sac import make_actor_critic, make_sac, sac_update
+from parl.agents.sac import make_actor_critic, make_sac, resolve_device, sac_update
 from parl.config import env_kwargs, warmup_decisions
 from parl.envs.factory import make_env
 from parl.evaluation.grid import evaluate, pack_trajectories
@@ -98,6 +99,17 @@ def make_train_env(kw: dict, seed: int, num_envs: int = 1, backend: str = "seria
                create_env_kwargs=[{"seed": seed + i} for i in range(num_envs)])
 
 
+def _policy_sync(actor, policy):
+    """Copies the learner's actor weights into the CPU policy (a no-op when they are one module)."""
+    if policy is actor:
+        return lambda: None
+    src, dst = TensorDict.from_module(actor).data, TensorDict.from_module(policy).data
+
+    def sync():
+        dst.update_(src)
+    return sync
+
+
 def train(cfg, run_dir: Path) -> dict:
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -113,8 +125,19 @@ def train(cfg, run_dir: Path) -> dict:
     dt = eval_env.base_env.sim.dt
 
     actor, qvalue = make_actor_critic(train_env if num_envs == 1 else eval_env, a.hidden_sizes)
-    loss, target_updater, optimizer = make_sac(actor, qvalue, a.gamma, a.tau, a.lr, a.alpha_init)
-    rb = TensorDictReplayBuffer(storage=LazyTensorStorage(int(a.buffer_size)), batch_size=int(a.batch_size))
+    # Learner (networks, replay storage, update) on `device`; collection and evaluation run `policy`
+    # on the CPU: the actor itself on a CPU learner, else a CPU copy synced once per batch.
+    device = resolve_device(str(cfg.get("device", "cpu")))
+    policy = actor
+    if device.type != "cpu":
+        actor, qvalue = copy.deepcopy(actor).to(device), qvalue.to(device)
+    loss, target_updater, optimizer = make_sac(
+        actor, qvalue, a.gamma, a.tau, a.lr, a.alpha_init, loss=str(a.get("loss", "fast")),
+        matmul_precision=str(a.get("matmul_precision", "fp32")), compile=bool(a.get("compile", False)),
+        cudagraphs=bool(a.get("cudagraphs", False)))
+    sync_policy = _policy_sync(actor, policy)
+    rb = TensorDictReplayBuffer(storage=LazyTensorStorage(int(a.buffer_size), device=device),
+                                batch_size=int(a.batch_size))
 
     ckpt_path = run_dir / "checkpoint.pt"
     st = {"physics": 0, "decisions": 0, "episodes": 0, "updates": 0, "next_eval": int(e.every_physics_steps),
@@ -126,6 +149,7 @@ def train(cfg, run_dir: Path) -> dict:
         loss.load_state_dict(ck["loss"])
         optimizer.load_state_dict(ck["optimizer"])
         rb.load_state_dict(ck["replay_buffer"])
+        sync_policy()
         st.update(ck["counters"])
         truncate_rows(run_dir / "train.csv", st["train_rows"])
         truncate_rows(run_dir / "eval.csv", st["eval_rows"])
@@ -140,7 +164,7 @@ def train(cfg, run_dir: Path) -> dict:
     warm_left = max(0, warm - st["decisions"])
     warm_left = -(-warm_left // F) * F
     # The MLP policy needs no InitTracker/recurrent-state transforms: opt out of auto-registration.
-    collector = Collector(train_env, actor, frames_per_batch=F, total_frames=-1,
+    collector = Collector(train_env, policy, frames_per_batch=F, total_frames=-1,
                           init_random_frames=warm_left or None, auto_register_policy_transforms=False)
     if resumed:
         set_rng_state(train_env, ck["rng"])
@@ -157,9 +181,9 @@ def train(cfg, run_dir: Path) -> dict:
 
     def do_eval():
         nonlocal last_eval
-        actor.eval()
-        rows, trajs = evaluate(eval_env, actor, list(e.grid_mm), int(e.trials), int(e.seed), dt)
-        actor.train()
+        policy.eval()
+        rows, trajs = evaluate(eval_env, policy, list(e.grid_mm), int(e.trials), int(e.seed), dt)
+        policy.train()
         for r in rows:
             r.update(physics_step=st["physics"], decision_step=st["decisions"])
         eval_rows.write(rows)
@@ -175,7 +199,7 @@ def train(cfg, run_dir: Path) -> dict:
         score = (agg["success_rate"], -agg["final_distance"])
         if st["best"] is None or score > tuple(st["best"]["score"]):
             st["best"] = {"score": list(score), "physics_step": st["physics"]}
-            save_atomic({"actor": actor.state_dict(), "physics_step": st["physics"], "eval": agg,
+            save_atomic({"actor": policy.state_dict(), "physics_step": st["physics"], "eval": agg,
                          "config": OmegaConf.to_container(cfg, resolve=True)}, run_dir / "best.pt")
         st["evals_done"] += 1
 
@@ -223,9 +247,10 @@ def train(cfg, run_dir: Path) -> dict:
                 for _ in range(int(round(F * float(a.utd_ratio)))):
                     info = sac_update(loss, target_updater, optimizer, rb.sample())
                     st["updates"] += 1
+                sync_policy()
                 if st["updates"] % 100 < F:
                     for k, v in info.items():
-                        logger.log_scalar(f"train/{k}", v, step=st["physics"])
+                        logger.log_scalar(f"train/{k}", float(v), step=st["physics"])
             if pbar is not None:
                 pbar.n = min(st["physics"], budget)
                 el = time.perf_counter() - t0

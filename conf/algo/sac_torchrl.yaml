@@ -1,0 +1,8 @@
+# SAC with TorchRL's stock SACLoss (the reference implementation parl's default algo=sac
+# reproduces). Everything else as algo=sac (conf/algo/sac.yaml); same checkpoints.
+defaults:
+  - sac
+  - _self_
+
+name: sac_torchrl
+loss: torchrl              # torchrl.objectives.SACLoss (fp32 only: matmul_precision must stay fp32)
