@@ -167,3 +167,27 @@ def test_cuda_update_matches_cpu_losses(compile_, cudagraphs):
     for _ in range(8):   # past the compile / graph warm-up
         info = sac_update(*gpu, batch.clone().cuda())
     assert all(torch.isfinite(v).all() and v.device.type == "cuda" for v in info.values())
+
+
+def test_fast_loss_and_fused_soft_update_follow_a_loaded_state():
+    """Cached parameter tensors and the fused target update keep working after load_state_dict
+    (which copies into the same tensors) on a loss that has already stepped."""
+    from parl.agents.fast_sac import FusedSoftUpdate
+    from torchrl.objectives import SoftUpdate
+    ref, fast, (obs_dim, act_dim) = pair()
+    assert isinstance(fast[1], FusedSoftUpdate) and isinstance(fast[1], SoftUpdate)
+    sac_update(*fast, random_batch(32, obs_dim, act_dim, seed=9))   # fills the caches
+    for i in range(3):
+        sac_update(*ref, random_batch(32, obs_dim, act_dim, seed=i))
+    fast[0].load_state_dict(ref[0].state_dict())
+    fast[2].load_state_dict(copy.deepcopy(ref[2].state_dict()))   # a copy: Adam would share its step tensors
+    batch = random_batch(32, obs_dim, act_dim, seed=5)
+    torch.manual_seed(3)
+    a = sac_update(*ref, batch.clone())
+    torch.manual_seed(3)
+    b = sac_update(*fast, batch.clone())
+    for k in a:
+        torch.testing.assert_close(b[k], a[k], rtol=1e-4, atol=1e-5, msg=k)
+    sd_ref, sd_fast = ref[0].state_dict(), fast[0].state_dict()
+    for k in sd_ref:
+        torch.testing.assert_close(sd_fast[k], sd_ref[k], rtol=1e-4, atol=1e-5, msg=k)

@@ -32,19 +32,30 @@ estimator). Anything else raises at construction or at the first forward; use al
 """
 from __future__ import annotations
 
+import contextlib
 import math
 
 import torch
 import torch.nn.functional as F
 from tensordict import TensorDict, TensorDictBase
 from torch import nn
-from torchrl.modules.distributions.utils import safetanh_noeps
-from torchrl.objectives import SACLoss
+from torchrl.objectives import SACLoss, SoftUpdate
 from torchrl.objectives.value import TD0Estimator
 
 MATMUL_PRECISIONS = ("fp32", "bf16")
 _HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
 _LOG2 = math.log(2.0)
+_TANH_LIM = 1.0 - torch.finfo(torch.float32).resolution   # torchrl's safetanh_noeps clamp
+
+
+def _safe_tanh(u: torch.Tensor) -> torch.Tensor:
+    """tanh clamped to +-(1 - 1e-6) as torchrl's `safetanh_noeps` in its forward; its gradient is
+    tanh's, 1 - tanh(u)^2 (safetanh_noeps uses the clamped value there: the two differ only where
+    |u| > 7.25, by less than 2e-6). Native ops: the autograd.Function costs ~3x a tanh here."""
+    y = torch.tanh(u)
+    if not u.requires_grad:
+        return y.clamp_(-_TANH_LIM, _TANH_LIM)
+    return y + (y.clamp(-_TANH_LIM, _TANH_LIM) - y).detach()
 
 
 def _linear_keys(params: TensorDictBase, mlp: nn.Module, prefix: tuple[str, ...]) -> list[tuple]:
@@ -97,17 +108,38 @@ class FastSACLoss(SACLoss):
         if list(qvalue_network.in_keys) != ["action", "observation"] or list(actor_network.in_keys) != ["observation"]:
             raise ValueError("FastSACLoss: critic in_keys ['action', 'observation'], actor in_keys ['observation'] only")
 
-    # -- networks -------------------------------------------------------------------------
-    @staticmethod
-    def _params(td: TensorDictBase, keys, detach: bool = False) -> list[tuple[torch.Tensor, torch.Tensor]]:
-        out = [(td.get(w), td.get(b)) for w, b in keys]
-        if detach:
-            out = [(w.detach(), b.detach()) for w, b in out]
+    # -- parameters -----------------------------------------------------------------------
+    # The parameter tensors are looked up once and cached: TensorDict lookups cost ~1 % of an
+    # update. They are the objects the optimizer holds, so they are as stable as training needs;
+    # load_state_dict copies into them, and the cache is dropped on load_state_dict and _apply.
+    def _param_lists(self):
+        c = self.__dict__.get("_parl_param_cache")
+        if c is None:
+            def get(td, keys):
+                return [(td.get(w), td.get(b)) for w, b in keys]
+            c = self.__dict__["_parl_param_cache"] = (
+                get(self.actor_network_params, self._actor_keys),
+                get(self.qvalue_network_params, self._q_keys),
+                get(self.target_qvalue_network_params, self._q_keys))
+        return c
+
+    def _drop_param_cache(self):
+        self.__dict__.pop("_parl_param_cache", None)
+
+    def load_state_dict(self, *args, **kwargs):
+        out = super().load_state_dict(*args, **kwargs)
+        self._drop_param_cache()
         return out
 
+    def _apply(self, *args, **kwargs):
+        self._drop_param_cache()
+        return super()._apply(*args, **kwargs)
+
+    # -- networks -------------------------------------------------------------------------
     def _autocast(self, device: torch.device):
-        return torch.autocast(device_type=device.type, dtype=torch.bfloat16,
-                              enabled=self.matmul_precision == "bf16")
+        if self.matmul_precision == "fp32":
+            return contextlib.nullcontext()
+        return torch.autocast(device_type=device.type, dtype=torch.bfloat16)
 
     def _policy(self, obs: torch.Tensor, layers) -> tuple[torch.Tensor, torch.Tensor]:
         """Reparametrized tanh-Gaussian sample and its log-probability (TanhNormal's
@@ -124,7 +156,7 @@ class FastSACLoss(SACLoss):
         u = loc + scale * eps
         log_prob = (-0.5 * eps.square() - scale.log() - _HALF_LOG_2PI).sum(-1)
         log_prob = log_prob - (2.0 * (_LOG2 - u - F.softplus(-2.0 * u))).sum(-1)
-        return safetanh_noeps(u), log_prob
+        return _safe_tanh(u), log_prob
 
     def _critics(self, action: torch.Tensor, obs: torch.Tensor, layers) -> torch.Tensor:
         """Both critics on cat(action, obs) as batched matmuls: [2, B]."""
@@ -149,21 +181,21 @@ class FastSACLoss(SACLoss):
         next_obs = nxt.get("observation")
         reward = nxt.get(k.reward).squeeze(-1)
         terminated = nxt.get(k.terminated).squeeze(-1)
-        actor_p = self._params(self.actor_network_params, self._actor_keys)
+        actor_p, q_p, q_target_p = self._param_lists()
         log_alpha = self.log_alpha
         alpha = log_alpha.detach().exp()
 
         with torch.no_grad():
             a2, lp2 = self._policy(next_obs, actor_p)
-            q2 = self._critics(a2, next_obs, self._params(self.target_qvalue_network_params, self._q_keys))
+            q2 = self._critics(a2, next_obs, q_target_p)
             v2 = (q2 - alpha * lp2).min(0)[0]
             target = reward + est.gamma * (~terminated).int() * v2
 
-        q = self._critics(act, obs, self._params(self.qvalue_network_params, self._q_keys))
+        q = self._critics(act, obs, q_p)
         loss_qvalue = (q - target).square().sum(0).mean()
 
         a, lp = self._policy(obs, actor_p)
-        qa = self._critics(a, obs, self._params(self.qvalue_network_params, self._q_keys, detach=True))
+        qa = self._critics(a, obs, [(w.detach(), b.detach()) for w, b in q_p])
         loss_actor = (alpha * lp - qa.min(0)[0]).mean()
         lp = lp.detach()
         loss_alpha = (-log_alpha * (lp + self.target_entropy)).mean()
@@ -172,3 +204,30 @@ class FastSACLoss(SACLoss):
         return TensorDict._new_unsafe({"loss_actor": loss_actor, "loss_qvalue": loss_qvalue,
                                        "loss_alpha": loss_alpha, "alpha": alpha, "entropy": -lp.mean()},
                                       batch_size=torch.Size([]))
+
+
+class FusedSoftUpdate(SoftUpdate):
+    """SoftUpdate (same construction, eps / tau, state_dict, the loss's target parameters) whose
+    step is one `torch._foreach_lerp_` over every (target, source) pair instead of a Python loop
+    of TensorDict lookups and one lerp_ each (~2 % of an update). The pairs are gathered once, on
+    the first step after init_ (the parameter tensors are the ones the optimizer holds)."""
+
+    def step(self) -> None:
+        if not self.initialized:
+            raise Exception(f"{type(self).__name__} must be initialized (`init_()`) before calling step()")
+        pairs = self.__dict__.get("_parl_pairs")
+        if pairs is None:
+            src, tgt = [], []
+            for key, param in self._sources.items(True, True):
+                key = key if isinstance(key, tuple) else (key,)
+                target = self._targets.get(("target_" + key[0], *key[1:]))
+                if target.requires_grad:
+                    raise RuntimeError("the target parameter is part of a graph.")
+                src.append(param.data)
+                tgt.append(target.data)
+            pairs = self.__dict__["_parl_pairs"] = (tgt, src)
+        torch._foreach_lerp_(pairs[0], pairs[1], 1 - self.eps)
+
+    def init_(self) -> None:
+        self.__dict__.pop("_parl_pairs", None)
+        super().init_()

@@ -16,7 +16,7 @@ from torchrl.modules import MLP, ProbabilisticActor
 from torchrl.modules.distributions import TanhNormal
 from torchrl.objectives import SACLoss, SoftUpdate, group_optimizers
 
-from parl.agents.fast_sac import MATMUL_PRECISIONS, FastSACLoss
+from parl.agents.fast_sac import MATMUL_PRECISIONS, FastSACLoss, FusedSoftUpdate
 from parl.agents.tensor_outputs import TensorOutputModule, TensorOutputValueOperator
 
 LOSSES = ("fast", "torchrl")
@@ -72,7 +72,8 @@ def make_sac(actor, qvalue, gamma: float, tau: float, lr: float, alpha_init: flo
               delay_actor=False, delay_qvalue=True, alpha_init=alpha_init)
     mod = FastSACLoss(matmul_precision=matmul_precision, **kw) if loss == "fast" else SACLoss(**kw)
     mod.make_value_estimator(gamma=gamma)
-    target_updater = SoftUpdate(mod, tau=tau)
+    # FastSACLoss: the same SoftUpdate, its step as one foreach lerp; the stock path keeps TorchRL's.
+    target_updater = (FusedSoftUpdate if loss == "fast" else SoftUpdate)(mod, tau=tau)
     device = mod.log_alpha.device
     if cudagraphs and device.type != "cuda":
         raise ValueError("cudagraphs=True needs the networks on CUDA")
