@@ -21,6 +21,9 @@ directly and computes the same losses:
   critics of the squared TD errors averaged over the batch, alpha log pi - min Q, and
   -log_alpha (log pi + target entropy).
 
+Not written: SACLoss's per-sample priority (td_error) into the input batch, which only a
+prioritized replay buffer reads (parl's is uniform).
+
 The random draws happen in SACLoss's order (next-state action first, then the current one), so
 with the same torch seed both classes give the same losses and gradients
 (tests/test_fast_sac.py). `matmul_precision="bf16"` runs the network matmuls under
@@ -49,13 +52,14 @@ _TANH_LIM = 1.0 - torch.finfo(torch.float32).resolution   # torchrl's safetanh_n
 
 
 def _safe_tanh(u: torch.Tensor) -> torch.Tensor:
-    """tanh clamped to +-(1 - 1e-6) as torchrl's `safetanh_noeps` in its forward; its gradient is
-    tanh's, 1 - tanh(u)^2 (safetanh_noeps uses the clamped value there: the two differ only where
-    |u| > 7.25, by less than 2e-6). Native ops: the autograd.Function costs ~3x a tanh here."""
+    """torch.tanh in place of torchrl's `safetanh_noeps` (tanh clamped to +-(1 - 1e-6), an
+    autograd.Function that costs ~3x a native tanh forward and backward here). They differ only
+    where |u| > 7.25, where tanh(u) is within 1e-6 of +-1 already: the action by < 1e-6, the
+    gradient 1 - tanh^2 by < 2e-6. Without grad the clamp is kept (in place, free)."""
     y = torch.tanh(u)
     if not u.requires_grad:
         return y.clamp_(-_TANH_LIM, _TANH_LIM)
-    return y + (y.clamp(-_TANH_LIM, _TANH_LIM) - y).detach()
+    return y
 
 
 def _linear_keys(params: TensorDictBase, mlp: nn.Module, prefix: tuple[str, ...]) -> list[tuple]:
@@ -199,8 +203,6 @@ class FastSACLoss(SACLoss):
         loss_actor = (alpha * lp - qa.min(0)[0]).mean()
         lp = lp.detach()
         loss_alpha = (-log_alpha * (lp + self.target_entropy)).mean()
-        with torch.no_grad():
-            tensordict.set(k.priority, (q - target).abs().max(0)[0])
         return TensorDict._new_unsafe({"loss_actor": loss_actor, "loss_qvalue": loss_qvalue,
                                        "loss_alpha": loss_alpha, "alpha": alpha, "entropy": -lp.mean()},
                                       batch_size=torch.Size([]))

@@ -25,6 +25,7 @@ from pathlib import Path
 from parl.provenance import versions
 
 SECTIONS = ("physics", "env", "sac", "e2e", "rss", "multirun")
+OPTIONAL = ("e2e_torchrl",)   # with --only: the tcp_vel e2e run on algo=sac_torchrl (the stock SACLoss path)
 
 
 def paper_protocol() -> dict:
@@ -86,6 +87,9 @@ def run(quick: bool, out: Path, sections=SECTIONS) -> dict:
             f2, c2 = training.e2e("apf", quick)
             return {**f1, **f2}, {"tcp_vel": c1, "apf": c2}
         section("e2e", e2e)
+    if "e2e_torchrl" in sections:
+        section("e2e_torchrl", lambda: (lambda f, c: (f, {"tcp_vel": c}))(
+            *training.e2e_tcp_vel_with_reference(quick, loss="torchrl")))
     if "rss" in sections:
         section("rss", lambda: training.rss(quick))
     if "multirun" in sections:
@@ -93,7 +97,7 @@ def run(quick: bool, out: Path, sections=SECTIONS) -> dict:
         section("multirun", lambda: multirun.run(quick))
     from parl.bench import report
     paper = paper_protocol() if "e2e" in sections else None
-    baseline = baseline_protocol() if "e2e" in sections else None
+    baseline = baseline_protocol() if ("e2e" in sections or "e2e_torchrl" in sections) else None
     report.add_projections(figs, ctx, paper, baseline)
     targets = report.evaluate_targets(figs)
     meta["loadavg_end"] = list(os.getloadavg())
@@ -111,7 +115,8 @@ def main(argv=None) -> int:
     p.add_argument("--quick", action="store_true", help="small counts: under a minute")
     p.add_argument("--out", default="outputs/bench", help="directory of bench_<timestamp>.json and latest.json")
     p.add_argument("--only", default=",".join(SECTIONS),
-                   help=f"comma-separated subset of {','.join(SECTIONS)} (default: all)")
+                   help=f"comma-separated subset of {','.join(SECTIONS + OPTIONAL)} (default: all but "
+                        f"{','.join(OPTIONAL)})")
     p.add_argument("--profile", action="store_true",
                    help="write cProfile reports and the 1 kHz loop breakdown instead of the bench")
     a = p.parse_args(argv)
@@ -120,8 +125,8 @@ def main(argv=None) -> int:
         profile.run(Path(a.out), quick=a.quick)
         return 0
     sections = [s.strip() for s in a.only.split(",") if s.strip()]
-    bad = sorted(set(sections) - set(SECTIONS))
+    bad = sorted(set(sections) - set(SECTIONS) - set(OPTIONAL))
     if bad:
-        p.error(f"--only: unknown section(s) {bad}; allowed: {', '.join(SECTIONS)}")
+        p.error(f"--only: unknown section(s) {bad}; allowed: {', '.join(SECTIONS + OPTIONAL)}")
     run(a.quick, Path(a.out), sections)
     return 0

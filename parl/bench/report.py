@@ -30,7 +30,8 @@ TARGETS = [
 ]
 
 
-def baseline_projection(figs: dict, ctx: dict, baseline: dict) -> None:
+def baseline_projection(figs: dict, ctx: dict, baseline: dict, section: str = "e2e", case: str = "train",
+                        prefix: str = "projection.") -> None:
     """Wall clock of one full equal-time baseline run and of the 12-run comparison, from the
     tcp_vel end-to-end run's measured costs: per decision (collection, replay extension, loop
     bookkeeping), per gradient step (update, replay sampling), per evaluation decision and per
@@ -38,11 +39,11 @@ def baseline_projection(figs: dict, ctx: dict, baseline: dict) -> None:
     episodes, the 1,250-decision timeout as episode length: an upper bound). "free core" scales
     the wall-clock costs by the run's CPU time over its wall time (the time the process really
     had a core). vices's updates are scaled by the sac section's 27/9 over 15/3 update rate."""
-    t = ctx.get("e2e", {}).get("tcp_vel")
+    t = ctx.get(section, {}).get("tcp_vel")
     if not t or not baseline or t.get("updates", 0) == 0 or t.get("eval_physics_steps", 0) == 0:
         return
     sec, d, u = t["seconds"], t["decisions"], t["updates"]
-    wall = figs["e2e.tcp_vel.wall_s"]
+    wall = figs[f"{section}.tcp_vel.wall_s"]
     other = wall - sum(sec.get(k, 0.0) for k in ("collect", "update", "rb_sample", "rb_extend", "eval", "checkpoint"))
     per_decision = (sec.get("collect", 0.0) + sec.get("rb_extend", 0.0) + max(other, 0.0)) / d
     per_update = (sec.get("update", 0.0) + sec.get("rb_sample", 0.0)) / u
@@ -54,15 +55,15 @@ def baseline_projection(figs: dict, ctx: dict, baseline: dict) -> None:
     parts = {"collect": D * per_decision, "update": (D - W) * per_update, "eval": E * per_eval_decision,
              "checkpoint": baseline["evals"] * per_checkpoint}
     total = sum(parts.values())
-    figs["projection.baseline_full_wall_s"] = total
-    figs["projection.baseline_full_free_core_s"] = total * cpu_frac
+    figs[prefix + "baseline_full_wall_s"] = total
+    figs[prefix + "baseline_full_free_core_s"] = total * cpu_frac
     for k, v in parts.items():
-        figs[f"projection.baseline_full.share.{k}"] = v / total
+        figs[prefix + f"baseline_full.share.{k}"] = v / total
     rate_ratio = 1.0
-    if "sac.vices.train_updates_per_s" in figs and "sac.tcp_vel.train_updates_per_s" in figs:
-        rate_ratio = figs["sac.tcp_vel.train_updates_per_s"] / figs["sac.vices.train_updates_per_s"]
+    if f"sac.vices.{case}_updates_per_s" in figs and f"sac.tcp_vel.{case}_updates_per_s" in figs:
+        rate_ratio = figs[f"sac.tcp_vel.{case}_updates_per_s"] / figs[f"sac.vices.{case}_updates_per_s"]
     vices = total + parts["update"] * (rate_ratio - 1.0)
-    ctx["projection_baseline"] = {**baseline, "per_decision_s": per_decision, "per_update_s": per_update,
+    ctx[prefix + "baseline"] = {**baseline, "per_decision_s": per_decision, "per_update_s": per_update,
                                   "per_eval_decision_s": per_eval_decision, "per_checkpoint_s": per_checkpoint,
                                   "cpu_over_wall": cpu_frac, "vices_update_cost_ratio": rate_ratio}
     apf = figs.get("projection.apf_5e6_wall_s_paper_eval", figs.get("projection.apf_5e6_wall_s"))
@@ -70,8 +71,8 @@ def baseline_projection(figs: dict, ctx: dict, baseline: dict) -> None:
         return
     runs = [total] * 6 + [vices] * 3 + [apf] * 3   # tcp_vel, tcp_pose (15/3), vices (27/9), apf; 3 seeds each
     speedup = figs.get("multirun.two_job_speedup", 2.0)
-    figs["projection.comparison_12_runs_2_jobs_s"] = max(sum(runs) * cpu_frac / speedup, max(runs) * cpu_frac)
-    ctx["projection_baseline"]["comparison_two_job_speedup_used"] = speedup
+    figs[prefix + "comparison_12_runs_2_jobs_s"] = max(sum(runs) * cpu_frac / speedup, max(runs) * cpu_frac)
+    ctx[prefix + "baseline"]["comparison_two_job_speedup_used"] = speedup
 
 
 def add_projections(figs: dict, ctx: dict, paper: dict | None, baseline: dict | None = None) -> None:
@@ -93,6 +94,7 @@ def add_projections(figs: dict, ctx: dict, paper: dict | None, baseline: dict | 
                              "eval_episode_physics_steps_measured": ep_len,
                              "paper_eval_physics_steps": eval_steps}
     baseline_projection(figs, ctx, baseline)
+    baseline_projection(figs, ctx, baseline, "e2e_torchrl", "torchrl", "projection_torchrl.")
 
 
 def evaluate_targets(figs: dict) -> list[dict]:

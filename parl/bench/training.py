@@ -144,9 +144,10 @@ def e2e_overrides(action: str, quick: bool) -> tuple[list[str], dict]:
                 "eval_every_physics_steps": every}
 
 
-def e2e(action: str, quick: bool) -> tuple[dict, dict]:
+def e2e(action: str, quick: bool, extra: tuple[str, ...] = (), section: str = "e2e") -> tuple[dict, dict]:
     from parl.training.loop import train
     overrides, info = e2e_overrides(action, quick)
+    overrides = overrides + list(extra)
     cfg = compose(overrides)
     with tempfile.TemporaryDirectory(prefix=f"parl_bench_{action}_") as tmp:
         t0 = time.perf_counter()
@@ -158,7 +159,7 @@ def e2e(action: str, quick: bool) -> tuple[dict, dict]:
         t_end = t0 + wall
     if summary["updates"] == 0:
         raise RuntimeError(f"bench: the {action} end-to-end run made no gradient step ({info})")
-    p = f"e2e.{action}."
+    p = f"{section}.{action}."
     figs = {p + "wall_s": wall,
             p + "physics_steps_per_s": summary["physics_steps"] / wall,
             p + "physics_steps_per_cpu_s": summary["physics_steps"] / cpu,
@@ -185,18 +186,23 @@ def e2e(action: str, quick: bool) -> tuple[dict, dict]:
     return figs, ctx
 
 
-def e2e_tcp_vel_with_reference(quick: bool) -> tuple[dict, dict]:
+def e2e_tcp_vel_with_reference(quick: bool, loss: str = "fast") -> tuple[dict, dict]:
     """tcp_vel end-to-end run bracketed by standalone sac_update probes of the same networks and
-    batch size, so the e2e/standalone ratio compares rates taken minutes, not sections, apart."""
+    batch size, so the e2e/standalone ratio compares rates taken minutes, not sections, apart.
+    loss="torchrl": the same with algo=sac_torchrl (section e2e_torchrl, the stock SACLoss path)."""
     from parl.bench import sac as sac_bench
     secs = 1.0 if quick else 6.0
-    before, sac, batches = sac_bench.update_rate_probe(secs)
-    figs, ctx = e2e("tcp_vel", quick)
+    section = "e2e" if loss == "fast" else f"e2e_{loss}"
+    extra = () if loss == "fast" else (f"algo=sac_{loss}",)
+    sac = sac_bench.build("tcp_vel", loss=loss)
+    before, sac, batches = sac_bench.update_rate_probe(secs, sac, sac_bench.random_batches(8))
+    figs, ctx = e2e("tcp_vel", quick, extra, section)
     after, _, _ = sac_bench.update_rate_probe(secs, sac, batches)
     ref = (before.units["updates"] + after.units["updates"]) / (before.wall + after.wall)
-    figs["e2e.tcp_vel.reference_sac_updates_per_s"] = ref
-    figs["e2e.tcp_vel.grad_steps_over_reference"] = figs["e2e.tcp_vel.grad_steps_per_s"] / ref
-    figs["e2e.tcp_vel.grad_steps_steady_over_reference"] = figs["e2e.tcp_vel.grad_steps_per_s_steady"] / ref
+    p = f"{section}.tcp_vel."
+    figs[p + "reference_sac_updates_per_s"] = ref
+    figs[p + "grad_steps_over_reference"] = figs[p + "grad_steps_per_s"] / ref
+    figs[p + "grad_steps_steady_over_reference"] = figs[p + "grad_steps_per_s_steady"] / ref
     ctx["reference_probe_updates_per_s"] = {"before": before.units["updates"] / before.wall,
                                             "after": after.units["updates"] / after.wall}
     return figs, ctx
