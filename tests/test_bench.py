@@ -199,7 +199,8 @@ def test_targets_and_projection_from_figures():
     assert figs["projection.baseline_full.share.update"] == pytest.approx(160.0 / base)
     vices = base + 160.0 * (100.0 / 80.0 - 1.0)
     runs = 6 * base + 3 * vices + 3 * 533.5
-    assert figs["projection.comparison_12_runs_2_jobs_s"] == pytest.approx(runs * 0.75 / 1.5)
+    assert figs["projection.comparison_12_runs_2_jobs_s"] == pytest.approx(runs * 0.75 / 2.0)
+    assert figs["projection.comparison_12_runs_2_jobs_measured_speedup_s"] == pytest.approx(runs * 0.75 / 1.5)
     passed = {t["figure"]: t["pass"] for t in report.evaluate_targets(figs)}
     assert passed == {"physics.contact.controlled_over_raw": True, "env.tcp_vel.torchrl_over_bare": False,
                       "sac.train_over_plain_min": True, "e2e.tcp_vel.grad_steps_steady_over_reference": True,

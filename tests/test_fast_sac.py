@@ -191,3 +191,22 @@ def test_fast_loss_and_fused_soft_update_follow_a_loaded_state():
     sd_ref, sd_fast = ref[0].state_dict(), fast[0].state_dict()
     for k in sd_ref:
         torch.testing.assert_close(sd_fast[k], sd_ref[k], rtol=1e-4, atol=1e-5, msg=k)
+
+
+def test_policy_sync_copies_learner_weights_into_a_separate_policy():
+    """The loop's CPU-policy path (device=cuda): a separate policy module gets the learner actor's
+    weights at each sync; with one module (device=cpu) sync is a no-op."""
+    from parl.training.loop import _policy_sync
+    torch.manual_seed(0)
+    env = make_env(action="tcp_vel", seed=0)
+    actor, _ = make_actor_critic(env, (16, 16))
+    policy = copy.deepcopy(actor)
+    sync = _policy_sync(actor, policy)
+    with torch.no_grad():
+        for p in actor.parameters():
+            p.add_(1.0)
+    assert all(not torch.equal(a, b) for a, b in zip(actor.parameters(), policy.parameters()))
+    sync()
+    assert all(torch.equal(a, b) for a, b in zip(actor.parameters(), policy.parameters()))
+    assert all(a is not b for a, b in zip(actor.parameters(), policy.parameters()))
+    _policy_sync(actor, actor)()   # no-op, no error

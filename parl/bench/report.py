@@ -24,7 +24,7 @@ TARGETS = [
      "tcp_vel e2e per-decision/per-update/per-eval-decision costs x 312,500 decisions, 21 evaluations of 27 "
      "episodes x 1,250 decisions, scaled to CPU time"),
     ("12-run equal-time comparison, 2 jobs, projected", "projection.comparison_12_runs_2_jobs_s", "<=", 18000.0,
-     "3 seeds x (tcp_vel, tcp_pose, vices, apf) runs at the projected costs, over 2 jobs at the measured 2-job speedup"),
+     "3 seeds x (tcp_vel, tcp_pose, vices, apf) runs at the projected free-core costs, over 2 jobs on 2 free cores"),
     ("2-job multirun vs one job (joblib, 2 cores)", "multirun.two_job_speedup", ">=", 1.6,
      "2 x wall(one tcp_vel smoke job) / wall(two such jobs through hydra/launcher=local2)"),
 ]
@@ -69,10 +69,15 @@ def baseline_projection(figs: dict, ctx: dict, baseline: dict, section: str = "e
     apf = figs.get("projection.apf_5e6_wall_s_paper_eval", figs.get("projection.apf_5e6_wall_s"))
     if apf is None:
         return
-    runs = [total] * 6 + [vices] * 3 + [apf] * 3   # tcp_vel, tcp_pose (15/3), vices (27/9), apf; 3 seeds each
-    speedup = figs.get("multirun.two_job_speedup", 2.0)
-    figs[prefix + "comparison_12_runs_2_jobs_s"] = max(sum(runs) * cpu_frac / speedup, max(runs) * cpu_frac)
-    ctx[prefix + "baseline"]["comparison_two_job_speedup_used"] = speedup
+    # tcp_vel, tcp_pose (15/3), vices (27/9), apf; 3 seeds each; free-core costs. Two jobs on two
+    # free cores: half the sum (never less than the longest run); "_measured_speedup": divided by
+    # the multirun section's 2-job speedup instead of 2 (meaningful on an otherwise idle machine only).
+    runs = [r * cpu_frac for r in [total] * 6 + [vices] * 3 + [apf] * 3]
+    figs[prefix + "comparison_12_runs_2_jobs_s"] = max(sum(runs) / 2.0, max(runs))
+    if "multirun.two_job_speedup" in figs:
+        speedup = figs["multirun.two_job_speedup"]
+        figs[prefix + "comparison_12_runs_2_jobs_measured_speedup_s"] = max(sum(runs) / speedup, max(runs))
+        ctx[prefix + "baseline"]["comparison_two_job_speedup_measured"] = speedup
 
 
 def add_projections(figs: dict, ctx: dict, paper: dict | None, baseline: dict | None = None) -> None:

@@ -136,8 +136,12 @@ def train(cfg, run_dir: Path) -> dict:
         matmul_precision=str(a.get("matmul_precision", "fp32")), compile=bool(a.get("compile", False)),
         cudagraphs=bool(a.get("cudagraphs", False)))
     sync_policy = _policy_sync(actor, policy)
+    # One replay draw per update round, split into its gradient steps' batches: uniform with
+    # replacement, so the same distribution as one draw per step (the buffer does not change within
+    # a round), with one gather instead of n_updates.
+    n_updates = int(round(int(a.frames_per_batch) * float(a.utd_ratio)))
     rb = TensorDictReplayBuffer(storage=LazyTensorStorage(int(a.buffer_size), device=device),
-                                batch_size=int(a.batch_size))
+                                batch_size=int(a.batch_size) * max(n_updates, 1))
 
     ckpt_path = run_dir / "checkpoint.pt"
     st = {"physics": 0, "decisions": 0, "episodes": 0, "updates": 0, "next_eval": int(e.every_physics_steps),
@@ -244,8 +248,8 @@ def train(cfg, run_dir: Path) -> dict:
             st["decisions"] += int(steps.numel())
             rb.extend(batch.reshape(-1).select(*RB_KEYS))
             if st["decisions"] > warm and len(rb) >= int(a.batch_size):
-                for _ in range(int(round(F * float(a.utd_ratio)))):
-                    info = sac_update(loss, target_updater, optimizer, rb.sample())
+                for b in (rb.sample().split(int(a.batch_size)) if n_updates else ()):
+                    info = sac_update(loss, target_updater, optimizer, b)
                     st["updates"] += 1
                 sync_policy()
                 if st["updates"] % 100 < F:
