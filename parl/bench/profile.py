@@ -125,7 +125,7 @@ def env_step_loop(n: int):
 def sac_loop(n: int):
     from parl.bench import sac as sac_bench
     from parl.agents.sac import sac_update
-    (loss, upd, opt), _ = sac_bench.build()
+    loss, upd, opt = sac_bench.build()
     batches = sac_bench.random_batches(4)
     sac_update(loss, upd, opt, batches[0])
 
