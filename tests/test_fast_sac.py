@@ -210,3 +210,35 @@ def test_policy_sync_copies_learner_weights_into_a_separate_policy():
     assert all(torch.equal(a, b) for a, b in zip(actor.parameters(), policy.parameters()))
     assert all(a is not b for a, b in zip(actor.parameters(), policy.parameters()))
     _policy_sync(actor, actor)()   # no-op, no error
+
+
+def test_collection_policy_gives_the_actors_actions_bit_for_bit_and_follows_updates():
+    """The collector's SampledTanhNormalPolicy against the ProbabilisticActor itself: the same
+    Collector batches from the same seeds, before and after a gradient step on the actor."""
+    from torchrl.collectors import Collector
+    from parl.agents.sac import SampledTanhNormalPolicy, collection_policy
+    torch.manual_seed(0)
+    env = make_env(action="tcp_vel", seed=0)
+    actor, qvalue = make_actor_critic(env, (32, 32))
+    pol = collection_policy(actor)
+    assert isinstance(pol, SampledTanhNormalPolicy)
+    loss, upd, opt = make_sac(actor, qvalue, GAMMA, TAU, LR)
+
+    def collect(policy, seed):
+        torch.manual_seed(seed)
+        c = Collector(make_env(action="tcp_vel", seed=3), policy, frames_per_batch=8, total_frames=-1,
+                      auto_register_policy_transforms=False)
+        out = next(iter(c))
+        c.shutdown()
+        return out
+
+    for step in range(2):
+        a, b = collect(actor, 11 + step), collect(pol, 11 + step)
+        assert torch.equal(a["action"], b["action"]), step
+        assert torch.equal(a["next", "observation"], b["next", "observation"]), step
+        sac_update(loss, upd, opt, random_batch(16, 15, 3))   # the policy sees the new weights
+    # Deterministic exploration is the actor's own.
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+    td = env.fake_tensordict()
+    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+        assert torch.equal(pol(td.clone())["action"], actor(td.clone())["action"])

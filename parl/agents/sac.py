@@ -8,10 +8,10 @@ losses and gradients from the same weights, batch and seed (tests/test_fast_sac.
 from __future__ import annotations
 
 import torch
-from tensordict.nn import InteractionType
+from tensordict.nn import InteractionType, TensorDictModuleBase
 from tensordict.nn.distributions import NormalParamExtractor
 from torch import nn
-from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.envs.utils import ExplorationType, exploration_type, set_exploration_type
 from torchrl.modules import MLP, ProbabilisticActor
 from torchrl.modules.distributions import TanhNormal
 from torchrl.objectives import SACLoss, SoftUpdate, group_optimizers
@@ -122,3 +122,41 @@ def sac_update(loss, target_updater, optimizer, batch) -> dict[str, torch.Tensor
         target_updater.step()
     return {"loss_actor": out["loss_actor"].detach(), "loss_qvalue": out["loss_qvalue"].detach(),
             "alpha": out["alpha"].detach()}
+
+
+class SampledTanhNormalPolicy(TensorDictModuleBase):
+    """The collector's view of parl's actor: under RANDOM exploration (the collector's), the action
+    tanh(loc + scale * eps), clamped like TanhNormal's safe tanh, from the actor's own network
+    (shared parameters: every update is seen), without building a TanhNormal and its TensorDicts
+    per decision (~4x the cost of the network at batch 1). With the same torch seed the actions are
+    bit-identical to the actor's (TanhNormal.sample draws torch.normal(loc, scale): the same stream;
+    tests/test_fast_sac.py). Any other exploration type is handed to the actor itself."""
+
+    def __init__(self, actor: ProbabilisticActor):
+        super().__init__()
+        self.in_keys, self.out_keys = ["observation"], ["action"]
+        self.actor = actor
+        self.net = actor.module[0].module   # Sequential(MLP, NormalParamExtractor): obs -> (loc, scale)
+        self._lim = 1.0 - torch.finfo(torch.float32).resolution
+
+    def forward(self, tensordict):
+        if exploration_type() not in (ExplorationType.RANDOM, None):
+            return self.actor(tensordict)
+        with torch.no_grad():
+            loc, scale = self.net(tensordict.get("observation"))
+            action = torch.tanh(torch.normal(loc, scale)).clamp_(-self._lim, self._lim)
+        tensordict.set("action", action)
+        return tensordict
+
+
+def collection_policy(actor):
+    """SampledTanhNormalPolicy for an actor built by make_actor_critic (TanhNormal on [-1, 1],
+    no tanh_loc), else the actor itself."""
+    try:
+        dkw = actor.module[1].distribution_kwargs
+        ok = (actor.module[1].distribution_class is TanhNormal and not dkw.get("tanh_loc", False)
+              and bool((torch.as_tensor(dkw["low"]) == -1).all()) and bool((torch.as_tensor(dkw["high"]) == 1).all())
+              and list(actor.in_keys) == ["observation"])
+    except (AttributeError, IndexError, KeyError, TypeError):
+        ok = False
+    return SampledTanhNormalPolicy(actor) if ok else actor

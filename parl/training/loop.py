@@ -32,7 +32,7 @@ from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import ParallelEnv, SerialEnv
 
-from parl.agents.sac import make_actor_critic, make_sac, resolve_device, sac_update
+from parl.agents.sac import collection_policy, make_actor_critic, make_sac, resolve_device, sac_update
 from parl.config import env_kwargs, warmup_decisions
 from parl.envs.factory import make_env
 from parl.evaluation.grid import evaluate, pack_trajectories
@@ -168,7 +168,7 @@ def train(cfg, run_dir: Path) -> dict:
     warm_left = max(0, warm - st["decisions"])
     warm_left = -(-warm_left // F) * F
     # The MLP policy needs no InitTracker/recurrent-state transforms: opt out of auto-registration.
-    collector = Collector(train_env, policy, frames_per_batch=F, total_frames=-1,
+    collector = Collector(train_env, collection_policy(policy), frames_per_batch=F, total_frames=-1,
                           init_random_frames=warm_left or None, auto_register_policy_transforms=False)
     if resumed:
         set_rng_state(train_env, ck["rng"])
