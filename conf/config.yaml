@@ -17,8 +17,9 @@ resume: null              # path of a run dir to continue (checkpoint + CSVs); n
 run_name: ${action.name}_s${seed}   # name of the run in loggers
 progress: true            # tqdm progress bar on stderr
 torch_threads: 1          # torch intra-op threads per run (1: two runs share the 2 cores well)
-device: auto              # learner device (networks, replay storage, SAC update): auto (cuda if
-                          # visible, else cpu) | cpu | cuda; collection and evaluation stay on the CPU
+device: cpu               # learner device (networks, replay storage, SAC update): cpu | cuda | auto
+                          # (cuda if visible, else cpu); collection and evaluation stay on the CPU.
+                          # cpu by default: the CUDA path has not been run on a GPU yet (docs/performance.md)
 
 hydra:
   run:
