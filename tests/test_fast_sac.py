@@ -242,3 +242,20 @@ def test_collection_policy_gives_the_actors_actions_bit_for_bit_and_follows_upda
     td = env.fake_tensordict()
     with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
         assert torch.equal(pol(td.clone())["action"], actor(td.clone())["action"])
+
+
+def test_hydra_algo_group_selects_the_loss_and_validates_the_new_fields():
+    from parl.bench.training import compose
+    from parl.config import ConfigError
+    assert compose(["action=tcp_vel"]).algo.loss == "fast"
+    c = compose(["action=apf", "algo=sac_torchrl"])
+    assert (c.algo.name, c.algo.loss, c.algo.lr, c.algo.gamma) == ("sac_torchrl", "torchrl", 5.0e-4, 0.6)
+    assert c.algo.matmul_precision == "fp32" and c.device == "cpu"
+    for bad, field in ((["algo.loss=x"], "algo.loss"), (["algo.matmul_precision=fp16"], "algo.matmul_precision"),
+                       (["algo=sac_torchrl", "algo.matmul_precision=bf16"], "algo.matmul_precision"),
+                       (["device=tpu"], "device"), (["algo.cudagraphs=true"], "algo.cudagraphs")):
+        with pytest.raises(ConfigError, match=field):
+            compose(["action=tcp_vel"] + bad)
+    if not torch.cuda.is_available():
+        with pytest.raises(ConfigError, match="device"):
+            compose(["action=tcp_vel", "device=cuda"])
