@@ -8,7 +8,6 @@ ratios, medians).
 """
 from __future__ import annotations
 
-import copy
 import importlib.util
 import sys
 from pathlib import Path
@@ -145,4 +144,3 @@ def update_rate_probe(seconds: float, sac=None, batches=None) -> tuple[Sample, t
     return total, sac, batches
 
 
-__all__ = ["build", "build_all", "load_oracle", "random_batches", "run", "update_rate_probe", "copy"]
