@@ -42,7 +42,7 @@ def test_defaults_follow_the_paper_and_shared_reference_routes_all(conf, action)
         env = make_env(**env_kwargs(cfg))
         assert env.base_env.reference.applies == ("v_max", "l_max")
         env.close()
-    assert conf(f"action={action}", "experiment=[smoke,shared_reference]").budget_physics_steps == 4000
+    assert conf(f"action={action}", "experiment=[smoke,shared_reference]").budget.amount == 4000
 
 
 @pytest.mark.parametrize("override,match", [
@@ -69,7 +69,7 @@ def test_update_integration_composes(conf):
 def test_shared_reference_runs_from_the_command_line(tmp_path):
     """The preset composes with smoke and trains end to end (a TCP-Pose run through PA-RL's reference)."""
     cmd = [sys.executable, "-m", "parl.main", "action=tcp_pose", "experiment=[smoke,shared_reference]",
-           "budget_physics_steps=1000", "eval.every_physics_steps=1000", f"hydra.run.dir={tmp_path / 'run'}"]
+           "budget.amount=1000", "eval.every=1000", f"hydra.run.dir={tmp_path / 'run'}"]
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert p.returncode == 0, p.stderr[-3000:]
     from omegaconf import OmegaConf
@@ -86,4 +86,6 @@ def test_shared_reference_sweeps_every_interface_and_seed():
         cfg = compose("config", overrides=["experiment=shared_reference"], return_hydra_config=True)
     GlobalHydra.instance().clear()
     assert dict(cfg.hydra.sweeper.params) == {"action": "apf,tcp_vel,tcp_pose,vices", "seed": "0,1,2"}
-    assert "sharedref" in cfg.hydra.sweep.subdir
+    # Its jobs get the per-job subdirs of every sweep (named from the overrides, experiment included).
+    from omegaconf import OmegaConf
+    assert "override_dirname" in OmegaConf.to_container(cfg.hydra.sweep, resolve=False)["subdir"]

@@ -14,5 +14,3 @@ hydra:
     params:
       action: apf,tcp_vel,tcp_pose,vices
       seed: 0,1,2
-  sweep:
-    subdir: ${action.name}_sharedref_s${seed}

@@ -25,6 +25,7 @@ from pathlib import Path
 from parl.provenance import versions
 
 SECTIONS = ("physics", "env", "sac", "e2e", "rss", "multirun")
+OPTIONAL = ("e2e_torchrl",)   # with --only: the tcp_vel e2e run on algo=sac_torchrl (the stock SACLoss path)
 
 
 def paper_protocol() -> dict:
@@ -37,6 +38,21 @@ def paper_protocol() -> dict:
     evals = int(cfg.budget.amount) // int(e.every) + (1 if e.at_start else 0)
     return {"evals": evals, "episodes_per_eval": len(e.grid_mm) ** 2 * int(e.trials),
             "budget_amount": int(cfg.budget.amount), "budget_unit": str(cfg.budget.unit)}
+
+
+def baseline_protocol() -> dict:
+    """Counts of a full equal-time baseline run (tcp_vel, experiment=paper): decisions, warm-up,
+    evaluations, episodes per evaluation, and the timeout in decisions (longest episode)."""
+    from parl.bench.training import compose
+    from parl.config import warmup_decisions
+    cfg = compose(["action=tcp_vel", "experiment=paper"])
+    e = cfg.eval
+    steps = int(round(float(cfg.action.decision_period) * 1000))
+    evals = int(cfg.budget_physics_steps) // int(e.every_physics_steps) + (1 if e.at_start else 0)
+    return {"decisions": int(cfg.budget_physics_steps) // steps, "decision_steps": steps,
+            "warmup_decisions": warmup_decisions(cfg.algo), "evals": evals,
+            "episodes_per_eval": len(e.grid_mm) ** 2 * int(e.trials),
+            "episode_decisions_max": int(round(float(cfg.env.task.timeout) / float(cfg.action.decision_period)))}
 
 
 def run(quick: bool, out: Path, sections=SECTIONS) -> dict:
@@ -73,6 +89,9 @@ def run(quick: bool, out: Path, sections=SECTIONS) -> dict:
             f2, c2 = training.e2e("apf", quick)
             return {**f1, **f2}, {"tcp_vel": c1, "apf": c2}
         section("e2e", e2e)
+    if "e2e_torchrl" in sections:
+        section("e2e_torchrl", lambda: (lambda f, c: (f, {"tcp_vel": c}))(
+            *training.e2e_tcp_vel_with_reference(quick, loss="torchrl")))
     if "rss" in sections:
         section("rss", lambda: training.rss(quick))
     if "multirun" in sections:
@@ -80,11 +99,13 @@ def run(quick: bool, out: Path, sections=SECTIONS) -> dict:
         section("multirun", lambda: multirun.run(quick))
     from parl.bench import report
     paper = paper_protocol() if "e2e" in sections else None
-    report.add_projections(figs, ctx, paper)
+    baseline = baseline_protocol() if ("e2e" in sections or "e2e_torchrl" in sections) else None
+    report.add_projections(figs, ctx, paper, baseline)
     targets = report.evaluate_targets(figs)
     meta["loadavg_end"] = list(os.getloadavg())
     meta["wall_s"] = round(time.perf_counter() - t_start, 2)
-    doc = {"meta": meta, "figures": figs, "targets": targets, "context": ctx, "paper_protocol": paper}
+    doc = {"meta": meta, "figures": figs, "targets": targets, "context": ctx, "paper_protocol": paper,
+           "baseline_protocol": baseline}
     path = report.write_json(out, doc)
     print(report.table(figs, targets, meta))
     print(f"\nbench: wrote {path} and {Path(out) / 'latest.json'} ({meta['wall_s']} s)")
@@ -96,7 +117,8 @@ def main(argv=None) -> int:
     p.add_argument("--quick", action="store_true", help="small counts: under a minute")
     p.add_argument("--out", default="outputs/bench", help="directory of bench_<timestamp>.json and latest.json")
     p.add_argument("--only", default=",".join(SECTIONS),
-                   help=f"comma-separated subset of {','.join(SECTIONS)} (default: all)")
+                   help=f"comma-separated subset of {','.join(SECTIONS + OPTIONAL)} (default: all but "
+                        f"{','.join(OPTIONAL)})")
     p.add_argument("--profile", action="store_true",
                    help="write cProfile reports and the 1 kHz loop breakdown instead of the bench")
     a = p.parse_args(argv)
@@ -105,8 +127,8 @@ def main(argv=None) -> int:
         profile.run(Path(a.out), quick=a.quick)
         return 0
     sections = [s.strip() for s in a.only.split(",") if s.strip()]
-    bad = sorted(set(sections) - set(SECTIONS))
+    bad = sorted(set(sections) - set(SECTIONS) - set(OPTIONAL))
     if bad:
-        p.error(f"--only: unknown section(s) {bad}; allowed: {', '.join(SECTIONS)}")
+        p.error(f"--only: unknown section(s) {bad}; allowed: {', '.join(SECTIONS + OPTIONAL)}")
     run(a.quick, Path(a.out), sections)
     return 0
