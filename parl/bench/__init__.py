@@ -41,15 +41,16 @@ def paper_protocol() -> dict:
 
 
 def baseline_protocol() -> dict:
-    """Counts of a full equal-time baseline run (tcp_vel, experiment=paper): decisions, warm-up,
+    """Counts of a full equal-time baseline run (tcp_vel, experiment=equal_time): decisions, warm-up,
     evaluations, episodes per evaluation, and the timeout in decisions (longest episode)."""
     from parl.bench.training import compose
     from parl.config import warmup_decisions
-    cfg = compose(["action=tcp_vel", "experiment=paper"])
+    cfg = compose(["action=tcp_vel", "experiment=equal_time"])
+    assert cfg.budget.unit == "physics_steps", cfg.budget.unit   # equal_time counts simulated time
     e = cfg.eval
     steps = int(round(float(cfg.action.decision_period) * 1000))
-    evals = int(cfg.budget_physics_steps) // int(e.every_physics_steps) + (1 if e.at_start else 0)
-    return {"decisions": int(cfg.budget_physics_steps) // steps, "decision_steps": steps,
+    evals = int(cfg.budget.amount) // int(e.every) + (1 if e.at_start else 0)
+    return {"decisions": int(cfg.budget.amount) // steps, "decision_steps": steps,
             "warmup_decisions": warmup_decisions(cfg.algo), "evals": evals,
             "episodes_per_eval": len(e.grid_mm) ** 2 * int(e.trials),
             "episode_decisions_max": int(round(float(cfg.env.task.timeout) / float(cfg.action.decision_period)))}
