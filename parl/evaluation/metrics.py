@@ -39,9 +39,17 @@ MEAN_KEYS = (
     "path_length",
     "peak_force",
     "peak_force_true",
+    "peak_force_filtered",
     "torque_variation",
     "rms_acceleration",
+    "rms_acceleration_100hz",
 )
+
+# Sensor low-pass applied before `peak_force_filtered` (see :func:`sensor_lowpass`).
+SENSOR_LOWPASS_HZ = 100.0
+SENSOR_LOWPASS_ORDER = 2
+# Sampling interval of `rms_acceleration_100hz` (the rate of the paper's reference loop).
+COARSE_DT = 0.01
 
 
 def _as_traj(x: Any, name: str, ncols: int | None = 3) -> np.ndarray:
@@ -93,6 +101,53 @@ def peak_force(force: Any) -> float:
     return float(np.linalg.norm(f, axis=1).max())
 
 
+def sensor_lowpass(force: Any, dt: float = CONTROL_DT, cutoff_hz: float = SENSOR_LOWPASS_HZ) -> np.ndarray:
+    """Causal 2nd-order Butterworth low-pass of a (T, k) signal sampled every ``dt`` s.
+
+    The model of what a real F/T sensor reports: the 1 kHz simulated contact force carries
+    1-2 ms impact spikes of the rigid-body contact that a physical sensor's elastic body and
+    its internal digital filter never pass. parl's default cutoff is 100 Hz
+    (``SENSOR_LOWPASS_HZ``), in the range of the selectable low-pass filters of commercial F/T
+    sensors (ATI Net F/T and Bota Systems serial sensors offer cutoffs from a few Hz up to
+    several hundred Hz; tens to a hundred Hz is the usual setting for force-controlled
+    assembly). Bilinear transform with pre-warping, Direct Form II transposed, started at
+    rest from the first sample (no start-up transient for a constant signal). No scipy.
+    """
+    x = np.asarray(force, dtype=float)
+    if x.ndim == 1:
+        x = x[:, None]
+    dt = _check_dt(dt)
+    fc = float(cutoff_hz)
+    if not (np.isfinite(fc) and 0.0 < fc < 0.5 / dt):
+        raise ValueError(f"cutoff_hz={cutoff_hz}: allowed (0, {0.5 / dt}) Hz (below Nyquist)")
+    k = np.tan(np.pi * fc * dt)             # pre-warped analog cutoff
+    q = np.sqrt(2.0)                         # 1/Q of a 2nd-order Butterworth
+    norm = 1.0 / (1.0 + q * k + k * k)
+    b0 = k * k * norm
+    b1 = 2.0 * b0
+    b2 = b0
+    a1 = 2.0 * (k * k - 1.0) * norm
+    a2 = (1.0 - q * k + k * k) * norm
+    y = np.empty_like(x)
+    # Steady state for the first sample: output = input.
+    x0 = x[0]
+    z1 = x0 * (1.0 - b0)
+    z2 = x0 * (b2 - a2)
+    for t in range(x.shape[0]):
+        xt = x[t]
+        yt = b0 * xt + z1
+        z1 = b1 * xt - a1 * yt + z2
+        z2 = b2 * xt - a2 * yt
+        y[t] = yt
+    return y
+
+
+def peak_force_filtered(force: Any, dt: float = CONTROL_DT, cutoff_hz: float = SENSOR_LOWPASS_HZ) -> float:
+    """Peak of ``||f_t||`` after the sensor low-pass (:func:`sensor_lowpass`, per axis), N."""
+    f = _as_traj(force, "force")
+    return float(np.linalg.norm(sensor_lowpass(f, dt, cutoff_hz), axis=1).max())
+
+
 def torque_variation(tau: Any) -> float:
     """RMS inter-step joint-torque variation D_tau in N m (0 if T == 1).
 
@@ -122,6 +177,31 @@ def rms_acceleration(vel: Any, dt: float = CONTROL_DT) -> float:
         return 0.0
     acc = np.diff(v, axis=0) / dt
     return float(np.sqrt(np.mean(np.sum(acc**2, axis=1))))
+
+
+def rms_acceleration_coarse(vel: Any, dt: float = CONTROL_DT, sample_dt: float = COARSE_DT) -> float:
+    """A_RMS (as :func:`rms_acceleration`) of the velocity sampled every ``sample_dt`` s.
+
+    The 1 kHz A_RMS is the paper's metric and stays the headline; this one is reported next
+    to it because in contact the rigid-body simulation's 1 kHz velocity carries a 60-125 Hz
+    micro-bounce that dominates the 1 kHz figure (parl docs/design.md, "Metrics"). ``vel`` is
+    recorded every ``dt``; every round(sample_dt / dt)-th sample is kept (from the first).
+    """
+    v = _as_traj(vel, "vel")
+    dt = _check_dt(dt)
+    sample_dt = _check_dt(sample_dt)
+    every = int(round(sample_dt / dt))
+    if every < 1 or abs(every * dt - sample_dt) > 1e-9 * max(1.0, sample_dt):
+        raise ValueError(f"sample_dt={sample_dt} s must be a whole multiple of dt={dt} s")
+    return rms_acceleration(v[::every], every * dt)
+
+
+def _coarse_or_nan(vel: Any, dt: float) -> float:
+    """rms_acceleration_coarse at COARSE_DT, NaN where dt does not divide it."""
+    every = int(round(COARSE_DT / dt))
+    if every < 1 or abs(every * dt - COARSE_DT) > 1e-9:
+        return float("nan")
+    return rms_acceleration_coarse(vel, dt, COARSE_DT)
 
 
 def completion_time(t: Any, success_time: float | None) -> float:
@@ -172,8 +252,10 @@ def episode_metrics(
     Ignored for failed episodes, whose completion_time is NaN.
 
     Returns a dict with keys success, final_distance (m), path_length (m),
-    peak_force (N), torque_variation (N m), rms_acceleration (m/s^2),
-    completion_time (s), plus peak_force_true (N) if ``force_true`` is given.
+    peak_force (N), peak_force_filtered (N, the measured force after the sensor low-pass),
+    torque_variation (N m), rms_acceleration (m/s^2, 1 kHz), rms_acceleration_100hz (m/s^2,
+    velocity sampled at 100 Hz), completion_time (s), plus peak_force_true (N) if
+    ``force_true`` is given.
     """
     dt = _check_dt(dt)
     t = np.asarray(_get(traj, "t"), dtype=float)
@@ -201,8 +283,10 @@ def episode_metrics(
         "final_distance": final_distance(arrays["pos"], goal),
         "path_length": path_length(arrays["pos"]),
         "peak_force": peak_force(arrays["force"]),
+        "peak_force_filtered": peak_force_filtered(arrays["force"], dt),
         "torque_variation": torque_variation(arrays["tau"]),
         "rms_acceleration": rms_acceleration(arrays["vel"], dt),
+        "rms_acceleration_100hz": _coarse_or_nan(arrays["vel"], dt),
         "completion_time": ct,
     }
     if force_true is not None:
