@@ -10,7 +10,9 @@ action:
   gaussian_sigma_ranges_mm: [[20.0, 80.0], [8.0, 30.0]]  # sigma2, sigma3 in mm (paper); one pair per Gaussian
   velocity_gain: 0.3                    # g_v, m/s per normalized field unit
   length_scale: 0.05                    # m; field evaluated in goal-relative coordinates / length_scale
-  eps: 1.0e-6                           # Gaussian-basis singularity guard (normalized units)
+  eps_mm: 3.0                           # mm, Gaussian-term regularization length: within ~eps of a centre the term falls
+                                        # linearly to 0 (the paper's +eps; 1e-6 normalized made a field whose rest point sits
+                                        # on a Gaussian centre chatter at v_max). docs/design.md "Action interfaces"
   decision_period: 2.0                  # s, parameters held per decision (paper: 2 s)
   reference_period: 0.01                # s, field re-evaluation (paper: 100 Hz)
 algo:                                   # paper's tuned PA-RL settings

@@ -22,12 +22,17 @@ paper intends.  ``apf_potential`` is dimensionless (normalized length^2 scale) a
 returns -grad_{x~} U, a dimensionless "field"; multiply by a velocity gain g_v [m/s] to get a
 velocity (``apf_velocity``).  Note that grad_x U = grad_{x~} U / length_scale.
 
-eps. ``f_gau`` keeps the paper's ``+ eps`` in the denominator (eps in normalized units, default
-1e-6), so it is exactly -grad U_gau only for eps = 0; the difference is a relative factor
-r / (r + eps), negligible except within a few eps of a centre.  With eps > 0 the Gaussian term is
-bounded by |lambda| everywhere and is exactly zero at its centre (no NaN); with eps = 0 the
-centre is handled as zero too.  Near a centre U_gau ~ lambda * r (a cone), so the field is
-discontinuous there by construction.
+eps. ``f_gau`` keeps the paper's ``+ eps`` in the denominator (eps in normalized units here), so
+it is exactly -grad U_gau only for eps = 0; the difference is a relative factor r / (r + eps),
+which matters only within a few eps of a centre.  With eps > 0 the Gaussian term is bounded by
+|lambda| everywhere and is exactly zero at its centre (no NaN); with eps = 0 the centre is handled
+as zero too.  Near a centre U_gau ~ lambda * r (a cone) and the field has full magnitude up to
+the centre, where it flips direction: with eps ~ 0 a field whose rest point lies on a Gaussian
+centre chatters bang-bang at v_max (issue #13: D_tau 0.047 N m, A_RMS 0.76 m/s^2 in free space).
+eps is a physical length: ``DEFAULT_EPS_MM`` = 3 mm (``action.eps_mm``), i.e. eps =
+3e-3 / length_scale = 0.06 normalized; within ~eps of a centre the term then falls linearly to
+0 (slope lambda_n / eps), which the 100 Hz reference and the impedance loop follow smoothly
+(tests/test_apf.py::test_attractor_at_rest_point_does_not_chatter; docs/design.md).
 
 Degenerate weights. If sum_i |lambda_i| == 0 the field and potential are defined as zero: the
 normalization is undefined and "no attractor" is the only sensible reading.
@@ -53,11 +58,13 @@ __all__ = [
     "default_gaussian_ranges",
     "DEFAULT_LENGTH_SCALE",
     "DEFAULT_EPS",
+    "DEFAULT_EPS_MM",
     "DEFAULT_VELOCITY_GAIN",
 ]
 
 DEFAULT_LENGTH_SCALE = 0.05  # m; maps the default goal-relative envelope to about [-1, 1]
-DEFAULT_EPS = 1e-6  # normalized units
+DEFAULT_EPS_MM = 3.0  # mm; the Gaussian regularization length (action.eps_mm)
+DEFAULT_EPS = DEFAULT_EPS_MM / 1000.0 / DEFAULT_LENGTH_SCALE  # the same in normalized units (0.06)
 DEFAULT_VELOCITY_GAIN = 0.3  # m/s per normalized field unit (g_v)
 
 _SQRT_HALF_PI = math.sqrt(math.pi / 2.0)

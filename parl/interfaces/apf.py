@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from parl.control.apf import (DEFAULT_EPS, DEFAULT_LENGTH_SCALE, DEFAULT_VELOCITY_GAIN, APFDecoder, APFParams,
+from parl.control.apf import (DEFAULT_EPS_MM, DEFAULT_LENGTH_SCALE, DEFAULT_VELOCITY_GAIN, APFDecoder, APFParams,
                               apf_velocity, default_gaussian_ranges)
 from parl.interfaces.base import ActionInterface, period_to_steps, register
 
@@ -23,8 +23,12 @@ class APFInterface(ActionInterface):
     def __init__(self, num_gaussians: int = 2, offset_low=(-0.05, -0.05, -0.01), offset_high=(0.05, 0.05, 0.06),
                  linear_weight_range=(0.20, 0.80), gaussian_weight_ranges=None, gaussian_sigma_ranges_mm=None,
                  velocity_gain: float = DEFAULT_VELOCITY_GAIN, length_scale: float = DEFAULT_LENGTH_SCALE,
-                 eps: float = DEFAULT_EPS, decision_period: float = 2.0, reference_period: float = 0.01,
-                 physics_dt: float = 0.001):
+                 eps_mm: float = DEFAULT_EPS_MM, decision_period: float = 2.0, reference_period: float = 0.01,
+                 physics_dt: float = 0.001, eps: float | None = None):
+        """eps_mm: the Gaussian terms' regularization length (mm; parl.control.apf "eps"): within
+        about eps_mm of a Gaussian centre the field falls linearly to 0 instead of keeping its full
+        magnitude up to the centre. eps: the same in normalized units (eps_mm / 1000 /
+        length_scale), the field used before issue #13 (1e-6); when given it overrides eps_mm."""
         if gaussian_weight_ranges is None or gaussian_sigma_ranges_mm is None:
             w, s = default_gaussian_ranges(int(num_gaussians))
             gaussian_weight_ranges = w if gaussian_weight_ranges is None else gaussian_weight_ranges
@@ -32,10 +36,14 @@ class APFInterface(ActionInterface):
         self.decoder = APFDecoder(int(num_gaussians), offset_low, offset_high, linear_weight_range,
                                   [tuple(r) for r in gaussian_weight_ranges], [tuple(r) for r in gaussian_sigma_ranges_mm])
         self.N = int(num_gaussians)
-        for name, v in [("velocity_gain", velocity_gain), ("length_scale", length_scale), ("eps", eps)]:
+        for name, v in [("velocity_gain", velocity_gain), ("length_scale", length_scale), ("eps_mm", eps_mm)]:
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"action.{name}={v}: must be finite and > 0")
-        self.gain, self.length_scale, self.eps = float(velocity_gain), float(length_scale), float(eps)
+        if eps is not None and not (np.isfinite(eps) and eps > 0):
+            raise ValueError(f"action.eps={eps}: must be finite and > 0 (normalized units), or null")
+        self.gain, self.length_scale = float(velocity_gain), float(length_scale)
+        self.eps_mm = float(eps_mm) if eps is None else float(eps) * self.length_scale * 1000.0
+        self.eps = float(eps) if eps is not None else self.eps_mm / 1000.0 / self.length_scale   # normalized
         self.decision_steps = period_to_steps("action.decision_period", decision_period, physics_dt)
         self.ref_every = period_to_steps("action.reference_period", reference_period, physics_dt)
         # Physical bounds: the decoder's affine map of -1 and +1.

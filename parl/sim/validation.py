@@ -5,6 +5,23 @@ Prints, noise off: start-pose drift, free-space 10 mm step (settling error, over
 free-hold force, pressing force vs K * 5 mm, centred insertion (time, deepest penetration),
 3 mm off-centre rim contact (wrench signal), and the speed of controller + physics against raw
 mj_step in contact, measured in one run.
+
+Contact-fidelity checks (issue #13), each with its limit, and a PASS/FAIL line; the exit status
+is 1 if any fails:
+
+* block geometry: no two geoms of the hole block interpenetrate (MuJoCo's own signed distance
+  between every pair, >= -1 um) and their footprints tile the block (assets/make_scene.py);
+* press at the lead bound (K * l_max = 10 N) and slide at 4 mm/s across the flat top (along x
+  over one piece, diagonally across the ring's seams) and into the hole: the force never exceeds
+  2 * K * l_max, and no contact on the top face (more than 1 mm outside the opening) has a
+  normal more than 25 deg from vertical;
+* landing at the 0.03 m/s speed bound on the flat top: the peak force against the analytic
+  estimate of a mass m_c hitting the contact's critically damped spring, F = 2 v sqrt(k m_c)
+  (d0/dmax) with k = m_c / tc^2 (MuJoCo's soft contact: natural frequency 1/tc, damping ratio 1,
+  impedance d0 = solimp[0] at first touch), between m_c for a frictionless contact and for a
+  sticking one (the contact-space inverse of J M^-1 J^T, normal row), within 10 %;
+* penetration under a steady 10 N press and during that landing, against limits well under the
+  1.8 mm radial clearance.
 """
 from __future__ import annotations
 
@@ -16,6 +33,20 @@ import numpy as np
 from parl.sim.task import PegInHoleSim, TaskConfig
 
 LEAD = 0.010
+V_BOUND = 0.03                 # m/s, the reference speed bound (env.bounds.v_max)
+SLIDE_SPEED = 0.004            # m/s, press-and-slide tests
+HOLE_VERTEX_RADIUS = 0.0118 / np.cos(np.pi / 32)   # the opening 32-gon's corner radius
+TOP_FACE_MARGIN = 0.001        # contacts farther than this outside the opening count as top face
+MAX_TILT_TOP_NORMAL = np.cos(np.radians(25.0))     # |n_z| below this on the top face: a fault
+LIMITS = {
+    "slide_peak_over_2KL": 1.0,          # peak force / (2 K l_max) while pressing and sliding
+    "top_face_tilted_contacts": 0,       # contacts on the top face with a tilted normal
+    "landing_ratio_low": 0.9,            # measured landing peak / frictionless estimate >= this
+    "landing_ratio_high": 1.1,           # measured landing peak / sticking estimate <= this
+    "static_penetration_mm": 0.1,        # under a steady 10 N press
+    "landing_penetration_mm": 0.3,       # transient, landing at the speed bound
+    "block_min_pair_distance_m": -1e-6,  # signed distance between any two block geoms
+}
 
 
 def toward(target, lead=LEAD):
@@ -27,6 +58,215 @@ def toward(target, lead=LEAD):
         n = float(np.linalg.norm(d))
         return (target if n <= lead else p + d * (lead / n)), zero
     return ref
+
+
+def block_geoms(m) -> list[int]:
+    hole = m.body("hole").id
+    return [g for g in range(m.ngeom) if m.geom_bodyid[g] == hole]
+
+
+def block_min_pair_distance(sim: PegInHoleSim) -> tuple[float, str]:
+    """Smallest signed distance (MuJoCo's mj_geomDistance, convex hulls) between any two geoms
+    of the hole block, and the pair: negative means they interpenetrate."""
+    m, d = sim.m, sim.d
+    mujoco.mj_forward(m, d)
+    gs = block_geoms(m)
+    worst, pair = np.inf, ""
+    fromto = np.zeros(6)
+    for i, a in enumerate(gs):
+        for b in gs[i + 1:]:
+            dist = mujoco.mj_geomDistance(m, d, a, b, 0.01, fromto)
+            if dist < worst:
+                worst, pair = dist, f"{m.geom(a).name}/{m.geom(b).name}"
+    return float(worst), pair
+
+
+def _lead_clamped(target, p):
+    d = target - p
+    n = float(np.linalg.norm(d))
+    return target if n <= LEAD else p + d * (LEAD / n)
+
+
+def press_and_slide(sim: PegInHoleSim, start_off, end_off, into_hole: bool = False,
+                    speed: float = SLIDE_SPEED, settle: float = 1.0) -> dict:
+    """Hole at the nominal pose. The peg moves in free space over hole_top + start_off (1.5 s),
+    descends at the speed bound until it touches, presses with the lead bound (x_d l_max below
+    the tip: K l_max = 10 N) for `settle` s, then x_d slides to end_off at `speed` (into_hole:
+    x_d stays l_max below the tip, down to the goal depth, so the peg drops in when it reaches
+    the opening). Contacts are read every tick. Returns peak forces of the landing and of the
+    slide (noise-free sensor), the top-face contacts with a tilted normal, A_RMS of the slide
+    phase at 1 kHz and from 100 Hz samples, and where the peg ended."""
+    from parl.evaluation.metrics import peak_force_filtered, rms_acceleration, rms_acceleration_coarse
+
+    sim.reset(hole_offset=np.zeros(2), estimate_error=np.zeros(2))
+    top = sim.hole_top.copy()
+    a = top[:2] + np.asarray(start_off, dtype=float)
+    b = top[:2] + np.asarray(end_off, dtype=float)
+    duration = float(np.linalg.norm(b - a)) / speed
+    st = {"z": top[2] + 0.01, "t_land": None}
+    zero = np.zeros(3)
+    down = np.array([0.0, 0.0, -V_BOUND])
+
+    def ref(p, v):
+        t = sim.tick * sim.dt
+        if t < 1.5:
+            return _lead_clamped(np.r_[a, top[2] + 0.01], p), zero
+        st["z"] = max(st["z"] - V_BOUND * 0.01, p[2] - LEAD)
+        if st["t_land"] is None:
+            return np.r_[a, st["z"]], down
+        s = min(max(t - st["t_land"] - settle, 0.0) / duration, 1.0)
+        z = max(p[2] - LEAD, sim.goal[2]) if into_hole else st["z"]
+        return np.r_[a + s * (b - a), z], zero
+
+    d, peg = sim.d, sim.scene.ids.peg_geom
+    tilted, worst_tilt_force = 0, 0.0
+    f6 = np.zeros(6)
+    sim.max_ticks = sim.tick + 10 ** 7
+    n_ticks = int(round((1.5 + 1.0 + settle + duration + 1.0) / sim.dt))
+    for _ in range(n_ticks):
+        r = sim.advance(1, ref, 10)
+        if r.sim_error:
+            raise RuntimeError(f"press_and_slide: {r.sim_error}")
+        if d.ncon and st["t_land"] is None:
+            st["t_land"] = sim.tick * sim.dt
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if c.geom1 != peg and c.geom2 != peg:
+                continue
+            rel = c.pos - top
+            if np.hypot(rel[0], rel[1]) > HOLE_VERTEX_RADIUS + TOP_FACE_MARGIN and abs(rel[2]) < 0.001:
+                if abs(c.frame[2]) < MAX_TILT_TOP_NORMAL:
+                    tilted += 1
+                    mujoco.mj_contactForce(sim.m, d, i, f6)
+                    worst_tilt_force = max(worst_tilt_force, float(f6[0]))
+    tr = sim.episode_trajectory()
+    t = tr["t"]
+    f = np.linalg.norm(tr["wrench_true"][:, :3], axis=1)
+    tl = st["t_land"] if st["t_land"] is not None else np.inf
+    slide = t >= tl + settle
+    land = (t >= tl) & (t < tl + settle)
+    return {
+        "landing_peak_N": float(f[land].max()) if land.any() else float("nan"),
+        "slide_peak_N": float(f[slide].max()) if slide.any() else float("nan"),
+        "slide_peak_filtered_N": peak_force_filtered(tr["wrench_true"][slide, :3]) if slide.any() else float("nan"),
+        "slide_rms_acc_1khz": rms_acceleration(tr["vel"][slide]) if slide.any() else float("nan"),
+        "slide_rms_acc_100hz": rms_acceleration_coarse(tr["vel"][slide]) if slide.any() else float("nan"),
+        "top_face_tilted_contacts": tilted,
+        "top_face_tilted_max_force_N": worst_tilt_force,
+        "depth_below_top_mm": 1e3 * float(top[2] - sim.tip_pos[2]),
+        "lateral_from_axis_mm": 1e3 * float(np.hypot(*(sim.tip_pos[:2] - top[:2]))),
+    }
+
+
+def contact_masses(sim: PegInHoleSim, i: int = 0) -> tuple[float, float]:
+    """Effective mass (kg) of contact i along its normal: frictionless (1 / A_nn) and with the
+    tangential and torsional directions held (sticking friction: (A^-1)_nn), where
+    A = J M^-1 J^T over the contact frame's normal, two tangents and the normal rotation."""
+    m, d = sim.m, sim.d
+    c = d.contact[i]
+    jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    mujoco.mj_jac(m, d, jp, jr, c.pos, int(m.geom_bodyid[sim.scene.ids.peg_geom]))
+    fr = c.frame.reshape(3, 3)
+    J = np.vstack([fr[0] @ jp, fr[1] @ jp, fr[2] @ jp, fr[0] @ jr])
+    X = np.zeros_like(J)
+    mujoco.mj_solveM(m, d, X, J)
+    A = J @ X.T
+    return 1.0 / float(A[0, 0]), float(np.linalg.inv(A)[0, 0])
+
+
+def landing(sim: PegInHoleSim, v: float = V_BOUND) -> dict:
+    """Descent at the speed bound onto the flat top 40 mm from the hole (x_d moves down at v,
+    at most l_max ahead of the tip): peak force (noise-free sensor) against the analytic
+    estimate (module docstring), with the contact's effective masses at first touch."""
+    sim.reset(hole_offset=np.array([0.04, 0.0]), estimate_error=np.zeros(2))
+    st = {"x": None}
+    vel = np.array([0.0, 0.0, -v])
+
+    def ref(p, _v):
+        if st["x"] is None:
+            st["x"] = p.copy()
+        st["x"][2] -= v * 0.01
+        st["x"][:] = _lead_clamped(st["x"], p)
+        return st["x"].copy(), vel
+
+    d = sim.d
+    touch, pen, masses, v_touch = None, 0.0, None, None
+    for k in range(3000):
+        vz = float(sim.tip_vel[2])
+        sim.advance(1, ref, 10)
+        if d.ncon:
+            pen = max(pen, max(-d.contact[i].dist for i in range(d.ncon)))
+            if touch is None:
+                touch, masses, v_touch = k, contact_masses(sim), -vz
+    tr = sim.episode_trajectory()
+    f = np.linalg.norm(tr["wrench_true"][:, :3], axis=1)
+    peg = sim.scene.ids.peg_geom
+    tc = float(sim.m.geom_solref[peg, 0])
+    d0, dmax = float(sim.m.geom_solimp[peg, 0]), float(sim.m.geom_solimp[peg, 1])
+    est = [2.0 * v_touch * mc / tc * d0 / dmax for mc in masses]     # 2 v sqrt(k m_c), k = m_c / tc^2
+    return {"landing_speed_mm_s": 1e3 * v_touch, "contact_time_constant_s": tc,
+            "m_contact_frictionless_kg": masses[0], "m_contact_sticking_kg": masses[1],
+            "k_contact_frictionless_N_m": masses[0] / tc ** 2, "k_contact_sticking_N_m": masses[1] / tc ** 2,
+            "landing_peak_N": float(f.max()), "landing_estimate_frictionless_N": est[0],
+            "landing_estimate_sticking_N": est[1], "landing_penetration_mm": 1e3 * pen,
+            "landing_peak_ms_after_touch": float(np.argmax(f) - touch)}
+
+
+def static_penetration(sim: PegInHoleSim) -> dict:
+    """Steady press with the lead bound (K l_max = 10 N) on the flat top: penetration (mm)."""
+    sim.reset(hole_offset=np.array([0.04, 0.0]), estimate_error=np.zeros(2))
+    p0 = sim.tip_pos.copy()
+    top = sim.hole_top[2]
+    sim.advance(4000, toward([p0[0], p0[1], top - LEAD]), 10)
+    d = sim.d
+    pen = max([-d.contact[i].dist for i in range(d.ncon)], default=0.0)
+    return {"press_force_10N_N": float(np.linalg.norm(sim.sensor.read()[:3])), "static_penetration_mm": 1e3 * pen}
+
+
+SLIDES = {  # name: (start offset, end offset, into_hole), offsets from the hole axis, m
+    "slide_top_x": ((0.045, 0.0), (0.045, 0.035), False),
+    "slide_top_seams": ((0.03, -0.03), (0.0, -0.045), False),
+    "slide_into_hole": ((0.025, 0.0), (-0.006, 0.0), True),
+}
+
+
+def contact_checks(sim: PegInHoleSim | None = None) -> tuple[dict, list[tuple[str, bool, str]]]:
+    """The issue-#13 contact-fidelity measurements and their verdicts (name, passed, detail)."""
+    sim = sim or PegInHoleSim(TaskConfig(frozen_noise=True, timeout=60.0))
+    out, verdicts = {}, []
+    dist, pair = block_min_pair_distance(sim)
+    out["block_min_pair_distance_m"] = dist
+    verdicts.append(("block geoms do not interpenetrate", dist >= LIMITS["block_min_pair_distance_m"],
+                     f"min signed distance {dist:.2e} m ({pair}) >= {LIMITS['block_min_pair_distance_m']:.0e}"))
+    bound = 2.0 * float(sim.controller.K[2]) * LEAD
+    for name, (a, b, into) in SLIDES.items():
+        r = press_and_slide(sim, a, b, into_hole=into)
+        out.update({f"{name}.{k}": v for k, v in r.items()})
+        verdicts.append((f"{name}: peak force <= 2 K l_max", r["slide_peak_N"] <= bound * LIMITS["slide_peak_over_2KL"],
+                         f"{r['slide_peak_N']:.2f} N <= {bound:.1f} N"))
+        verdicts.append((f"{name}: no tilted normal on the top face",
+                         r["top_face_tilted_contacts"] <= LIMITS["top_face_tilted_contacts"],
+                         f"{r['top_face_tilted_contacts']} contacts (max {r['top_face_tilted_max_force_N']:.2f} N)"))
+        if into:
+            ok = r["depth_below_top_mm"] > 15.0 and r["lateral_from_axis_mm"] < 1e3 * 0.0018 + 0.5
+            verdicts.append((f"{name}: the peg ends in the hole", ok,
+                             f"{r['depth_below_top_mm']:.1f} mm deep, {r['lateral_from_axis_mm']:.2f} mm off axis"))
+    ld = landing(sim)
+    out.update(ld)
+    lo = ld["landing_peak_N"] / ld["landing_estimate_frictionless_N"]
+    hi = ld["landing_peak_N"] / ld["landing_estimate_sticking_N"]
+    verdicts.append(("landing peak vs 2 v sqrt(k m_c) (frictionless..sticking m_c, +-10 %)",
+                     lo >= LIMITS["landing_ratio_low"] and hi <= LIMITS["landing_ratio_high"],
+                     f"{ld['landing_peak_N']:.2f} N in [{ld['landing_estimate_frictionless_N']:.2f}, "
+                     f"{ld['landing_estimate_sticking_N']:.2f}] N (ratios {lo:.2f}, {hi:.2f})"))
+    verdicts.append(("landing penetration", ld["landing_penetration_mm"] <= LIMITS["landing_penetration_mm"],
+                     f"{ld['landing_penetration_mm']:.3f} mm <= {LIMITS['landing_penetration_mm']} mm"))
+    sp = static_penetration(sim)
+    out.update(sp)
+    verdicts.append(("penetration under a 10 N press", sp["static_penetration_mm"] <= LIMITS["static_penetration_mm"],
+                     f"{sp['static_penetration_mm']:.3f} mm at {sp['press_force_10N_N']:.2f} N "
+                     f"<= {LIMITS['static_penetration_mm']} mm"))
+    return out, verdicts
 
 
 def measure() -> dict:
@@ -94,6 +334,20 @@ def measure() -> dict:
     return out
 
 
-if __name__ == "__main__":
+def main() -> int:
     for k, v in measure().items():
         print(f"{k:34s} {v:.4g}" if isinstance(v, float) else f"{k:34s} {v}")
+    out, verdicts = contact_checks()
+    print("-- contact fidelity (issue #13)")
+    for k, v in out.items():
+        print(f"{k:48s} {v:.4g}" if isinstance(v, float) else f"{k:48s} {v}")
+    failed = 0
+    for name, ok, detail in verdicts:
+        failed += not ok
+        print(f"{'PASS' if ok else 'FAIL'}  {name}: {detail}")
+    print(f"{len(verdicts) - failed}/{len(verdicts)} checks passed")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
