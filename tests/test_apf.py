@@ -306,3 +306,98 @@ def test_default_gaussian_ranges():
         assert APFDecoder(num_gaussians=n).action_dim == 5 * n + 4
     with pytest.raises(ValueError, match="num_gaussians"):
         default_gaussian_ranges(-1)
+
+
+# ----------------------------------------------------------------------------- eps: no chatter
+# A field whose rest point sits on a Gaussian centre: with eps ~ 0 the Gaussian term keeps its
+# full magnitude up to the centre and flips there, and the bounded reference chatters bang-bang
+# at v_max in free space (issue #13: D_tau 0.047 N m, A_RMS 0.76 m/s^2). The default
+# action.eps_mm (3 mm) rounds the cone off. Driven through the real env (1 kHz impedance loop,
+# 100 Hz field, bounded reference), noise off, peg in free space above the block.
+
+_CHATTER_ENVS = {}
+
+
+def _chatter_run(eps_mm, w_lin, w_gau, sigma_frac, which, rest_offset):
+    """sigma_frac in [0, 1]: the active Gaussian's sigma within its decoder range."""
+    import torch
+    from tensordict import TensorDict
+
+    from parl.envs.factory import make_env
+    from parl.evaluation.metrics import rms_acceleration, torque_variation
+    from parl.sim.task import TaskConfig
+
+    env = _CHATTER_ENVS.get("env")
+    if env is None:
+        env = _CHATTER_ENVS["env"] = make_env("apf", task=TaskConfig(frozen_noise=True))
+    base = env.base_env
+    iface = base.interface
+    iface.eps = eps_mm / 1000.0 / iface.length_scale     # the normalized eps the field uses
+    base._reset()
+    s = base.sim
+    rest = s.tip_pos - s.goal_hat + np.asarray(rest_offset)   # rest point a few mm from the start
+    offsets = np.zeros((3, 3))
+    offsets[0] = rest
+    offsets[which] = rest
+    weights = np.zeros(3)
+    weights[0], weights[which] = w_lin, w_gau
+    lo = np.array([r[0] for r in iface.decoder.gaussian_sigma_ranges_mm]) / 1000.0
+    hi = np.array([r[1] for r in iface.decoder.gaussian_sigma_ranges_mm]) / 1000.0
+    sigmas = 0.5 * (lo + hi)
+    sigmas[which - 1] = lo[which - 1] + sigma_frac * (hi[which - 1] - lo[which - 1])
+    params = APFParams(offsets=offsets, weights=weights, sigmas=sigmas)
+    vs = []
+    field_ref = base._ref_fn
+
+    def recording(p, v):
+        out = field_ref(p, v)
+        vs.append(out[1].copy())
+        return out
+    base._ref_fn = recording
+    try:
+        phys = iface.decode(iface.decoder.encode(params))
+        for _ in range(2):                                    # two 2 s decisions
+            base._step(TensorDict({"action": torch.as_tensor(phys)}, batch_size=[]))
+    finally:
+        base._ref_fn = field_ref
+    tr = base.episode_trajectory()
+    v = np.array(vs)[100:]                                    # after the first second
+    n = np.linalg.norm(v, axis=1)
+    vmax = base.bounds.v_max
+    reversals = int(np.sum((np.sum(v[1:] * v[:-1], axis=1) < 0) & (n[1:] > 0.5 * vmax)))
+    late = tr["t"] >= 1.0
+    assert s.d.ncon == 0                                      # no contact: the chatter is the field's
+    return reversals, n.max() / vmax, torque_variation(tr["tau"][late]), rms_acceleration(tr["vel"][late])
+
+
+@settings(max_examples=8, deadline=None)
+@given(w_lin=st.floats(0.2, 0.8), w_gau=st.floats(0.03, 0.12), which=st.sampled_from([1, 2]),
+       sigma=st.floats(0.0, 1.0), off=st.lists(st.floats(-0.005, 0.005), min_size=3, max_size=3))
+def test_attractor_at_rest_point_does_not_chatter(w_lin, w_gau, which, sigma, off):
+    from parl.control.apf import DEFAULT_EPS_MM
+
+    rev, vpeak, dtau, arms = _chatter_run(DEFAULT_EPS_MM, w_lin, w_gau, sigma, which, off)
+    assert rev == 0                       # the reference velocity never reverses at > v_max / 2
+    assert vpeak < 0.75                   # ... and it has slowed down after the first second
+    assert dtau < 0.005                   # N m (the chattering field: ~0.05)
+    assert arms < 0.1                     # m/s^2 (the chattering field: ~0.6)
+
+
+def test_near_zero_eps_chatters_at_the_rest_point():
+    """The same scene with the pre-#13 regularization (1e-6 normalized = 5e-5 mm) does chatter:
+    the property above is not vacuous."""
+    rev, vpeak, dtau, arms = _chatter_run(5e-5, 0.5, 0.12, 0.0, 1, [0.003, -0.002, 0.002])
+    assert rev > 10 and vpeak > 0.99 and dtau > 0.02 and arms > 0.3
+
+
+def test_interface_eps_mm_config_is_a_length():
+    from parl.interfaces.apf import APFInterface
+
+    a = APFInterface()
+    assert a.eps_mm == 3.0 and a.eps == pytest.approx(3.0e-3 / a.length_scale)
+    b = APFInterface(eps_mm=5.0, length_scale=0.1)
+    assert b.eps == pytest.approx(0.05)
+    legacy = APFInterface(eps=1e-6)                    # pre-#13 configs: normalized units
+    assert legacy.eps == 1e-6 and legacy.eps_mm == pytest.approx(5e-5)
+    with pytest.raises(ValueError, match="eps_mm"):
+        APFInterface(eps_mm=0.0)

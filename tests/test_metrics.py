@@ -13,7 +13,10 @@ from parl.evaluation.metrics import (
     final_distance,
     path_length,
     peak_force,
+    peak_force_filtered,
     rms_acceleration,
+    rms_acceleration_coarse,
+    sensor_lowpass,
     select_best_checkpoint,
     torque_variation,
 )
@@ -134,9 +137,12 @@ def test_episode_metrics_dict_and_object():
     m3 = episode_metrics(tr, goal, success=False, success_time=0.08)
     assert math.isnan(m3["completion_time"])
     assert set(m) == {
-        "success", "final_distance", "path_length", "peak_force", "peak_force_true",
-        "torque_variation", "rms_acceleration", "completion_time",
+        "success", "final_distance", "path_length", "peak_force", "peak_force_true", "peak_force_filtered",
+        "torque_variation", "rms_acceleration", "rms_acceleration_100hz", "completion_time",
     }
+    # The 1 ms spike of 5 N passes the 100 Hz sensor low-pass much reduced.
+    assert 0.2 < m["peak_force_filtered"] < 2.5
+    assert m["rms_acceleration_100hz"] == 0.0
 
 
 def test_completion_time_relative_to_start():
@@ -239,3 +245,54 @@ def test_select_best_checkpoint_ties():
         select_best_checkpoint([{"step": 1, "success": True}])
     with pytest.raises(ValueError, match="eval_rows"):
         select_best_checkpoint([])
+
+
+# ----------------------------------------------------------------------------- sensor low-pass, 100 Hz A_RMS
+
+
+def test_sensor_lowpass_dc_gain_and_cutoff():
+    T = 4000
+    t = np.arange(T) * DT
+    # A constant passes unchanged from the first sample (started at rest on it).
+    const = np.full((T, 3), 7.5)
+    np.testing.assert_allclose(sensor_lowpass(const), const, rtol=0, atol=1e-12)
+    # A step settles to its height with the small overshoot of a 2nd-order Butterworth (~4 %).
+    step = np.zeros((T, 1))
+    step[100:] = 1.0
+    y = sensor_lowpass(step)[:, 0]
+    assert y[-1] == pytest.approx(1.0, abs=1e-9)
+    assert 1.02 < y.max() < 1.06
+    # -3 dB at the cutoff, -12 dB per octave above it (steady-state amplitudes).
+    def gain(f):
+        x = np.sin(2 * np.pi * f * t)[:, None]
+        return np.abs(sensor_lowpass(x)[T // 2:, 0]).max()
+    assert gain(100.0) == pytest.approx(1 / math.sqrt(2), rel=0.03)
+    assert gain(10.0) == pytest.approx(1.0, abs=0.01)
+    assert gain(400.0) < 0.08
+    with pytest.raises(ValueError, match="cutoff_hz"):
+        sensor_lowpass(const, cutoff_hz=600.0)
+
+
+def test_peak_force_filtered_keeps_slow_contact_and_cuts_spikes():
+    T = 2000
+    f = np.zeros((T, 3))
+    f[500:1500, 2] = 10.0          # a 1 s press of 10 N
+    f[1000, 0] = 200.0             # plus a 1 ms 200 N spike
+    assert peak_force(f) == pytest.approx(np.hypot(200.0, 10.0))
+    pf = peak_force_filtered(f)
+    assert 10.0 < pf < 60.0
+
+
+def test_rms_acceleration_coarse_is_the_decimated_metric():
+    rng = np.random.default_rng(0)
+    v = np.cumsum(rng.normal(0, 1e-3, (1001, 3)), axis=0)
+    assert rms_acceleration_coarse(v) == pytest.approx(rms_acceleration(v[::10], dt=0.01), rel=1e-12)
+    # A micro-bounce at the sampling rate (velocity oscillating at 100 Hz, 1 mm/s) is what the
+    # 1 kHz figure sees (2 pi 100 Hz * 1 mm/s / sqrt 2 ~ 0.44 m/s^2) and 100 Hz samples do not.
+    t = np.arange(2001) * DT
+    bounce = np.zeros((2001, 3))
+    bounce[:, 2] = 1e-3 * np.sin(2 * np.pi * 100.0 * t)
+    assert rms_acceleration(bounce) == pytest.approx(2 * np.pi * 100.0 * 1e-3 / math.sqrt(2), rel=0.03)
+    assert rms_acceleration_coarse(bounce) < 1e-9
+    with pytest.raises(ValueError, match="multiple"):
+        rms_acceleration_coarse(v, dt=0.003)

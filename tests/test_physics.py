@@ -368,3 +368,96 @@ def test_random_target_stress_torque_limits_and_finite():
     assert episodes <= 30
     # The run did drive the controller into its torque limits (so the limit check is not idle).
     assert saturated > 0
+
+
+# ---------------------------------------------------------------------------------------------
+# 9. Contact fidelity (issue #13): block geometry, press-and-slide, landing, penetration
+# ---------------------------------------------------------------------------------------------
+def _make_scene_module():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "assets" / "make_scene.py"
+    spec = importlib.util.spec_from_file_location("make_scene", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod, path.with_name("peg_in_hole.xml")
+
+
+def test_block_pieces_tile_without_overlap_and_scene_is_current():
+    ms, xml = _make_scene_module()
+    fig = ms.check_block_tiling()
+    assert fig["pieces"] == ms.RING_PIECES + 4
+    assert fig["max_pair_overlap_m2"] < 1e-12
+    # The committed XML is what make_scene.py writes now (nobody edited one without the other).
+    assert xml.read_text() == ms.scene_xml()
+    # The check can fail: a ring piece pushed into its neighbour is caught.
+    polys = ms.wedge_polygons()
+    shifted = [(x + 0.001, y) for x, y in polys[8]]
+    inter = ms._clip(shifted, polys[7])          # piece 7 lies on the +x side of piece 8 (at 90 deg)
+    assert abs(ms._polygon_area(inter)) > 1e-8
+
+
+def test_block_geoms_do_not_interpenetrate_by_mujoco_distance():
+    from parl.sim.validation import block_geoms, block_min_pair_distance
+
+    sim = frozen_sim()
+    assert len(block_geoms(sim.m)) == 32 + 4 + 1
+    dist, pair = block_min_pair_distance(sim)
+    assert dist >= -1e-6, pair
+    # Every ring piece and the peg collide as convex meshes (exact polytope EPA).
+    assert all(sim.m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH for g in block_geoms(sim.m)[:36])
+    assert sim.m.geom_type[sim.scene.ids.peg_geom] == mujoco.mjtGeom.mjGEOM_MESH
+
+
+def test_multiccd_disabled_explicitly():
+    sim = frozen_sim()
+    assert sim.m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_MULTICCD
+    # One contact for a flat press on one piece (multiccd made 4 near-duplicates).
+    sim.reset(hole_offset=np.array([0.04, 0.0]), estimate_error=np.zeros(2))
+    p0 = sim.tip_pos.copy()
+    sim.advance(3000, toward([p0[0], p0[1], sim.hole_top[2] - LEAD]), REF_EVERY)
+    assert sim.d.ncon == 1
+
+
+@pytest.mark.parametrize("name", ["slide_top_x", "slide_top_seams", "slide_into_hole"])
+def test_press_and_slide_bounded_force_and_vertical_top_normals(name):
+    """Pressing with the lead bound and sliding at 4 mm/s: the force stays under 2 K l_max and
+    no top-face contact has a tilted normal (the overlapping ring boxes made 60-90 N peaks and
+    horizontal-normal contacts here)."""
+    from parl.sim.validation import SLIDES, press_and_slide
+
+    sim = PegInHoleSim(TaskConfig(frozen_noise=True, timeout=60.0))
+    a, b, into = SLIDES[name]
+    r = press_and_slide(sim, a, b, into_hole=into)
+    bound = 2 * sim.controller.K[2] * LEAD
+    assert r["slide_peak_N"] <= bound
+    assert r["slide_peak_N"] >= 0.9 * sim.controller.K[2] * LEAD      # it did press (~10 N)
+    assert r["top_face_tilted_contacts"] == 0
+    assert np.isfinite(r["landing_peak_N"])
+    if into:
+        assert r["depth_below_top_mm"] > 15.0
+        assert r["lateral_from_axis_mm"] < 1e3 * CLEARANCE + 0.5
+    else:
+        assert abs(r["depth_below_top_mm"]) < 0.1
+
+
+def test_landing_peak_matches_contact_spring_estimate():
+    """At the 0.03 m/s bound the landing peak is that of a mass m_c meeting MuJoCo's critically
+    damped contact spring k = m_c / tc^2: F = 2 v sqrt(k m_c) d0/dmax, between the frictionless
+    and the sticking contact mass (+-10 %)."""
+    from parl.sim.validation import landing
+
+    r = landing(frozen_sim())
+    assert r["landing_speed_mm_s"] == pytest.approx(30.0, rel=0.05)
+    assert r["m_contact_frictionless_kg"] < r["m_contact_sticking_kg"]
+    assert 0.9 * r["landing_estimate_frictionless_N"] <= r["landing_peak_N"] <= 1.1 * r["landing_estimate_sticking_N"]
+    assert r["landing_penetration_mm"] <= 0.3                      # well under the 1.8 mm clearance
+
+
+def test_static_penetration_under_10N_press():
+    from parl.sim.validation import static_penetration
+
+    r = static_penetration(frozen_sim())
+    assert r["press_force_10N_N"] == pytest.approx(10.0, rel=0.05)
+    assert 0.0 < r["static_penetration_mm"] <= 0.1
