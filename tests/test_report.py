@@ -271,7 +271,8 @@ def direct_best(eval_csv: Path) -> dict:
     step = min(by, key=key)
     rs = by[step]
     out = {"step": step, "success_rate": 100.0 * sum(map(succ, rs)) / len(rs)}
-    for k in ("final_distance", "peak_force", "torque_variation", "rms_acceleration", "path_length"):
+    for k in ("final_distance", "peak_force", "peak_force_filtered", "torque_variation", "rms_acceleration",
+              "rms_acceleration_100hz", "path_length"):
         out[k] = sum(float(r[k]) for r in rs) / len(rs)
     out["final_distance"] *= 1000.0
     full = [s for s in sorted(by) if all(map(succ, by[s]))]
@@ -297,13 +298,17 @@ def test_report_on_real_runs(real_sweep, tmp_path):
         assert f"({name}.png)" in (out / "results.md").read_text()
     md = (out / "results.md").read_text()
     row = next(ln for ln in md.splitlines() if ln.startswith("| TCP-Vel |")).strip("|").split("|")
+    head = [h.strip() for h in next(ln for ln in md.splitlines() if ln.startswith("| Method |")).strip("|").split("|")]
     best = [direct_best(p / "eval.csv") for p in runs]
-    cols = ["success_rate", "final_distance", "peak_force", "torque_variation", "rms_acceleration", "path_length"]
-    for i, k in enumerate(cols, start=1):
-        _check_cell(row[i], [b[k] for b in best])
+    cols = {"success_rate": "Success rate (%)", "final_distance": "Final distance (mm)", "peak_force": "Peak force (N)",
+            "peak_force_filtered": "Peak force, 100 Hz sensor low-pass (N)",
+            "torque_variation": "Torque variation (N m)", "rms_acceleration": "RMS acceleration (m/s²)",
+            "rms_acceleration_100hz": "RMS acceleration, 100 Hz samples (m/s²)", "path_length": "Path length (m)"}
+    for k, title in cols.items():
+        _check_cell(row[head.index(title)], [b[k] for b in best])
     if all(b["first_full"] is None for b in best):
-        assert row[8].strip() == "never"
-    assert row[9].strip() == "2" and row[10].strip() == "2,000"
+        assert row[head.index("First 100 % success (physics step)")].strip() == "never"
+    assert row[head.index("Seeds")].strip() == "2" and row[head.index("Budget (physics steps)")].strip() == "2,000"
     # per-seed table: each seed's best checkpoint step
     for p, b in zip(runs, best):
         seed = int(p.name.rsplit("_s", 1)[1])
@@ -370,3 +375,25 @@ def test_runs_table_from_summaries(tmp_path):
     t = runs_table(load([tmp_path]))
     assert "| TCP-Vel | 3 | 200 | 13 | 7 | 12 | `0123456789ab` |" in t
     assert "| PA-RL | 0 | 200 (running or interrupted) | - |" in t
+
+
+def test_results_table_reports_filtered_peak_and_100hz_acceleration(tmp_path):
+    """eval.csv written since issue #13 has peak_force_filtered and rms_acceleration_100hz: the
+    table shows them in their own labelled columns; older eval.csv (without them) gives n/a."""
+    header = EVAL_HEADER + ["peak_force_filtered", "rms_acceleration_100hz"]
+    d = make_run(tmp_path / "new", "apf", 0, [train_row(100, 1, 1.0, 1)])
+    write_csv(d / "eval.csv", header, [eval_row(100, 1, 0.002, pf=30.0, acc=0.9) + [12.5, 0.25]])
+    new = load_run(d)
+    old = load_run(simple_run(tmp_path / "old", "tcp_vel", 0))
+    table = F.results_table({"apf": [new], "tcp_vel": [old]})
+    head = table.splitlines()[0]
+    assert "Peak force, 100 Hz sensor low-pass (N)" in head and "RMS acceleration, 100 Hz samples (m/s²)" in head
+    cells = [c.strip() for c in next(ln for ln in table.splitlines() if ln.startswith("| PA-RL |")).split("|")[1:-1]]
+    cols = [c.strip() for c in head.split("|")[1:-1]]
+    assert len(cells) == len(cols)
+    assert cells[cols.index("Peak force (N)")] == "30 ± 0"
+    assert cells[cols.index("Peak force, 100 Hz sensor low-pass (N)")] == "12.5 ± 0"
+    assert cells[cols.index("RMS acceleration (m/s²)")] == "0.9 ± 0"
+    assert cells[cols.index("RMS acceleration, 100 Hz samples (m/s²)")] == "0.25 ± 0"
+    old_cells = [c.strip() for c in next(ln for ln in table.splitlines() if ln.startswith("| TCP-Vel |")).split("|")[1:-1]]
+    assert old_cells[cols.index("Peak force, 100 Hz sensor low-pass (N)")] == "n/a"

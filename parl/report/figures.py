@@ -158,8 +158,8 @@ def method_summary(runs: list[Run]) -> dict:
            "budgets": sorted({r.budget for r in runs if r.budget is not None}),
            "per_seed": {r.seed: b for r, b in per}}
     scale = {"success_rate": 100.0, "final_distance": 1000.0}
-    for k in ("success_rate", "final_distance", "peak_force", "torque_variation", "rms_acceleration",
-              "path_length", "completion_time"):
+    for k in ("success_rate", "final_distance", "peak_force", "peak_force_filtered", "torque_variation",
+              "rms_acceleration", "rms_acceleration_100hz", "path_length", "completion_time"):
         out[k] = mean_std([b[k] * scale.get(k, 1.0) for _, b in ok if k in b])
     out["n_completion"] = sum(1 for _, b in ok if np.isfinite(b["completion_time"]))
     ff = [b["first_full_success"] for _, b in ok if b["first_full_success"] is not None]
@@ -422,10 +422,11 @@ def _fmt(ms: tuple[float, float], fmt: str = ".3g") -> str:
 def results_table(groups: dict[str, list[Run]]) -> str:
     """Markdown table, one row per method, of the across-seed mean ± std of the best-checkpoint
     metrics, and a per-seed table per method."""
-    head = ("| Method | Success rate (%) | Final distance (mm) | Peak force (N) | Torque variation (N m) "
-            "| RMS acceleration (m/s²) | Path length (m) | Completion time (s) | First 100 % success (physics step) "
-            "| Seeds | Budget (physics steps) |")
-    lines = [head, "|" + "---|" * 11]
+    head = ("| Method | Success rate (%) | Final distance (mm) | Peak force (N) "
+            "| Peak force, 100 Hz sensor low-pass (N) | Torque variation (N m) "
+            "| RMS acceleration (m/s²) | RMS acceleration, 100 Hz samples (m/s²) | Path length (m) "
+            "| Completion time (s) | First 100 % success (physics step) | Seeds | Budget (physics steps) |")
+    lines = [head, "|" + "---|" * 13]
     for a, runs in groups.items():
         s = method_summary(runs)
         n_ev = s["n_evaluated"]
@@ -441,25 +442,29 @@ def results_table(groups: dict[str, list[Run]]) -> str:
         budget = ", ".join(f"{b:,}" for b in s["budgets"]) or "n/a"
         seeds = f"{s['n_seeds']}" + (f" ({n_ev} evaluated)" if n_ev < s["n_seeds"] else "")
         lines.append(f"| {label(a)} | {_fmt(s['success_rate'], '.1f')} | {_fmt(s['final_distance'], '.2f')} "
-                     f"| {_fmt(s['peak_force'])} | {_fmt(s['torque_variation'])} | {_fmt(s['rms_acceleration'])} "
+                     f"| {_fmt(s['peak_force'])} | {_fmt(s['peak_force_filtered'])} | {_fmt(s['torque_variation'])} "
+                     f"| {_fmt(s['rms_acceleration'])} | {_fmt(s['rms_acceleration_100hz'])} "
                      f"| {_fmt(s['path_length'])} | {ct} | {ff} | {seeds} | {budget} |")
     out = ["\n".join(lines), ""]
     for a, runs in groups.items():
         out.append(f"#### {label(a)} (`{a}`): per seed\n")
         out.append("| Seed | Best checkpoint (physics step) | Episodes | Success rate (%) | Final distance (mm) "
-                   "| Peak force (N) | Torque variation (N m) | RMS acceleration (m/s²) | Path length (m) "
+                   "| Peak force (N) | Peak force, 100 Hz LP (N) | Torque variation (N m) | RMS acceleration (m/s²) "
+                   "| RMS acc., 100 Hz samples (m/s²) | Path length (m) "
                    "| Completion time (s) | First 100 % success | Last physics step | Run dir |")
-        out.append("|" + "---|" * 13)
+        out.append("|" + "---|" * 15)
         for r in runs:
             b = best_checkpoint(r)
             if b is None:
-                out.append(f"| {r.seed} | no evaluation yet | | | | | | | | | | {r.last_step:,} | `{r.path}` |")
+                out.append(f"| {r.seed} | no evaluation yet | | | | | | | | | | | | {r.last_step:,} | `{r.path}` |")
                 continue
             ct = f"{b['completion_time']:.3g}" if np.isfinite(b["completion_time"]) else "n/a"
             ff = f"{b['first_full_success']:,}" if b["first_full_success"] is not None else "never"
             out.append(f"| {r.seed} | {b['step']:,} | {b['n_episodes']} | {100 * b['success_rate']:.1f} "
-                       f"| {1000 * b['final_distance']:.2f} | {b['peak_force']:.3g} | {b['torque_variation']:.3g} "
-                       f"| {b['rms_acceleration']:.3g} | {b['path_length']:.3g} | {ct} | {ff} | {r.last_step:,} "
+                       f"| {1000 * b['final_distance']:.2f} | {b['peak_force']:.3g} "
+                       f"| {b.get('peak_force_filtered', float('nan')):.3g} | {b['torque_variation']:.3g} "
+                       f"| {b['rms_acceleration']:.3g} | {b.get('rms_acceleration_100hz', float('nan')):.3g} "
+                       f"| {b['path_length']:.3g} | {ct} | {ff} | {r.last_step:,} "
                        f"| `{r.path}` |")
         out.append("")
     return "\n".join(out)

@@ -23,6 +23,10 @@ TRAIN_COLUMNS = ("physics_step", "decision_step", "episode", "return", "success"
                  "endpoint_err_x", "endpoint_err_y")
 EVAL_COLUMNS = ("physics_step", "grid_x_mm", "grid_y_mm", "trial", "success", "final_distance", "peak_force",
                 "torque_variation", "rms_acceleration", "path_length", "completion_time")
+# Written since issue #13 (parl.evaluation.metrics): read when present, so older run dirs still load.
+# peak_force_filtered: peak of the measured force after the 100 Hz sensor low-pass (N);
+# rms_acceleration_100hz: A_RMS from the tip velocity sampled at 100 Hz (m/s^2).
+OPTIONAL_EVAL_COLUMNS = ("peak_force_filtered", "rms_acceleration_100hz")
 
 # The paper's methods, in its order, with its labels; any other action name sorts after them.
 METHOD_ORDER = ("apf", "tcp_vel", "tcp_pose", "vices")
