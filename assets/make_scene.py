@@ -302,11 +302,12 @@ def scene_xml() -> str:
     <geom contype="0" conaffinity="0"/>
     <default class="visual"><geom group="1" rgba="0.95 0.95 0.95 1" density="0"/></default>
     <!-- Only the peg (contype 2) collides with the environment (conaffinity 2). Contact time
-         constant 20 ms: it stands in for the compliance a rigid-link model lacks (joint
-         elasticity, sensor and peg mount). With 5 ms the peg touching the block at the 3 cm/s
-         reference-speed bound gave ~95 N impact spikes, far above the ~9-15 N the paper reports;
-         20 ms gives ~23 N with at most ~0.2 mm transient penetration (limit: 0.5 mm). solimp
-         width 0.2 mm stays well under the 1.8 mm radial clearance. -->
+         constant 20 ms: the contact is the rigid-link model's only compliance between motor and
+         peg (k = m_c / tc^2 = 1.2-1.9e4 N/m for the 4.6-7.6 kg contact mass). Chosen as the softest
+         contact whose transient penetration when landing at the 3 cm/s speed bound stays under
+         15 % of the 1.8 mm radial clearance: 0.20 mm (30 ms: 0.31 mm), landing peak 21 N (5 ms:
+         89 N), 0.033 mm under a steady 10 N press (parl.sim.validation; docs/design.md). solimp
+         width 0.2 mm stays well under the clearance. -->
     <default class="peg"><geom contype="2" conaffinity="0" friction="0.3 0.005 0.0001" rgba="0.8 0.6 0.2 1"
       solref="0.02 1" solimp="0.95 0.99 0.0002 0.5 2" condim="4" density="0"/></default>
     <default class="env"><geom contype="0" conaffinity="2" friction="0.3 0.005 0.0001" rgba="0.4 0.5 0.7 1"
