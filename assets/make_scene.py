@@ -14,8 +14,10 @@ seam overlaps the next piece by a sliver narrower than its penetration depth, an
 penetration direction is then the seam face: a horizontal normal. Every shared top edge is
 therefore bevelled (SEAM_BEVEL_DEPTH over SEAM_BEVEL_WIDTH): over the bevel the depth under a
 flat peg grows at most by the slope times the overlap width, always less than the overlap width
-itself, so the minimal direction is the bevel's near-vertical normal. The bevels are a 50 um
-deep, 1 mm wide V-groove along each seam; the hole rim and the block's outer edges stay sharp.
+itself, so the minimal direction is the bevel's near-vertical normal (|n_z| = 0.98). The bevels
+are a 0.1 mm deep, 1 mm wide V-groove along each seam; the hole rim and the block's outer edges
+stay sharp. 0.05 mm deep bevels still let a landing at the speed bound (0.2 mm transient
+penetration) straddling a seam make seam-normal contacts (up to 1.4 N); 0.1 mm did not.
 """
 from __future__ import annotations
 
@@ -30,8 +32,8 @@ RING_PIECES = 32            # convex prisms (annular sectors) around the hole
 BLOCK_HALF = 0.10           # block is 200 x 200 mm
 HOLE_DEPTH = 0.030          # blind hole
 BLOCK_HEIGHT = 0.040
-SEAM_BEVEL_DEPTH = 0.00005   # every top edge two pieces share is bevelled: 0.05 mm down ...
-SEAM_BEVEL_WIDTH = 0.0005    # ... over 0.5 mm (slope 0.1; see bevelled_piece)
+SEAM_BEVEL_DEPTH = 0.0001    # every top edge two pieces share is bevelled: 0.1 mm down ...
+SEAM_BEVEL_WIDTH = 0.0005    # ... over 0.5 mm (slope 0.2; see block_pieces and the module docstring)
 FRAME_INNER = 0.028         # half-size of the square the ring pieces fill; the frame boxes surround it
 
 # Panda kinematics/inertials: MuJoCo Menagerie panda.xml values (franka_ros, Gaz et al. 2019).

@@ -420,7 +420,8 @@ def test_multiccd_disabled_explicitly():
     assert sim.d.ncon == 1
 
 
-@pytest.mark.parametrize("name", ["slide_top_x", "slide_top_seams", "slide_into_hole"])
+@pytest.mark.parametrize("name", ["slide_top_x", "slide_top_seams", "slide_into_hole", "slide_ring_tangent",
+                                  "slide_ring_diagonal"])
 def test_press_and_slide_bounded_force_and_vertical_top_normals(name):
     """Pressing with the lead bound and sliding at 4 mm/s: the force stays under 2 K l_max and
     no top-face contact has a tilted normal (the overlapping ring boxes made 60-90 N peaks and

@@ -12,7 +12,8 @@ is 1 if any fails:
 * block geometry: no two geoms of the hole block interpenetrate (MuJoCo's own signed distance
   between every pair, >= -1 um) and their footprints tile the block (assets/make_scene.py);
 * press at the lead bound (K * l_max = 10 N) and slide at 4 mm/s across the flat top (along x
-  over one piece, diagonally across the ring's seams) and into the hole: the force never exceeds
+  over one piece, diagonally across the ring's seams, over the ring pieces past the hole and
+  around the rim) and into the hole, landing at the speed bound first: the force never exceeds
   2 * K * l_max, and no contact on the top face (more than 1 mm outside the opening) has a
   normal more than 25 deg from vertical;
 * landing at the 0.03 m/s speed bound on the flat top: the peak force against the analytic
@@ -227,6 +228,8 @@ SLIDES = {  # name: (start offset, end offset, into_hole), offsets from the hole
     "slide_top_x": ((0.045, 0.0), (0.045, 0.035), False),
     "slide_top_seams": ((0.03, -0.03), (0.0, -0.045), False),
     "slide_into_hole": ((0.025, 0.0), (-0.006, 0.0), True),
+    "slide_ring_tangent": ((0.018, -0.025), (0.018, 0.025), False),   # peg half over the ring, passing the hole
+    "slide_ring_diagonal": ((0.016, 0.0), (0.0, 0.016), False),       # over the ring pieces around the rim
 }
 
 
