@@ -122,8 +122,9 @@ def press_and_slide(sim: PegInHoleSim, start_off, end_off, into_hole: bool = Fal
     d, peg = sim.d, sim.scene.ids.peg_geom
     tilted, worst_tilt_force = 0, 0.0
     f6 = np.zeros(6)
-    sim.max_ticks = sim.tick + 10 ** 7
     n_ticks = int(round((1.5 + 1.0 + settle + duration + 1.0) / sim.dt))
+    if n_ticks > sim.max_ticks:     # the trajectory buffer holds one timeout's worth of ticks
+        raise ValueError(f"press_and_slide needs {n_ticks * sim.dt:.1f} s: build the sim with task.timeout >= that")
     for _ in range(n_ticks):
         r = sim.advance(1, ref, 10)
         if r.sim_error:
