@@ -350,8 +350,8 @@ def _chatter_run(eps_mm, w_lin, w_gau, sigma_frac, which, rest_offset):
     field_ref = base._ref_fn
 
     def recording(p, v):
-        out = field_ref(p, v)
-        vs.append(out[1].copy())
+        out = field_ref(p, v)   # tick integration: the desired velocity; update: (x_d, velocity)
+        vs.append(np.array(out[1] if isinstance(out, tuple) else out))
         return out
     base._ref_fn = recording
     try:

@@ -72,6 +72,27 @@ def toward(goal_fn, v=0.03):
     return ref
 
 
+def run_to_end(sim, advance_chunk):
+    """Advance `sim` chunk by chunk until success, timeout or a fault; the per-chunk outcomes."""
+    out = []
+    while True:
+        r = advance_chunk(sim)
+        out.append((r.steps, r.success, r.timeout, r.sim_error))
+        if r.success or r.timeout or r.sim_error:
+            return out
+
+
+def assert_same_episode(sims, results):
+    """Two sims ran bit-identical episodes: outcomes, per-tick trajectories and final state."""
+    assert results[0] == results[1]
+    a, b = (s.episode_trajectory() for s in sims)
+    for k in ("t", "pos", "vel", "wrench_true", "tau", "x_d"):
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    assert sims[0].success == sims[1].success and sims[0].success_time == sims[1].success_time
+    assert np.array_equal(sims[0].d.qpos, sims[1].d.qpos) and np.array_equal(sims[0].d.qvel, sims[1].d.qvel)
+    return a
+
+
 @pytest.mark.parametrize("ref_every,chunk,aim_mm", [(10, 2000, 0.0), (16, 16, 0.0), (10, 37, 3.0), (7, 500, -2.0)])
 def test_native_loop_matches_python_loop(ref_every, chunk, aim_mm):
     """Free motion, insertion (aim on the axis) or contact and the timeout (aiming aim_mm off the
@@ -83,19 +104,8 @@ def test_native_loop_matches_python_loop(ref_every, chunk, aim_mm):
     for sim, advance in zip(sims, (lambda s, *a: s.advance(*a), advance_python)):
         sim.reset(np.zeros(2), np.zeros(2))
         ref = toward(lambda s=sim: s.goal + np.array([aim_mm * 1e-3, 0.0, -0.002]))
-        out = []
-        while True:
-            r = advance(sim, chunk, ref, ref_every)
-            out.append((r.steps, r.success, r.timeout, r.sim_error))
-            if r.success or r.timeout or r.sim_error:
-                break
-        results.append(out)
-    assert results[0] == results[1]
-    a, b = (s.episode_trajectory() for s in sims)
-    for k in ("t", "pos", "vel", "wrench_true", "tau", "x_d"):
-        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
-    assert sims[0].success == sims[1].success and sims[0].success_time == sims[1].success_time
-    assert np.array_equal(sims[0].d.qpos, sims[1].d.qpos) and np.array_equal(sims[0].d.qvel, sims[1].d.qvel)
+        results.append(run_to_end(sim, lambda s, adv=advance, ref=ref: adv(s, chunk, ref, ref_every)))
+    a = assert_same_episode(sims, results)
     # the scenarios really exercised what they are for: centred insertion, contact off-centre
     if aim_mm == 0.0:
         assert sims[0].success
@@ -130,20 +140,11 @@ def test_native_tick_integration_matches_python_loop(ref_every, chunk, aim_mm, l
         ref.reset(sim.tip_pos, sim.tip_pos)
         refs.append(ref)
         goal = toward_velocity(lambda s=sim: s.goal + np.array([aim_mm * 1e-3, 0.0, -0.002]))
-        out = []
-        while True:
-            if native:
-                r = sim.advance(chunk, goal, ref_every, ref)
-            else:
-                r = advance_python(sim, chunk, goal, ref_every, ref)
-            out.append((r.steps, r.success, r.timeout, r.sim_error))
-            if r.success or r.timeout or r.sim_error:
-                break
-        results.append(out)
-    assert results[0] == results[1]
-    a, b = (s.episode_trajectory() for s in sims)
-    for k in ("t", "pos", "vel", "wrench_true", "tau", "x_d"):
-        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+        if native:
+            results.append(run_to_end(sim, lambda s, goal=goal, ref=ref: s.advance(chunk, goal, ref_every, ref)))
+        else:
+            results.append(run_to_end(sim, lambda s, goal=goal, ref=ref: advance_python(s, chunk, goal, ref_every, ref)))
+    a = assert_same_episode(sims, results)
     np.testing.assert_array_equal(refs[0].x_d, refs[1].x_d)
     np.testing.assert_array_equal(sims[0].controller.xdot_d, sims[1].controller.xdot_d)
     # x_d moves every tick (no 10 / 16 ms plateaus) ...
