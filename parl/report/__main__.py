@@ -2,8 +2,11 @@
    python -m parl.report video <run> --checkpoint best [--out file.mp4]  (see parl.report.video)
 
 Reads train.csv, eval.csv, config.yaml and trajectories/ of every run dir found below the given
-paths and writes the figures (PNG) and results.md into --out. Exit status 2 with a message naming
-the path when no run dir is found or an input file is malformed.
+paths and writes the figures (PNG) and results.md into --out, and the across-seed statistics
+(parl.report.statistics: statistics.md, aggregate.csv, improvement.csv, first_100.csv,
+motion_quality.csv, checkpoints.csv, curves_<x>.csv, success_curves.png; needs pandas and rliable,
+skipped with a warning where they are not installed, or with --no-statistics). Exit status 2 with
+a message naming the path when no run dir is found or an input file is malformed.
 """
 from __future__ import annotations
 
@@ -20,8 +23,20 @@ from parl.report.load import ReportError, label, load  # noqa: E402
 from parl.report.runs_table import runs_table  # noqa: E402
 
 
-def build_report(paths, out, seed: int | None = None, window: int = 10, duplicates: str = "error") -> Path:
-    """Write every figure and results.md into ``out``; returns the path of results.md."""
+def write_statistics(groups, out, reps: int, seed: int) -> str | None:
+    """parl.report.statistics' tables into ``out``; returns None, or why it was skipped."""
+    try:
+        from parl.report import statistics as S
+    except ImportError as e:   # pandas / rliable are project dependencies; an old venv may lack them
+        return f"statistics.md not written: {e} (pip install -e . installs pandas and rliable)"
+    S.write(S.compute(groups, reps=reps, seed=seed), out)
+    return None
+
+
+def build_report(paths, out, seed: int | None = None, window: int = 10, duplicates: str = "error",
+                 statistics: bool = True, bootstrap_reps: int = 2000, bootstrap_seed: int = 0) -> Path:
+    """Write every figure and results.md (and, with ``statistics``, statistics.md and its CSVs)
+    into ``out``; returns the path of results.md."""
     groups = load(paths, duplicates=duplicates)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -62,6 +77,12 @@ def build_report(paths, out, seed: int | None = None, window: int = 10, duplicat
         put(fig, f"trajectories_{a}.png",
             f"{label(a)}: evaluation trajectories at the best checkpoint (seed {run.seed})")
 
+    if statistics:
+        skipped = write_statistics(groups, out, bootstrap_reps, bootstrap_seed)
+        if skipped:
+            print(f"parl.report: warning: {skipped}", file=sys.stderr)
+            notes.append(skipped)
+
     runs_all = [r for rs in groups.values() for r in rs]
     md = ["# Results", "",
           f"{len(runs_all)} run(s) from: " + ", ".join(f"`{p}`" for p in paths) + ".", "",
@@ -75,6 +96,9 @@ def build_report(paths, out, seed: int | None = None, window: int = 10, duplicat
           "## Runs", "", runs_table(groups), "## Figures", ""]
     for title, name in pngs:
         md += [f"### {title}", "", f"![{title}]({name})", ""]
+    if (out / "statistics.md").is_file() and statistics:
+        md += ["## Statistics", "", "IQM and mean with bootstrap CIs, probability of improvement, success-rate "
+               "curves, first 100 %, motion quality at best and last checkpoints: [statistics.md](statistics.md).", ""]
     if notes:
         md += ["## Notes", ""] + [f"- {n}" for n in notes] + [""]
     md += [f"Training return curves: trailing moving average over {window} episodes, interpolated per seed "
@@ -96,9 +120,18 @@ def main(argv=None) -> int:
     p.add_argument("--smooth", type=int, default=10, help="moving-average window of the return curve, episodes")
     p.add_argument("--duplicates", choices=("error", "longest"), default="error",
                    help="two runs of one action and seed: fail, or keep the one with more physics steps")
+    p.add_argument("--no-statistics", action="store_true", help="skip statistics.md and its CSVs")
+    p.add_argument("--bootstrap-reps", type=int, default=2000,
+                   help="bootstrap replications of every confidence interval (default 2000)")
+    p.add_argument("--bootstrap-seed", type=int, default=0,
+                   help="seed of the RandomState every bootstrap estimate starts from (default 0)")
     a = p.parse_args(argv)
+    if a.bootstrap_reps < 1:
+        p.error("--bootstrap-reps must be at least 1")
     try:
-        path = build_report(a.paths, a.out, seed=a.seed, window=max(1, a.smooth), duplicates=a.duplicates)
+        path = build_report(a.paths, a.out, seed=a.seed, window=max(1, a.smooth), duplicates=a.duplicates,
+                            statistics=not a.no_statistics, bootstrap_reps=a.bootstrap_reps,
+                            bootstrap_seed=a.bootstrap_seed)
     except ReportError as e:
         print(f"parl.report: error: {e}", file=sys.stderr)
         return 2

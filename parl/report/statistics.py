@@ -1,0 +1,617 @@
+"""Across-seed statistics of a comparison sweep (issue #18), with rliable and pandas.
+
+What each statistic means and how it is computed: docs/statistics.md. In short:
+
+* :func:`checkpoint_table`: one row per (method, seed, evaluation checkpoint): its x positions
+  (decisions, physics steps, gradient steps, wall clock), success rate, mean final distance and the
+  mean of every motion-quality metric over the checkpoint's episodes, and whether it is the seed's
+  best (parl.evaluation.selection, the rule of best.pt) or last checkpoint.
+* :func:`aggregate_table`: IQM and mean of the per-seed success rate (best and last checkpoint)
+  with stratified-bootstrap 95 % CIs (``rliable.library.get_interval_estimates``).
+* :func:`improvement_table`: probability that PA-RL (``apf``) improves on each baseline,
+  ``rliable.metrics.probability_of_improvement`` with its bootstrap CI.
+* :func:`curves_table`: success-rate curves against decisions, physics steps, gradient steps and
+  wall clock: each seed's checkpoint curve linearly interpolated onto a shared grid, IQM and mean
+  across seeds at each grid point with bootstrap CIs.
+* :func:`first_full_table`: the first checkpoint at which each seed reaches 100 % success.
+* :func:`motion_quality_table`: motion-quality metrics at the best and last checkpoints, mean, std
+  and bootstrap CI across seeds, and the change in % against the best baseline.
+
+pandas and rliable are imported here only (not by the training code or parl.report.load).
+The bootstrap is deterministic: every estimate starts from ``numpy.random.RandomState(seed)``.
+"""
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from rliable import library as rly
+from rliable import metrics as rlm
+
+from parl.evaluation.selection import select_best_checkpoint
+from parl.report.load import METHOD_ORDER, Run, label, load
+
+# Motion-quality metrics: eval.csv column, table label. Columns absent from a run's eval.csv
+# (older runs lack the filtered force and the 100 Hz acceleration) give n/a.
+MOTION_METRICS = (("peak_force", "Peak force, raw (N)"),
+                  ("peak_force_filtered", "Peak force, 100 Hz low-pass (N)"),
+                  ("torque_variation", "D_tau (N m)"),
+                  ("rms_acceleration", "A_RMS, 1 kHz (m/s²)"),
+                  ("rms_acceleration_100hz", "A_RMS, 100 Hz (m/s²)"),
+                  ("path_length", "Path length (m)"))
+# Curve x axes: checkpoint_table column, axis label.
+CURVE_AXES = (("decision_step", "policy decisions"),
+              ("physics_step", "physics steps (1 kHz simulated time)"),
+              ("gradient_step", "gradient steps"),
+              ("wall_time", "wall clock (s)"))
+CHECKPOINTS = ("best", "last")
+PA_RL = "apf"
+DEFAULT_REPS = 2000
+DEFAULT_SEED = 0
+DEFAULT_POINTS = 50
+
+
+@dataclass
+class Bootstrap:
+    """Stratified-bootstrap settings: replications, seed of each estimate's RandomState, CI size."""
+
+    reps: int = DEFAULT_REPS
+    seed: int = DEFAULT_SEED
+    ci: float = 0.95
+
+    def estimates(self, scores, func):
+        """(point estimate, (lower, upper)) of ``func`` by rliable's stratified bootstrap
+        (percentile method). ``scores``: an array (runs x tasks x ...) or a tuple of arrays for
+        two independent samples (probability of improvement)."""
+        with warnings.catch_warnings():   # arch: random_state is deprecated (rliable passes it)
+            warnings.simplefilter("ignore", FutureWarning)
+            point, ci = rly.get_interval_estimates({"k": scores}, func, method="percentile", reps=int(self.reps),
+                                                   confidence_interval_size=self.ci,
+                                                   random_state=np.random.RandomState(self.seed))
+        return np.asarray(point["k"], dtype=float), np.asarray(ci["k"], dtype=float)
+
+
+def iqm_and_mean(scores: np.ndarray) -> np.ndarray:
+    """[IQM, mean] over all runs and tasks at each trailing index: scores (runs x tasks x ...).
+    IQM is rliable.metrics.aggregate_iqm (scipy.stats.trim_mean, 25 % cut at each end) at each
+    trailing index, computed by :func:`trim_mean` (vectorized: the bootstrap calls this thousands
+    of times, and scipy's is slower by an order of magnitude)."""
+    s = np.asarray(scores, dtype=float)
+    flat = s.reshape(s.shape[0] * s.shape[1], -1)
+    return np.concatenate([trim_mean(flat, 0.25), flat.mean(axis=0)])
+
+
+def trim_mean(a: np.ndarray, proportiontocut: float) -> np.ndarray:
+    """scipy.stats.trim_mean(a, proportiontocut, axis=0): drop int(proportiontocut * n) of the
+    lowest and of the highest values along axis 0, average the rest."""
+    a = np.sort(np.asarray(a, dtype=float), axis=0)
+    n = a.shape[0]
+    cut = int(proportiontocut * n)
+    if cut >= n - cut:
+        raise ValueError("proportiontocut too big")
+    return a[cut:n - cut].mean(axis=0)
+
+
+def _means(scores: np.ndarray) -> np.ndarray:
+    return np.asarray(scores, dtype=float).mean(axis=0).ravel()
+
+
+# ----------------------------------------------------------------------------------------------
+# per-run, per-checkpoint table
+
+
+def _wall_clock(run: Run, steps: np.ndarray) -> tuple[np.ndarray, str]:
+    """Wall clock (s since the run started) of each checkpoint: eval.csv's wall_time if it has one
+    (max over the checkpoint's episodes), else train.csv's wall_time at the last training row at or
+    before the checkpoint's physics step (0 for an evaluation before any training row)."""
+    ps = run.eval["physics_step"]
+    if "wall_time" in run.eval:
+        return np.array([np.nanmax(run.eval["wall_time"][ps == s]) for s in steps]), "eval.csv wall_time"
+    if "wall_time" not in run.train or not run.train["physics_step"].size:
+        return np.full(len(steps), np.nan), "n/a (train.csv has no wall_time)"
+    tx = run.train["physics_step"]
+    order = np.argsort(tx, kind="stable")
+    tx, tw = tx[order], run.train["wall_time"][order]
+    idx = np.searchsorted(tx, steps, side="right") - 1
+    return np.where(idx >= 0, tw[np.clip(idx, 0, None)], 0.0), "train.csv wall_time, preceding row"
+
+
+CKPT_COLUMNS = ["method", "label", "seed", "physics_step", "decision_step", "gradient_step", "wall_time",
+                "wall_time_source", "n_episodes", "success_rate", "final_distance",
+                *[k for k, _ in MOTION_METRICS], "is_best", "is_last", "run_dir"]
+
+
+def run_checkpoints(run: Run) -> pd.DataFrame:
+    """One row per evaluation checkpoint of a run (empty frame with the columns if none)."""
+    ev = run.eval
+    ps = ev["physics_step"]
+    steps = np.unique(ps)
+    cols = CKPT_COLUMNS
+    if not steps.size:
+        return pd.DataFrame(columns=cols)
+    best = select_best_checkpoint(run.eval_rows())
+    wall, source = _wall_clock(run, steps)
+    rows = []
+    for s, w in zip(steps, wall):
+        m = ps == s
+        r = {"method": run.action, "label": run.label, "seed": run.seed, "physics_step": int(s)}
+        for k in ("decision_step", "gradient_step"):
+            r[k] = float(np.nanmax(ev[k][m])) if k in ev and np.isfinite(ev[k][m]).any() else math.nan
+        r["wall_time"] = float(w)
+        r["wall_time_source"] = source
+        r["n_episodes"] = int(m.sum())
+        r["success_rate"] = float(np.mean(ev["success"][m] > 0.5))
+        r["final_distance"] = float(np.mean(ev["final_distance"][m]))
+        for k, _ in MOTION_METRICS:
+            r[k] = float(np.mean(ev[k][m])) if k in ev else math.nan
+        r["is_best"] = bool(int(s) == best)
+        r["is_last"] = bool(s == steps[-1])
+        r["run_dir"] = str(run.path)
+        rows.append(r)
+    return pd.DataFrame(rows, columns=cols)
+
+
+def checkpoint_table(groups: dict[str, list[Run]]) -> pd.DataFrame:
+    """run_checkpoints of every run, methods in the paper's order, seeds ascending."""
+    frames = [run_checkpoints(r) for rs in groups.values() for r in rs]
+    frames = [f for f in frames if len(f)]
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=CKPT_COLUMNS)
+
+
+def selected(ckpt: pd.DataFrame, which: str) -> pd.DataFrame:
+    """Each seed's best (``which='best'``) or last checkpoint row."""
+    if which not in CHECKPOINTS:
+        raise ValueError(f"which must be one of {CHECKPOINTS}, got {which!r}")
+    return ckpt[ckpt[f"is_{which}"].astype(bool)]
+
+
+# ----------------------------------------------------------------------------------------------
+# aggregate success, probability of improvement
+
+
+def _note_seeds(n: int) -> str:
+    if n == 0:
+        return "no evaluated seed"
+    if n == 1:
+        return "1 seed: the CI is the point estimate (nothing to resample)"
+    return ""
+
+
+def aggregate_table(groups, ckpt: pd.DataFrame, bs: Bootstrap) -> pd.DataFrame:
+    """IQM and mean (in %) of the per-seed success rate at the best and at the last checkpoint,
+    with stratified-bootstrap CIs; one row per (method, checkpoint, statistic)."""
+    rows = []
+    for a, runs in groups.items():
+        for which in CHECKPOINTS:
+            sel = selected(ckpt, which)
+            v = sel.loc[sel["method"] == a, "success_rate"].to_numpy(float)
+            fd = sel.loc[sel["method"] == a, "final_distance"].to_numpy(float)
+            if v.size:
+                pt, ci = bs.estimates(v[:, None], iqm_and_mean)
+            for i, stat in enumerate(("IQM", "mean")):
+                rows.append({"method": a, "label": label(a), "checkpoint": which, "statistic": stat,
+                             "success_pct": 100 * pt[i] if v.size else math.nan,
+                             "ci_low_pct": 100 * ci[0, i] if v.size else math.nan,
+                             "ci_high_pct": 100 * ci[1, i] if v.size else math.nan,
+                             "final_distance_mm": 1000 * fd.mean() if fd.size else math.nan,
+                             "n_seeds": int(v.size), "n_runs": len(runs),
+                             "seeds": " ".join(str(s) for s in sel.loc[sel["method"] == a, "seed"]),
+                             "note": _note_seeds(v.size)})
+    return pd.DataFrame(rows, columns=["method", "label", "checkpoint", "statistic", "success_pct", "ci_low_pct",
+                                       "ci_high_pct", "final_distance_mm", "n_seeds", "n_runs", "seeds", "note"])
+
+
+def best_baseline(agg: pd.DataFrame) -> str | None:
+    """The baseline (any method but PA-RL) with the highest IQM best-checkpoint success rate; ties
+    to the lower mean best-checkpoint final distance, then the paper's order. None if no baseline
+    has an evaluated seed."""
+    t = agg[(agg["checkpoint"] == "best") & (agg["statistic"] == "IQM") & (agg["method"] != PA_RL)
+            & (agg["n_seeds"] > 0)]
+    if not len(t):
+        return None
+    order = {a: i for i, a in enumerate(t["method"])}   # agg rows follow the paper's order
+    key = lambda r: (-r.success_pct, r.final_distance_mm if np.isfinite(r.final_distance_mm) else math.inf,
+                     order[r.method])
+    return min(t.itertuples(), key=key).method
+
+
+def improvement_table(groups, ckpt: pd.DataFrame, bs: Bootstrap) -> pd.DataFrame:
+    """P(PA-RL > baseline) of the per-seed success rate, best and last checkpoint, with CIs:
+    rliable's probability_of_improvement (Mann-Whitney U / (n_x n_y), ties count 1/2) and its
+    stratified independent bootstrap over both methods' seeds."""
+    cols = ["method", "label", "baseline", "baseline_label", "checkpoint", "probability", "ci_low", "ci_high",
+            "n_seeds", "n_seeds_baseline", "note"]
+    rows = []
+    if PA_RL not in groups:
+        return pd.DataFrame(rows, columns=cols)
+    for b in groups:
+        if b == PA_RL:
+            continue
+        for which in CHECKPOINTS:
+            sel = selected(ckpt, which)
+            x = sel.loc[sel["method"] == PA_RL, "success_rate"].to_numpy(float)[:, None]
+            y = sel.loc[sel["method"] == b, "success_rate"].to_numpy(float)[:, None]
+            r = {"method": PA_RL, "label": label(PA_RL), "baseline": b, "baseline_label": label(b),
+                 "checkpoint": which, "n_seeds": len(x), "n_seeds_baseline": len(y)}
+            if len(x) and len(y):
+                pt, ci = bs.estimates((x, y), rlm.probability_of_improvement)
+                r.update(probability=float(pt), ci_low=float(ci[0].ravel()[0]), ci_high=float(ci[1].ravel()[0]))
+                r["note"] = "1 seed on a side: the CI resamples only the other" if min(len(x), len(y)) == 1 else ""
+                if len(x) == 1 and len(y) == 1:
+                    r["note"] = "1 seed each: the CI is the point estimate"
+            else:
+                r.update(probability=math.nan, ci_low=math.nan, ci_high=math.nan,
+                         note=f"no evaluated seed of {label(PA_RL) if not len(x) else label(b)}")
+            rows.append(r)
+    return pd.DataFrame(rows, columns=cols)
+
+
+# ----------------------------------------------------------------------------------------------
+# curves
+
+
+def interpolate_onto(x: np.ndarray, y: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """Linear interpolation of one seed's checkpoint curve (x, y) onto ``grid``; checkpoints that
+    share an x (e.g. gradient step 0 during warm-up) keep the last of them."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    order = np.argsort(x, kind="stable")
+    x, y = x[order], y[order]
+    last = np.r_[x[1:] != x[:-1], True]
+    return np.interp(grid, x[last], y[last])
+
+
+def curve_grid(ranges, n_points: int) -> np.ndarray:
+    """n_points evenly spaced over the x range every seed covers (one point if it is a single x)."""
+    lo, hi = max(r[0] for r in ranges), min(r[1] for r in ranges)
+    if hi < lo:
+        return np.zeros(0)
+    return np.linspace(lo, hi, n_points) if hi > lo else np.array([lo])
+
+
+def curves_table(groups, ckpt: pd.DataFrame, x: str, bs: Bootstrap, n_points: int = DEFAULT_POINTS) -> pd.DataFrame:
+    """Success-rate curve (in %) of each method against ``x`` (a checkpoint_table column): IQM and
+    mean across seeds with bootstrap CIs at each point of the method's shared grid."""
+    cols = ["method", "label", "x", "x_value", "n_seeds", "iqm_pct", "iqm_low_pct", "iqm_high_pct",
+            "mean_pct", "mean_low_pct", "mean_high_pct"]
+    rows = []
+    for a in groups:
+        per = []
+        for _, g in ckpt[ckpt["method"] == a].groupby("seed", sort=True):
+            g = g[np.isfinite(g[x].to_numpy(float))] if x in g else g.iloc[:0]
+            if len(g):
+                per.append((g[x].to_numpy(float), g["success_rate"].to_numpy(float)))
+        if not per:
+            continue
+        grid = curve_grid([(px.min(), px.max()) for px, _ in per], n_points)
+        if not grid.size:
+            continue
+        ys = np.stack([interpolate_onto(px, py, grid) for px, py in per])      # seeds x points
+        pt, ci = bs.estimates(ys[:, None, :], iqm_and_mean)
+        n = grid.size
+        for j, gx in enumerate(grid):
+            rows.append({"method": a, "label": label(a), "x": x, "x_value": float(gx), "n_seeds": len(per),
+                         "iqm_pct": 100 * pt[j], "iqm_low_pct": 100 * ci[0, j], "iqm_high_pct": 100 * ci[1, j],
+                         "mean_pct": 100 * pt[n + j], "mean_low_pct": 100 * ci[0, n + j],
+                         "mean_high_pct": 100 * ci[1, n + j]})
+    return pd.DataFrame(rows, columns=cols)
+
+
+# ----------------------------------------------------------------------------------------------
+# first 100 %
+
+
+def first_full_table(groups, ckpt: pd.DataFrame) -> pd.DataFrame:
+    """Per seed: the first checkpoint (in physics steps) whose success rate is 100 %, with its
+    decisions, physics steps, gradient steps and wall clock; ``reached`` False and NaN when never."""
+    cols = ["method", "label", "seed", "reached", "decision_step", "physics_step", "gradient_step", "wall_time",
+            "n_checkpoints"]
+    rows = []
+    for a, runs in groups.items():
+        for r in runs:
+            g = ckpt[(ckpt["method"] == a) & (ckpt["seed"] == r.seed)].sort_values("physics_step")
+            full = g[g["success_rate"] >= 1.0]
+            row = {"method": a, "label": label(a), "seed": r.seed, "reached": bool(len(full)),
+                   "n_checkpoints": len(g)}
+            for k in ("decision_step", "physics_step", "gradient_step", "wall_time"):
+                row[k] = float(full.iloc[0][k]) if len(full) and k in full else math.nan
+            rows.append(row)
+    return pd.DataFrame(rows, columns=cols)
+
+
+# ----------------------------------------------------------------------------------------------
+# motion quality
+
+
+def relative_change_pct(value: float, reference: float) -> float:
+    """100 (value - reference) / |reference|: negative = lower than the reference (the paper's
+    "reduced by 55.4 %" is -55.4). NaN when either is not finite or the reference is 0."""
+    if not (np.isfinite(value) and np.isfinite(reference)) or reference == 0:
+        return math.nan
+    return 100.0 * (value - reference) / abs(reference)
+
+
+def motion_quality_table(groups, ckpt: pd.DataFrame, bs: Bootstrap, baseline: str | None) -> pd.DataFrame:
+    """One row per (method, checkpoint, metric): across-seed mean, std (ddof=1), bootstrap CI of
+    the mean of the per-seed checkpoint means, and the change of the mean vs ``baseline`` in %."""
+    cols = ["method", "label", "checkpoint", "metric", "metric_label", "mean", "std", "ci_low", "ci_high",
+            "n_seeds", "best_baseline", "change_vs_best_baseline_pct", "note"]
+    rows = []
+    for which in CHECKPOINTS:
+        sel = selected(ckpt, which)
+        for a in groups:
+            s = sel[sel["method"] == a]
+            for k, lab in MOTION_METRICS:
+                v = s[k].to_numpy(float) if k in s else np.zeros(0)
+                v = v[np.isfinite(v)]
+                r = {"method": a, "label": label(a), "checkpoint": which, "metric": k, "metric_label": lab,
+                     "n_seeds": int(v.size), "best_baseline": baseline or ""}
+                if v.size:
+                    pt, ci = bs.estimates(v[:, None], _means)
+                    r.update(mean=float(pt[0]), std=float(v.std(ddof=1)) if v.size > 1 else 0.0,
+                             ci_low=float(ci[0, 0]), ci_high=float(ci[1, 0]), note=_note_seeds(v.size))
+                    if v.size < len(s):
+                        r["note"] = f"{v.size}/{len(s)} seeds have {k}"
+                else:
+                    r.update(mean=math.nan, std=math.nan, ci_low=math.nan, ci_high=math.nan,
+                             note="no evaluated seed" if not len(s) else f"eval.csv has no {k} column")
+                rows.append(r)
+    df = pd.DataFrame(rows, columns=cols)
+    if baseline is not None:
+        ref = df[df["method"] == baseline].set_index(["checkpoint", "metric"])["mean"]
+        df["change_vs_best_baseline_pct"] = [relative_change_pct(m, ref.get((c, k), math.nan))
+                                             for m, c, k in zip(df["mean"], df["checkpoint"], df["metric"])]
+    return df
+
+
+# ----------------------------------------------------------------------------------------------
+# all of it
+
+
+@dataclass
+class Statistics:
+    """Every table of the statistics report (pandas DataFrames) and the settings that made them."""
+
+    bootstrap: Bootstrap
+    n_points: int
+    checkpoints: pd.DataFrame
+    aggregate: pd.DataFrame
+    improvement: pd.DataFrame
+    first_100: pd.DataFrame
+    motion_quality: pd.DataFrame
+    curves: dict[str, pd.DataFrame]
+    best_baseline: str | None
+    notes: list[str] = field(default_factory=list)
+
+
+def compute(groups: dict[str, list[Run]], reps: int = DEFAULT_REPS, seed: int = DEFAULT_SEED,
+            n_points: int = DEFAULT_POINTS, ci: float = 0.95) -> Statistics:
+    """All statistics of loaded runs ({action: [Run, ...]}, from parl.report.load)."""
+    bs = Bootstrap(reps=reps, seed=seed, ci=ci)
+    ckpt = checkpoint_table(groups)
+    agg = aggregate_table(groups, ckpt, bs)
+    base = best_baseline(agg)
+    notes = []
+    for a, runs in groups.items():
+        n = int((ckpt["method"] == a).groupby(ckpt["seed"]).any().sum()) if len(ckpt) else 0
+        if n == 0:
+            notes.append(f"{label(a)}: no evaluation rows in any of its {len(runs)} run(s): n/a everywhere.")
+        elif n == 1:
+            notes.append(f"{label(a)}: one evaluated seed: its confidence intervals are the point estimate.")
+        elif n < len(runs):
+            notes.append(f"{label(a)}: {n} of {len(runs)} runs have evaluation rows.")
+        s = ckpt[ckpt["method"] == a]
+        if len(s) and float(s["success_rate"].max()) == 0.0:
+            notes.append(f"{label(a)}: 0 % success at every checkpoint of every seed.")
+    if PA_RL not in groups:
+        notes.append("No PA-RL (apf) runs: no probability of improvement.")
+    curves = {x: curves_table(groups, ckpt, x, bs, n_points) for x, _ in CURVE_AXES}
+    for x, lab in CURVE_AXES:
+        missing = [label(a) for a in groups if a not in set(curves[x]["method"])]
+        if missing:
+            notes.append(f"Curve against {lab}: n/a for {', '.join(missing)} (no {x} recorded).")
+    src = sorted(set(ckpt["wall_time_source"])) if "wall_time_source" in ckpt else []
+    if src:
+        notes.append("Wall clock of a checkpoint from: " + "; ".join(src) + ".")
+    return Statistics(bootstrap=bs, n_points=n_points, checkpoints=ckpt, aggregate=agg,
+                      improvement=improvement_table(groups, ckpt, bs), first_100=first_full_table(groups, ckpt),
+                      motion_quality=motion_quality_table(groups, ckpt, bs, base), curves=curves,
+                      best_baseline=base, notes=notes)
+
+
+def from_paths(paths, duplicates: str = "error", **kw) -> Statistics:
+    """compute() of the runs found below ``paths`` (what the notebooks call)."""
+    return compute(load(paths, duplicates=duplicates), **kw)
+
+
+# ----------------------------------------------------------------------------------------------
+# figure
+
+
+def fig_curves(st: Statistics, statistic: str = "iqm") -> Figure:
+    """Success rate (%) against decisions, physics steps, gradient steps and wall clock: the
+    across-seed IQM (or mean) and its bootstrap CI band per method."""
+    from parl.report.figures import color
+
+    if statistic not in ("iqm", "mean"):
+        raise ValueError("statistic must be 'iqm' or 'mean'")
+    fig = Figure(figsize=(16, 4.0), layout="constrained")
+    axes = fig.subplots(1, len(CURVE_AXES), sharey=True)
+    methods = list(dict.fromkeys(st.checkpoints["method"])) if len(st.checkpoints) else []
+    for ax, (x, lab) in zip(axes, CURVE_AXES):
+        c = st.curves[x]
+        for a in methods:
+            d = c[c["method"] == a]
+            if not len(d):
+                continue
+            col = color(a, methods)
+            n = int(d["n_seeds"].iloc[0])
+            ax.plot(d["x_value"], d[f"{statistic}_pct"], color=col, label=f"{label(a)} ({n} seed{'s' * (n != 1)})")
+            ax.fill_between(d["x_value"], d[f"{statistic}_low_pct"], d[f"{statistic}_high_pct"], color=col,
+                            alpha=0.2, lw=0)
+        if not len(c):
+            ax.text(0.5, 0.5, f"no {x} recorded", ha="center", va="center", transform=ax.transAxes, color="0.4")
+        else:
+            ax.legend(fontsize=8)
+        ax.set_xlabel(lab)
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4), useMathText=True)
+        ax.grid(alpha=0.3)
+        ax.set_ylim(-3, 103)
+    axes[0].set_ylabel(f"eval success rate, {'IQM' if statistic == 'iqm' else 'mean'} across seeds (%)")
+    b = st.bootstrap
+    fig.suptitle(f"Evaluation success rate ({'IQM' if statistic == 'iqm' else 'mean'} across seeds, band: "
+                 f"{100 * b.ci:.0f} % stratified-bootstrap CI, {b.reps} reps, seed {b.seed})")
+    return fig
+
+
+# ----------------------------------------------------------------------------------------------
+# markdown and CSVs
+
+
+def _num(v, fmt=".3g", na="n/a") -> str:
+    try:
+        v = float(v)
+    except (TypeError, ValueError):
+        return na
+    return f"{v:{fmt}}" if np.isfinite(v) else na
+
+
+def _ci(v, lo, hi, fmt=".3g") -> str:
+    if not np.isfinite(float(v)):
+        return "n/a"
+    return f"{_num(v, fmt)} [{_num(lo, fmt)}, {_num(hi, fmt)}]"
+
+
+def _md(head, rows) -> str:
+    return "\n".join(["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+                     + ["| " + " | ".join(map(str, r)) + " |" for r in rows]) + "\n"
+
+
+def _pct_change(v) -> str:
+    v = float(v)
+    return "n/a" if not np.isfinite(v) else f"{v:+.1f} %"
+
+
+def markdown(st: Statistics, figure: str | None = "success_curves.png") -> str:
+    b = st.bootstrap
+    ci = f"{100 * b.ci:.0f} % CI"
+    out = ["# Statistics", "",
+           f"Across-seed statistics with rliable: stratified bootstrap (percentile), {b.reps} replications, "
+           f"RandomState({b.seed}) for every estimate, {ci}. IQM: 25 % trimmed mean (with 3 seeds it trims "
+           "nothing and equals the mean). Best checkpoint per seed: parl.evaluation.selection (highest success, "
+           "then lower mean final distance, then earlier). Definitions: docs/statistics.md.", ""]
+    a = st.aggregate
+    out += ["## Success rate: IQM and mean across seeds", ""]
+    rows = []
+    for m in dict.fromkeys(a["method"]):
+        cells = [label(m)]
+        for which in CHECKPOINTS:
+            for stat in ("IQM", "mean"):
+                r = a[(a["method"] == m) & (a["checkpoint"] == which) & (a["statistic"] == stat)].iloc[0]
+                cells.append(_ci(r.success_pct, r.ci_low_pct, r.ci_high_pct, ".1f"))
+        r0 = a[a["method"] == m].iloc[0]
+        cells += [f"{r0.n_seeds}/{r0.n_runs}", r0.note or ""]
+        rows.append(cells)
+    out += [_md(["Method", f"IQM success, best ckpt (%) [{ci}]", f"Mean success, best ckpt (%) [{ci}]",
+                 f"IQM success, last ckpt (%) [{ci}]", f"Mean success, last ckpt (%) [{ci}]",
+                 "Evaluated seeds / runs", "Note"], rows)]
+    base = st.best_baseline
+    out += [f"Best baseline (highest IQM best-checkpoint success, ties: lower mean final distance, then the "
+            f"paper's order): **{label(base) if base else 'none'}**.", ""]
+
+    out += ["## Probability that PA-RL improves on each baseline", ""]
+    imp = st.improvement
+    if not len(imp):
+        out += ["n/a: no PA-RL (apf) runs or no baseline.", ""]
+    else:
+        rows = []
+        for bl in dict.fromkeys(imp["baseline"]):
+            cells = [label(bl)]
+            for which in CHECKPOINTS:
+                r = imp[(imp["baseline"] == bl) & (imp["checkpoint"] == which)].iloc[0]
+                cells.append(_ci(r.probability, r.ci_low, r.ci_high, ".2f"))
+            cells += [f"{r.n_seeds} vs {r.n_seeds_baseline}", r.note or ""]
+            rows.append(cells)
+        out += ["P(PA-RL > baseline) of the per-seed success rate (ties count 1/2; 0.5 = no difference).", "",
+                _md(["Baseline", f"P(improvement), best ckpt [{ci}]", f"P(improvement), last ckpt [{ci}]",
+                     "Seeds (PA-RL vs baseline)", "Note"], rows)]
+
+    out += ["## First decision at which each seed reaches 100 % success", ""]
+    f = st.first_100
+    rows = []
+    for r in f.itertuples():
+        if r.reached:
+            rows.append([r.label, r.seed, _num(r.decision_step, ",.0f"), _num(r.physics_step, ",.0f"),
+                         _num(r.gradient_step, ",.0f"), _num(r.wall_time, ",.0f"), r.n_checkpoints])
+        else:
+            rows.append([r.label, r.seed, "never", "never", "never", "never", r.n_checkpoints])
+    out += [_md(["Method", "Seed", "Decisions", "Physics steps", "Gradient steps", "Wall clock (s)",
+                 "Checkpoints evaluated"], rows)]
+    summ = [f"{label(m)}: {int(g['reached'].sum())}/{len(g)} seeds" for m, g in f.groupby("method", sort=False)]
+    out += ["Seeds reaching 100 %: " + "; ".join(summ) + ".", ""]
+
+    mq = st.motion_quality
+    for which in CHECKPOINTS:
+        out += [f"## Motion quality at each seed's {which} checkpoint", "",
+                f"Across-seed mean [{ci} of the mean] (± sample std); each seed's value is the mean over all "
+                "episodes of its checkpoint. Change vs best baseline"
+                f" ({label(base) if base else 'none'}): 100 (method - baseline) / baseline, negative = lower.", ""]
+        rows = []
+        for m in dict.fromkeys(mq["method"]):
+            d = mq[(mq["method"] == m) & (mq["checkpoint"] == which)]
+            cells = [label(m)]
+            for k, _ in MOTION_METRICS:
+                r = d[d["metric"] == k].iloc[0]
+                cells.append("n/a" if not np.isfinite(r["mean"]) else
+                             f"{_ci(r['mean'], r.ci_low, r.ci_high)} (± {_num(r['std'])})")
+            rows.append(cells)
+        out += [_md(["Method", *[lab for _, lab in MOTION_METRICS]], rows)]
+        if base is not None:
+            rows = []
+            for m in dict.fromkeys(mq["method"]):
+                d = mq[(mq["method"] == m) & (mq["checkpoint"] == which)]
+                rows.append([label(m)] + ["baseline" if m == base else
+                                          _pct_change(d[d["metric"] == k].iloc[0].change_vs_best_baseline_pct)
+                                          for k, _ in MOTION_METRICS])
+            out += [_md(["Method", *[f"{lab.split(' (')[0]}: change vs {label(base)}" for _, lab in MOTION_METRICS]],
+                        rows)]
+
+    out += ["## Success-rate curves", "",
+            f"Each seed's per-checkpoint success rate, linearly interpolated onto {st.n_points} evenly spaced points "
+            "over the x range all its method's seeds cover; IQM and mean across seeds at each point with "
+            f"bootstrap {ci}s. Tables: `curves_<x>.csv`.", ""]
+    if figure:
+        out += [f"![success-rate curves]({figure})", ""]
+    if st.notes:
+        out += ["## Notes", ""] + [f"- {n}" for n in st.notes] + [""]
+    return "\n".join(out)
+
+
+def write(st: Statistics, out) -> Path:
+    """statistics.md, aggregate.csv, improvement.csv, first_100.csv, motion_quality.csv,
+    checkpoints.csv, curves_<x>.csv and success_curves.png into ``out``; returns statistics.md."""
+    from parl.report.figures import save
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    st.aggregate.to_csv(out / "aggregate.csv", index=False)
+    st.improvement.to_csv(out / "improvement.csv", index=False)
+    st.first_100.to_csv(out / "first_100.csv", index=False)
+    st.motion_quality.to_csv(out / "motion_quality.csv", index=False)
+    st.checkpoints.to_csv(out / "checkpoints.csv", index=False)
+    for x, c in st.curves.items():
+        c.to_csv(out / f"curves_{x}.csv", index=False)
+    save(fig_curves(st), out / "success_curves.png")
+    path = out / "statistics.md"
+    path.write_text(markdown(st))
+    return path
+
+
+__all__ = ["Bootstrap", "CHECKPOINTS", "CURVE_AXES", "MOTION_METRICS", "METHOD_ORDER", "Statistics",
+           "aggregate_table", "best_baseline", "checkpoint_table", "compute", "curves_table", "fig_curves",
+           "first_full_table", "from_paths", "improvement_table", "interpolate_onto", "iqm_and_mean", "markdown",
+           "motion_quality_table", "relative_change_pct", "write"]
