@@ -18,7 +18,8 @@ What each statistic means and how it is computed: docs/statistics.md. In short:
   and bootstrap CI across seeds, and the change in % against the best baseline.
 
 pandas and rliable are imported here only (not by the training code or parl.report.load).
-The bootstrap is deterministic: every estimate starts from ``numpy.random.RandomState(seed)``.
+The bootstrap is deterministic: every estimate starts from numpy's RNG seeded with ``seed`` (rliable
+draws from the global one; it is restored afterwards).
 """
 from __future__ import annotations
 
@@ -68,11 +69,18 @@ class Bootstrap:
         """(point estimate, (lower, upper)) of ``func`` by rliable's stratified bootstrap
         (percentile method). ``scores``: an array (runs x tasks x ...) or a tuple of arrays for
         two independent samples (probability of improvement)."""
-        with warnings.catch_warnings():   # arch: random_state is deprecated (rliable passes it)
-            warnings.simplefilter("ignore", FutureWarning)
-            point, ci = rly.get_interval_estimates({"k": scores}, func, method="percentile", reps=int(self.reps),
-                                                   confidence_interval_size=self.ci,
-                                                   random_state=np.random.RandomState(self.seed))
+        # rliable 1.2 draws its resampling indices from numpy's global RNG (np.random.choice), not
+        # from random_state: seed it for this estimate and restore the caller's state afterwards.
+        saved = np.random.get_state()
+        np.random.seed(self.seed)
+        try:
+            with warnings.catch_warnings():   # arch: random_state is deprecated (rliable passes it)
+                warnings.simplefilter("ignore", FutureWarning)
+                point, ci = rly.get_interval_estimates({"k": scores}, func, method="percentile", reps=int(self.reps),
+                                                       confidence_interval_size=self.ci,
+                                                       random_state=np.random.RandomState(self.seed))
+        finally:
+            np.random.set_state(saved)
         return np.asarray(point["k"], dtype=float), np.asarray(ci["k"], dtype=float)
 
 
@@ -501,7 +509,7 @@ def markdown(st: Statistics, figure: str | None = "success_curves.png") -> str:
     ci = f"{100 * b.ci:.0f} % CI"
     out = ["# Statistics", "",
            f"Across-seed statistics with rliable: stratified bootstrap (percentile), {b.reps} replications, "
-           f"RandomState({b.seed}) for every estimate, {ci}. IQM: 25 % trimmed mean (with 3 seeds it trims "
+           f"numpy RNG seeded {b.seed} for every estimate, {ci}. IQM: 25 % trimmed mean (with 3 seeds it trims "
            "nothing and equals the mean). Best checkpoint per seed: parl.evaluation.selection (highest success, "
            "then lower mean final distance, then earlier). Definitions: docs/statistics.md.", ""]
     a = st.aggregate
