@@ -225,7 +225,8 @@ def test_first_100_never_and_change_vs_best_baseline(tmp_path):
 
 def test_cli_on_committed_common_budget_runs(tmp_path):
     out = tmp_path / "report"
-    assert report_main([str(COMMON), "--out", str(out), "--bootstrap-reps", "50", "--bootstrap-seed", "3"]) == 0
+    assert report_main([str(COMMON), "--out", str(out), "--bootstrap-reps", "50", "--bootstrap-seed", "3",
+                        "--curve-points", "20"]) == 0
     names = {"statistics.md", "aggregate.csv", "improvement.csv", "first_100.csv", "motion_quality.csv",
              "checkpoints.csv", "success_curves.png", "results.md", "task_performance.png"}
     names |= {f"curves_{x}.csv" for x, _ in S.CURVE_AXES}
@@ -243,7 +244,7 @@ def test_cli_on_committed_common_budget_runs(tmp_path):
     assert mq[mq.metric == "torque_variation"]["mean"].notna().all()
     assert (mq.best_baseline == "tcp_vel").all()
     assert pd.read_csv(out / "curves_gradient_step.csv").empty          # no gradient_step column
-    assert len(pd.read_csv(out / "curves_decision_step.csv")) == 4 * S.DEFAULT_POINTS
+    assert len(pd.read_csv(out / "curves_decision_step.csv")) == 4 * 20
     assert (pd.read_csv(out / "first_100.csv")["reached"] == False).all()  # noqa: E712
     md = (out / "statistics.md").read_text()
     assert "n/a" in md and "50 replications" in md and "seeded 3" in md and "never" in md

@@ -23,18 +23,19 @@ from parl.report.load import ReportError, label, load  # noqa: E402
 from parl.report.runs_table import runs_table  # noqa: E402
 
 
-def write_statistics(groups, out, reps: int, seed: int) -> str | None:
+def write_statistics(groups, out, reps: int, seed: int, points: int = 50) -> str | None:
     """parl.report.statistics' tables into ``out``; returns None, or why it was skipped."""
     try:
         from parl.report import statistics as S
     except ImportError as e:   # pandas / rliable are project dependencies; an old venv may lack them
         return f"statistics.md not written: {e} (pip install -e . installs pandas and rliable)"
-    S.write(S.compute(groups, reps=reps, seed=seed), out)
+    S.write(S.compute(groups, reps=reps, seed=seed, n_points=points), out)
     return None
 
 
 def build_report(paths, out, seed: int | None = None, window: int = 10, duplicates: str = "error",
-                 statistics: bool = True, bootstrap_reps: int = 2000, bootstrap_seed: int = 0) -> Path:
+                 statistics: bool = True, bootstrap_reps: int = 2000, bootstrap_seed: int = 0,
+                 curve_points: int = 50) -> Path:
     """Write every figure and results.md (and, with ``statistics``, statistics.md and its CSVs)
     into ``out``; returns the path of results.md."""
     groups = load(paths, duplicates=duplicates)
@@ -78,7 +79,7 @@ def build_report(paths, out, seed: int | None = None, window: int = 10, duplicat
             f"{label(a)}: evaluation trajectories at the best checkpoint (seed {run.seed})")
 
     if statistics:
-        skipped = write_statistics(groups, out, bootstrap_reps, bootstrap_seed)
+        skipped = write_statistics(groups, out, bootstrap_reps, bootstrap_seed, curve_points)
         if skipped:
             print(f"parl.report: warning: {skipped}", file=sys.stderr)
             notes.append(skipped)
@@ -125,13 +126,15 @@ def main(argv=None) -> int:
                    help="bootstrap replications of every confidence interval (default 2000)")
     p.add_argument("--bootstrap-seed", type=int, default=0,
                    help="seed of the RandomState every bootstrap estimate starts from (default 0)")
+    p.add_argument("--curve-points", type=int, default=50,
+                   help="grid points of each success-rate curve of statistics.md (default 50)")
     a = p.parse_args(argv)
-    if a.bootstrap_reps < 1:
-        p.error("--bootstrap-reps must be at least 1")
+    if a.bootstrap_reps < 1 or a.curve_points < 1:
+        p.error("--bootstrap-reps and --curve-points must be at least 1")
     try:
         path = build_report(a.paths, a.out, seed=a.seed, window=max(1, a.smooth), duplicates=a.duplicates,
                             statistics=not a.no_statistics, bootstrap_reps=a.bootstrap_reps,
-                            bootstrap_seed=a.bootstrap_seed)
+                            bootstrap_seed=a.bootstrap_seed, curve_points=a.curve_points)
     except ReportError as e:
         print(f"parl.report: error: {e}", file=sys.stderr)
         return 2
