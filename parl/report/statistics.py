@@ -555,11 +555,14 @@ def markdown(st: Statistics, figure: str | None = "success_curves.png") -> str:
         if r.reached:
             rows.append([r.label, r.seed, _num(r.decision_step, ",.0f"), _num(r.physics_step, ",.0f"),
                          _num(r.gradient_step, ",.0f"), _num(r.wall_time, ",.0f"), r.n_checkpoints])
+        elif r.n_checkpoints == 0:
+            rows.append([r.label, r.seed, *["n/a (no evaluation)"] * 4, 0])
         else:
             rows.append([r.label, r.seed, "never", "never", "never", "never", r.n_checkpoints])
     out += [_md(["Method", "Seed", "Decisions", "Physics steps", "Gradient steps", "Wall clock (s)",
                  "Checkpoints evaluated"], rows)]
-    summ = [f"{label(m)}: {int(g['reached'].sum())}/{len(g)} seeds" for m, g in f.groupby("method", sort=False)]
+    summ = [f"{label(m)}: {int(g['reached'].sum())}/{int((g['n_checkpoints'] > 0).sum())} evaluated seeds"
+            for m, g in f.groupby("method", sort=False)]
     out += ["Seeds reaching 100 %: " + "; ".join(summ) + ".", ""]
 
     mq = st.motion_quality
