@@ -257,3 +257,14 @@ def test_report_core_does_not_import_pandas_or_rliable():
             "assert not bad, bad")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=60)
     assert p.returncode == 0, p.stderr
+
+
+def test_wall_clock_column_of_eval_csv_wins(tmp_path):
+    d = make_run(tmp_path, "apf", 0, [dict(step=0, successes=0), dict(step=100, successes=4)])
+    ev = pd.read_csv(d / "eval.csv")
+    ev["wall_time"] = np.where(ev.physics_step == 0, 1.5, 42.0)
+    ev.to_csv(d / "eval.csv", index=False)
+    st = stats(tmp_path)
+    c = st.checkpoints
+    assert c["wall_time"].tolist() == [1.5, 42.0] and set(c.wall_time_source) == {"eval.csv wall_time"}
+    assert row(st.first_100, seed=0).wall_time == 42.0
