@@ -11,16 +11,13 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd   # project dependencies (pyproject): a missing one fails here, it is not skipped
 import pytest
+from rliable import metrics as rlm
 
-pd = pytest.importorskip("pandas")
-pytest.importorskip("rliable")
-
-from rliable import metrics as rlm  # noqa: E402
-
-from parl.report import statistics as S  # noqa: E402
-from parl.report.__main__ import main as report_main  # noqa: E402
-from parl.report.load import load  # noqa: E402
+from parl.report import statistics as S
+from parl.report.__main__ import main as report_main
+from parl.report.load import load
 
 REPO = Path(__file__).resolve().parents[1]
 COMMON = REPO / "docs" / "results" / "common_budget" / "runs"
