@@ -27,8 +27,11 @@ NON_IDENTITY = ("resume", "progress", "logger", "checkpoint_every_s")
 
 def job_dir_name(override_dirname: str) -> str:
     """Sweep subdir of a job from Hydra's override_dirname (`action=apf,seed=0`): path separators
-    replaced, `default` for a job without overrides."""
+    replaced, booleans lower-cased (the joblib launcher writes `True` where the basic one writes
+    `true`: a sweep rerun with the other launcher must find the same dirs), `default` for a job
+    without overrides."""
     name = re.sub(r"[/\\\x00]", "_", str(override_dirname)).strip()
+    name = re.sub(r"(?<==)(True|False)(?=,|$)", lambda m: m.group(1).lower(), name)
     return name or "default"
 
 

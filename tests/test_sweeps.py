@@ -227,3 +227,14 @@ def test_best_pt_is_the_checkpoint_with_the_best_evaluation(compose_cfg, tmp_pat
     assert best["eval"]["success_rate"] == aggs[want]["success_rate"]
     assert best["eval"]["final_distance"] == pytest.approx(aggs[want]["final_distance"], rel=1e-12)
     assert len({aggs[st]["final_distance"] for st in steps}) > 1     # a real choice was made
+
+
+def test_job_dir_names_do_not_depend_on_the_launchers_boolean_spelling():
+    """joblib writes `eval.at_start=True`, the basic launcher `eval.at_start=true`: one dir for both."""
+    from parl.main import job_dir_name
+
+    assert job_dir_name("eval.at_start=True,seed=0") == job_dir_name("eval.at_start=true,seed=0") \
+        == "eval.at_start=true,seed=0"
+    assert job_dir_name("progress=False") == "progress=false"
+    assert job_dir_name("run_name=Trueish,x=a/b") == "run_name=Trueish,x=a_b"   # only whole values
+    assert job_dir_name("") == "default"
