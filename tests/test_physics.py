@@ -462,3 +462,20 @@ def test_static_penetration_under_10N_press():
     r = static_penetration(frozen_sim())
     assert r["press_force_10N_N"] == pytest.approx(10.0, rel=0.05)
     assert 0.0 < r["static_penetration_mm"] <= 0.1
+
+
+def test_validation_cli_judges_the_basic_figures():
+    """python -m parl.sim.validation gives every basic figure a verdict: the figures measured at
+    the time of writing pass, and each one pushed past its limit fails its own check."""
+    from parl.sim.validation import basic_checks
+
+    good = {"hold_drift_mm": 0.0, "free_hold_force_N": 0.0, "step_final_error_mm": 0.046,
+            "step_overshoot_pct": 5.1, "press_force_N": 4.983, "press_expected_N": 4.983,
+            "insert_success": True, "insert_success_time_s": 2.659, "insert_max_penetration_mm": 0.0,
+            "rim_normal_force_N": 9.99, "rim_inserted": False}
+    assert all(ok for _, ok, _ in basic_checks(good))
+    bad = {"hold_drift_mm": 1.5, "free_hold_force_N": 0.5, "step_final_error_mm": 0.8, "step_overshoot_pct": 20.0,
+           "press_force_N": 3.0, "insert_success": False, "insert_max_penetration_mm": 0.7, "rim_inserted": True}
+    for k, v in bad.items():
+        verdicts = basic_checks({**good, k: v})
+        assert sum(not ok for _, ok, _ in verdicts) == 1, k

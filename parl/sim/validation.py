@@ -6,8 +6,8 @@ free-hold force, pressing force vs K * 5 mm, centred insertion (time, deepest pe
 3 mm off-centre rim contact (wrench signal), and the speed of controller + physics against raw
 mj_step in contact, measured in one run.
 
-Contact-fidelity checks (issue #13), each with its limit, and a PASS/FAIL line; the exit status
-is 1 if any fails:
+Each figure above gets a PASS/FAIL line with the limit tests/test_physics.py uses (basic_checks),
+and so do the contact-fidelity checks (issue #13); the exit status is 1 if any fails:
 
 * block geometry: no two geoms of the hole block interpenetrate (MuJoCo's own signed distance
   between every pair, >= -1 um) and their footprints tile the block (assets/make_scene.py);
@@ -338,10 +338,32 @@ def measure() -> dict:
     return out
 
 
+def basic_checks(m: dict) -> list[tuple[str, bool, str]]:
+    """Verdicts on measure()'s figures, with the limits tests/test_physics.py asserts (there on
+    richer per-tick conditions): hold, step response, free-hold tare, pressing force, insertion,
+    and a rim contact the wrench sensor resolves (normal force near K x lead, the peg not inside)."""
+    press_err = abs(m["press_force_N"] - m["press_expected_N"]) / max(m["press_expected_N"], 1e-9)
+    return [
+        ("start-pose hold drift < 1 mm over 2 s", m["hold_drift_mm"] < 1.0, f"{m['hold_drift_mm']:.3f} mm"),
+        ("free-hold tared force < 0.3 N", m["free_hold_force_N"] < 0.3, f"{m['free_hold_force_N']:.4f} N"),
+        ("10 mm step: error after 1.5 s < 0.5 mm", m["step_final_error_mm"] < 0.5, f"{m['step_final_error_mm']:.3f} mm"),
+        ("10 mm step: overshoot < 15 %", m["step_overshoot_pct"] < 15.0, f"{m['step_overshoot_pct']:.1f} %"),
+        ("press 5 mm below the top: force within 15 % of K x depth", press_err < 0.15,
+         f"{m['press_force_N']:.3f} N vs {m['press_expected_N']:.3f} N"),
+        ("centred insertion succeeds", bool(m["insert_success"]), f"at {m['insert_success_time_s']:.3f} s"),
+        ("centred insertion: penetration < 0.5 mm", m["insert_max_penetration_mm"] < 0.5,
+         f"{m['insert_max_penetration_mm']:.3f} mm"),
+        ("3 mm off-centre: rests on the rim with a measurable normal force", (not m["rim_inserted"])
+         and m["rim_normal_force_N"] > 1.0, f"{m['rim_normal_force_N']:.2f} N, inserted={m['rim_inserted']}"),
+    ]
+
+
 def main() -> int:
-    for k, v in measure().items():
+    basics = measure()
+    for k, v in basics.items():
         print(f"{k:34s} {v:.4g}" if isinstance(v, float) else f"{k:34s} {v}")
     out, verdicts = contact_checks()
+    verdicts = basic_checks(basics) + verdicts
     print("-- contact fidelity (issue #13)")
     for k, v in out.items():
         print(f"{k:48s} {v:.4g}" if isinstance(v, float) else f"{k:48s} {v}")
