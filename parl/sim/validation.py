@@ -350,7 +350,7 @@ def basic_checks(m: dict) -> list[tuple[str, bool, str]]:
         ("10 mm step: overshoot < 15 %", m["step_overshoot_pct"] < 15.0, f"{m['step_overshoot_pct']:.1f} %"),
         ("press 5 mm below the top: force within 15 % of K x depth", press_err < 0.15,
          f"{m['press_force_N']:.3f} N vs {m['press_expected_N']:.3f} N"),
-        ("centred insertion succeeds", bool(m["insert_success"]), f"at {m['insert_success_time_s']:.3f} s"),
+        ("centred insertion succeeds", bool(m["insert_success"]), "at %.3f s" % m["insert_success_time_s"] if m["insert_success"] else "no success"),
         ("centred insertion: penetration < 0.5 mm", m["insert_max_penetration_mm"] < 0.5,
          f"{m['insert_max_penetration_mm']:.3f} mm"),
         ("3 mm off-centre: rests on the rim with a measurable normal force", (not m["rim_inserted"])
