@@ -7,7 +7,8 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from parl.agents.sac import make_actor_critic
 from parl.envs.factory import make_env
-from parl.evaluation.grid import observation_policy, run_episode
+from parl.evaluation.grid import evaluate, observation_policy, run_episode
+from parl.interfaces import INTERFACES
 from parl.sim.task import TaskConfig
 
 
@@ -20,7 +21,7 @@ def rollout_episode(env, actor, seed, hole):
     return base.episode_trajectory(), float(td["next", "reward"].sum()), td
 
 
-@pytest.mark.parametrize("action", ["tcp_vel", "apf", "vices"])
+@pytest.mark.parametrize("action", sorted(INTERFACES))   # every registered interface
 def test_lean_episode_equals_rollout(action):
     torch.manual_seed(3)
     env = make_env(action=action, task=TaskConfig(timeout=4.0), seed=0)
@@ -48,3 +49,19 @@ def test_observation_policy_matches_actor():
         ref = actor(env.fake_tensordict().expand(64).clone().set("observation", obs))["action"]
         got = observation_policy(actor)(obs)
     torch.testing.assert_close(got, ref, rtol=0, atol=0)
+
+
+def test_evaluation_refuses_transforms_it_would_skip():
+    """The lean episode reproduces only the InterfaceTransform: an appended transform must not be
+    silently skipped (the rows would then come from a different env than env.rollout's)."""
+    from torchrl.envs import DoubleToFloat, StepCounter
+
+    env = make_env(action="tcp_vel", task=TaskConfig(timeout=0.3, success_hold=0.1), seed=0)
+    actor, _ = make_actor_critic(env)
+    run_episode(env, actor, 0, np.zeros(2))          # the plain make_env env is accepted
+    env.append_transform(StepCounter())
+    env.append_transform(DoubleToFloat())
+    with pytest.raises(ValueError, match="StepCounter, DoubleToFloat"):
+        run_episode(env, actor, 0, np.zeros(2))
+    with pytest.raises(ValueError, match="StepCounter"):
+        evaluate(env, actor, [0.0], trials=1, seed=0, dt=0.001)

@@ -11,7 +11,9 @@ from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from parl.envs.factory import interface_transform
+from parl.envs.peg_in_hole import PegInHoleEnv
 from parl.evaluation.metrics import episode_metrics
+from parl.interfaces.transform import InterfaceTransform
 
 
 def grid_positions(grid_mm) -> list[tuple[float, float]]:
@@ -39,6 +41,26 @@ def observation_policy(policy):
     return call
 
 
+def check_bypassable(env) -> InterfaceTransform:
+    """The env's InterfaceTransform, if it is the only thing between the policy and PegInHoleEnv.
+
+    run_episode reproduces exactly one transform (the interface); any other transform appended
+    to the env (make_env allows it) would change what env.rollout does and be silently skipped, so
+    the evaluation refuses such an env rather than report rows from a different env."""
+    if not isinstance(env.base_env, PegInHoleEnv):
+        raise ValueError(f"the evaluation runs PegInHoleEnv._step directly, but the env wraps "
+                         f"{type(env.base_env).__name__}; evaluate the env built by make_env")
+    t = env.transform
+    transforms = [t] if isinstance(t, InterfaceTransform) else list(t)
+    extra = [x for x in transforms if not isinstance(x, InterfaceTransform)]
+    if extra:
+        raise ValueError(
+            f"the evaluation bypasses env.rollout and reproduces only the InterfaceTransform, so it "
+            f"would skip these transforms: {', '.join(type(x).__name__ for x in extra)}; evaluate "
+            f"the env built by make_env without them (or run env.rollout yourself)")
+    return interface_transform(env)
+
+
 def run_episode(env, policy, seed: int, hole_offset_m: np.ndarray) -> tuple[dict, float]:
     """One deterministic episode; returns its per-tick trajectory and its return.
 
@@ -47,10 +69,11 @@ def run_episode(env, policy, seed: int, hole_offset_m: np.ndarray) -> tuple[dict
     base env's `_reset`/`_step` and the interface transform directly: EnvBase.step's spec checks
     and key shuffling plus the distribution module cost ~2.3 ms per decision, four times the
     physics of a 62.5 Hz decision, and an evaluation runs 27 episodes of up to 1250 decisions.
+    Raises ValueError for an env with transforms beyond the interface (check_bypassable).
     """
+    tf = check_bypassable(env)
     act = observation_policy(policy)
     base = env.base_env
-    tf = interface_transform(env)
     env.set_seed(seed)
     base.next_hole_offset = np.asarray(hole_offset_m, dtype=float)
     max_steps = base.sim.max_ticks // base.interface.decision_steps + 2
