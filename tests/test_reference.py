@@ -267,3 +267,75 @@ def test_tick_integration_equals_update_jump_in_free_motion():
     np.testing.assert_allclose(xs[-1], x_upd, rtol=0, atol=1e-15)
     steps = np.linalg.norm(np.diff(np.vstack([x0, *xs]), axis=0), axis=1)
     np.testing.assert_allclose(steps, np.linalg.norm(v) * 0.001, rtol=1e-9)   # a ramp, no jump
+
+
+# ----------------------------------------------------------------------------- kernel == numpy law
+# BoundedReference.step runs the compiled kernel _bounded_step (also called by the native tick
+# loop); the law is written once more in numpy (sat_norm, clamp_lead, project_box). Both must give
+# the same step. The two norms differ in rounding (math.hypot vs the kernel's scaled sqrt), so
+# they agree to a few ulps, not bit for bit: the tolerance is ulps of the largest magnitude
+# involved (a position error of one ulp of |x| becomes ulp(|x|) / dt in the velocity).
+
+
+def numpy_step(x_d, v, p, v_max, l_max, low, high, dt):
+    x_new = project_box(clamp_lead(x_d + dt * sat_norm(v, v_max), p, l_max), low, high)
+    xdot_eff = (x_new - x_d) / dt
+    return x_new, sat_norm(xdot_eff, v_max), xdot_eff
+
+
+def kernel_step(x_d, v, p, v_max, l_max, low, high, dt):
+    from parl.control.reference import _bounded_step
+
+    x_new, xdot_d, xdot_eff = np.zeros(3), np.zeros(3), np.zeros(3)
+    assert _bounded_step(x_d, v, p, v_max, l_max, low, high, dt, x_new, xdot_d, xdot_eff) == 0
+    return x_new, xdot_d, xdot_eff
+
+
+def assert_steps_agree(got, ref, x_d, p, dt):
+    scale = 1.0 + max(np.abs(x_d).max(), np.abs(p).max(), np.abs(LOW).max(), np.abs(HIGH).max())
+    atol_x = 8 * np.finfo(float).eps * scale
+    np.testing.assert_allclose(got[0], ref[0], rtol=1e-13, atol=atol_x, err_msg="x_d")
+    np.testing.assert_allclose(got[1], ref[1], rtol=1e-12, atol=4 * atol_x / dt, err_msg="xdot_d")
+    np.testing.assert_allclose(got[2], ref[2], rtol=1e-12, atol=4 * atol_x / dt, err_msg="xdot_eff")
+
+
+huge = st.floats(-1e300, 1e300, allow_nan=False, allow_infinity=False)
+wide_vec = st.lists(st.one_of(st.floats(-1e6, 1e6, allow_nan=False), huge, st.just(0.0)),
+                    min_size=3, max_size=3).map(np.array)
+far_pos = st.lists(st.floats(-10.0, 10.0, allow_nan=False), min_size=3, max_size=3).map(np.array)
+bound = st.one_of(st.just(np.inf), st.just(0.0), st.floats(1e-6, 10.0))   # inf: bound not applied
+
+
+@settings(max_examples=1500, deadline=None)
+@given(v=wide_vec, x_d=far_pos, p=st.one_of(far_pos, frac.map(inside)),
+       v_max=bound, l_max=bound, dt=st.sampled_from([1e-3, 1e-2]) | st.floats(1e-4, 1.0))
+def test_compiled_kernel_equals_numpy_law(v, x_d, p, v_max, l_max, dt):
+    """Huge and zero velocities, targets and p_c outside the workspace, zero lead and v_max,
+    bounds not applied (inf): the kernel gives the numpy law's step."""
+    ref = numpy_step(x_d, v, p, v_max, l_max, LOW, HIGH, dt)
+    assert_steps_agree(kernel_step(x_d, v, p, v_max, l_max, LOW, HIGH, dt), ref, x_d, p, dt)
+
+
+@settings(max_examples=300, deadline=None)
+@given(cfg=config, apply_v=st.booleans(), apply_l=st.booleans(), x0=vec,
+       steps=st.lists(st.tuples(wide_vec, far_pos), min_size=1, max_size=20))
+def test_bounded_reference_sequence_equals_numpy_law(cfg, apply_v, apply_l, x0, steps):
+    """The stateful class (kernel, buffers updated in place) follows the numpy law step by step."""
+    v_max, l_max = (cfg["v_max"] if apply_v else None), (cfg["l_max"] if apply_l else None)
+    ref = BoundedReference(v_max, l_max, LOW, HIGH, cfg["dt"])
+    x_d = ref.reset(x0)
+    for v, p in steps:
+        law = numpy_step(x_d, v, p, ref.v_max, ref.l_max, LOW, HIGH, ref.dt)
+        got = ref.step(v, p)
+        assert_steps_agree((got[0], got[1], ref.xdot_eff), law, x_d, p, ref.dt)
+        x_d = got[0]   # continue from the kernel's state, so rounding differences do not accumulate
+
+
+def test_kernel_refuses_non_finite_input_and_writes_nothing():
+    from parl.control.reference import _bounded_step
+
+    out = [np.full(3, 7.0) for _ in range(3)]
+    for v, p, code in (([np.nan, 0, 0], [0, 0, 0], 1), ([0, 0, 0], [0, np.inf, 0], 2)):
+        assert _bounded_step(np.zeros(3), np.array(v, float), np.array(p, float), 1.0, 1.0,
+                             LOW, HIGH, 0.01, *out) == code
+        assert all(np.array_equal(o, np.full(3, 7.0)) for o in out)
