@@ -8,11 +8,12 @@ from hypothesis import strategies as st
 
 from parl.envs.factory import make_env
 from parl.envs.peg_in_hole import ReferenceBounds
+from parl.interfaces import INTERFACES
 from parl.sim.impedance import ImpedanceGains
 from parl.sim.task import TaskConfig
 
-ACTIONS = ["apf", "tcp_vel", "tcp_pose", "vices"]
-FAST = {"apf": {"decision_period": 0.05}, "tcp_vel": {}, "tcp_pose": {}, "vices": {}}
+ACTIONS = sorted(INTERFACES)   # every registered interface
+FAST = {"apf": {"decision_period": 0.05}}   # interfaces not named here keep their defaults
 
 
 @st.composite
@@ -38,7 +39,7 @@ def configs(draw):
 @given(configs())
 def test_env_builds_and_runs_one_episode(cfg):
     action, task, gains, bounds, seed = cfg
-    env = make_env(action, FAST[action], task=task, gains=gains, bounds=bounds, seed=seed)
+    env = make_env(action, FAST.get(action, {}), task=task, gains=gains, bounds=bounds, seed=seed)
     td = env.rollout(1000, break_when_any_done=True)
     assert td["next", "done"][-1].item()
     assert torch.isfinite(td["next", "observation"]).all() and torch.isfinite(td["next", "reward"]).all()

@@ -13,10 +13,10 @@ from gymnasium.utils.env_checker import check_env
 import parl  # noqa: F401  (registers parl/PegInHole-v0)
 from parl.envs.factory import make_env
 from parl.envs.gym import ENV_ID, PegInHoleGymEnv
+from parl.interfaces import INTERFACES
 from parl.sim.task import TaskConfig
 
-INTERFACES = ("apf", "tcp_vel", "tcp_pose", "vices")
-DIMS = {"apf": (18, 14), "tcp_vel": (15, 3), "tcp_pose": (15, 3), "vices": (27, 9)}
+NAMES = sorted(INTERFACES)   # every registered interface
 SHORT_KW = {"apf": {"decision_period": 0.02}}
 SHORT_TASK = {"timeout": 1.0, "success_hold": 0.1}
 
@@ -25,10 +25,10 @@ def make_short(name, **kw):
     return gymnasium.make(ENV_ID, action=name, action_kwargs=SHORT_KW.get(name), task=dict(SHORT_TASK), **kw)
 
 
-@pytest.mark.parametrize("name", INTERFACES)
+@pytest.mark.parametrize("name", NAMES)
 def test_check_env(name):
     env = make_short(name)
-    obs_dim, act_dim = DIMS[name]
+    obs_dim, act_dim = INTERFACES[name].expected_obs_dim, INTERFACES[name].expected_action_dim
     assert env.observation_space == gymnasium.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
     assert env.action_space == gymnasium.spaces.Box(-1.0, 1.0, (act_dim,), np.float32)
     with warnings.catch_warnings():

@@ -16,12 +16,12 @@ from torchrl.envs.utils import check_env_specs, step_mdp
 
 from parl.control.apf import APFDecoder
 from parl.envs.factory import interface_transform, make_env
+from parl.interfaces import INTERFACES
 from parl.interfaces.base import InterfaceTransform
 from parl.sim.task import TaskConfig
 
-INTERFACES = ("apf", "tcp_vel", "tcp_pose", "vices")
-DIMS = {"apf": (18, 14), "tcp_vel": (15, 3), "tcp_pose": (15, 3), "vices": (27, 9)}   # (observation, action)
-SHORT_KW = {"apf": {"decision_period": 0.02}, "tcp_vel": {}, "tcp_pose": {}, "vices": {}}
+NAMES = sorted(INTERFACES)   # every registered interface
+SHORT_KW = {"apf": {"decision_period": 0.02}}   # interfaces not named here keep their defaults
 
 
 def short_task() -> TaskConfig:
@@ -30,7 +30,7 @@ def short_task() -> TaskConfig:
 
 
 def make_short(name: str, seed: int | None = None):
-    return make_env(name, SHORT_KW[name], task=short_task(), seed=seed)
+    return make_env(name, SHORT_KW.get(name, {}), task=short_task(), seed=seed)
 
 
 def fixed_actions(dim: int, n: int, seed: int = 123) -> list[torch.Tensor]:
@@ -52,10 +52,10 @@ def run_fixed(env, seed: int, actions) -> tuple[torch.Tensor, torch.Tensor]:
     return torch.stack(obs), torch.stack(rew)
 
 
-@pytest.mark.parametrize("name", INTERFACES)
+@pytest.mark.parametrize("name", NAMES)
 def test_interface_contract(name):
     env = make_short(name, seed=0)
-    obs_dim, act_dim = DIMS[name]
+    obs_dim, act_dim = INTERFACES[name].expected_obs_dim, INTERFACES[name].expected_action_dim
 
     # Exact dimensions (paper Sec. "Action Space" / "Observation Space").
     assert env.observation_spec["observation"].shape == (obs_dim,)
@@ -157,7 +157,7 @@ def paper_bounds(name, itf):
     return np.array(PAPER_LOW[name], float), np.array(PAPER_HIGH[name], float)
 
 
-@pytest.mark.parametrize("name", INTERFACES)
+@pytest.mark.parametrize("name", NAMES)
 def test_decoding_endpoints_are_paper_ranges(name):
     env = make_short(name, seed=0)
     itf = env.base_env.interface

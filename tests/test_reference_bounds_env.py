@@ -23,10 +23,11 @@ from tensordict import TensorDict
 from torchrl.envs.utils import step_mdp
 
 from parl.envs.factory import interface_transform, make_env
+from parl.interfaces import INTERFACES
 from parl.interfaces.base import InterfaceTransform
 from parl.sim.task import TaskConfig
 
-INTERFACES = ("apf", "tcp_vel", "tcp_pose", "vices")
+NAMES = sorted(INTERFACES)   # every registered interface
 TOL = 1e-12
 # Paper ranges per parameter group (SI units).
 APF_W = ([0.20, 0.0, 0.0], [0.80, 0.12, 0.12])
@@ -104,7 +105,7 @@ def assert_reference_bounds(base, p_c, x_d, xdot_d) -> None:
     assert lead <= r.l_max * (1 + TOL) + dist_to_box(p_c, s.ws_low, s.ws_high) + TOL, lead
 
 
-@pytest.mark.parametrize("name", INTERFACES)
+@pytest.mark.parametrize("name", NAMES)
 def test_each_interface_gets_its_own_bounds(name):
     """Defaults per the paper; the values are env.bounds', the workspace X is the env's for all."""
     base = get_env(name).base_env
@@ -180,7 +181,7 @@ def _check_numpy_side(name, data):
                 assert np.all(np.abs(x_d - x_old) <= share * np.abs(itf.action[:3]) * (1 + 1e-9) + TOL)
 
 
-@pytest.mark.parametrize("name", INTERFACES)
+@pytest.mark.parametrize("name", NAMES)
 def test_reference_and_params_bounded_numpy_side(name):
     get_env(name)
 
@@ -193,7 +194,7 @@ def test_reference_and_params_bounded_numpy_side(name):
     prop()
 
 
-@pytest.mark.parametrize("name", INTERFACES)
+@pytest.mark.parametrize("name", NAMES)
 def test_numpy_decode_bounded_for_any_finite_input(name):
     itf = get_env(name).base_env.interface
 
@@ -217,7 +218,7 @@ PHYS_DECISIONS = {"apf": 40, "tcp_vel": 260, "tcp_pose": 260, "vices": 260}   # 
 
 
 @pytest.mark.parametrize("integration", ["tick", "update"])
-@pytest.mark.parametrize("name", INTERFACES)
+@pytest.mark.parametrize("name", NAMES)
 def test_reference_bounded_under_extreme_switching_physics(name, integration):
     from parl.envs.peg_in_hole import ReferenceBounds
 

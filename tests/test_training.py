@@ -15,10 +15,11 @@ from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 
 from parl.config import env_kwargs, validate
+from parl.interfaces import INTERFACES
 from parl.main import CONF_DIR
 from parl.training.loop import EVAL_COLUMNS, TRAIN_COLUMNS
 
-ACTIONS = ["apf", "tcp_vel", "tcp_pose", "vices"]
+ACTIONS = sorted(INTERFACES)   # every registered interface
 ROOT = Path(__file__).resolve().parents[1]
 
 

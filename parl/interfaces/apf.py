@@ -22,6 +22,8 @@ from parl.interfaces.base import ActionInterface, period_to_steps, register
 @register("apf")
 class APFInterface(ActionInterface):
     obs_keys = ("goal_rel", "wrench", "apf_offsets")
+    expected_obs_dim = 18      # goal_rel 3 + wrench 6 + 3 offsets of (1 + 2 Gaussians)
+    expected_action_dim = 14   # 5 N + 4 with the default N = 2 Gaussians
 
     def __init__(self, num_gaussians: int = 2, offset_low=(-0.05, -0.05, -0.01), offset_high=(0.05, 0.05, 0.06),
                  linear_weight_range=(0.20, 0.80), gaussian_weight_ranges=None, gaussian_sigma_ranges_mm=None,

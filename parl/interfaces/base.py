@@ -74,6 +74,11 @@ class ActionInterface(abc.ABC):
     # always applies (SPEC-NOTES 3). Subclasses set the paper's bounds for their interface;
     # `action.reference_bounds` overrides (e.g. conf/experiment/shared_reference.yaml).
     reference_bounds: tuple[str, ...] = ("v_max", "l_max")
+    # The paper's sizes of the flat observation and of the action, with the default constructor
+    # arguments (paper Sec. "Observation Space" / "Action Space"): a declaration written by hand,
+    # which the contract tests (test_interfaces, test_gym) check the built env's specs against.
+    expected_obs_dim: int
+    expected_action_dim: int
 
     @property
     def action_dim(self) -> int:

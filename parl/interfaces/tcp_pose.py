@@ -20,6 +20,8 @@ from parl.interfaces.tcp_vel import MotionCommandInterface
 @register("tcp_pose")
 class TCPPoseInterface(MotionCommandInterface):
     reference_bounds = ()     # +-2 mm per component per decision (the action box) and X only
+    expected_obs_dim = 15      # goal_rel 3 + wrench 6 + tcp_vel 3 + prev_action 3
+    expected_action_dim = 3
 
     def __init__(self, max_increment: float = 0.002, decision_period: float = 0.016, physics_dt: float = 0.001):
         super().__init__(*self.symmetric_box("action.max_increment", max_increment, "m"), decision_period,

@@ -53,6 +53,8 @@ class MotionCommandInterface(ActionInterface):
 @register("tcp_vel")
 class TCPVelInterface(MotionCommandInterface):
     reference_bounds = ("v_max",)   # ||v|| <= 0.03 m/s and X
+    expected_obs_dim = 15      # goal_rel 3 + wrench 6 + tcp_vel 3 + prev_action 3
+    expected_action_dim = 3
 
     def __init__(self, max_speed: float = 0.03, decision_period: float = 0.016, physics_dt: float = 0.001):
         super().__init__(*self.symmetric_box("action.max_speed", max_speed, "m/s"), decision_period, physics_dt)

@@ -21,6 +21,8 @@ from parl.interfaces.tcp_vel import MotionCommandInterface
 class VICESInterface(MotionCommandInterface):
     obs_keys = ("goal_rel", "wrench", "tcp_vel", "prev_action", "stiffness", "damping_ratio")
     reference_bounds = ()     # +-2 mm per component per decision (the action box) and X only
+    expected_obs_dim = 27      # goal_rel 3 + wrench 6 + tcp_vel 3 + prev_action 9 + stiffness 3 + damping_ratio 3
+    expected_action_dim = 9    # increment 3 + stiffness 3 + damping ratio 3
 
     def __init__(self, max_increment: float = 0.002, stiffness_low=(200.0, 200.0, 250.0),
                  stiffness_high=(800.0, 800.0, 900.0), damping_low=(0.70, 0.70, 0.80),
