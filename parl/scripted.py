@@ -192,7 +192,7 @@ class EpisodeResult:
     max_target_step_mm: float = float("nan")  # largest per-tick step of the impedance target x_d
 
 
-def run_episode(env, policy: ScriptedPolicy, hole_offset, estimate_error) -> dict:
+def run_scripted_episode(env, policy: ScriptedPolicy, hole_offset, estimate_error) -> dict:
     """One episode on `env` with the hole at `hole_offset` (m, x-y) and goal estimate error (m)."""
     from torchrl.envs.utils import step_mdp
 
@@ -258,7 +258,7 @@ def run_grid(policy_name: str, estimate_error_std: float = 0.0, trials: int = 1,
         for y in grid_mm:
             for k in range(int(trials)):
                 err = rng.normal(0.0, estimate_error_std, size=2) if estimate_error_std > 0 else np.zeros(2)
-                r = run_episode(env, policy, np.array([x, y]) * 1e-3, err)
+                r = run_scripted_episode(env, policy, np.array([x, y]) * 1e-3, err)
                 out.append(EpisodeResult((float(x), float(y)), k, tuple(float(e) * 1e3 for e in err), r["success"],
                                          r["success_time"], r["sim_time"], r["final_distance"] * 1e3,
                                          r["decisions"], r["sim_error"], r["peak_force"], r["torque_variation"],

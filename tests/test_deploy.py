@@ -27,7 +27,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from parl.agents.sac import make_actor_critic
 from parl.config import env_kwargs, validate
 from parl.deploy.robot import RobotInterface, RobotState
-from parl.deploy.runtime import PolicyRuntime, run_episode
+from parl.deploy.runtime import PolicyRuntime, run_robot_episode
 from parl.deploy.sim_robot import SimRobot
 from parl.envs.factory import make_env
 from parl.export import export
@@ -96,7 +96,7 @@ def test_runtime_reproduces_training_env(artifacts, action, steps, n_decisions, 
     rt.act = lambda o: (seen.append(o.copy()), act(o))[1]
     n_ticks = len(tr_env["t"]) // steps
     assert n_ticks * steps == len(tr_env["t"])
-    log = run_episode(robot, rt, n_ticks)
+    log = run_robot_episode(robot, rt, n_ticks)
     tr_rt = robot.trajectory()
 
     assert rt.decisions == n_decisions == len(obs_env)
@@ -121,7 +121,7 @@ def test_episode_at_100hz_holds_bounds(artifacts, action):
     robot = SimRobot(kw["task"], kw["gains"], seed=3)
     robot.reset()
     rt = PolicyRuntime(art, robot.goal_hat, workspace_origin=robot.nominal_hole_top)
-    log = run_episode(robot, rt, 100_000, done=lambda: robot.done)
+    log = run_robot_episode(robot, rt, 100_000, done=lambda: robot.done)
     check_bounds(log, rt.limits)
     assert robot.done and (robot.result.timeout or robot.result.success) and not robot.result.sim_error
     n = len(log["time"])
@@ -171,7 +171,7 @@ def test_bounds_active_under_worst_case_actions(artifacts, tmp_path, case):
         robot.reset(hole_offset=(0.0, 0.0), estimate_error=(0.0, 0.0))
         goal_hat = robot.goal_hat + np.array([0.03, 0.0, 0.0])
     rt = PolicyRuntime(art, goal_hat, workspace_origin=robot.nominal_hole_top)
-    log = run_episode(robot, rt, 100_000, done=lambda: robot.done)
+    log = run_robot_episode(robot, rt, 100_000, done=lambda: robot.done)
     check_bounds(log, rt.limits)
     lim = rt.limits
     if case == "workspace":
@@ -265,7 +265,7 @@ def test_tick_contract_moves_the_equilibrium_continuously(artifacts, tmp_path):
     rt = PolicyRuntime(art, robot.goal_hat, workspace_origin=robot.nominal_hole_top)
     ref = rt.spec["reference"]
     assert rt.integration == robot.integration == "tick" and ref["applies"] == ["v_max", "l_max"]
-    log = run_episode(robot, rt, 300, done=lambda: robot.done)
+    log = run_robot_episode(robot, rt, 300, done=lambda: robot.done)
     check_bounds(log, rt.limits)
     tr = robot.trajectory()
     n = len(log["time"]) * 10
@@ -283,7 +283,7 @@ def test_tick_contract_moves_the_equilibrium_continuously(artifacts, tmp_path):
     other = SimRobot(kw["task"], kw["gains"], seed=1, integration="update")
     other.reset()
     with pytest.raises(ValueError, match="integration"):
-        run_episode(other, rt, 1)
+        run_robot_episode(other, rt, 1)
     with pytest.raises(ValueError, match="integration"):
         SimRobot(kw["task"], kw["gains"], integration="per_tick")
     # an artifact written before protocol v2 (no 'applies', no 'integration') reads as it was trained

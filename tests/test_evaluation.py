@@ -1,4 +1,4 @@
-"""The lean evaluation episode (parl.evaluation.grid.run_episode) must produce exactly the
+"""The lean evaluation episode (parl.evaluation.grid.run_grid_episode) must produce exactly the
 transitions of TorchRL's own path: env.rollout with the actor under DETERMINISTIC exploration."""
 import numpy as np
 import pytest
@@ -7,7 +7,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from parl.agents.sac import make_actor_critic
 from parl.envs.factory import make_env
-from parl.evaluation.grid import evaluate, observation_policy, run_episode
+from parl.evaluation.grid import evaluate, observation_policy, run_grid_episode
 from parl.interfaces import INTERFACES
 from parl.sim.task import TaskConfig
 
@@ -31,7 +31,7 @@ def test_lean_episode_equals_rollout(action):
             p.mul_(3.0)
     hole = np.array([0.02, -0.01])
     tr_ref, ret_ref, td = rollout_episode(env, actor, 7, hole)
-    tr, ret = run_episode(env, actor, 7, hole)
+    tr, ret = run_grid_episode(env, actor, 7, hole)
     assert len(tr["t"]) == len(tr_ref["t"]) > 0
     for k in ("pos", "vel", "force", "tau", "goal"):
         np.testing.assert_array_equal(tr[k], tr_ref[k], err_msg=k)
@@ -58,10 +58,10 @@ def test_evaluation_refuses_transforms_it_would_skip():
 
     env = make_env(action="tcp_vel", task=TaskConfig(timeout=0.3, success_hold=0.1), seed=0)
     actor, _ = make_actor_critic(env)
-    run_episode(env, actor, 0, np.zeros(2))          # the plain make_env env is accepted
+    run_grid_episode(env, actor, 0, np.zeros(2))          # the plain make_env env is accepted
     env.append_transform(StepCounter())
     env.append_transform(DoubleToFloat())
     with pytest.raises(ValueError, match="StepCounter, DoubleToFloat"):
-        run_episode(env, actor, 0, np.zeros(2))
+        run_grid_episode(env, actor, 0, np.zeros(2))
     with pytest.raises(ValueError, match="StepCounter"):
         evaluate(env, actor, [0.0], trials=1, seed=0, dt=0.001)

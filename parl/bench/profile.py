@@ -156,10 +156,10 @@ def collector_loop(n_batches: int):
 def eval_episode():
     from parl.agents.sac import make_actor_critic
     from parl.envs.factory import make_env
-    from parl.evaluation.grid import run_episode
+    from parl.evaluation.grid import run_grid_episode
     env = make_env(action="tcp_vel", seed=0)
     actor, _ = make_actor_critic(env, (256, 256))
-    return lambda: run_episode(env, actor, 12345, np.zeros(2))
+    return lambda: run_grid_episode(env, actor, 12345, np.zeros(2))
 
 
 def run(out: Path, quick: bool = False, top: int = 25) -> None:

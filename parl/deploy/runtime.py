@@ -26,7 +26,7 @@ along a straight line over the command period, i.e. at (x_d - x_prev) / period, 
 whenever no bound was active -- the equilibrium is continuous (no step over v_max * 1 ms while
 the lead bound is inactive) and ends each period where the runtime's reference is, so the two
 never drift apart. "update": the robot holds each commanded x_d for the period (the training
-target jumped once per update). `PolicyRuntime.integration` says which; run_episode refuses a
+target jumped once per update). `PolicyRuntime.integration` says which; run_robot_episode refuses a
 robot whose `integration` differs. Artifacts written before the field existed are "update".
 
 Timing. The reference runs at the command period (10 ms), which is APF's reference period, so
@@ -256,7 +256,7 @@ class PolicyRuntime:
         return x_d, xdot_d, K, D
 
 
-def run_episode(robot, runtime: PolicyRuntime, max_ticks: int, done=None, check: bool = True) -> dict:
+def run_robot_episode(robot, runtime: PolicyRuntime, max_ticks: int, done=None, check: bool = True) -> dict:
     """Drive `robot` with `runtime` for up to max_ticks command periods (or until `done()`).
 
     With `check`, every command is checked against `runtime.limits` before it is sent and a

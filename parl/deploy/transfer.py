@@ -161,7 +161,7 @@ class SortedObsPolicy:
 
 
 def run_trial(art, task, gains, p: dict, start_mm, seed: int, sorted_obs: bool = False) -> dict:
-    from parl.deploy.runtime import PolicyRuntime, load_spec, run_episode
+    from parl.deploy.runtime import PolicyRuntime, load_spec, run_robot_episode
     from parl.deploy.sim_robot import SimRobot
     from parl.evaluation.metrics import episode_metrics
 
@@ -184,7 +184,7 @@ def run_trial(art, task, gains, p: dict, start_mm, seed: int, sorted_obs: bool =
     max_ticks = sim_robot.sim.max_ticks // sim_robot.steps_per_command + 2
     stop = ""
     try:
-        run_episode(robot, rt, max_ticks, done=lambda: sim_robot.done)
+        run_robot_episode(robot, rt, max_ticks, done=lambda: sim_robot.done)
     except RuntimeError as e:    # a command violating the safety bounds: a real adapter stops the robot here
         stop = f"safety stop: {e}"
     s = sim_robot.sim

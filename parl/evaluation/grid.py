@@ -44,7 +44,7 @@ def observation_policy(policy):
 def check_bypassable(env) -> InterfaceTransform:
     """The env's InterfaceTransform, if it is the only thing between the policy and PegInHoleEnv.
 
-    run_episode reproduces exactly one transform (the interface); any other transform appended
+    run_grid_episode reproduces exactly one transform (the interface); any other transform appended
     to the env (make_env allows it) would change what env.rollout does and be silently skipped, so
     the evaluation refuses such an env rather than report rows from a different env."""
     if not isinstance(env.base_env, PegInHoleEnv):
@@ -61,7 +61,7 @@ def check_bypassable(env) -> InterfaceTransform:
     return interface_transform(env)
 
 
-def run_episode(env, policy, seed: int, hole_offset_m: np.ndarray) -> tuple[dict, float]:
+def run_grid_episode(env, policy, seed: int, hole_offset_m: np.ndarray) -> tuple[dict, float]:
     """One deterministic episode; returns its per-tick trajectory and its return.
 
     The same transitions as `env.rollout(..., break_when_any_done=True)` with the actor under
@@ -98,7 +98,7 @@ def evaluate(env, policy, grid_mm, trials: int, seed: int, dt: float) -> tuple[l
     k = 0
     for gx, gy in grid_positions(grid_mm):
         for trial in range(trials):
-            traj, ret = run_episode(env, act, seed + k, np.array([gx, gy]) / 1000.0)
+            traj, ret = run_grid_episode(env, act, seed + k, np.array([gx, gy]) / 1000.0)
             m = episode_metrics(traj, traj["goal"], traj["success"], dt=dt, success_time=traj["success_time"])
             m["success"] = int(m["success"])   # 0/1 in the CSV, like train.csv
             rows.append({"grid_x_mm": gx, "grid_y_mm": gy, "trial": trial, **m, "return": ret})
