@@ -134,6 +134,7 @@ def _policy_sync(actor, policy):
 def train(cfg, run_dir: Path) -> dict:
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
+    code_versions = versions()   # at the start: the code this run imported, not HEAD when it ends
     torch.set_num_threads(int(cfg.torch_threads))
     torch.manual_seed(int(cfg.seed))
     np.random.seed(int(cfg.seed))
@@ -320,6 +321,6 @@ def train(cfg, run_dir: Path) -> dict:
                "interrupted": interrupted,
                "signal": signal.Signals(stop.signum).name if stop.signum is not None else None,
                "last_eval_success": st.get("last_eval_success"), "best": st["best"],
-               "sim_errors": train_env.base_env.sim_errors if num_envs == 1 else None, "versions": versions()}
+               "sim_errors": train_env.base_env.sim_errors if num_envs == 1 else None, "versions": code_versions}
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     return summary
