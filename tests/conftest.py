@@ -1,8 +1,10 @@
 """Shared fixtures: one real multirun of smoke trainings, reused by the report and notebook tests."""
 from __future__ import annotations
 
+import csv
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -46,3 +48,13 @@ def smoke_run(action: str, base: Path, overrides=()) -> Path:
     train(cfg, out)
     assert (out / "best.pt").is_file() and (out / "checkpoint.pt").is_file()
     return out
+
+
+def wait_for_train_rows(proc: subprocess.Popen, run: Path, n: int = 1, timeout: float = 120.0) -> None:
+    """Block until the training subprocess `proc` has written `n` rows to run/train.csv (it must
+    stay alive meanwhile): the point at which the signal and kill tests interrupt it."""
+    t0 = time.time()
+    path = run / "train.csv"
+    while not path.exists() or len(list(csv.DictReader(path.open()))) < n:
+        assert proc.poll() is None and time.time() - t0 < timeout
+        time.sleep(0.02)

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import wait_for_train_rows
 import torch
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -145,10 +146,7 @@ def test_sigusr2_checkpoints_exits_cleanly_and_a_rerun_continues(tmp_path):
     args = ["action=tcp_vel", "experiment=smoke", "budget.amount=8000", f"hydra.run.dir={run}"]
     proc = subprocess.Popen([sys.executable, "-c", WRAPPER, str(marker), str(run), *args], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    t0 = time.time()
-    while not (run / "train.csv").exists() or len(rows(run / "train.csv")) < 1:
-        assert proc.poll() is None and time.time() - t0 < 120
-        time.sleep(0.02)
+    wait_for_train_rows(proc, run)
     proc.send_signal(signal.SIGUSR2)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err[-2000:]

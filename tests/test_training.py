@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import wait_for_train_rows
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 
@@ -207,10 +208,7 @@ def test_sigint_checkpoints_and_says_how_to_resume(tmp_path):
     args = ["action=tcp_vel", "experiment=smoke", "budget.amount=8000", f"hydra.run.dir={run}"]
     proc = subprocess.Popen([sys.executable, "-m", "parl.main", *args], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    t0 = time.time()
-    while not (run / "train.csv").exists() or len(read_csv(run / "train.csv")) < 1:
-        assert proc.poll() is None and time.time() - t0 < 120
-        time.sleep(0.05)
+    wait_for_train_rows(proc, run)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err[-2000:]
