@@ -9,6 +9,9 @@
 # to 1,000 decisions, then 7/27 at 2,000, 20/27 at 2,500, 14/27 at 3,000 (mean final distance 25 ->
 # 8 mm); 2,112 gradient steps. Consistent with the three 5x10^6-physics-step runs in
 # docs/results/apf_full_budget (~2,500 decisions each, same settings, 51 % at the end).
+# That check ran on the pre-v2 world. On the v2 world and protocol (new hole block, tick integration,
+# FastSACLoss; docs/results/quick_v2): 697 s of wall clock with the other core busy; eval success 0
+# up to 1,500 decisions, then 26 % at 2,000, 89 % at 2,500, 48 % at 3,000.
 # A PA-RL preset: a baseline's 30,000 warm-up decisions do not fit (rejected by validation).
 budget:
   unit: decisions
