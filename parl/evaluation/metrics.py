@@ -31,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from parl.control.jit import njit
+
 CONTROL_DT = 0.001  # s; the 1 kHz control rate every method is sampled at
 
 # Per-episode metrics averaged over ALL episodes by :func:`aggregate`.
@@ -129,17 +131,25 @@ def sensor_lowpass(force: Any, dt: float = CONTROL_DT, cutoff_hz: float = SENSOR
     a1 = 2.0 * (k * k - 1.0) * norm
     a2 = (1.0 - q * k + k * k) * norm
     y = np.empty_like(x)
-    # Steady state for the first sample: output = input.
-    x0 = x[0]
-    z1 = x0 * (1.0 - b0)
-    z2 = x0 * (b2 - a2)
-    for t in range(x.shape[0]):
-        xt = x[t]
-        yt = b0 * xt + z1
-        z1 = b1 * xt - a1 * yt + z2
-        z2 = b2 * xt - a2 * yt
-        y[t] = yt
+    _biquad(np.ascontiguousarray(x), b0, b1, b2, a1, a2, y)
     return y
+
+
+@njit(cache=True)
+def _biquad(x, b0, b1, b2, a1, a2, y):
+    """Direct Form II transposed biquad along axis 0 of x into y, each column started at rest
+    from its first sample (output = input). Compiled: a Python loop over the 20k ticks of an
+    episode cost ~0.1 s per evaluation episode."""
+    for j in range(x.shape[1]):
+        x0 = x[0, j]
+        z1 = x0 * (1.0 - b0)
+        z2 = x0 * (b2 - a2)
+        for t in range(x.shape[0]):
+            xt = x[t, j]
+            yt = b0 * xt + z1
+            z1 = b1 * xt - a1 * yt + z2
+            z2 = b2 * xt - a2 * yt
+            y[t, j] = yt
 
 
 def peak_force_filtered(force: Any, dt: float = CONTROL_DT, cutoff_hz: float = SENSOR_LOWPASS_HZ) -> float:
