@@ -296,3 +296,16 @@ def test_rms_acceleration_coarse_is_the_decimated_metric():
     assert rms_acceleration_coarse(bounce) < 1e-9
     with pytest.raises(ValueError, match="multiple"):
         rms_acceleration_coarse(v, dt=0.003)
+
+
+def test_compiled_lowpass_equals_its_python_loop():
+    """The biquad runs compiled where numba is installed: the same arithmetic as the plain-Python
+    loop it falls back to, so both give the same bits."""
+    from parl.evaluation import metrics as M
+
+    kernel = getattr(M._biquad, "py_func", M._biquad)
+    x = np.random.default_rng(3).standard_normal((3000, 3)) * 20.0 + 5.0
+    y_fast = M.sensor_lowpass(x)
+    y_py = np.empty_like(x)
+    kernel(x, *M.butterworth2(M.SENSOR_LOWPASS_HZ, M.CONTROL_DT), y_py)
+    np.testing.assert_array_equal(y_fast, y_py)

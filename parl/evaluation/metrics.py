@@ -122,17 +122,18 @@ def sensor_lowpass(force: Any, dt: float = CONTROL_DT, cutoff_hz: float = SENSOR
     fc = float(cutoff_hz)
     if not (np.isfinite(fc) and 0.0 < fc < 0.5 / dt):
         raise ValueError(f"cutoff_hz={cutoff_hz}: allowed (0, {0.5 / dt}) Hz (below Nyquist)")
-    k = np.tan(np.pi * fc * dt)             # pre-warped analog cutoff
-    q = np.sqrt(2.0)                         # 1/Q of a 2nd-order Butterworth
+    y = np.empty_like(x)
+    _biquad(np.ascontiguousarray(x), *butterworth2(fc, dt), y)
+    return y
+
+
+def butterworth2(cutoff_hz: float, dt: float) -> tuple[float, float, float, float, float]:
+    """(b0, b1, b2, a1, a2) of the 2nd-order Butterworth low-pass, bilinear with pre-warping."""
+    k = np.tan(np.pi * cutoff_hz * dt)     # pre-warped analog cutoff
+    q = np.sqrt(2.0)                        # 1/Q of a 2nd-order Butterworth
     norm = 1.0 / (1.0 + q * k + k * k)
     b0 = k * k * norm
-    b1 = 2.0 * b0
-    b2 = b0
-    a1 = 2.0 * (k * k - 1.0) * norm
-    a2 = (1.0 - q * k + k * k) * norm
-    y = np.empty_like(x)
-    _biquad(np.ascontiguousarray(x), b0, b1, b2, a1, a2, y)
-    return y
+    return b0, 2.0 * b0, b0, 2.0 * (k * k - 1.0) * norm, (1.0 - q * k + k * k) * norm
 
 
 @njit(cache=True)
