@@ -152,16 +152,18 @@ def validate(cfg) -> None:
         raise ConfigError(f"algo.num_envs={n_env}: must be an integer >= 1 dividing algo.frames_per_batch={a.frames_per_batch}")
     if backend not in ("serial", "parallel"):
         raise ConfigError(f"algo.collector_backend={backend!r}: allowed: serial, parallel")
+    from parl.agents.sac import DEVICES, LOSSES, MATMUL_PRECISIONS   # the learner's own lists
+
     loss, prec = a.get("loss", "fast"), a.get("matmul_precision", "fp32")
-    if loss not in ("fast", "torchrl"):
-        raise ConfigError(f"algo.loss={loss!r}: allowed: fast, torchrl")
-    if prec not in ("fp32", "bf16"):
-        raise ConfigError(f"algo.matmul_precision={prec!r}: allowed: fp32, bf16")
+    if loss not in LOSSES:
+        raise ConfigError(f"algo.loss={loss!r}: allowed: {', '.join(LOSSES)}")
+    if prec not in MATMUL_PRECISIONS:
+        raise ConfigError(f"algo.matmul_precision={prec!r}: allowed: {', '.join(MATMUL_PRECISIONS)}")
     if prec == "bf16" and loss != "fast":
         raise ConfigError(f"algo.matmul_precision=bf16 needs algo.loss=fast (got algo.loss={loss!r})")
     device = cfg.get("device", "cpu")
-    if device not in ("auto", "cpu", "cuda"):
-        raise ConfigError(f"device={device!r}: allowed: auto, cpu, cuda")
+    if device not in DEVICES:
+        raise ConfigError(f"device={device!r}: allowed: {', '.join(DEVICES)}")
     if a.get("cudagraphs", False) and device == "cpu":
         raise ConfigError("algo.cudagraphs=true needs device=cuda (or auto on a machine with a GPU), got device='cpu'")
     if device == "cuda" or a.get("cudagraphs", False):

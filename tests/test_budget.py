@@ -61,7 +61,7 @@ def test_run_stops_within_one_batch_of_its_budget(cfg_of, tmp_path, unit, amount
     for r in ev + tr:
         assert int(r["physics_step"]) == 16 * int(r["decision_step"])
     g = [int(r["gradient_step"]) for r in ev]
-    assert g == sorted(g) and g[0] == 0 and g[-1] == s["updates"] == s["gradient_steps"] > 0
+    assert g == sorted(g) and g[0] == 0 and g[-1] == s["updates"] > 0
     # Updates: one per decision, from the first batch boundary past the warm-up (1 decision).
     assert s["updates"] == s["decisions"]
     assert all(int(r["gradient_step"]) <= int(r["decision_step"]) for r in tr)

@@ -317,7 +317,7 @@ def train(cfg, run_dir: Path) -> dict:
     summary = {"run_dir": str(run_dir), "action": iface.name, "seed": int(cfg.seed),
                "budget": {"unit": unit, "amount": budget}, "finished": finished,
                "physics_steps": st["physics"], "decisions": st["decisions"], "episodes": st["episodes"],
-               "updates": st["updates"], "gradient_steps": st["updates"], "wall_time_s": round(wall, 2),
+               "updates": st["updates"], "wall_time_s": round(wall, 2),
                "interrupted": interrupted,
                "signal": signal.Signals(stop.signum).name if stop.signum is not None else None,
                "last_eval_success": st.get("last_eval_success"), "best": st["best"],
