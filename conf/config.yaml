@@ -9,6 +9,9 @@ defaults:
   - logger: wandb         # wandb (offline) | csv | none ; train.csv/eval.csv are always written
   - experiment: null      # presets: smoke | quick | paper | ablation_*
   - debug: null           # debug presets: default (tiny, verbose)
+  # per-method learner values tuned for a preset: conf/tuned/<experiment>/<action>.yaml (optional;
+  # e.g. tuned/equal_decisions/apf.yaml). Command-line overrides still win.
+  - optional tuned@_global_: ${experiment}/${action}
 
 seed: 0                   # one seed for torch, numpy, the simulator noise and replay sampling
 budget:                   # training budget (SPEC-NOTES 1; docs/design.md "Budget unit")

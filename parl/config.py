@@ -88,8 +88,15 @@ def upgrade_config(cfg: DictConfig) -> DictConfig:
     return cfg
 
 
-def warmup_decisions(algo) -> int:
-    """Random-action decisions before learning: the tuned warm-up times algo.warmup_scale."""
+def warmup_decisions(algo, budget_decisions: int | None = None) -> int:
+    """Random-action decisions before learning. With algo.warmup_fraction set: that fraction of the
+    run's decisions (`budget_decisions`, see min_decisions), never below one batch (algo.batch_size);
+    otherwise the tuned warm-up times algo.warmup_scale."""
+    frac = algo.get("warmup_fraction", None)
+    if frac is not None:
+        if budget_decisions is None:
+            raise ValueError("algo.warmup_fraction is set: the warm-up needs the run's budget in decisions")
+        return max(int(algo.batch_size), int(round(float(frac) * int(budget_decisions))))
     return int(round(float(algo.warmup_decisions) * float(algo.get("warmup_scale", 1.0))))
 
 
@@ -108,6 +115,12 @@ def min_decisions(cfg, decision_steps: int) -> int:
     return amount if cfg.budget.unit == "decisions" else -(-amount // int(decision_steps))
 
 
+def _warmup_rule(a) -> str:
+    if a.get("warmup_fraction", None) is not None:
+        return f"algo.warmup_fraction={a.warmup_fraction} of the run, >= algo.batch_size={a.batch_size}"
+    return f"algo.warmup_decisions={a.warmup_decisions} x algo.warmup_scale={a.get('warmup_scale', 1.0)}"
+
+
 def _validate_budget(cfg, iface) -> None:
     a, b = cfg.algo, cfg.budget
     if b.unit not in BUDGET_UNITS:
@@ -118,14 +131,14 @@ def _validate_budget(cfg, iface) -> None:
         raise ConfigError(f"algo.utd_ratio={a.utd_ratio} x algo.frames_per_batch={a.frames_per_batch} rounds to "
                           f"{updates_per_batch(a)} gradient steps per batch: no update would ever be made "
                           f"(need utd_ratio > {0.5 / int(a.frames_per_batch):g})")
-    warm = warmup_decisions(a)
     n = min_decisions(cfg, iface.decision_steps)
+    warm = warmup_decisions(a, n)
     what = (f"budget.amount={b.amount} decisions" if b.unit == "decisions" else
             f"budget.amount={b.amount} physics steps (>= {n} {iface.name} decisions of "
             f"{iface.decision_steps} physics steps)")
     if n - warm < int(a.batch_size):
         raise ConfigError(f"{what} leaves {n - warm} decisions after the warm-up of {warm} decisions "
-                          f"(algo.warmup_decisions={a.warmup_decisions} x algo.warmup_scale={a.get('warmup_scale', 1.0)}), "
+                          f"({_warmup_rule(a)}), "
                           f"fewer than one batch (algo.batch_size={a.batch_size}): the run would learn "
                           f"from less than one batch; raise the budget or lower the warm-up or batch size")
 
@@ -147,6 +160,9 @@ def validate(cfg) -> None:
         raise ConfigError(f"algo.warmup_decisions={a.warmup_decisions}: must be >= 0")
     if not (a.get("warmup_scale", 1.0) > 0):
         raise ConfigError(f"algo.warmup_scale={a.warmup_scale}: must be > 0")
+    frac = a.get("warmup_fraction", None)
+    if frac is not None and not (isinstance(frac, (int, float)) and 0.0 <= frac < 1.0):
+        raise ConfigError(f"algo.warmup_fraction={frac}: allowed: null (use algo.warmup_decisions) or [0, 1)")
     n_env, backend = a.get("num_envs", 1), a.get("collector_backend", "serial")
     if not (isinstance(n_env, int) and n_env >= 1) or a.frames_per_batch % n_env:
         raise ConfigError(f"algo.num_envs={n_env}: must be an integer >= 1 dividing algo.frames_per_batch={a.frames_per_batch}")

@@ -125,3 +125,24 @@ def test_progress_bar_shows_the_unit_and_an_eta(cfg_of, tmp_path, capsys):
     import re
     assert "tcp_vel s0" in last and re.search(r"64(\.0)?/64(\.0)?", last) and "decisions/s" in last, last
     assert "<" in last and "dec=64" in last and "phys=1024" in last, last   # tqdm's elapsed<remaining
+
+
+def test_warmup_fraction_is_one_rule_for_every_method_floored_at_one_batch(cfg_of):
+    from parl.config import min_decisions, warmup_decisions
+    cases = {"apf": 2000, "tcp_vel": 16}
+    for name, steps in cases.items():
+        cfg = cfg_of(f"action={name}", "budget.unit=decisions", "budget.amount=10000", "algo.warmup_fraction=0.1")
+        validate(cfg)
+        assert warmup_decisions(cfg.algo, min_decisions(cfg, steps)) == 1000, name
+        # a short run: 10 % of 2,000 is under one batch of 256, so the floor applies
+        short = cfg_of(f"action={name}", "budget.unit=decisions", "budget.amount=2000", "algo.warmup_fraction=0.1")
+        assert warmup_decisions(short.algo, 2000) == 256
+        # in physics steps, the fraction is of the fewest decisions the run makes
+        ps = cfg_of(f"action={name}", "budget.unit=physics_steps", "budget.amount=8000000", "algo.warmup_fraction=0.1")
+        assert warmup_decisions(ps.algo, min_decisions(ps, steps)) == max(256, round(0.1 * 8000000 / steps))
+    # null keeps the tuned warm-up; a fraction outside [0, 1) is refused naming the field
+    assert warmup_decisions(cfg_of("action=tcp_vel").algo) == 30000
+    with pytest.raises(ConfigError, match=r"algo\.warmup_fraction=1\.5: allowed"):
+        validate(cfg_of("action=tcp_vel", "algo.warmup_fraction=1.5"))
+    with pytest.raises(ValueError, match="warmup_fraction"):
+        warmup_decisions(cfg_of("action=tcp_vel", "algo.warmup_fraction=0.1").algo)

@@ -19,6 +19,9 @@ lr: 3.0e-4                 # Adam learning rate for actor, critics and temperatu
 gamma: 0.995               # discount per decision
 buffer_size: 200000        # replay capacity in decisions
 warmup_decisions: 30000    # random-action decisions before learning starts
+warmup_fraction: null      # if set (in [0, 1)): warm-up = this fraction of the run's decisions, never below one
+                           # batch (batch_size), the same rule for every method (experiment=equal_decisions);
+                           # null: warmup_decisions x warmup_scale
 warmup_scale: 1.0          # fraction of warmup_decisions actually used (rounded); < 1 only for budgets
                            # shorter than the paper's: scales every method's tuned warm-up alike
 utd_ratio: 1.0             # gradient steps per collected decision

@@ -1,26 +1,24 @@
 # @package _global_
-# The same number of policy decisions for every method, the largest that lets the 12-run sweep
-# (4 methods x 3 seeds) run in one sitting here with 2 jobs (hydra/launcher=local2):
+# The same number of policy decisions for every method (issue #18), with each method's learner
+# values from the recorded search (conf/tuned/equal_decisions/<action>.yaml, picked up by the
+# defaults list of conf/config.yaml; docs/results/equal_decisions/tuning.md):
 #   python -m parl.main -m experiment=equal_decisions action=apf,tcp_vel,tcp_pose,vices seed=0,1,2 \
 #       hydra/launcher=local2 logger=csv progress=false hydra.sweep.dir=outputs/multirun/equal_decisions
-# 4x10^4 decisions, evaluated at the start and every 2,000 decisions (21 evaluations).
-# Estimate and its basis (rates on this 2-core machine: SAC update, batch 256, 2x256, ~37/s on a
-# free core, 25/s measured with ~3 jobs on the 2 cores; APF physics ~24k steps/s free, ~15k/s
-# loaded; an evaluation is 27 episodes of <= 20 s = <= 5.4x10^5 physics steps):
-#   PA-RL: 4x10^4 x 2000 = 8x10^7 physics steps (~55 min) + 4x10^4 updates (~18 min) + 21 evals
-#          (~8 min): ~1.3 h per seed on a free core.
-#   each baseline: 6.4x10^5 physics steps (< 1 min) + 1x10^4 updates (~5 min; its tuned warm-up
-#          is 3x10^4 of the 4x10^4 decisions) + 21 evals with 1250 policy calls per episode
-#          (~12 min): ~0.3 h per seed.
-#   12 runs: 3 x 1.3 h + 9 x 0.3 h = ~6.6 job-hours, ~3.5-4 h with 2 jobs at a time (more while
-#   other jobs share the cores). The sweep resumes when rerun with the same command and
-#   hydra.sweep.dir (README, "Sweeps"), so it can also span several sittings.
-# Warm-ups stay the paper's tuned values (algo.warmup_scale 1): PA-RL's 888 are 2 % of the run and
-# its 6x10^4 buffer fills; the baselines' 3x10^4 are 75 % of theirs. algo.warmup_scale=<f> scales
-# every method's warm-up alike (as the earlier 5x10^5-physics-step comparison did with 0.1).
+# Ablation (every interface through PA-RL's bounded reference), same budget:
+#   ... action=tcp_vel,tcp_pose,vices seed=0,1,2 'action.reference_bounds=[v_max,l_max]' (same sweep dir)
+# 10^4 decisions: the largest that fits tuning + the 12-run sweep + the 9-run ablation in one
+# 3-hour sitting on 2 cores (a PA-RL decision is 2,000 physics steps: 2x10^7 per PA-RL run,
+# ~20 min of a core; a baseline run is ~10^4 SAC updates, ~2-3 min, plus its evaluations).
+# Warm-up: 10 % of every method's run (1,000 decisions), the same rule for all (algo.warmup_fraction;
+# the paper's 3x10^4 baseline warm-up is 9.6 % of a 3.125x10^5-decision equal-time run).
+# Evaluated every 2,500 decisions (4 evaluations, none at the start): one baseline evaluation is
+# 27 episodes of up to 1,250 decisions (3.4x the whole training budget in decisions), so more
+# evaluations would cost more than the training.
 budget:
   unit: decisions
-  amount: 40000
+  amount: 10000
 eval:
-  every: 2000
-  at_start: true
+  every: 2500
+  at_start: false
+algo:
+  warmup_fraction: 0.1

@@ -46,7 +46,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import ParallelEnv, SerialEnv
 
 from parl.agents.sac import collection_policy, make_actor_critic, make_sac, resolve_device, sac_update
-from parl.config import env_kwargs, updates_per_batch, warmup_decisions
+from parl.config import env_kwargs, min_decisions, updates_per_batch, warmup_decisions
 from parl.envs.factory import make_env
 from parl.evaluation.grid import evaluate, pack_trajectories
 from parl.evaluation.metrics import aggregate
@@ -190,7 +190,7 @@ def train(cfg, run_dir: Path) -> dict:
                          OmegaConf.to_container(cfg, resolve=True))
 
     F = int(a.frames_per_batch)
-    warm = warmup_decisions(a)
+    warm = warmup_decisions(a, min_decisions(cfg, iface.decision_steps))
     warm_left = max(0, warm - st["decisions"])
     warm_left = -(-warm_left // F) * F
     # The MLP policy needs no InitTracker/recurrent-state transforms: opt out of auto-registration.
