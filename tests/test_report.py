@@ -398,3 +398,23 @@ def test_results_table_reports_filtered_peak_and_100hz_acceleration(tmp_path):
     assert cells[cols.index("RMS acceleration, 100 Hz samples (m/s²)")] == "0.25 ± 0"
     old_cells = [c.strip() for c in next(ln for ln in table.splitlines() if ln.startswith("| TCP-Vel |")).split("|")[1:-1]]
     assert old_cells[cols.index("Peak force, 100 Hz sensor low-pass (N)")] == "n/a"
+
+
+def test_variant_dirs_are_reported_as_their_own_methods(tmp_path):
+    # an ablation sweep of the same interfaces and seeds: grouped as "<action>+<name>" next to the
+    # default runs instead of clashing with them as duplicates
+    simple_run(tmp_path / "main" / "apf_s0", "apf", 0)
+    simple_run(tmp_path / "main" / "tcp_vel_s0", "tcp_vel", 0)
+    simple_run(tmp_path / "abl" / "tcp_vel_s0", "tcp_vel", 0)
+    with pytest.raises(ReportError, match="two runs of tcp_vel seed 0"):
+        load([tmp_path / "main", tmp_path / "abl"])
+    groups = load([tmp_path / "main"], variants={tmp_path / "abl": "shared_reference"})
+    assert list(groups) == ["apf", "tcp_vel", "tcp_vel+shared_reference"]
+    assert groups["tcp_vel+shared_reference"][0].label == "TCP-Vel (shared_reference)"
+    out = tmp_path / "out"
+    assert report_main([str(tmp_path / "main"), "--variant", f"{tmp_path / 'abl'}:shared_reference",
+                        "--out", str(out), "--bootstrap-reps", "50"]) == 0
+    assert "| TCP-Vel (shared_reference) |" in (out / "results.md").read_text()
+    assert "TCP-Vel (shared_reference)" in (out / "statistics.md").read_text()
+    with pytest.raises(SystemExit):
+        report_main([str(tmp_path / "main"), "--variant", "no-colon", "--out", str(out)])

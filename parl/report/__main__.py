@@ -35,10 +35,11 @@ def write_statistics(groups, out, reps: int, seed: int, points: int = 50) -> str
 
 def build_report(paths, out, seed: int | None = None, window: int = 10, duplicates: str = "error",
                  statistics: bool = True, bootstrap_reps: int = 2000, bootstrap_seed: int = 0,
-                 curve_points: int = 50) -> Path:
+                 curve_points: int = 50, variants: dict | None = None) -> Path:
     """Write every figure and results.md (and, with ``statistics``, statistics.md and its CSVs)
-    into ``out``; returns the path of results.md."""
-    groups = load(paths, duplicates=duplicates)
+    into ``out``; returns the path of results.md. ``variants`` {dir: name}: see load()."""
+    groups = load(paths, duplicates=duplicates, variants=variants)
+    paths = list(paths) + [f"{d} (as +{n})" for d, n in (variants or {}).items()]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     pngs: list[tuple[str, str]] = []
@@ -115,7 +116,10 @@ def main(argv=None) -> int:
         from parl.report.video import main as video_main
         return video_main(argv[1:])
     p = argparse.ArgumentParser(prog="python -m parl.report", description=__doc__.splitlines()[0])
-    p.add_argument("paths", nargs="+", help="run dirs, sweep dirs or outputs/ (searched recursively)")
+    p.add_argument("paths", nargs="*", help="run dirs, sweep dirs or outputs/ (searched recursively)")
+    p.add_argument("--variant", action="append", default=[], metavar="DIR:NAME",
+                   help="runs below DIR are reported as method <action>+NAME, next to the same actions "
+                        "from the other paths (e.g. an ablation sweep); repeatable")
     p.add_argument("--out", required=True, help="directory for the PNGs and results.md")
     p.add_argument("--seed", type=int, default=None, help="seed whose trajectories are drawn (default: lowest)")
     p.add_argument("--smooth", type=int, default=10, help="moving-average window of the return curve, episodes")
@@ -131,10 +135,18 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     if a.bootstrap_reps < 1 or a.curve_points < 1:
         p.error("--bootstrap-reps and --curve-points must be at least 1")
+    variants = {}
+    for v in a.variant:
+        d, sep, name = v.rpartition(":")
+        if not sep or not d or not name:
+            p.error(f"--variant {v!r}: expected DIR:NAME")
+        variants[d] = name
+    if not a.paths and not variants:
+        p.error("give at least one run or sweep dir (or --variant DIR:NAME)")
     try:
         path = build_report(a.paths, a.out, seed=a.seed, window=max(1, a.smooth), duplicates=a.duplicates,
                             statistics=not a.no_statistics, bootstrap_reps=a.bootstrap_reps,
-                            bootstrap_seed=a.bootstrap_seed, curve_points=a.curve_points)
+                            bootstrap_seed=a.bootstrap_seed, curve_points=a.curve_points, variants=variants)
     except ReportError as e:
         print(f"parl.report: error: {e}", file=sys.stderr)
         return 2

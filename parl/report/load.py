@@ -38,12 +38,19 @@ class ReportError(Exception):
     """A problem with the inputs (no run dir, missing column, unreadable file): the CLI exits 2."""
 
 
+VARIANT_SEP = "+"   # a method name "<action>+<variant>" groups runs of an action under another setting
+
+
 def label(action: str) -> str:
-    return METHOD_LABELS.get(action, action)
+    base, sep, variant = action.partition(VARIANT_SEP)
+    return METHOD_LABELS.get(base, base) + (f" ({variant})" if sep else "")
 
 
-def method_sort_key(action: str) -> tuple[int, str]:
-    return (METHOD_ORDER.index(action), "") if action in METHOD_ORDER else (len(METHOD_ORDER), action)
+def method_sort_key(action: str) -> tuple[int, str, str]:
+    """The paper's order, each variant right after its action, unknown actions last."""
+    base, _, variant = action.partition(VARIANT_SEP)
+    return ((METHOD_ORDER.index(base), "", variant) if base in METHOD_ORDER
+            else (len(METHOD_ORDER), base, variant))
 
 
 def _parse(v: str) -> float:
@@ -271,6 +278,21 @@ def group_runs(runs, duplicates: str = "error") -> dict[str, list[Run]]:
     return groups
 
 
-def load(paths, duplicates: str = "error") -> dict[str, list[Run]]:
-    """Find, read and group the runs below ``paths``: {action: [Run, ...]} (see group_runs)."""
-    return group_runs([load_run(p) for p in find_run_dirs(paths)], duplicates=duplicates)
+def as_variant(run: Run, variant: str) -> Run:
+    """The run grouped as method "<action>+<variant>" (e.g. an ablation of the same interface)."""
+    if VARIANT_SEP in variant or not variant:
+        raise ReportError(f"variant name {variant!r}: must be non-empty and not contain {VARIANT_SEP!r}")
+    return Run(path=run.path, config=run.config, action=f"{run.action}{VARIANT_SEP}{variant}", seed=run.seed,
+               train=run.train, eval=run.eval)
+
+
+def load(paths, duplicates: str = "error", variants: dict | None = None) -> dict[str, list[Run]]:
+    """Find, read and group the runs below ``paths``: {action: [Run, ...]} (see group_runs).
+    ``variants`` {dir: name}: runs below dir are grouped as "<action>+<name>" (dirs are searched too)."""
+    variants = {Path(d).resolve(): n for d, n in (variants or {}).items()}
+    runs = []
+    for p in find_run_dirs(list(paths) + list(variants)):
+        run = load_run(p)
+        name = next((n for d, n in variants.items() if p == d or d in p.parents), None)
+        runs.append(as_variant(run, name) if name else run)
+    return group_runs(runs, duplicates=duplicates)
