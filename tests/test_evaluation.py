@@ -37,6 +37,7 @@ def test_lean_episode_equals_rollout(action):
         np.testing.assert_array_equal(tr[k], tr_ref[k], err_msg=k)
     assert ret == ret_ref
     assert tr["success"] == tr_ref["success"]
+    assert tr["sim_error"] == bool(td["next", "sim_error"][-1])   # the guard flag of the last step
     # the episode really ran under the policy: the tip moved
     assert np.linalg.norm(tr["pos"][-1] - tr["pos"][0]) > 1e-4
 

@@ -236,3 +236,21 @@ def test_job_dir_names_do_not_depend_on_the_launchers_boolean_spelling():
     assert job_dir_name("progress=False") == "progress=false"
     assert job_dir_name("run_name=Trueish,x=a/b") == "run_name=Trueish,x=a_b"   # only whole values
     assert job_dir_name("") == "default"
+
+
+def test_row_writer_continues_an_older_file_in_its_own_columns(tmp_path):
+    # a run dir written before a column existed is resumed by newer code: rows must keep the
+    # file's header (an extra field per row would make the CSV unreadable)
+    from parl.training.csv_rows import RowWriter
+    p = tmp_path / "eval.csv"
+    w = RowWriter(p, ["a", "b"])
+    w.write([{"a": 1, "b": 2}])
+    w.close()
+    w = RowWriter(p, ["a", "b", "sim_error"])
+    w.write([{"a": 3, "b": 4, "sim_error": 1}])
+    w.close()
+    assert p.read_text().splitlines() == ["a,b", "1,2", "3,4"] and w.rows == 2
+    w = RowWriter(tmp_path / "new.csv", ["a", "b", "sim_error"])
+    w.write([{"a": 3, "b": 4, "sim_error": 1}])
+    w.close()
+    assert (tmp_path / "new.csv").read_text().splitlines() == ["a,b,sim_error", "3,4,1"]

@@ -14,6 +14,7 @@ import pytest
 from conftest import wait_for_train_rows
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
+from omegaconf import OmegaConf
 
 from parl.config import env_kwargs, validate
 from parl.interfaces import INTERFACES
@@ -54,7 +55,7 @@ PAPER_SAC = {"apf": (5e-4, 0.6, 60000, 888), "tcp_vel": (3e-4, 0.995, 200000, 30
 
 
 BUDGETS = {None: ("decisions", 5_000_000, 250_000), "paper": ("decisions", 5_000_000, 250_000),
-           "equal_time": ("physics_steps", 5_000_000, 250_000), "equal_decisions": ("decisions", 40_000, 2_000),
+           "equal_time": ("physics_steps", 5_000_000, 250_000), "equal_decisions": ("decisions", 10_000, 2_500),
            "quick": ("decisions", 3_000, 500), "smoke": ("physics_steps", 4000, 2000)}
 
 
@@ -75,7 +76,14 @@ def test_every_config_combination_composes_and_validates(hydra_conf, action, exp
     assert env_kwargs(cfg)["action"] == action
     a = cfg.algo
     lr, gamma, buf, warm = PAPER_SAC[action]
+    tuned = Path(CONF_DIR) / "tuned" / str(experiment) / f"{action}.yaml"
+    if tuned.is_file():   # per-method values of a preset's recorded search override the paper's
+        t = OmegaConf.load(tuned).algo
+        lr = t.get("lr", lr)
+        assert a.alpha_init == t.get("alpha_init", 1.0)
     assert (a.lr, a.gamma) == (lr, gamma)
+    if experiment == "equal_decisions":   # one warm-up rule for every method
+        assert a.warmup_fraction == 0.1
     if experiment in (None, "paper", "equal_time", "equal_decisions", "quick"):
         assert (a.buffer_size, a.warmup_decisions, a.get("warmup_scale", 1.0)) == (buf, warm, 1.0)
         assert (a.batch_size, a.tau, list(a.hidden_sizes)) == (256, 0.005, [256, 256])

@@ -62,7 +62,9 @@ def check_bypassable(env) -> InterfaceTransform:
 
 
 def run_grid_episode(env, policy, seed: int, hole_offset_m: np.ndarray) -> tuple[dict, float]:
-    """One deterministic episode; returns its per-tick trajectory and its return.
+    """One deterministic episode; returns its per-tick trajectory and its return. The trajectory's
+    "sim_error" says whether the episode was stopped by the simulator's guards (torque limit held
+    for 0.5 s, non-finite or unstable state: parl.sim.task), as a real robot's reflex would stop it.
 
     The same transitions as `env.rollout(..., break_when_any_done=True)` with the actor under
     DETERMINISTIC exploration (test_evaluation checks the rows are identical), driven through the
@@ -88,7 +90,9 @@ def run_grid_episode(env, policy, seed: int, hole_offset_m: np.ndarray) -> tuple
                 break
             obs = tf._call(nxt)
     ret = float(torch.stack(rewards).sum())
-    return base.episode_trajectory(), ret
+    traj = base.episode_trajectory()
+    traj["sim_error"] = bool(nxt.get("sim_error"))
+    return traj, ret
 
 
 def evaluate(env, policy, grid_mm, trials: int, seed: int, dt: float) -> tuple[list[dict], list[dict]]:
@@ -101,7 +105,8 @@ def evaluate(env, policy, grid_mm, trials: int, seed: int, dt: float) -> tuple[l
             traj, ret = run_grid_episode(env, act, seed + k, np.array([gx, gy]) / 1000.0)
             m = episode_metrics(traj, traj["goal"], traj["success"], dt=dt, success_time=traj["success_time"])
             m["success"] = int(m["success"])   # 0/1 in the CSV, like train.csv
-            rows.append({"grid_x_mm": gx, "grid_y_mm": gy, "trial": trial, **m, "return": ret})
+            rows.append({"grid_x_mm": gx, "grid_y_mm": gy, "trial": trial, **m, "return": ret,
+                         "sim_error": int(traj["sim_error"])})
             trajs.append(traj)
             k += 1
     return rows, trajs

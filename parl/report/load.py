@@ -27,7 +27,9 @@ EVAL_COLUMNS = ("physics_step", "grid_x_mm", "grid_y_mm", "trial", "success", "f
 # Written since issue #13 (parl.evaluation.metrics): read when present, so older run dirs still load.
 # peak_force_filtered: peak of the measured force after the 100 Hz sensor low-pass (N);
 # rms_acceleration_100hz: A_RMS from the tip velocity sampled at 100 Hz (m/s^2).
-OPTIONAL_EVAL_COLUMNS = ("peak_force_filtered", "rms_acceleration_100hz")
+# sim_error (issue #18): 1 if the episode was stopped by the simulator's guards (torque limit held
+# 0.5 s, non-finite or unstable state), as a real robot's reflex would stop it.
+OPTIONAL_EVAL_COLUMNS = ("peak_force_filtered", "rms_acceleration_100hz", "sim_error")
 
 # The paper's methods, in its order, with its labels; any other action name sorts after them.
 METHOD_ORDER = ("apf", "tcp_vel", "tcp_pose", "vices")

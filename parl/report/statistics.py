@@ -131,7 +131,7 @@ def _wall_clock(run: Run, steps: np.ndarray) -> tuple[np.ndarray, str]:
 
 CKPT_COLUMNS = ["method", "label", "seed", "physics_step", "decision_step", "gradient_step", "wall_time",
                 "wall_time_source", "n_episodes", "success_rate", "final_distance",
-                *[k for k, _ in MOTION_METRICS], "is_best", "is_last", "run_dir"]
+                *[k for k, _ in MOTION_METRICS], "safety_stop_rate", "is_best", "is_last", "run_dir"]
 
 
 def run_checkpoints(run: Run) -> pd.DataFrame:
@@ -157,6 +157,8 @@ def run_checkpoints(run: Run) -> pd.DataFrame:
         r["final_distance"] = float(np.mean(ev["final_distance"][m]))
         for k, _ in MOTION_METRICS:
             r[k] = float(np.mean(ev[k][m])) if k in ev else math.nan
+        # fraction of the checkpoint's episodes stopped by the simulator's guards (eval.csv sim_error)
+        r["safety_stop_rate"] = float(np.mean(ev["sim_error"][m] > 0.5)) if "sim_error" in ev else math.nan
         r["is_best"] = bool(int(s) == best)
         r["is_last"] = bool(s == steps[-1])
         r["run_dir"] = str(run.path)

@@ -13,6 +13,12 @@ class RowWriter:
         self.path = Path(path)
         self.columns = columns
         new = not self.path.exists() or self.path.stat().st_size == 0
+        if not new:
+            # Continue a file in its own header's columns: a run started before a column was added
+            # (e.g. eval.csv's sim_error) keeps one schema per file; newer fields are dropped.
+            with open(self.path, newline="") as f:
+                columns = next(csv.reader(f))
+            self.columns = columns
         self._f = open(self.path, "a", newline="")
         self._w = csv.DictWriter(self._f, fieldnames=columns, extrasaction="ignore")
         if new:

@@ -60,7 +60,7 @@ TRAIN_COLUMNS = ["physics_step", "decision_step", "gradient_step", "episode", "r
                  "endpoint_err_x", "endpoint_err_y", "sim_error", "wall_time"]
 EVAL_COLUMNS = ["physics_step", "decision_step", "gradient_step", "grid_x_mm", "grid_y_mm", "trial", "success", "final_distance",
                 "peak_force", "peak_force_true", "torque_variation", "rms_acceleration", "path_length",
-                "completion_time", "return", "peak_force_filtered", "rms_acceleration_100hz"]
+                "completion_time", "return", "peak_force_filtered", "rms_acceleration_100hz", "sim_error"]
 RB_KEYS = ["observation", "action", ("next", "observation"), ("next", "reward"), ("next", "done"),
            ("next", "terminated")]
 
