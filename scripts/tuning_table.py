@@ -30,7 +30,8 @@ def config_row(run) -> dict:
     ev = run.eval
     steps = np.unique(ev["physics_step"]) if len(ev["physics_step"]) else np.array([])
     summary = run.path / "summary.json"
-    finished = summary.exists() and bool(json.loads(summary.read_text()).get("finished", False))
+    info = json.loads(summary.read_text()) if summary.exists() else {}
+    finished = bool(info.get("finished", False))
     row = {"method": run.action, "label": label(run.action), "seed": run.seed,
            **{k: float(algo[k]) for k in SWEPT}, "warmup_fraction": algo.get("warmup_fraction"),
            "evaluations": int(steps.size), "finished": finished,
@@ -42,6 +43,8 @@ def config_row(run) -> dict:
         row[f"success@{dec}"] = float(np.mean(ev["success"][m] > 0.5))
     tr = run.train
     row["train_mean_return_last_10"] = float(np.mean(tr["return"][-10:])) if len(tr["return"]) else np.nan
+    row["wall_time_s"] = info.get("wall_time_s", np.nan)
+    row["commit"] = str(info.get("versions", {}).get("parl_git_commit", ""))[:7]
     row["run_dir"] = run.path.name
     return row
 
@@ -65,7 +68,7 @@ def chosen(df: pd.DataFrame) -> dict[str, dict[str, float]]:
 
 
 def to_markdown(df: pd.DataFrame) -> str:
-    cols = [c for c in df.columns if c not in ("score", "label", "seed", "warmup_fraction")]
+    cols = [c for c in df.columns if c not in ("score", "label", "seed", "warmup_fraction", "run_dir")]
     out = []
     for method, g in df.groupby("method", sort=False):
         out.append(f"### {label(method)} (seed {int(g.seed.iloc[0])}, warm-up fraction {g.warmup_fraction.iloc[0]})\n")
