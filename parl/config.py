@@ -74,9 +74,40 @@ def env_kwargs(cfg) -> dict:
     return _env_parts(cfg)[0]
 
 
+def compose(overrides=(), check: bool = True) -> DictConfig:
+    """The config `python -m parl.main <overrides>` runs (conf/, Hydra's compose API), validated
+    unless check=False."""
+    from hydra import compose as hydra_compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from parl.main import CONF_DIR
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+            cfg = hydra_compose(config_name="config", overrides=list(overrides))
+    finally:
+        GlobalHydra.instance().clear()
+    if check:
+        validate(cfg)
+    return cfg
+
+
+# algo fields of older configs that nothing reads any more (the learner is named by algo._target_).
+_REMOVED_ALGO_FIELDS = ("name",)
+
+
 def upgrade_config(cfg: DictConfig) -> DictConfig:
-    """A config written before budget.unit existed (top-level budget_physics_steps and
-    eval.every_physics_steps) in today's fields: budget.unit=physics_steps, same amounts."""
+    """An older config in today's fields: budget.unit=physics_steps, same amounts, for one written
+    before budget.unit existed (top-level budget_physics_steps and eval.every_physics_steps); the
+    SAC learner factory as algo._target_ for one written before the learner seam, without the
+    fields removed since (_REMOVED_ALGO_FIELDS)."""
+    if "algo" in cfg:
+        from parl.agents.learner import DEFAULT_FACTORY
+        with open_dict(cfg):
+            if cfg.algo.get("_target_", None) is None:
+                cfg.algo._target_ = DEFAULT_FACTORY
+            for k in _REMOVED_ALGO_FIELDS:
+                cfg.algo.pop(k, None)
     if "budget_physics_steps" in cfg and "budget" not in cfg:
         with open_dict(cfg):
             cfg.budget = {"unit": "physics_steps", "amount": int(cfg.budget_physics_steps)}
@@ -168,7 +199,18 @@ def validate(cfg) -> None:
         raise ConfigError(f"algo.num_envs={n_env}: must be an integer >= 1 dividing algo.frames_per_batch={a.frames_per_batch}")
     if backend not in ("serial", "parallel"):
         raise ConfigError(f"algo.collector_backend={backend!r}: allowed: serial, parallel")
-    from parl.agents.sac import DEVICES, LOSSES, MATMUL_PRECISIONS   # the learner's own lists
+    from parl.agents.learner import DEFAULT_FACTORY
+    from parl.agents.sac import ACTIVATIONS, DEVICES, LOSSES, MATMUL_PRECISIONS   # the learner's own lists
+
+    target = a.get("_target_", None) or DEFAULT_FACTORY
+    try:
+        from hydra.utils import get_method
+        get_method(target)
+    except Exception as e:   # noqa: BLE001 - hydra wraps import errors in several types
+        raise ConfigError(f"algo._target_={target!r}: not an importable learner factory ({e})") from None
+    activation = a.get("activation", "relu")
+    if activation not in ACTIVATIONS:
+        raise ConfigError(f"algo.activation={activation!r}: allowed: {', '.join(ACTIVATIONS)}")
 
     loss, prec = a.get("loss", "fast"), a.get("matmul_precision", "fp32")
     if loss not in LOSSES:
@@ -202,8 +244,12 @@ def validate(cfg) -> None:
     if max(abs(x) for x in e.grid_mm) > 1000 * cfg.env.task.hole_offset_range + 1e-9:
         raise ConfigError(f"eval.grid_mm={list(e.grid_mm)}: offsets must lie within the training range "
                           f"+-{1000 * cfg.env.task.hole_offset_range} mm (env.task.hole_offset_range)")
-    if cfg.logger.backend not in ("wandb", "csv", "none"):
-        raise ConfigError(f"logger.backend={cfg.logger.backend!r}: allowed: wandb, csv, none")
+    from parl.training.loggers import BACKENDS, WANDB_MODES
+    if cfg.logger.backend not in BACKENDS:
+        raise ConfigError(f"logger.backend={cfg.logger.backend!r}: allowed: {', '.join(BACKENDS)}")
+    mode = cfg.logger.get("mode", "offline")
+    if cfg.logger.backend == "wandb" and mode not in WANDB_MODES:
+        raise ConfigError(f"logger.mode={mode!r}: allowed: {', '.join(WANDB_MODES)} (logger.backend=wandb)")
 
 
 def _build(prefix: str, cls, values: dict):

@@ -4,9 +4,11 @@
 
 writes DIR (default: <run dir>/export_<checkpoint>/):
 
-  policy.pt    TorchScript module: `observation` (..., D) float32 -> the actor's deterministic
-               normalized action (..., A) in [-1, 1]. policy.json is embedded too (extra file
-               "policy.json"), so the archive alone is enough.
+  policy.pt2   a torch.export program (torch.export.save): `observation` (B, D) float32 ->
+               the learner's deterministic normalized action (B, A) in [-1, 1], B dynamic (>= 1).
+               It loads with torch.export.load(path).module() and runs with torch alone: no
+               TorchRL, TensorDict or Hydra (parl.deploy.runtime). policy.json is embedded too
+               (extra file "policy.json"), so the archive alone is enough.
   policy.json  what the runtime needs besides the network: interface name and kwargs, physical
                action bounds and the decoding, decision and reference periods, the observation
                layout (keys in order, dims, offsets, scales), the reference bounds (v_max, l_max,
@@ -14,37 +16,24 @@ writes DIR (default: <run dir>/export_<checkpoint>/):
                top), the target integration rule (tick | update), the controller gains, the source
                run and checkpoint, and the torch/TorchRL/parl versions.
 
-Why TorchScript: it needs no dependency beyond torch (onnx is not installed here), the archive
-loads with `torch.jit.load` in Python and with `torch::jit::load` from C++ libtorch on a robot
-PC, and the module is a plain MLP whose scripted graph is exactly the training arithmetic.
-torch 2.13 marks torch.jit deprecated (DeprecationWarning, silenced here and in the runtime) in
-favour of torch.export, whose .pt2 programs need AOTInductor compilation to run from C++; the
-TorchScript path still works in this torch and in libtorch.
-
-The deterministic action reproduces TorchRL 0.14.1 exactly: under ExplorationType.DETERMINISTIC
-the ProbabilisticActor returns `TanhNormal.deterministic_sample`, i.e. the base Normal's mean
-(= `loc`, the first half of the MLP output as split by NormalParamExtractor's `chunk(2, -1)`)
-pushed through the distribution's transforms: `SafeTanhTransform` (tanh clamped to
-+-(1 - finfo(float32).resolution) = +-(1 - 1e-6)), then the affine map onto [low, high] only
-when the bounds are not [-1, 1]. parl's actor is built on [-1, 1] (the interface transform maps
-to physical units), so no affine map is applied; `tanh_loc` is False (parl.agents.sac). The export
-checks the scripted module against the loaded actor on random observations and refuses to write
-an artifact that differs by more than 1e-6.
+The exported module is the learner's `deterministic_policy()` (parl.agents.learner: for SAC the
+TanhNormal actor's deterministic head, parl.agents.deterministic); the exporter knows nothing
+else of the learner. It checks the exported program against the learner's TorchRL policy under
+ExplorationType.DETERMINISTIC on random observations and refuses to write an artifact that
+differs by more than 1e-6. Why torch.export: torch 2.13 deprecates TorchScript; an exported
+program is a graph of ATen operators (here Linear, the activation, tanh, clamp) that torch loads
+without the Python classes that built it (a C++ robot PC compiles it with AOTInductor).
 """
 from __future__ import annotations
 
 import argparse
-import copy
 import dataclasses
 import json
 import sys
 from pathlib import Path
 
-import warnings
-
 import numpy as np
 import torch
-from torch import nn
 
 from parl.deploy.runtime import POLICY_FILE, SPEC_FILE, SPEC_FORMAT
 from parl.provenance import versions
@@ -53,35 +42,10 @@ CHECKPOINTS = {"best": "best.pt", "last": "checkpoint.pt"}
 _EXPORT_ATOL = 1e-6
 
 
-class DeterministicPolicy(nn.Module):
-    """observation -> deterministic normalized action of a TanhNormal actor (see module doc)."""
-
-    def __init__(self, layers: nn.Sequential, action_dim: int, low: torch.Tensor, high: torch.Tensor,
-                 safe_tanh: bool = True):
-        super().__init__()
-        self.layers = layers
-        self.action_dim = int(action_dim)
-        low = torch.as_tensor(low, dtype=torch.float32).expand(self.action_dim).clone()
-        high = torch.as_tensor(high, dtype=torch.float32).expand(self.action_dim).clone()
-        self.affine = bool((low != -1.0).any() or (high != 1.0).any())
-        self.register_buffer("center", (high + low) / 2)
-        self.register_buffer("half_range", (high - low) / 2)
-        self.safe_tanh = bool(safe_tanh)
-        self.lim = 1.0 - float(torch.finfo(torch.float32).resolution)
-
-    def forward(self, observation: torch.Tensor) -> torch.Tensor:
-        loc = self.layers(observation)[..., : self.action_dim]
-        a = torch.tanh(loc)
-        if self.safe_tanh:
-            a = a.clamp(-self.lim, self.lim)
-        if self.affine:
-            a = self.center + self.half_range * a
-        return a
-
-
 # -- loading a run ------------------------------------------------------------------------------
 def load_run(run_dir, checkpoint: str = "best"):
-    """(config as DictConfig, actor state dict, source metadata) of a run's checkpoint."""
+    """(config as DictConfig, the checkpoint file's dict, source metadata) of a run's checkpoint:
+    best.pt (the best evaluation's policy) or checkpoint.pt (the latest learner state)."""
     from omegaconf import OmegaConf
 
     run_dir = Path(run_dir)
@@ -99,61 +63,46 @@ def load_run(run_dir, checkpoint: str = "best"):
         raise FileNotFoundError(f"{path} has no config and {run_dir / 'config.yaml'} is missing")
     source = {"run_dir": str(run_dir.resolve()), "checkpoint": checkpoint, "file": path.name}
     if checkpoint == "best":
-        state = ck["actor"]
         source.update(physics_step=ck.get("physics_step"), eval=ck.get("eval"))
     else:
-        prefix = "actor_network_params."
-        state = {k[len(prefix):]: v for k, v in ck["loss"].items() if k.startswith(prefix)}
-        if not state:
-            raise KeyError(f"{path}: no '{prefix}*' entries in the SACLoss state dict")
         counters = ck.get("counters", {})
         source.update(physics_step=counters.get("physics"), decisions=counters.get("decisions"))
-    return cfg, state, source
+    return cfg, ck, source
 
 
-def build_actor(cfg, state=None):
-    """(env, actor) built as the training loop builds them, with `state` loaded if given."""
-    from parl.agents.sac import make_actor_critic
+def load_learner(cfg, ck: dict, checkpoint: str = "best"):
+    """(env, learner) built as the training loop builds them (conf/algo `_target_`, on the CPU),
+    with the checkpoint loaded: best.pt's policy, or checkpoint.pt's whole learner state."""
+    from parl.agents.learner import build_learner
     from parl.config import env_kwargs
     from parl.envs.factory import make_env
 
     env = make_env(**env_kwargs(cfg))
-    actor, _ = make_actor_critic(env, list(cfg.algo.hidden_sizes))
-    if state is not None:
-        actor.load_state_dict(state)
-    actor.eval()
-    return env, actor
-
-
-def plain_policy(actor) -> DeterministicPolicy:
-    """The actor's network as a plain nn.Module (copies of its layers), deterministic head."""
-    from tensordict.nn.distributions import NormalParamExtractor
-    from torchrl.modules.distributions import TanhNormal
-
-    net = actor.module[0].module
-    prob = actor.module[-1]
-    if not (isinstance(net, nn.Sequential) and isinstance(net[-1], NormalParamExtractor)):
-        raise TypeError(f"unexpected actor network {type(net).__name__}: expected Sequential(MLP, NormalParamExtractor)")
-    if prob.distribution_class is not TanhNormal:
-        raise TypeError(f"unexpected distribution {prob.distribution_class.__name__}: expected TanhNormal")
-    kw = dict(prob.distribution_kwargs)
-    if kw.get("tanh_loc", False):
-        raise ValueError("TanhNormal(tanh_loc=True) is not supported by the exporter (parl's actor uses tanh_loc=False)")
-    mlp = net[0]
-    layers = nn.Sequential(*[copy.deepcopy(m) for m in mlp.children()])
-    action_dim = [m for m in layers if isinstance(m, nn.Linear)][-1].out_features // 2
-    return DeterministicPolicy(layers, action_dim, kw.get("low", -1.0), kw.get("high", 1.0),
-                               kw.get("safe_tanh", True)).eval()
+    learner = build_learner(cfg.algo, env, "cpu")
+    if checkpoint == "best":
+        learner.policy.load_state_dict(ck["actor"])
+    else:
+        learner.load_state_dict(ck)
+    learner.policy.eval()
+    return env, learner
 
 
 def actor_deterministic(actor, obs: torch.Tensor) -> torch.Tensor:
-    """The training actor's action under ExplorationType.DETERMINISTIC (TorchRL's own path)."""
+    """A TorchRL policy's action under ExplorationType.DETERMINISTIC (TorchRL's own path)."""
     from tensordict import TensorDict
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         td = TensorDict({"observation": obs}, batch_size=obs.shape[:-1])
         return actor(td)["action"]
+
+
+def export_program(module: torch.nn.Module, obs_dim: int) -> torch.export.ExportedProgram:
+    """`module` as a torch.export program over observations (B, obs_dim), B dynamic."""
+    batch = torch.export.Dim("batch", min=1)
+    with torch.no_grad():
+        return torch.export.export(module.eval(), (torch.zeros(2, obs_dim),),
+                                   dynamic_shapes={"observation": {0: batch}})
 
 
 # -- the spec -----------------------------------------------------------------------------------
@@ -182,7 +131,7 @@ _EXTRA_DEFINITIONS = {
 }
 
 
-def policy_spec(cfg, env, policy: DeterministicPolicy, source: dict) -> dict:
+def policy_spec(cfg, env, description: dict, source: dict) -> dict:
     """Everything the runtime needs, as plain JSON (see the module docstring)."""
     from omegaconf import OmegaConf
 
@@ -225,12 +174,9 @@ def policy_spec(cfg, env, policy: DeterministicPolicy, source: dict) -> dict:
     return _jsonable({
         "format": SPEC_FORMAT,
         "policy": {
-            "file": POLICY_FILE, "kind": "torchscript", "input": "observation", "input_dim": obs_dim,
-            "input_dtype": "float32", "output_dim": policy.action_dim, "output_dtype": "float32",
-            "output": "deterministic normalized action in [-1, 1]: clamp(tanh(loc), -(1 - 1e-6), 1 - 1e-6), "
-                      "loc = first half of the MLP output (TanhNormal.deterministic_sample, TorchRL "
-                      f"{versions().get('torchrl')})",
-            "hidden_sizes": list(cfg.algo.hidden_sizes),
+            "file": POLICY_FILE, "kind": "torch.export", "input": "observation", "input_dim": obs_dim,
+            "input_shape": "(B, input_dim), B >= 1", "input_dtype": "float32", "output_dtype": "float32",
+            **description,
         },
         "interface": {
             "name": name, "kwargs": iface_kw, "action_dim": iface.action_dim,
@@ -282,32 +228,27 @@ def policy_spec(cfg, env, policy: DeterministicPolicy, source: dict) -> dict:
 
 # -- export -------------------------------------------------------------------------------------
 def export(run_dir, checkpoint: str = "best", out=None, check_samples: int = 256) -> Path:
-    """Write policy.pt and policy.json for a run's checkpoint; returns the output directory."""
+    """Write policy.pt2 and policy.json for a run's checkpoint; returns the output directory."""
     run_dir = Path(run_dir)
     out = Path(out) if out is not None else run_dir / f"export_{checkpoint}"
-    cfg, state, source = load_run(run_dir, checkpoint)
-    env, actor = build_actor(cfg, state)
-    policy = plain_policy(actor)
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=r"`torch\.jit\.", category=DeprecationWarning)
-        scripted = torch.jit.script(policy)
+    cfg, ck, source = load_run(run_dir, checkpoint)
+    env, learner = load_learner(cfg, ck, checkpoint)
     obs_dim = int(env.observation_spec["observation"].shape[-1])
+    program = export_program(learner.deterministic_policy(), obs_dim)
     gen = torch.Generator().manual_seed(0)
     obs = 3.0 * torch.randn(check_samples, obs_dim, generator=gen)
-    ref = actor_deterministic(actor, obs)
+    ref = actor_deterministic(learner.policy, obs)
     with torch.no_grad():
-        got = scripted(obs)
+        got = program.module()(obs)
     err = float((got - ref).abs().max())
     if not err <= _EXPORT_ATOL:
         raise RuntimeError(f"exported policy differs from the actor by {err:.3g} > {_EXPORT_ATOL}; nothing written")
-    spec = policy_spec(cfg, env, policy, source)
+    spec = policy_spec(cfg, env, {"output_dim": int(got.shape[-1]), **learner.export_description()}, source)
     spec["policy"]["export_check"] = {"samples": check_samples, "max_abs_error": err}
     text = json.dumps(spec, indent=2, allow_nan=False)
     out.mkdir(parents=True, exist_ok=True)
     tmp = out / (POLICY_FILE + ".tmp")
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=r"`torch\.jit\.", category=DeprecationWarning)
-        torch.jit.save(scripted, str(tmp), _extra_files={SPEC_FILE: text})
+    torch.export.save(program, str(tmp), extra_files={SPEC_FILE: text})
     tmp.replace(out / POLICY_FILE)
     (out / SPEC_FILE).write_text(text + "\n")
     return out

@@ -143,8 +143,10 @@ class ConstantPolicy(nn.Module):
 
 
 def constant_artifact(src: Path, dst: Path, action) -> Path:
+    from parl.export import export_program
     shutil.copytree(src, dst)
-    torch.jit.save(torch.jit.script(ConstantPolicy(action)), str(dst / "policy.pt"))
+    obs_dim = json.loads((dst / "policy.json").read_text())["policy"]["input_dim"]
+    torch.export.save(export_program(ConstantPolicy(action), obs_dim), str(dst / "policy.pt2"))
     return dst
 
 

@@ -1,5 +1,6 @@
-"""parl.export: the TorchScript artifact reproduces the training actor's deterministic action, and
-policy.json describes the observation, action, timing and bounds the runtime needs.
+"""parl.export: the torch.export artifact reproduces the training actor's deterministic action,
+loads with torch alone (TorchRL, TensorDict and Hydra blocked), and policy.json describes the
+observation, action, timing and bounds the runtime needs.
 
 The runs are real (in-process) smoke trainings: Hydra composition of conf/ with experiment=smoke,
 validated, then parl.training.loop.train, which writes best.pt and checkpoint.pt.
@@ -7,6 +8,8 @@ validated, then parl.training.loop.train, which writes best.pt and checkpoint.pt
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +22,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from parl.agents.sac import make_actor_critic, make_sac
 from parl.config import env_kwargs, validate
 from parl.envs.factory import make_env
+from parl.deploy.runtime import load_policy
 from parl.export import export, main as export_main
 
 from conftest import smoke_run  # noqa: E402  (shared with test_export/test_deploy)
@@ -59,8 +63,7 @@ def training_actor(run: Path, checkpoint: str):
 @pytest.mark.parametrize("action", ["apf", "tcp_vel"])
 def test_exported_policy_equals_training_actor(runs, artifacts, action, checkpoint):
     out = artifacts[action, checkpoint]
-    policy = torch.jit.load(str(out / "policy.pt"))
-    assert isinstance(policy, torch.jit.ScriptModule)
+    policy = load_policy(out)
     cfg, env, actor = training_actor(runs[action], checkpoint)
     D = env.observation_spec["observation"].shape[-1]
     gen = torch.Generator().manual_seed(7)
@@ -69,9 +72,9 @@ def test_exported_policy_equals_training_actor(runs, artifacts, action, checkpoi
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         ref = actor(TensorDict({"observation": obs}, batch_size=[obs.shape[0]]))["action"]
         got = policy(obs)
-        single = policy(obs[0])
+        single = policy(obs[:1])   # the runtime's batch of one
     torch.testing.assert_close(got, ref, atol=1e-6, rtol=0.0)
-    torch.testing.assert_close(single, ref[0], atol=1e-6, rtol=0.0)
+    torch.testing.assert_close(single, ref[:1], atol=1e-6, rtol=0.0)
     assert got.shape == (obs.shape[0], env.action_spec.shape[-1]) and got.dtype == torch.float32
     assert float(ref.abs().max()) == LIM32          # the clamp at 1 - 1e-6 was hit and reproduced
     # Not vacuous: a freshly initialised actor acts differently.
@@ -89,11 +92,13 @@ def test_policy_json_describes_runtime_inputs(runs, artifacts, action):
     env = make_env(**env_kwargs(cfg))
     base = env.base_env
     iface = base.interface
-    # Embedded copy in the TorchScript archive equals the file.
+    # Embedded copy in the torch.export archive equals the file.
     extra = {"policy.json": ""}
-    torch.jit.load(str(out / "policy.pt"), _extra_files=extra)
+    torch.export.load(str(out / "policy.pt2"), extra_files=extra)
     assert json.loads(extra["policy.json"]) == spec
-    assert spec["format"] == "parl-policy/1"
+    assert spec["format"] == "parl-policy/2" and spec["policy"]["kind"] == "torch.export"
+    assert spec["policy"]["hidden_sizes"] == list(cfg.algo.hidden_sizes)
+    assert spec["policy"]["activation"] == cfg.algo.activation
     assert spec["interface"]["name"] == action
     assert spec["interface"]["kwargs"] == {k: v for k, v in OmegaConf.to_container(cfg.action).items() if k != "name"}
     np.testing.assert_array_equal(spec["interface"]["low"], iface.low)
@@ -130,7 +135,49 @@ def test_policy_json_describes_runtime_inputs(runs, artifacts, action):
 def test_cli(runs, tmp_path, capsys):
     out = tmp_path / "cli"
     assert export_main([str(runs["tcp_vel"]), "--checkpoint", "last", "--out", str(out)]) == 0
-    assert (out / "policy.pt").is_file() and (out / "policy.json").is_file()
+    assert (out / "policy.pt2").is_file() and (out / "policy.json").is_file()
     assert "tcp_vel policy (15 -> 3)" in capsys.readouterr().out
     assert export_main([str(tmp_path / "nothing_here")]) == 2
     assert "no such checkpoint" in capsys.readouterr().err
+
+
+# The exported file as a robot PC without TorchRL sees it: torchrl, tensordict, hydra and omegaconf
+# cannot be imported (a meta-path finder refuses them), the program runs on torch alone.
+_NO_TORCHRL = """
+import importlib.abc, json, sys
+BLOCKED = ("torchrl", "tensordict", "hydra", "omegaconf")
+class Block(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in BLOCKED:
+            raise ImportError(f"blocked: {name}")
+sys.meta_path.insert(0, Block())
+import torch
+art = sys.argv[1]
+extra = {"policy.json": ""}
+policy = torch.export.load(art + "/policy.pt2", extra_files=extra).module()
+spec = json.loads(extra["policy.json"])
+obs = torch.load(art + "/obs.pt")
+torch.save(policy(obs), art + "/actions.pt")
+assert not any(m.split(".")[0] in BLOCKED for m in sys.modules), sorted(sys.modules)
+print(spec["policy"]["input_dim"], spec["policy"]["output_dim"])
+"""
+
+
+@pytest.mark.parametrize("action", ["apf", "tcp_vel"])
+def test_exported_policy_loads_and_runs_without_torchrl(runs, artifacts, action, tmp_path):
+    import shutil
+    art = tmp_path / "art"
+    shutil.copytree(artifacts[action, "best"], art)
+    _, env, actor = training_actor(runs[action], "best")
+    D = env.observation_spec["observation"].shape[-1]
+    obs = torch.randn(64, D, generator=torch.Generator().manual_seed(3))
+    torch.save(obs, art / "obs.pt")
+    p = subprocess.run([sys.executable, "-c", _NO_TORCHRL, str(art)], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert p.stdout.split() == [str(D), str(env.action_spec.shape[-1])]
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        ref = actor(TensorDict({"observation": obs}, batch_size=[64]))["action"]
+    torch.testing.assert_close(torch.load(art / "actions.pt"), ref, atol=1e-6, rtol=0.0)
+    # The blocker works: in the same interpreter setup, importing torchrl fails.
+    probe = _NO_TORCHRL.split("import torch\n")[0] + "import torchrl\n"
+    assert subprocess.run([sys.executable, "-c", probe], capture_output=True, timeout=60).returncode != 0

@@ -26,11 +26,11 @@ def random_batch(batch, obs_dim, act_dim, seed=0, p_term=0.2):
                                 "done": term.clone(), "terminated": term}}, batch_size=[batch])
 
 
-def pair(action="tcp_vel", hidden=(64, 64), alpha_init=0.5, **fast_kw):
+def pair(action="tcp_vel", hidden=(64, 64), alpha_init=0.5, activation="relu", **fast_kw):
     """(stock SACLoss triple, FastSACLoss triple) with identical weights, and the env dims."""
     torch.manual_seed(0)
     env = make_env(action=action, seed=0)
-    actor, qvalue = make_actor_critic(env, hidden)
+    actor, qvalue = make_actor_critic(env, hidden, activation)
     actor2, qvalue2 = copy.deepcopy(actor), copy.deepcopy(qvalue)
     ref = make_sac(actor, qvalue, GAMMA, TAU, LR, alpha_init, loss="torchrl")
     fast = make_sac(actor2, qvalue2, GAMMA, TAU, LR, alpha_init, loss="fast", **fast_kw)
@@ -45,9 +45,10 @@ def grads(loss):
            {"log_alpha": loss.log_alpha.grad}
 
 
-@pytest.mark.parametrize("action", ["tcp_vel", "apf", "vices"])
-def test_fast_loss_equals_torchrl_sacloss_losses_and_gradients(action):
-    (ref, _, _), (fast, _, _), (obs_dim, act_dim) = pair(action)
+@pytest.mark.parametrize("action,activation", [("tcp_vel", "relu"), ("apf", "relu"), ("vices", "relu"),
+                                               ("tcp_vel", "tanh"), ("tcp_vel", "elu")])
+def test_fast_loss_equals_torchrl_sacloss_losses_and_gradients(action, activation):
+    (ref, _, _), (fast, _, _), (obs_dim, act_dim) = pair(action, activation=activation)
     assert isinstance(fast, FastSACLoss) and type(ref).__name__ == "SACLoss"
     batch = random_batch(48, obs_dim, act_dim)
     torch.manual_seed(7)
@@ -196,7 +197,7 @@ def test_fast_loss_and_fused_soft_update_follow_a_loaded_state():
 def test_policy_sync_copies_learner_weights_into_a_separate_policy():
     """The loop's CPU-policy path (device=cuda): a separate policy module gets the learner actor's
     weights at each sync; with one module (device=cpu) sync is a no-op."""
-    from parl.training.loop import _policy_sync
+    from parl.agents.sac_learner import _policy_sync
     torch.manual_seed(0)
     env = make_env(action="tcp_vel", seed=0)
     actor, _ = make_actor_critic(env, (16, 16))
@@ -245,15 +246,18 @@ def test_collection_policy_gives_the_actors_actions_bit_for_bit_and_follows_upda
 
 
 def test_hydra_algo_group_selects_the_loss_and_validates_the_new_fields():
-    from parl.bench.training import compose
-    from parl.config import ConfigError
+    from parl.config import ConfigError, compose
     assert compose(["action=tcp_vel"]).algo.loss == "fast"
     c = compose(["action=apf", "algo=sac_torchrl"])
-    assert (c.algo.name, c.algo.loss, c.algo.lr, c.algo.gamma) == ("sac_torchrl", "torchrl", 5.0e-4, 0.6)
+    assert (c.algo._target_, c.algo.loss, c.algo.lr, c.algo.gamma) == (
+        "parl.agents.sac_learner.make_sac_learner", "torchrl", 5.0e-4, 0.6)
     assert c.algo.matmul_precision == "fp32" and c.device == "cpu"
     for bad, field in ((["algo.loss=x"], "algo.loss"), (["algo.matmul_precision=fp16"], "algo.matmul_precision"),
                        (["algo=sac_torchrl", "algo.matmul_precision=bf16"], "algo.matmul_precision"),
-                       (["device=tpu"], "device"), (["algo.cudagraphs=true"], "algo.cudagraphs")):
+                       (["device=tpu"], "device"), (["algo.cudagraphs=true"], "algo.cudagraphs"),
+                       (["algo.activation=gelu"], "algo.activation"),
+                       (["algo._target_=parl.agents.nope.make"], "algo._target_"),
+                       (["logger=wandb", "logger.mode=cloud"], "logger.mode")):
         with pytest.raises(ConfigError, match=field):
             compose(["action=tcp_vel"] + bad)
     if not torch.cuda.is_available():

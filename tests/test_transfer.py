@@ -48,7 +48,7 @@ def test_transfer_on_smoke_run(tmp_path):
         assert [x["trials"] for x in r] == ["1", "1"]
     md = (out / "summary.md").read_text()
     assert "| nominal | 1 |" in md and "| friction_0.5 | 1 |" in md
-    assert (out / "export_best" / "policy.pt").is_file()
+    assert (out / "export_best" / "policy.pt2").is_file()
     assert transfer.main([str(run), "--conditions", "bogus"]) == 2
 
 

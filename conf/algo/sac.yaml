@@ -3,7 +3,8 @@
 # algo=sac (this file): parl's FastSACLoss, a TorchRL SACLoss subclass with a plain-tensor
 # forward (same parameters, state_dict, SoftUpdate, losses and gradients; ~1.4x faster on CPU).
 # algo=sac_torchrl: TorchRL's stock SACLoss. See docs/performance.md.
-name: sac
+_target_: parl.agents.sac_learner.make_sac_learner   # the learner factory, called as factory(algo, env, device)
+                           # (parl.agents.learner.build_learner): builds policy, update step and state
 loss: fast                 # fast (parl.agents.fast_sac.FastSACLoss) | torchrl (torchrl.objectives.SACLoss)
 matmul_precision: fp32     # fp32 | bf16: bf16 autocast around the network matmuls only (losses, Adam and
                            # master weights stay fp32; loss=fast only). NOT validated for learning yet:
@@ -12,7 +13,7 @@ compile: false             # torch.compile the whole update step (loss+backward+
                            # measured no gain on CPU; meant for device=cuda (not measured here)
 cudagraphs: false          # CUDA graphs of the update step (tensordict CudaGraphModule); device=cuda only
 hidden_sizes: [256, 256]   # actor and each critic
-activation: relu
+activation: relu           # hidden-layer nonlinearity of actor and critics: relu | tanh | elu
 batch_size: 256
 tau: 0.005                 # target smoothing coefficient
 lr: 3.0e-4                 # Adam learning rate for actor, critics and temperature

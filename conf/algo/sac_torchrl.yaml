@@ -4,5 +4,4 @@ defaults:
   - sac
   - _self_
 
-name: sac_torchrl
 loss: torchrl              # torchrl.objectives.SACLoss (fp32 only: matmul_precision must stay fp32)

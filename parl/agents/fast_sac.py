@@ -29,7 +29,7 @@ with the same torch seed both classes give the same losses and gradients
 (tests/test_fast_sac.py). `matmul_precision="bf16"` runs the network matmuls under
 `torch.autocast(bfloat16)` only; the losses, optimizer state and master weights stay float32.
 
-Supported: what parl.agents.sac builds (ReLU MLPs, TanhNormal on [-1, 1] without tanh_loc,
+Supported: what parl.agents.sac builds (MLPs with ReLU, Tanh or ELU hidden layers, TanhNormal on [-1, 1] without tanh_loc,
 loss_function "l2", reduction "mean", no alpha bounds, no skip_done_states, a TD(0) value
 estimator). Anything else raises at construction or at the first forward; use algo=sac_torchrl.
 """
@@ -62,19 +62,29 @@ def _safe_tanh(u: torch.Tensor) -> torch.Tensor:
     return y
 
 
-def _linear_keys(params: TensorDictBase, mlp: nn.Module, prefix: tuple[str, ...]) -> list[tuple]:
-    """[(weight key, bias key), ...] of the Linear layers of `mlp` (an nn.Sequential of Linear and
-    ReLU), found in `params` under `prefix`; refuses any other layer type."""
-    keys = []
+# The hidden activations of parl.agents.sac.ACTIVATIONS as plain functions (ELU with its default alpha).
+_ACTIVATIONS = {nn.ReLU: torch.relu, nn.Tanh: torch.tanh, nn.ELU: F.elu}
+
+
+def _linear_keys(params: TensorDictBase, mlp: nn.Module, prefix: tuple[str, ...]):
+    """([(weight key, bias key), ...] of the Linear layers of `mlp`, found in `params` under
+    `prefix`; the hidden activation as a function). `mlp` is an nn.Sequential of Linear layers and
+    one activation type of _ACTIVATIONS; any other layer is refused."""
+    keys, acts = [], set()
     for name, m in mlp.named_children():
         if isinstance(m, nn.Linear):
             keys.append(((*prefix, name, "weight"), (*prefix, name, "bias")))
-        elif not isinstance(m, nn.ReLU):
-            raise ValueError(f"FastSACLoss: MLP layer {name} is {type(m).__name__}; only Linear and ReLU are supported")
+        elif type(m) in _ACTIVATIONS and not (isinstance(m, nn.ELU) and m.alpha != 1.0):
+            acts.add(type(m))
+        else:
+            raise ValueError(f"FastSACLoss: MLP layer {name} is {m}; only Linear and "
+                             f"{', '.join(c.__name__ for c in _ACTIVATIONS)} (ELU alpha=1) are supported")
+    if len(acts) > 1:
+        raise ValueError(f"FastSACLoss: one activation type per MLP, got {sorted(c.__name__ for c in acts)}")
     for wk, bk in keys:
         if wk not in params.keys(True, True) or bk not in params.keys(True, True):
             raise ValueError(f"FastSACLoss: parameter {wk} or {bk} not found")
-    return keys
+    return keys, _ACTIVATIONS[acts.pop()] if acts else torch.relu
 
 
 class FastSACLoss(SACLoss):
@@ -107,8 +117,8 @@ class FastSACLoss(SACLoss):
         low, high = torch.as_tensor(dkw.get("low", -1.0)), torch.as_tensor(dkw.get("high", 1.0))
         if dkw.get("tanh_loc", False) or not (bool((low == -1).all()) and bool((high == 1).all())):
             raise ValueError("FastSACLoss: TanhNormal on [-1, 1] without tanh_loc only")
-        self._actor_keys = _linear_keys(self.actor_network_params, mlp, ("module", "0", "module", "0"))
-        self._q_keys = _linear_keys(self.qvalue_network_params, qvalue_network.module, ("module",))
+        self._actor_keys, self._actor_act = _linear_keys(self.actor_network_params, mlp, ("module", "0", "module", "0"))
+        self._q_keys, self._q_act = _linear_keys(self.qvalue_network_params, qvalue_network.module, ("module",))
         if list(qvalue_network.in_keys) != ["action", "observation"] or list(actor_network.in_keys) != ["observation"]:
             raise ValueError("FastSACLoss: critic in_keys ['action', 'observation'], actor in_keys ['observation'] only")
 
@@ -153,7 +163,7 @@ class FastSACLoss(SACLoss):
             for i, (w, b) in enumerate(layers):
                 x = F.linear(x, w, b)
                 if i < len(layers) - 1:
-                    x = torch.relu(x)
+                    x = self._actor_act(x)
         loc, s = x.float().chunk(2, -1)
         scale = (F.softplus(s + self._scale_bias) + self._scale_min).clamp_min(self._scale_lb)
         eps = torch.randn_like(loc)
@@ -170,7 +180,7 @@ class FastSACLoss(SACLoss):
             for i, (w, b) in enumerate(layers):
                 x = torch.baddbmm(b.unsqueeze(-2), x, w.transpose(-1, -2))
                 if i < len(layers) - 1:
-                    x = torch.relu(x)
+                    x = self._q_act(x)
         return x.float().squeeze(-1)
 
     # -- loss -----------------------------------------------------------------------------

@@ -21,6 +21,14 @@ from parl.agents.tensor_outputs import TensorOutputModule, TensorOutputValueOper
 
 LOSSES = ("fast", "torchrl")
 DEVICES = ("auto", "cpu", "cuda")
+# algo.activation: the hidden-layer nonlinearity of the actor and the critics.
+ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
+
+
+def activation_class(name: str) -> type[nn.Module]:
+    if name not in ACTIVATIONS:
+        raise ValueError(f"algo.activation={name!r}: allowed: {', '.join(ACTIVATIONS)}")
+    return ACTIVATIONS[name]
 
 
 def resolve_device(name: str) -> torch.device:
@@ -34,17 +42,21 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
-def make_actor_critic(env, hidden_sizes=(256, 256)) -> tuple[ProbabilisticActor, TensorOutputValueOperator]:
+def make_actor_critic(env, hidden_sizes=(256, 256), activation: str = "relu"
+                      ) -> tuple[ProbabilisticActor, TensorOutputValueOperator]:
+    """TanhNormal actor on [-1, 1] and one Q network (SACLoss makes the twin), both MLPs of
+    `hidden_sizes` with `activation` (ACTIVATIONS), shaped by the env's specs."""
+    act = activation_class(activation)
     action_spec = env.action_spec_unbatched
     n_act = action_spec.shape[-1]
-    net = nn.Sequential(MLP(num_cells=list(hidden_sizes), out_features=2 * n_act, activation_class=nn.ReLU),
+    net = nn.Sequential(MLP(num_cells=list(hidden_sizes), out_features=2 * n_act, activation_class=act),
                         NormalParamExtractor(scale_mapping="biased_softplus_1.0", scale_lb=1e-4))
     actor = ProbabilisticActor(
         module=TensorOutputModule(net, in_keys=["observation"], out_keys=["loc", "scale"]),
         spec=action_spec, in_keys=["loc", "scale"], distribution_class=TanhNormal,
         distribution_kwargs={"low": action_spec.space.low, "high": action_spec.space.high, "tanh_loc": False},
         default_interaction_type=InteractionType.RANDOM, return_log_prob=False)
-    qvalue = TensorOutputValueOperator(module=MLP(num_cells=list(hidden_sizes), out_features=1, activation_class=nn.ReLU),
+    qvalue = TensorOutputValueOperator(module=MLP(num_cells=list(hidden_sizes), out_features=1, activation_class=act),
                            in_keys=["action", "observation"])
     with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
         td = env.fake_tensordict()

@@ -9,7 +9,7 @@ Each `tick(state)`:
   1. at the interface's decision rate (every 2 s for APF, 16 ms for the baselines), builds the
      observation exactly as the training env does (policy.json "observation": goal_rel, wrench,
      tcp_vel and the interface's own entries derived from the physical action now applied),
-     queries the TorchScript policy for the deterministic normalized action and decodes it with
+     queries the exported policy (torch.export) for the deterministic normalized action and decodes it with
      the interface's numpy `decode` (`begin_decision`);
   2. evaluates the interface's numpy reference law at the measured tip
      (`desired_velocity`: the APF field g_v F_APF(p), or the commanded velocity);
@@ -39,14 +39,13 @@ apart, 62.5 Hz on average) and the reference integrates at 10 ms; `exact_timing`
 applies. A robot that accepts commands every 16 ms can pass `command_period=0.016` to get the
 training schedule.
 
-Imports: numpy, torch (only to run the TorchScript module), json, parl.control and the numpy
+Imports: numpy, torch (only to run the exported program: torch.export.load), json, parl.control and the numpy
 half of parl.interfaces; no TorchRL, Hydra or MuJoCo.
 """
 from __future__ import annotations
 
 import json
 import math
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -57,9 +56,10 @@ from parl.deploy.robot import COMMAND_PERIOD, RobotState, SafetyLimits
 from parl.interfaces import get_interface
 from parl.interfaces.base import check_reference_bounds
 
-POLICY_FILE = "policy.pt"
+POLICY_FILE = "policy.pt2"
 SPEC_FILE = "policy.json"
-SPEC_FORMAT = "parl-policy/1"
+# /2: the policy is a torch.export program (policy.pt2); /1 artifacts held TorchScript (policy.pt).
+SPEC_FORMAT = "parl-policy/2"
 
 
 def load_spec(artifact_dir) -> dict:
@@ -68,8 +68,14 @@ def load_spec(artifact_dir) -> dict:
         raise FileNotFoundError(f"{path}: not found (write it with python -m parl.export <run dir>)")
     spec = json.loads(path.read_text())
     if spec.get("format") != SPEC_FORMAT:
-        raise ValueError(f"{path}: format {spec.get('format')!r}; this runtime reads {SPEC_FORMAT!r}")
+        raise ValueError(f"{path}: format {spec.get('format')!r}; this runtime reads {SPEC_FORMAT!r} "
+                         "(re-export the run: python -m parl.export <run dir>)")
     return spec
+
+
+def load_policy(artifact_dir):
+    """The exported policy as a callable module: observation (B, D) float32 -> action (B, A)."""
+    return torch.export.load(str(Path(artifact_dir) / POLICY_FILE)).module()
 
 
 class _Gains:
@@ -120,7 +126,7 @@ def _vec(name: str, v, n: int = 3) -> np.ndarray:
 class PolicyRuntime:
     """Exported policy + interface law + bounded reference, ticked at the command rate.
 
-    artifact_dir      a directory written by parl.export (policy.pt, policy.json).
+    artifact_dir      a directory written by parl.export (policy.pt2, policy.json).
     goal_hat          (3,) m, task frame: the estimated insertion goal (the hole top's centre,
                       policy.json reference.goal_depth below it), fixed for the episode.
     workspace_origin  (3,) m, task frame: the nominal hole top the workspace box is placed around
@@ -132,9 +138,7 @@ class PolicyRuntime:
     def __init__(self, artifact_dir, goal_hat, workspace_origin=None, command_period: float | None = None):
         self.artifact_dir = Path(artifact_dir)
         self.spec = spec = load_spec(self.artifact_dir)
-        with warnings.catch_warnings():   # torch 2.13 deprecates torch.jit; loading still works (parl.export)
-            warnings.filterwarnings("ignore", message=r"`torch\.jit\.", category=DeprecationWarning)
-            self.policy = torch.jit.load(str(self.artifact_dir / POLICY_FILE), map_location="cpu").eval()
+        self.policy = load_policy(self.artifact_dir)
         it = spec["interface"]
         self.interface = get_interface(it["name"], **it["kwargs"])
         obs = spec["observation"]
@@ -219,8 +223,8 @@ class PolicyRuntime:
 
     def act(self, observation: np.ndarray) -> np.ndarray:
         """The policy's deterministic normalized action for one observation."""
-        with torch.no_grad():
-            a = self.policy(torch.from_numpy(np.ascontiguousarray(observation, dtype=np.float32)))
+        with torch.no_grad():   # the program takes a batch: (1, D) -> (1, A)
+            a = self.policy(torch.from_numpy(np.ascontiguousarray(observation, dtype=np.float32))[None])[0]
         a = a.numpy().astype(np.float64)
         if a.shape != (self.interface.action_dim,) or not np.all(np.isfinite(a)):
             raise RuntimeError(f"policy returned {a.tolist()}: not {self.interface.action_dim} finite values; "

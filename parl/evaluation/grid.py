@@ -22,7 +22,7 @@ def grid_positions(grid_mm) -> list[tuple[float, float]]:
 
 def observation_policy(policy):
     """observation tensor -> normalized action. parl's TanhNormal actor becomes its deterministic
-    head as a plain module (parl.export.plain_policy: the same arithmetic as TorchRL's
+    head as a plain module (parl.agents.deterministic.plain_policy: the same arithmetic as TorchRL's
     DETERMINISTIC path, without building a distribution and a TensorDict per decision); any other
     TensorDict policy is called on {"observation": obs} under DETERMINISTIC exploration; anything
     else is taken to map observations to actions already."""
@@ -30,7 +30,7 @@ def observation_policy(policy):
     from torchrl.modules import ProbabilisticActor
 
     if isinstance(policy, ProbabilisticActor):
-        from parl.export import plain_policy
+        from parl.agents.deterministic import plain_policy
         return plain_policy(policy)
     if not isinstance(policy, TensorDictModuleBase):
         return policy

@@ -1,28 +1,39 @@
-"""TorchRL scalar loggers (wandb offline by default, CSV, or none)."""
+"""Scalar loggers from TorchRL's get_logger (conf/logger: wandb offline by default, csv, none).
+train.csv and eval.csv are written by the loop whatever the logger (parl.training.csv_rows)."""
 from __future__ import annotations
 
 import os
 from pathlib import Path
 
+BACKENDS = ("wandb", "csv", "none")
+WANDB_MODES = ("offline", "online")
+
 
 class NullLogger:
+    """logger.backend=none: scalars are dropped."""
+
     def log_scalar(self, name, value, step=None):
         pass
 
 
-def make_logger(backend: str, run_dir: Path, run_name: str, project: str = "parl", config: dict | None = None):
+def make_logger(logger_cfg, run_dir: Path, run_name: str, config: dict | None = None):
+    """The `logger` group's logger for a run: csv under <run>/logs, wandb under <run>/wandb."""
+    backend = str(logger_cfg.backend)
+    if backend not in BACKENDS:
+        raise ValueError(f"logger.backend={backend!r}: allowed: {', '.join(BACKENDS)}")
     if backend == "none":
         return NullLogger()
+    from torchrl.record.loggers import get_logger
+
     if backend == "csv":
-        from torchrl.record.loggers import CSVLogger
-        return CSVLogger(exp_name=run_name, log_dir=str(run_dir / "logs"))
-    if backend == "wandb":
-        # Offline: no account, no network. `wandb sync <run>/wandb/offline-run-*` uploads later.
-        os.environ.setdefault("WANDB_MODE", "offline")
-        os.environ.setdefault("WANDB_SILENT", "true")
-        os.environ.setdefault("WANDB_CONSOLE", "off")
-        from torchrl.record.loggers import WandbLogger
-        logger = WandbLogger(exp_name=run_name, offline=True, save_dir=str(run_dir), project=project,
-                             log_env_packages=False, config=config or {})
-        return logger
-    raise ValueError(f"logger.backend={backend!r}: allowed: wandb, csv, none")
+        return get_logger("csv", logger_name=str(Path(run_dir) / "logs"), experiment_name=run_name)
+    mode = str(logger_cfg.get("mode", "offline"))
+    if mode not in WANDB_MODES:
+        raise ValueError(f"logger.mode={mode!r}: allowed: {', '.join(WANDB_MODES)}")
+    # offline: no account, no network; `wandb sync <run>/wandb/offline-run-*` uploads later.
+    os.environ.setdefault("WANDB_MODE", mode)
+    os.environ.setdefault("WANDB_SILENT", "true")
+    os.environ.setdefault("WANDB_CONSOLE", "off")
+    return get_logger("wandb", logger_name=str(run_dir), experiment_name=run_name,
+                      wandb_kwargs={"offline": mode == "offline", "project": str(logger_cfg.get("project", "parl")),
+                                    "log_env_packages": False, "config": config or {}})

@@ -1,9 +1,14 @@
-"""The training loop: Collector -> replay buffer -> SAC updates, periodic grid evaluation,
+"""The training loop: Collector -> replay buffer -> learner updates, periodic grid evaluation,
 checkpoints, CSV rows. Budget and evaluation period are counted in `budget.unit`: policy
 decisions (the text's environment steps) or 1 kHz physics steps (equal simulated time); the run
 stops at the first batch boundary at or past `budget.amount`, so it overshoots by less than one
 batch (algo.frames_per_batch decisions). train.csv and eval.csv carry both counters and the
 gradient steps made so far.
+
+`train` reads as its stages: envs, learner (conf/algo `_target_`, parl.agents.learner), replay
+buffer, run state (fresh or from checkpoint.pt), CSV writers and logger, collector; then the
+loop of `Training.run` (collect a batch, write its episodes, extend the buffer, update, evaluate
+or checkpoint). The named blocks are timed by the `timer` passed in (parl.training.timing).
 
 Checkpoints (checkpoint.pt, atomic) are of three kinds, all at batch boundaries:
 - "eval": right after each evaluation; the training env is then reset, in the uninterrupted run
@@ -14,9 +19,8 @@ Checkpoints (checkpoint.pt, atomic) are of three kinds, all at batch boundaries:
   leaves the uninterrupted run's trajectory untouched (same-seed runs stay identical whatever
   the wall clock does); a run resumed from it starts a new episode (the one in progress is cut),
   so from there on it is a valid continuation but not bit-identical to the uninterrupted run.
-- "signal": SIGINT, SIGTERM or SIGUSR2 (what Slurm/submitit send before preemption or timeout)
-  set a flag; the loop checkpoints at the next batch boundary and returns (interrupted). Resume
-  as from an "interval" checkpoint.
+- "signal": SIGINT, SIGTERM or SIGUSR2 (parl.training.stop) set a flag; the loop checkpoints at
+  the next batch boundary and returns (interrupted). Resume as from an "interval" checkpoint.
 In every case no row is lost or duplicated: on resume the CSVs are cut back to the row counts
 stored in the checkpoint.
 
@@ -30,22 +34,20 @@ Evaluation always uses one separate env.
 """
 from __future__ import annotations
 
-import copy
 import functools
 import json
-import signal
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
 from omegaconf import OmegaConf
-from tensordict import TensorDict
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import ParallelEnv, SerialEnv
 
-from parl.agents.sac import collection_policy, make_actor_critic, make_sac, resolve_device, sac_update
+from parl.agents.learner import build_learner
+from parl.agents.sac import resolve_device
 from parl.config import env_kwargs, min_decisions, updates_per_batch, warmup_decisions
 from parl.envs.factory import make_env
 from parl.evaluation.grid import evaluate, pack_trajectories
@@ -55,6 +57,9 @@ from parl.provenance import versions
 from parl.training.checkpoint import load, save_atomic
 from parl.training.csv_rows import RowWriter, truncate_rows
 from parl.training.loggers import make_logger
+from parl.training.run_state import RunState, rng_state, set_rng_state
+from parl.training.stop import StopRequested
+from parl.training.timing import NullTimer
 
 TRAIN_COLUMNS = ["physics_step", "decision_step", "gradient_step", "episode", "return", "success", "final_distance",
                  "endpoint_err_x", "endpoint_err_y", "sim_error", "wall_time"]
@@ -63,48 +68,9 @@ EVAL_COLUMNS = ["physics_step", "decision_step", "gradient_step", "grid_x_mm", "
                 "completion_time", "return", "peak_force_filtered", "rms_acceleration_100hz"]
 RB_KEYS = ["observation", "action", ("next", "observation"), ("next", "reward"), ("next", "done"),
            ("next", "terminated")]
-
-
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGUSR2)
-
-
-class StopRequested:
-    """SIGINT/SIGTERM/SIGUSR2 set a flag; the loop checkpoints at the next batch boundary and
-    returns. The handlers in place before (e.g. submitit's requeue handler) are restored on exit;
-    parl.main then passes a SIGTERM/SIGUSR2 on to them."""
-
-    def __init__(self):
-        self.flag = False
-        self.signum = None
-        self._old = {}
-
-    def __enter__(self):
-        for s in STOP_SIGNALS:
-            self._old[s] = signal.signal(s, self._handle)
-        return self
-
-    def _handle(self, signum, frame):
-        if self.flag and signum == signal.SIGINT:  # second Ctrl-C: give up immediately
-            raise KeyboardInterrupt
-        if not self.flag:
-            self.flag, self.signum = True, signum
-
-    def __exit__(self, *exc):
-        for s, h in self._old.items():
-            signal.signal(s, h)
-
-
-def rng_state(train_env) -> dict:
-    # A batched train env keeps its simulators' RNGs in the workers: not saved (no exact resume).
-    sim = None if train_env.batch_size.numel() > 1 else train_env.base_env.sim.rng.bit_generator.state
-    return {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "sim": sim}
-
-
-def set_rng_state(train_env, st: dict) -> None:
-    torch.set_rng_state(st["torch"])
-    np.random.set_state(st["numpy"])
-    if st.get("sim") is not None and train_env.batch_size.numel() == 1:
-        train_env.base_env.sim.rng.bit_generator.state = st["sim"]
+EVAL_LOGGED = ("success_rate", "final_distance", "peak_force", "torque_variation", "rms_acceleration", "path_length")
+# Run files a fresh start removes: what an attempt killed before its first checkpoint left.
+RUN_FILES = ("train.csv", "eval.csv", "best.pt")
 
 
 def make_train_env(kw: dict, seed: int, num_envs: int = 1, backend: str = "serial"):
@@ -120,207 +86,256 @@ def make_train_env(kw: dict, seed: int, num_envs: int = 1, backend: str = "seria
                create_env_kwargs=[{"seed": seed + i} for i in range(num_envs)])
 
 
-def _policy_sync(actor, policy):
-    """Copies the learner's actor weights into the CPU policy (a no-op when they are one module)."""
-    if policy is actor:
-        return lambda: None
-    src, dst = TensorDict.from_module(actor).data, TensorDict.from_module(policy).data
-
-    def sync():
-        dst.update_(src)
-    return sync
+def make_replay_buffer(algo, device) -> TensorDictReplayBuffer:
+    # One replay draw per update round, split into its gradient steps' batches: uniform with
+    # replacement, so the same distribution as one draw per step (the buffer does not change within
+    # a round), with one gather instead of n_upd.
+    return TensorDictReplayBuffer(storage=LazyTensorStorage(int(algo.buffer_size), device=device),
+                                  batch_size=int(algo.batch_size) * max(updates_per_batch(algo), 1))
 
 
-def train(cfg, run_dir: Path) -> dict:
+def episode_rows(batch, st: RunState, t0: float) -> list[dict]:
+    """train.csv rows of the episodes that ended in `batch` (flat, time-major)."""
+    nxt = batch["next"]
+    cum = st.physics + torch.cumsum(nxt["physics_steps"].reshape(-1), 0)
+    rows = []
+    for i in torch.nonzero(nxt["done"].reshape(-1)).reshape(-1).tolist():
+        err = nxt["goal_err_xy"][i]
+        rows.append({"physics_step": int(cum[i]), "decision_step": st.decisions + i + 1,
+                     "gradient_step": st.updates, "episode": st.episodes + len(rows) + 1,
+                     "return": float(nxt["episode_reward"][i]), "success": int(nxt["success"][i]),
+                     "final_distance": float(nxt["distance"][i]),
+                     "endpoint_err_x": float(err[0]), "endpoint_err_y": float(err[1]),
+                     "sim_error": int(nxt["sim_error"][i]), "wall_time": round(time.perf_counter() - t0, 3)})
+    return rows
+
+
+class Training:
+    """One run's parts (built by `train`) and the steps of its loop."""
+
+    def __init__(self, cfg, run_dir: Path, train_env, eval_env, learner, rb, st: RunState, logger, timer):
+        self.cfg, self.run_dir = cfg, run_dir
+        self.train_env, self.eval_env = train_env, eval_env
+        self.learner, self.rb, self.st, self.logger, self.timer = learner, rb, st, logger, timer
+        a, e = cfg.algo, cfg.eval
+        self.unit, self.budget, self.every = str(cfg.budget.unit), int(cfg.budget.amount), int(e.every)
+        self.batch_size, self.n_upd = int(a.batch_size), updates_per_batch(a)
+        self.interface = eval_env.base_env.interface
+        self.dt = eval_env.base_env.sim.dt
+        self.warm = warmup_decisions(a, min_decisions(cfg, self.interface.decision_steps))
+        self.ckpt_every = float(cfg.get("checkpoint_every_s", 0) or 0)
+        self.config = OmegaConf.to_container(cfg, resolve=True)
+        self.train_rows = RowWriter(run_dir / "train.csv", TRAIN_COLUMNS)
+        self.eval_rows = RowWriter(run_dir / "eval.csv", EVAL_COLUMNS)
+        (run_dir / "trajectories").mkdir(exist_ok=True)
+        self.start_clock()
+        self.info: dict = {}
+
+    def start_clock(self) -> None:
+        """wall_time counts from here, plus the training seconds of earlier sessions."""
+        self.t0 = time.perf_counter() - self.st.wall
+        self.last_ckpt = time.perf_counter()
+
+    def progress(self) -> int:
+        return self.st.progress(self.unit)
+
+    # -- stages of a batch ------------------------------------------------------------------------
+    def record_episodes(self, batch) -> None:
+        rows = episode_rows(batch, self.st, self.t0)
+        self.st.episodes += len(rows)
+        if rows:
+            self.train_rows.write(rows)
+            self.st.train_rows = self.train_rows.rows
+            for r in rows:
+                self.logger.log_scalar("train/return", r["return"], step=r["physics_step"])
+                self.logger.log_scalar("train/success", r["success"], step=r["physics_step"])
+        steps = batch["next", "physics_steps"].reshape(-1)
+        self.st.physics += int(steps.sum())
+        self.st.decisions += int(steps.numel())
+
+    def learn(self, batch) -> None:
+        """Extend the buffer with the batch; past the warm-up, one round of gradient steps."""
+        st, timer = self.st, self.timer
+        with timer.block("rb_extend"):
+            self.rb.extend(batch.reshape(-1).select(*RB_KEYS))
+        if not (st.decisions > self.warm and len(self.rb) >= self.batch_size):
+            return
+        if self.n_upd:
+            with timer.block("rb_sample"):
+                sample = self.rb.sample()
+            for b in sample.split(self.batch_size):
+                with timer.block("update"):
+                    self.info = self.learner.update(b)
+                st.updates += 1
+        self.learner.sync_policy()
+        if self.info and st.updates % 100 < self.n_upd:
+            for k, v in self.info.items():
+                self.logger.log_scalar(f"train/{k}", float(v), step=st.physics)
+
+    # -- evaluation and checkpoints -----------------------------------------------------------
+    def evaluate(self) -> None:
+        """The grid evaluation: eval.csv rows, trajectories, logged aggregates, best.pt if better."""
+        st, e = self.st, self.cfg.eval
+        with self.timer.block("eval"):
+            rows, trajs = evaluate(self.eval_env, self.learner.deterministic_policy(), list(e.grid_mm),
+                                   int(e.trials), int(e.seed), self.dt)
+        self.timer.count("eval_physics_steps", sum(len(tr["t"]) for tr in trajs))
+        for r in rows:
+            r.update(physics_step=st.physics, decision_step=st.decisions, gradient_step=st.updates)
+        self.eval_rows.write(rows)
+        st.eval_rows = self.eval_rows.rows
+        every = max(1, int(round(1.0 / (self.dt * float(e.save_trajectory_hz)))))
+        np.savez_compressed(self.run_dir / "trajectories" / f"eval_{st.physics:09d}.npz",
+                            **pack_trajectories(trajs, rows, every))
+        agg = aggregate(rows)
+        st.last_eval_success = agg["success_rate"]
+        for k in EVAL_LOGGED:
+            self.logger.log_scalar(f"eval/{k}", float(agg[k]), step=st.physics)
+        score = checkpoint_score(agg["success_rate"], agg["final_distance"])   # the one rule (selection.py)
+        if is_better(score, st.best and st.best["score"]):
+            st.best = {"score": list(score), "physics_step": st.physics, "decision_step": st.decisions}
+            with self.timer.block("checkpoint"):
+                save_atomic({"actor": self.learner.policy.state_dict(), "physics_step": st.physics,
+                             "decision_step": st.decisions, "gradient_step": st.updates, "eval": agg,
+                             "config": self.config}, self.run_dir / "best.pt")
+        st.evals_done += 1
+
+    def checkpoint(self, kind: str) -> None:
+        self.st.wall = time.perf_counter() - self.t0
+        with self.timer.block("checkpoint"):
+            save_atomic({**self.learner.state_dict(), "replay_buffer": self.rb.state_dict(),
+                         "counters": self.st.as_dict(), "rng": rng_state(self.train_env), "kind": kind,
+                         "config": self.config}, self.run_dir / "checkpoint.pt")
+        self.last_ckpt = time.perf_counter()
+
+    def after_batch(self, collector, stop: StopRequested) -> None:
+        """Evaluate when due (then checkpoint and reset the env), else checkpoint on a signal or
+        when checkpoint_every_s passed."""
+        if self.progress() >= self.st.next_eval or self.progress() >= self.budget:
+            self.evaluate()
+            while self.st.next_eval <= self.progress():
+                self.st.next_eval += self.every
+            self.checkpoint("eval")
+            collector.reset()
+        elif stop.flag:
+            self.checkpoint("signal")
+        elif self.ckpt_every > 0 and time.perf_counter() - self.last_ckpt >= self.ckpt_every:
+            self.checkpoint("interval")   # no env reset: the trajectory goes on undisturbed
+
+    # -- the loop -------------------------------------------------------------------------------
+    def run(self, collector, resumed: bool, stop: StopRequested, pbar=None) -> None:
+        self.start_clock()
+        if not resumed and self.cfg.eval.at_start:
+            self.evaluate()
+            self.checkpoint("eval")
+            collector.reset()
+        it = iter(collector)
+        while self.progress() < self.budget and not stop.flag:
+            with self.timer.block("collect"):
+                batch = next(it)
+            if batch.ndim > 1:   # [num_envs, F / num_envs] -> [F], time-major (see the module doc)
+                batch = batch.transpose(0, 1).reshape(-1)
+            self.record_episodes(batch)
+            self.learn(batch)
+            if pbar is not None:
+                self.update_progress_bar(pbar)
+            self.after_batch(collector, stop)
+            if stop.flag:
+                break
+
+    def update_progress_bar(self, pbar) -> None:
+        st = self.st
+        last = st.last_eval_success if st.last_eval_success is not None else float("nan")
+        pbar.update(min(self.progress(), self.budget) - pbar.n)
+        pbar.set_postfix(phys=st.physics, dec=st.decisions, upd=st.updates, ep=st.episodes,
+                         eval_succ=f"{last:.2f}", refresh=False)
+
+    def close(self) -> None:
+        self.train_rows.close()
+        self.eval_rows.close()
+
+    def summary(self, stop: StopRequested, code_versions: dict) -> dict:
+        st = self.st
+        finished = self.progress() >= self.budget
+        single = self.train_env.batch_size.numel() == 1
+        return {"run_dir": str(self.run_dir), "action": self.interface.name, "seed": int(self.cfg.seed),
+                "budget": {"unit": self.unit, "amount": self.budget}, "finished": finished,
+                "physics_steps": st.physics, "decisions": st.decisions, "episodes": st.episodes,
+                "updates": st.updates, "wall_time_s": round(time.perf_counter() - self.t0, 2),
+                "interrupted": not finished,   # the loop only stops early on a signal
+                "signal": stop.signal_name, "last_eval_success": st.last_eval_success, "best": st.best,
+                "sim_errors": self.train_env.base_env.sim_errors if single else None, "versions": code_versions}
+
+
+def progress_bar(cfg, st: RunState, interface):
+    """tqdm's rate and ETA in budget.unit, over this session (the bar starts at the resumed count)."""
+    from tqdm import tqdm
+    unit, budget = str(cfg.budget.unit), int(cfg.budget.amount)
+    return tqdm(total=budget, initial=min(st.progress(unit), budget),
+                unit=" decisions" if unit == "decisions" else " physics steps", unit_scale=True,
+                desc=f"{interface.name} s{cfg.seed}", dynamic_ncols=True)
+
+
+def train(cfg, run_dir: Path, timer=None) -> dict:
+    """Train (or continue, if run_dir holds a checkpoint.pt) the run of `cfg`; returns the summary
+    also written to summary.json. `timer`: a parl.training.timing.LoopTimer to time the blocks."""
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
+    timer = timer if timer is not None else NullTimer()
     code_versions = versions()   # at the start: the code this run imported, not HEAD when it ends
     torch.set_num_threads(int(cfg.torch_threads))
     torch.manual_seed(int(cfg.seed))
     np.random.seed(int(cfg.seed))
     a, e = cfg.algo, cfg.eval
+
+    # envs: training (maybe batched) and one evaluation env
     kw = env_kwargs(cfg)
     num_envs = int(a.get("num_envs", 1))
     train_env = make_train_env(kw, int(cfg.seed), num_envs, str(a.get("collector_backend", "serial")))
     eval_env = make_env(**kw, seed=int(e.seed))
-    iface = eval_env.base_env.interface
-    dt = eval_env.base_env.sim.dt
 
-    actor, qvalue = make_actor_critic(train_env if num_envs == 1 else eval_env, a.hidden_sizes)
-    # Learner (networks, replay storage, update) on `device`; collection and evaluation run `policy`
-    # on the CPU: the actor itself on a CPU learner, else a CPU copy synced once per batch.
+    # learner (conf/algo _target_) and replay buffer, on the learner device
     device = resolve_device(str(cfg.get("device", "cpu")))
-    policy = actor
-    if device.type != "cpu":
-        actor, qvalue = copy.deepcopy(actor).to(device), qvalue.to(device)
-    loss, target_updater, optimizer = make_sac(
-        actor, qvalue, a.gamma, a.tau, a.lr, a.alpha_init, loss=str(a.get("loss", "fast")),
-        matmul_precision=str(a.get("matmul_precision", "fp32")), compile=bool(a.get("compile", False)),
-        cudagraphs=bool(a.get("cudagraphs", False)))
-    sync_policy = _policy_sync(actor, policy)
-    # One replay draw per update round, split into its gradient steps' batches: uniform with
-    # replacement, so the same distribution as one draw per step (the buffer does not change within
-    # a round), with one gather instead of n_upd.
-    n_upd = updates_per_batch(a)
-    rb = TensorDictReplayBuffer(storage=LazyTensorStorage(int(a.buffer_size), device=device),
-                                batch_size=int(a.batch_size) * max(n_upd, 1))
+    learner = build_learner(a, train_env if num_envs == 1 else eval_env, device)
+    rb = make_replay_buffer(a, device)
 
+    # run state: fresh, or restored from checkpoint.pt (learner, buffer, counters, CSV rows)
     ckpt_path = run_dir / "checkpoint.pt"
-    unit, budget, every = str(cfg.budget.unit), int(cfg.budget.amount), int(e.every)
-    st = {"physics": 0, "decisions": 0, "episodes": 0, "updates": 0, "next_eval": every,
-          "train_rows": 0, "eval_rows": 0, "wall": 0.0, "best": None, "evals_done": 0}
+    st = RunState(next_eval=int(e.every))
     resumed = ckpt_path.exists()
     ck = None
-    if not resumed:   # a fresh start: what an attempt killed before its first checkpoint left goes
-        for name in ("train.csv", "eval.csv", "best.pt"):
+    if not resumed:
+        for name in RUN_FILES:
             (run_dir / name).unlink(missing_ok=True)
-    if resumed:
+    else:
         ck = load(ckpt_path)
-        loss.load_state_dict(ck["loss"])
-        optimizer.load_state_dict(ck["optimizer"])
+        learner.load_state_dict(ck)
         rb.load_state_dict(ck["replay_buffer"])
-        sync_policy()
-        st.update(ck["counters"])
-        truncate_rows(run_dir / "train.csv", st["train_rows"])
-        truncate_rows(run_dir / "eval.csv", st["eval_rows"])
-    train_rows = RowWriter(run_dir / "train.csv", TRAIN_COLUMNS)
-    eval_rows = RowWriter(run_dir / "eval.csv", EVAL_COLUMNS)
-    (run_dir / "trajectories").mkdir(exist_ok=True)
-    logger = make_logger(cfg.logger.backend, run_dir, cfg.run_name, cfg.logger.get("project", "parl"),
-                         OmegaConf.to_container(cfg, resolve=True))
+        st = RunState.from_dict({**st.as_dict(), **ck["counters"]})
+        truncate_rows(run_dir / "train.csv", st.train_rows)
+        truncate_rows(run_dir / "eval.csv", st.eval_rows)
 
+    # CSV writers and logger
+    logger = make_logger(cfg.logger, run_dir, cfg.run_name, OmegaConf.to_container(cfg, resolve=True))
+    training = Training(cfg, run_dir, train_env, eval_env, learner, rb, st, logger, timer)
+
+    # collector: random actions for the rest of the warm-up (whole batches), then the policy
     F = int(a.frames_per_batch)
-    warm = warmup_decisions(a, min_decisions(cfg, iface.decision_steps))
-    warm_left = max(0, warm - st["decisions"])
-    warm_left = -(-warm_left // F) * F
+    warm_left = -(-max(0, training.warm - st.decisions) // F) * F
     # The MLP policy needs no InitTracker/recurrent-state transforms: opt out of auto-registration.
-    collector = Collector(train_env, collection_policy(policy), frames_per_batch=F, total_frames=-1,
+    collector = Collector(train_env, learner.collection_policy, frames_per_batch=F, total_frames=-1,
                           init_random_frames=warm_left or None, auto_register_policy_transforms=False)
     if resumed:
         set_rng_state(train_env, ck["rng"])
     collector.reset()
 
-    def done_so_far() -> int:   # progress in budget.unit
-        return st["decisions"] if unit == "decisions" else st["physics"]
-
-    t0 = time.perf_counter() - st["wall"]
-    last_ckpt = time.perf_counter()
-    ckpt_every = float(cfg.get("checkpoint_every_s", 0) or 0)
-    last_eval = {"success_rate": st.get("last_eval_success", float("nan"))}
-    pbar = None
-    if cfg.progress:
-        from tqdm import tqdm
-        # tqdm's rate and ETA are in budget.unit, measured over this session (the bar starts at
-        # the resumed count).
-        pbar = tqdm(total=budget, initial=min(done_so_far(), budget), unit=" decisions" if unit == "decisions"
-                    else " physics steps", unit_scale=True, desc=f"{iface.name} s{cfg.seed}", dynamic_ncols=True)
-
-    def do_eval():
-        nonlocal last_eval
-        policy.eval()
-        rows, trajs = evaluate(eval_env, policy, list(e.grid_mm), int(e.trials), int(e.seed), dt)
-        policy.train()
-        for r in rows:
-            r.update(physics_step=st["physics"], decision_step=st["decisions"], gradient_step=st["updates"])
-        eval_rows.write(rows)
-        st["eval_rows"] = eval_rows.rows
-        every = max(1, int(round(1.0 / (dt * float(e.save_trajectory_hz)))))
-        np.savez_compressed(run_dir / "trajectories" / f"eval_{st['physics']:09d}.npz",
-                            **pack_trajectories(trajs, rows, every))
-        agg = aggregate(rows)
-        last_eval = agg
-        st["last_eval_success"] = agg["success_rate"]
-        for k in ("success_rate", "final_distance", "peak_force", "torque_variation", "rms_acceleration",
-                  "path_length"):
-            logger.log_scalar(f"eval/{k}", float(agg[k]), step=st["physics"])
-        score = checkpoint_score(agg["success_rate"], agg["final_distance"])   # the one rule (selection.py)
-        if is_better(score, st["best"] and st["best"]["score"]):
-            st["best"] = {"score": list(score), "physics_step": st["physics"], "decision_step": st["decisions"]}
-            save_atomic({"actor": policy.state_dict(), "physics_step": st["physics"], "decision_step": st["decisions"],
-                         "gradient_step": st["updates"], "eval": agg,
-                         "config": OmegaConf.to_container(cfg, resolve=True)}, run_dir / "best.pt")
-        st["evals_done"] += 1
-
-    def checkpoint(kind: str):
-        nonlocal last_ckpt
-        st["wall"] = time.perf_counter() - t0
-        save_atomic({"loss": loss.state_dict(), "optimizer": optimizer.state_dict(),
-                     "replay_buffer": rb.state_dict(), "counters": dict(st), "rng": rng_state(train_env),
-                     "kind": kind, "config": OmegaConf.to_container(cfg, resolve=True)}, ckpt_path)
-        last_ckpt = time.perf_counter()
-
-    info = {}
+    pbar = progress_bar(cfg, st, training.interface) if cfg.progress else None
     with StopRequested() as stop:
-        if not resumed and e.at_start:
-            do_eval()
-            checkpoint("eval")
-            collector.reset()
-        it = iter(collector)
-        while done_so_far() < budget and not stop.flag:
-            batch = next(it)
-            if batch.ndim > 1:   # [num_envs, F / num_envs] -> [F], time-major (see the module doc)
-                batch = batch.transpose(0, 1).reshape(-1)
-            nxt = batch["next"]
-            steps = nxt["physics_steps"].reshape(-1)
-            done = nxt["done"].reshape(-1)
-            cum = st["physics"] + torch.cumsum(steps, 0)
-            rows = []
-            for i in torch.nonzero(done).reshape(-1).tolist():
-                st["episodes"] += 1
-                err = nxt["goal_err_xy"][i]
-                rows.append({"physics_step": int(cum[i]), "decision_step": st["decisions"] + i + 1,
-                             "gradient_step": st["updates"], "episode": st["episodes"], "return": float(nxt["episode_reward"][i]),
-                             "success": int(nxt["success"][i]), "final_distance": float(nxt["distance"][i]),
-                             "endpoint_err_x": float(err[0]), "endpoint_err_y": float(err[1]),
-                             "sim_error": int(nxt["sim_error"][i]), "wall_time": round(time.perf_counter() - t0, 3)})
-            if rows:
-                train_rows.write(rows)
-                st["train_rows"] = train_rows.rows
-                for r in rows:
-                    logger.log_scalar("train/return", r["return"], step=r["physics_step"])
-                    logger.log_scalar("train/success", r["success"], step=r["physics_step"])
-            st["physics"] = int(cum[-1])
-            st["decisions"] += int(steps.numel())
-            rb.extend(batch.reshape(-1).select(*RB_KEYS))
-            if st["decisions"] > warm and len(rb) >= int(a.batch_size):
-                for b in (rb.sample().split(int(a.batch_size)) if n_upd else ()):
-                    info = sac_update(loss, target_updater, optimizer, b)
-                    st["updates"] += 1
-                sync_policy()
-                if info and st["updates"] % 100 < n_upd:
-                    for k, v in info.items():
-                        logger.log_scalar(f"train/{k}", float(v), step=st["physics"])
-            if pbar is not None:
-                pbar.update(min(done_so_far(), budget) - pbar.n)
-                pbar.set_postfix(phys=st["physics"], dec=st["decisions"], upd=st["updates"], ep=st["episodes"],
-                                 eval_succ=f"{last_eval['success_rate']:.2f}", refresh=False)
-            if done_so_far() >= st["next_eval"] or done_so_far() >= budget:
-                do_eval()
-                while st["next_eval"] <= done_so_far():
-                    st["next_eval"] += every
-                checkpoint("eval")
-                collector.reset()
-            elif stop.flag:
-                checkpoint("signal")
-            elif ckpt_every > 0 and time.perf_counter() - last_ckpt >= ckpt_every:
-                checkpoint("interval")   # no env reset: the trajectory goes on undisturbed
-            if stop.flag:
-                break
+        training.run(collector, resumed, stop, pbar)
     collector.shutdown()
     if pbar is not None:
         pbar.close()
-    train_rows.close()
-    eval_rows.close()
-    wall = time.perf_counter() - t0
-    finished = done_so_far() >= budget
-    interrupted = not finished   # the loop only stops early on a signal
-    summary = {"run_dir": str(run_dir), "action": iface.name, "seed": int(cfg.seed),
-               "budget": {"unit": unit, "amount": budget}, "finished": finished,
-               "physics_steps": st["physics"], "decisions": st["decisions"], "episodes": st["episodes"],
-               "updates": st["updates"], "wall_time_s": round(wall, 2),
-               "interrupted": interrupted,
-               "signal": signal.Signals(stop.signum).name if stop.signum is not None else None,
-               "last_eval_success": st.get("last_eval_success"), "best": st["best"],
-               "sim_errors": train_env.base_env.sim_errors if num_envs == 1 else None, "versions": code_versions}
+    training.close()
+    summary = training.summary(stop, code_versions)
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     return summary

@@ -1,0 +1,68 @@
+"""The deterministic action of parl's TanhNormal actor as a plain nn.Module (no TorchRL at call
+time): what evaluation runs per decision and what parl.export exports.
+
+It reproduces TorchRL 0.14.1 exactly: under ExplorationType.DETERMINISTIC the ProbabilisticActor
+returns `TanhNormal.deterministic_sample`, i.e. the base Normal's mean (= `loc`, the first half of
+the MLP output as split by NormalParamExtractor's `chunk(2, -1)`) pushed through the
+distribution's transforms: `SafeTanhTransform` (tanh clamped to +-(1 - finfo(float32).resolution)
+= +-(1 - 1e-6)), then the affine map onto [low, high] only when the bounds are not [-1, 1].
+parl's actor is built on [-1, 1] (the interface transform maps to physical units), so no affine
+map is applied; `tanh_loc` is False (parl.agents.sac).
+"""
+from __future__ import annotations
+
+import copy
+
+import torch
+from torch import nn
+
+# What policy.json says the exported module computes (parl.export).
+OUTPUT_DEFINITION = ("deterministic normalized action in [-1, 1]: clamp(tanh(loc), -(1 - 1e-6), 1 - 1e-6), "
+                     "loc = first half of the MLP output (TanhNormal.deterministic_sample, TorchRL {torchrl})")
+
+
+class DeterministicPolicy(nn.Module):
+    """observation -> deterministic normalized action of a TanhNormal actor (see module doc)."""
+
+    def __init__(self, layers: nn.Sequential, action_dim: int, low: torch.Tensor, high: torch.Tensor,
+                 safe_tanh: bool = True):
+        super().__init__()
+        self.layers = layers
+        self.action_dim = int(action_dim)
+        low = torch.as_tensor(low, dtype=torch.float32).expand(self.action_dim).clone()
+        high = torch.as_tensor(high, dtype=torch.float32).expand(self.action_dim).clone()
+        self.affine = bool((low != -1.0).any() or (high != 1.0).any())
+        self.register_buffer("center", (high + low) / 2)
+        self.register_buffer("half_range", (high - low) / 2)
+        self.safe_tanh = bool(safe_tanh)
+        self.lim = 1.0 - float(torch.finfo(torch.float32).resolution)
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        loc = self.layers(observation)[..., : self.action_dim]
+        a = torch.tanh(loc)
+        if self.safe_tanh:
+            a = a.clamp(-self.lim, self.lim)
+        if self.affine:
+            a = self.center + self.half_range * a
+        return a
+
+
+def plain_policy(actor) -> DeterministicPolicy:
+    """The actor's network as a plain nn.Module (copies of its layers), deterministic head."""
+    from tensordict.nn.distributions import NormalParamExtractor
+    from torchrl.modules.distributions import TanhNormal
+
+    net = actor.module[0].module
+    prob = actor.module[-1]
+    if not (isinstance(net, nn.Sequential) and isinstance(net[-1], NormalParamExtractor)):
+        raise TypeError(f"unexpected actor network {type(net).__name__}: expected Sequential(MLP, NormalParamExtractor)")
+    if prob.distribution_class is not TanhNormal:
+        raise TypeError(f"unexpected distribution {prob.distribution_class.__name__}: expected TanhNormal")
+    kw = dict(prob.distribution_kwargs)
+    if kw.get("tanh_loc", False):
+        raise ValueError("TanhNormal(tanh_loc=True) is not supported by the exporter (parl's actor uses tanh_loc=False)")
+    mlp = net[0]
+    layers = nn.Sequential(*[copy.deepcopy(m) for m in mlp.children()])
+    action_dim = [m for m in layers if isinstance(m, nn.Linear)][-1].out_features // 2
+    return DeterministicPolicy(layers, action_dim, kw.get("low", -1.0), kw.get("high", 1.0),
+                               kw.get("safe_tanh", True)).eval()

@@ -1,0 +1,56 @@
+"""What a checkpoint keeps of a run besides the learner and the replay buffer: its counters and
+the random generators' states."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import torch
+
+
+@dataclasses.dataclass
+class RunState:
+    """Counters of a run, saved as checkpoint["counters"] (a plain dict: older checkpoints load).
+
+    physics, decisions, episodes, updates: progress so far; next_eval: the progress (budget.unit)
+    at which the next evaluation is due; train_rows, eval_rows: CSV rows written (a resume cuts
+    the files back to them); wall: training seconds before this session; best: score and steps
+    of the best evaluation (best.pt); evals_done; last_eval_success: success rate of the last
+    evaluation (None before the first)."""
+
+    next_eval: int
+    physics: int = 0
+    decisions: int = 0
+    episodes: int = 0
+    updates: int = 0
+    train_rows: int = 0
+    eval_rows: int = 0
+    wall: float = 0.0
+    best: dict | None = None
+    evals_done: int = 0
+    last_eval_success: float | None = None
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> RunState:
+        known = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{k: v for k, v in d.items() if k in known})
+
+    def progress(self, unit: str) -> int:
+        """Progress in budget.unit."""
+        return self.decisions if unit == "decisions" else self.physics
+
+
+def rng_state(train_env) -> dict:
+    # A batched train env keeps its simulators' RNGs in the workers: not saved (no exact resume).
+    sim = None if train_env.batch_size.numel() > 1 else train_env.base_env.sim.rng.bit_generator.state
+    return {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "sim": sim}
+
+
+def set_rng_state(train_env, st: dict) -> None:
+    torch.set_rng_state(st["torch"])
+    np.random.set_state(st["numpy"])
+    if st.get("sim") is not None and train_env.batch_size.numel() == 1:
+        train_env.base_env.sim.rng.bit_generator.state = st["sim"]

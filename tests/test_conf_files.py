@@ -1,0 +1,82 @@
+"""Every file in conf/ composes into a config parl accepts: each group option (algo, action,
+env, eval, logger, debug), each experiment preset with every action interface, each
+hydra/launcher against its plugin's schema, and each tuned/<experiment>/<action>.yaml, whose
+values must reach the composed config. A new file in conf/ is picked up without editing this test."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
+from omegaconf import OmegaConf
+
+from parl.config import validate
+from parl.interfaces import INTERFACES
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+GROUPS = ("algo", "action", "env", "eval", "logger", "debug")
+OPTIONS = [(g, p.stem) for g in GROUPS for p in sorted((CONF / g).glob("*.yaml"))]
+EXPERIMENTS = [p.stem for p in sorted((CONF / "experiment").glob("*.yaml"))]
+LAUNCHERS = [p.stem for p in sorted((CONF / "hydra" / "launcher").glob("*.yaml"))]
+TUNED = sorted((CONF / "tuned").glob("*/*.yaml"))
+
+
+@pytest.fixture(scope="module")
+def conf():
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        yield lambda *o, **kw: compose("config", overrides=list(o), **kw)
+    GlobalHydra.instance().clear()
+
+
+def test_every_conf_file_is_covered():
+    """No yaml under conf/ outside the sets the tests below compose."""
+    covered = ({CONF / "config.yaml"} | {CONF / g / f"{n}.yaml" for g, n in OPTIONS}
+               | {CONF / "experiment" / f"{n}.yaml" for n in EXPERIMENTS}
+               | {CONF / "hydra" / "launcher" / f"{n}.yaml" for n in LAUNCHERS} | set(TUNED))
+    assert set(CONF.rglob("*.yaml")) == covered
+    assert {n for g, n in OPTIONS if g == "action"} == set(INTERFACES)
+
+
+@pytest.mark.parametrize("group,name", OPTIONS)
+def test_group_option_composes_and_validates(conf, group, name):
+    cfg = conf(f"{group}={name}")
+    validate(cfg)
+    assert OmegaConf.to_container(cfg, resolve=True)   # every interpolation resolves
+
+
+@pytest.mark.parametrize("action", sorted(INTERFACES))
+@pytest.mark.parametrize("experiment", EXPERIMENTS)
+def test_experiment_composes_and_validates_with_every_interface(conf, experiment, action):
+    cfg = conf(f"experiment={experiment}", f"action={action}")
+    validate(cfg)
+    assert OmegaConf.to_container(cfg, resolve=True)
+
+
+@pytest.mark.parametrize("launcher", LAUNCHERS)
+def test_launcher_composes_against_its_plugin_schema(conf, launcher):
+    # The plugin's structured config rejects unknown fields at composition.
+    cfg = conf(f"hydra/launcher={launcher}", "experiment=smoke", return_hydra_config=True)
+    assert cfg.hydra.launcher._target_.startswith("hydra_plugins.")
+    declared = set(yaml.safe_load((CONF / "hydra" / "launcher" / f"{launcher}.yaml").read_text())) - {"defaults"}
+    assert declared <= set(cfg.hydra.launcher)
+    validate(cfg)
+
+
+def _leaves(d, prefix=""):
+    for k, v in d.items():
+        if isinstance(v, dict):
+            yield from _leaves(v, f"{prefix}{k}.")
+        else:
+            yield f"{prefix}{k}", v
+
+
+@pytest.mark.parametrize("path", TUNED, ids=[f"{p.parent.name}/{p.stem}" for p in TUNED])
+def test_tuned_values_reach_the_config(conf, path):
+    cfg = conf(f"experiment={path.parent.name}", f"action={path.stem}")
+    validate(cfg)
+    values = yaml.safe_load(path.read_text()) or {}
+    for key, want in _leaves({k: v for k, v in values.items() if k != "defaults"}):
+        assert OmegaConf.select(cfg, key) == want, key
