@@ -25,7 +25,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q tests; rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected"; exit 0; fi; exit $$rc
 
 bench: $(STAMP)
-	$(BIN)/python -m parl.bench
+	$(BIN)/python -m benchmarks
 
 clean:
 	rm -rf $(VENV) outputs/*

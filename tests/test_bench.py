@@ -1,6 +1,7 @@
-"""The performance bench: `python -m parl.bench --quick` end to end (JSON layout, every figure
-positive and finite; no timing thresholds: the machine may be loaded), the plain-PyTorch SAC
-reference against TorchRL's loss, and the timing helpers and loop instrumentation."""
+"""The performance bench (top-level benchmarks/, not installed): `python -m benchmarks --quick` end
+to end (JSON layout, every figure positive and finite; no timing thresholds: the machine may be
+loaded), the plain-PyTorch SAC reference against TorchRL's loss, the timing helpers, and the
+loop's timed blocks the bench reads (parl.training.timing)."""
 from __future__ import annotations
 
 import json
@@ -12,8 +13,8 @@ from pathlib import Path
 import pytest
 import torch
 
-from parl.bench import report, sac as sac_bench
-from parl.bench.timing import Sample, interleave, rate, ratio
+from benchmarks import report, sac as sac_bench
+from benchmarks.timing import Sample, interleave, rate, ratio
 
 ROOT = Path(__file__).resolve().parents[1]
 INTERFACES = ("apf", "tcp_vel", "tcp_pose", "vices")
@@ -58,7 +59,7 @@ def expected_figures() -> list[str]:
 @pytest.mark.slow
 def test_quick_bench_writes_complete_positive_json(tmp_path):
     out = tmp_path / "bench"
-    proc = subprocess.run([sys.executable, "-m", "parl.bench", "--quick", "--out", str(out)], cwd=ROOT,
+    proc = subprocess.run([sys.executable, "-m", "benchmarks", "--quick", "--out", str(out)], cwd=ROOT,
                           capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr[-3000:]
     files = sorted(out.glob("bench_*.json"))
@@ -131,13 +132,26 @@ def test_plain_oracle_update_moves_targets_and_returns_finite_losses():
     assert all(not p.requires_grad for p in after) and all(p.requires_grad for p in plain.q_flat)
 
 
-def test_the_plain_oracle_is_not_part_of_the_package():
-    """The second SAC implementation lives in benchmarks/, which pyproject does not install."""
+def test_the_bench_is_not_part_of_the_package():
+    """The bench and the second SAC implementation live in benchmarks/, which pyproject does not
+    install: setuptools' package discovery with pyproject's include finds parl* only."""
     import tomllib
+
+    from setuptools import find_packages
     assert sac_bench.ORACLE.parent.name == "benchmarks" and sac_bench.ORACLE.is_file()
     include = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]["find"]["include"]
     assert include == ["parl*"]
+    found = find_packages(str(ROOT), include=include)
+    assert "parl" in found and not any(p.split(".")[0] == "benchmarks" for p in found)
+    assert not (ROOT / "parl" / "bench").exists()
     assert not any("class PlainSAC" in f.read_text() for f in (ROOT / "parl").rglob("*.py"))
+
+
+def test_bench_runs_as_a_script_too():
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "run.py"), "--help"], cwd="/",
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "--quick" in proc.stdout
 
 
 def test_interleave_rotates_order_and_ratio_is_per_round_median():
@@ -160,16 +174,26 @@ def test_interleave_rotates_order_and_ratio_is_per_round_median():
     assert ratio(a, b, "n", clock="cpu") == pytest.approx(2.0)
 
 
-def test_loop_instrument_restores_the_loop_module_even_on_error():
-    import parl.training.loop as loop
-    from parl.bench.training import LoopInstrument
-    names = ("Collector", "sac_update", "evaluate", "TensorDictReplayBuffer", "save_atomic")
-    before = {k: getattr(loop, k) for k in names}
-    with pytest.raises(RuntimeError):
-        with LoopInstrument():
-            assert all(getattr(loop, k) is not before[k] for k in names)
-            raise RuntimeError("boom")
-    assert all(getattr(loop, k) is before[k] for k in names)
+def test_loop_timer_times_the_loops_blocks_without_changing_the_run(tmp_path):
+    """train(timer=LoopTimer()) fills every block the bench reads and writes the rows a run without
+    a timer writes."""
+    import csv
+
+    from parl.config import compose
+    from parl.training.loop import train
+    from parl.training.timing import LoopTimer
+    cfg = compose(["action=tcp_vel", "experiment=smoke", "budget.amount=1000", "eval.every=500"])
+    timer = LoopTimer()
+    s = train(cfg, tmp_path / "timed", timer=timer)
+    assert set(timer.seconds) == {"collect", "update", "rb_sample", "rb_extend", "eval", "checkpoint"}
+    assert all(v > 0 for v in timer.seconds.values())
+    assert timer.calls["update"] == s["updates"] and timer.calls["eval"] == len(timer.spans["eval"]) == 2
+    assert timer.counts["eval_physics_steps"] > 0 and "update" not in timer.spans
+    train(cfg, tmp_path / "plain")
+    rows = lambda d, f: [{k: v for k, v in r.items() if k != "wall_time"}  # noqa: E731
+                         for r in csv.DictReader(open(d / f))]
+    for f in ("train.csv", "eval.csv"):
+        assert rows(tmp_path / "timed", f) == rows(tmp_path / "plain", f)
 
 
 def test_targets_and_projection_from_figures():

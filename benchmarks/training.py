@@ -2,10 +2,9 @@
 config) with the wall time split into collection, SAC updates, replay sampling/extension,
 evaluation and checkpointing, and the peak RSS of training runs in child processes.
 
-The split is measured from outside the loop: for the duration of a run the names the loop
-module looks up (Collector, sac_update, evaluate, TensorDictReplayBuffer, save_atomic) are
-replaced by timing wrappers around the real objects, and put back afterwards. Nothing in the
-loop changes; the wrappers cost a perf_counter pair per call.
+The split comes from the loop's own timed blocks: train(cfg, run_dir, timer=LoopTimer())
+(parl.training.timing) times collect, update, rb_sample, rb_extend, eval and checkpoint and
+counts the evaluation's physics steps; a block costs a perf_counter pair.
 """
 from __future__ import annotations
 
@@ -13,116 +12,14 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections import defaultdict
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+from parl.config import compose
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
-def compose(overrides: list[str]):
-    from hydra import compose as hydra_compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-
-    from parl.config import validate
-    from parl.main import CONF_DIR
-    GlobalHydra.instance().clear()
-    try:
-        with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-            cfg = hydra_compose(config_name="config", overrides=overrides)
-    finally:
-        GlobalHydra.instance().clear()
-    validate(cfg)
-    return cfg
-
-
-class LoopInstrument:
-    """Context manager: times the loop's collection, updates, replay buffer, evaluation and
-    checkpoint calls of one train() run."""
-
-    def __init__(self):
-        self.t = defaultdict(float)
-        self.calls = defaultdict(int)
-        self.eval_physics_steps = 0
-        self.first_update_at: float | None = None
-        self.eval_spans: list[tuple[float, float]] = []
-
-    def _timed(self, key, fn):
-        def wrapper(*a, **k):
-            t0 = time.perf_counter()
-            try:
-                return fn(*a, **k)
-            finally:
-                self.t[key] += time.perf_counter() - t0
-                self.calls[key] += 1
-        return wrapper
-
-    def __enter__(self):
-        import parl.training.loop as loop
-        self._loop = loop
-        self._saved = {k: getattr(loop, k) for k in ("Collector", "sac_update", "evaluate",
-                                                      "TensorDictReplayBuffer", "save_atomic")}
-        inst = self
-        real_collector, real_update, real_eval = (self._saved["Collector"], self._saved["sac_update"],
-                                                  self._saved["evaluate"])
-        real_rb = self._saved["TensorDictReplayBuffer"]
-
-        def collector(*a, **k):
-            c = real_collector(*a, **k)
-            inner = c.iterator
-
-            def iterator():
-                gen = inner()
-                while True:
-                    t0 = time.perf_counter()
-                    try:
-                        batch = next(gen)
-                    except StopIteration:
-                        return
-                    finally:
-                        inst.t["collect"] += time.perf_counter() - t0
-                    inst.calls["collect"] += 1
-                    yield batch
-            c.iterator = iterator
-            return c
-
-        def sac_update(*a, **k):
-            t0 = time.perf_counter()
-            if inst.first_update_at is None:
-                inst.first_update_at = t0
-            try:
-                return real_update(*a, **k)
-            finally:
-                inst.t["update"] += time.perf_counter() - t0
-                inst.calls["update"] += 1
-
-        def evaluate(*a, **k):
-            t0 = time.perf_counter()
-            rows, trajs = real_eval(*a, **k)
-            t1 = time.perf_counter()
-            inst.t["eval"] += t1 - t0
-            inst.calls["eval"] += 1
-            inst.eval_spans.append((t0, t1))
-            inst.eval_physics_steps += sum(len(tr["t"]) for tr in trajs)
-            return rows, trajs
-
-        class TimedReplayBuffer(real_rb):
-            def sample(self, *a, **k):
-                return inst._timed("rb_sample", super().sample)(*a, **k)
-
-            def extend(self, *a, **k):
-                return inst._timed("rb_extend", super().extend)(*a, **k)
-
-        loop.Collector = collector
-        loop.sac_update = sac_update
-        loop.evaluate = evaluate
-        loop.TensorDictReplayBuffer = TimedReplayBuffer
-        loop.save_atomic = self._timed("checkpoint", self._saved["save_atomic"])
-        return self
-
-    def __exit__(self, *exc):
-        for k, v in self._saved.items():
-            setattr(self._loop, k, v)
-        return False
+BLOCKS = ("collect", "update", "rb_sample", "rb_extend", "eval", "checkpoint")   # parl.training.timing
 
 
 def e2e_overrides(action: str, quick: bool) -> tuple[list[str], dict]:
@@ -147,42 +44,44 @@ def e2e_overrides(action: str, quick: bool) -> tuple[list[str], dict]:
 
 def e2e(action: str, quick: bool, extra: tuple[str, ...] = (), section: str = "e2e") -> tuple[dict, dict]:
     from parl.training.loop import train
+    from parl.training.timing import LoopTimer
     overrides, info = e2e_overrides(action, quick)
     overrides = overrides + list(extra)
     cfg = compose(overrides)
     with tempfile.TemporaryDirectory(prefix=f"parl_bench_{action}_") as tmp:
         t0 = time.perf_counter()
         c0 = time.process_time()
-        with LoopInstrument() as inst:
-            summary = train(cfg, Path(tmp) / "run")
+        timer = LoopTimer(spans_of=("eval",))
+        summary = train(cfg, Path(tmp) / "run", timer=timer)
         wall = time.perf_counter() - t0
         cpu = time.process_time() - c0
         t_end = t0 + wall
     if summary["updates"] == 0:
         raise RuntimeError(f"bench: the {action} end-to-end run made no gradient step ({info})")
+    t, eval_steps = timer.seconds, int(timer.counts["eval_physics_steps"])
     p = f"{section}.{action}."
     figs = {p + "wall_s": wall,
             p + "physics_steps_per_s": summary["physics_steps"] / wall,
             p + "physics_steps_per_cpu_s": summary["physics_steps"] / cpu,
             p + "grad_steps_per_s": summary["updates"] / wall,
             p + "decisions_per_s": summary["decisions"] / wall,
-            p + "collection_physics_steps_per_s": summary["physics_steps"] / inst.t["collect"],
-            p + "update_rate_in_loop": summary["updates"] / inst.t["update"],
-            p + "eval_physics_steps_per_s": inst.eval_physics_steps / inst.t["eval"]}
+            p + "collection_physics_steps_per_s": summary["physics_steps"] / t["collect"],
+            p + "update_rate_in_loop": summary["updates"] / t["update"],
+            p + "eval_physics_steps_per_s": eval_steps / t["eval"]}
     accounted = 0.0
-    for k in ("collect", "update", "rb_sample", "rb_extend", "eval", "checkpoint"):
-        figs[p + f"share.{k}"] = inst.t[k] / wall
-        accounted += inst.t[k]
+    for k in BLOCKS:
+        figs[p + f"share.{k}"] = t[k] / wall
+        accounted += t[k]
     figs[p + "share.other"] = (wall - accounted) / wall
     # Steady state: from the first gradient step to the end, evaluations taken out.
-    start = inst.first_update_at
-    eval_after = sum(min(b, t_end) - max(a, start) for a, b in inst.eval_spans if b > start)
+    start = timer.first_start["update"]
+    eval_after = sum(min(b, t_end) - max(a, start) for a, b in timer.spans["eval"] if b > start)
     steady = t_end - start - eval_after
     figs[p + "grad_steps_per_s_steady"] = summary["updates"] / steady
     ctx = {**info, "overrides": overrides, "physics_steps": summary["physics_steps"],
            "decisions": summary["decisions"], "updates": summary["updates"], "episodes": summary["episodes"],
-           "eval_physics_steps": inst.eval_physics_steps, "evals": inst.calls["eval"],
-           "seconds": {k: round(v, 3) for k, v in inst.t.items()}, "calls": dict(inst.calls),
+           "eval_physics_steps": eval_steps, "evals": timer.calls["eval"],
+           "seconds": {k: round(v, 3) for k, v in t.items()}, "calls": dict(timer.calls),
            "warmup_s": start - t0, "steady_s": steady, "cpu_s": cpu}
     return figs, ctx
 
@@ -191,7 +90,7 @@ def e2e_tcp_vel_with_reference(quick: bool, loss: str = "fast") -> tuple[dict, d
     """tcp_vel end-to-end run bracketed by standalone sac_update probes of the same networks and
     batch size, so the e2e/standalone ratio compares rates taken minutes, not sections, apart.
     loss="torchrl": the same with algo=sac_torchrl (section e2e_torchrl, the stock SACLoss path)."""
-    from parl.bench import sac as sac_bench
+    from benchmarks import sac as sac_bench
     secs = 1.0 if quick else 6.0
     section = "e2e" if loss == "fast" else f"e2e_{loss}"
     extra = () if loss == "fast" else (f"algo=sac_{loss}",)

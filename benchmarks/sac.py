@@ -8,34 +8,24 @@ ratios, medians).
 """
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import torch
 from tensordict import TensorDict
 
-from parl.bench.timing import Clock, Sample, interleave, rate, ratio, spread
+from benchmarks.timing import Clock, Sample, interleave, rate, ratio, spread
 
 HIDDEN, BATCH = (256, 256), 256
 GAMMA, TAU, LR = 0.995, 0.005, 3e-4
 SIZES = {"tcp_vel": (15, 3), "vices": (27, 9), "apf": (18, 14)}   # env -> (obs dim, action dim)
 CASES = ("plain", "train", "torchrl", "plain_bf16", "train_bf16")
-ORACLE = Path(__file__).resolve().parents[2] / "benchmarks" / "plain_sac.py"
+ORACLE = Path(__file__).resolve().parent / "plain_sac.py"
 
 
 def load_oracle():
-    """benchmarks/plain_sac.py of this checkout (not installed with the package)."""
-    name = "parl_benchmarks_plain_sac"
-    if name in sys.modules:
-        return sys.modules[name]
-    if not ORACLE.is_file():
-        raise RuntimeError(f"bench: the plain-PyTorch reference {ORACLE} is missing (run the bench from a checkout)")
-    spec = importlib.util.spec_from_file_location(name, ORACLE)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    spec.loader.exec_module(mod)
-    return mod
+    """benchmarks/plain_sac.py, the plain-PyTorch reference (not installed with the package)."""
+    from benchmarks import plain_sac
+    return plain_sac
 
 
 def random_batches(n: int, batch=BATCH, obs_dim=15, act_dim=3, seed: int = 0) -> list[TensorDict]:

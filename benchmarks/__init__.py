@@ -1,4 +1,4 @@
-"""Performance bench: `python -m parl.bench [--quick] [--out outputs/bench] [--profile]`.
+"""Performance bench: `python -m benchmarks [--quick] [--out outputs/bench] [--profile]`.
 
 Measures, in one run, (1) raw mj_step/s of the scene in contact and in free space, (2) the 1 kHz
 controlled loop (PegInHoleSim.advance) against it on the same state, (3) decision steps/s of
@@ -32,7 +32,7 @@ def paper_protocol() -> dict:
     """Evaluation count and episodes per evaluation of the 5e6-physics-step APF protocol the
     projection is made for (experiment=equal_time: the paper's evaluation protocol, budget in
     physics steps; experiment=paper counts 5e6 decisions, 10^10 physics steps for APF)."""
-    from parl.bench.training import compose
+    from parl.config import compose
     cfg = compose(["action=apf", "experiment=equal_time"])
     e = cfg.eval
     evals = int(cfg.budget.amount) // int(e.every) + (1 if e.at_start else 0)
@@ -43,7 +43,7 @@ def paper_protocol() -> dict:
 def baseline_protocol() -> dict:
     """Counts of a full equal-time baseline run (tcp_vel, experiment=equal_time): decisions, warm-up,
     evaluations, episodes per evaluation, and the timeout in decisions (longest episode)."""
-    from parl.bench.training import compose
+    from parl.config import compose
     from parl.config import warmup_decisions
     cfg = compose(["action=tcp_vel", "experiment=equal_time"])
     assert cfg.budget.unit == "physics_steps", cfg.budget.unit   # equal_time counts simulated time
@@ -77,7 +77,7 @@ def run(quick: bool, out: Path, sections=SECTIONS) -> dict:
         ctx[name] = c
         ctx.setdefault("section_seconds", {})[name] = round(time.perf_counter() - t0, 2)
 
-    from parl.bench import envs, physics, sac, training
+    from benchmarks import envs, physics, sac, training
     if "physics" in sections:
         section("physics", lambda: physics.run(quick))
     if "env" in sections:
@@ -96,9 +96,9 @@ def run(quick: bool, out: Path, sections=SECTIONS) -> dict:
     if "rss" in sections:
         section("rss", lambda: training.rss(quick))
     if "multirun" in sections:
-        from parl.bench import multirun
+        from benchmarks import multirun
         section("multirun", lambda: multirun.run(quick))
-    from parl.bench import report
+    from benchmarks import report
     paper = paper_protocol() if "e2e" in sections else None
     baseline = baseline_protocol() if ("e2e" in sections or "e2e_torchrl" in sections) else None
     report.add_projections(figs, ctx, paper, baseline)
@@ -114,7 +114,7 @@ def run(quick: bool, out: Path, sections=SECTIONS) -> dict:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m parl.bench", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.split("\n\n")[0])
     p.add_argument("--quick", action="store_true", help="small counts: under a minute")
     p.add_argument("--out", default="outputs/bench", help="directory of bench_<timestamp>.json and latest.json")
     p.add_argument("--only", default=",".join(SECTIONS),
@@ -124,7 +124,7 @@ def main(argv=None) -> int:
                    help="write cProfile reports and the 1 kHz loop breakdown instead of the bench")
     a = p.parse_args(argv)
     if a.profile:
-        from parl.bench import profile
+        from benchmarks import profile
         profile.run(Path(a.out), quick=a.quick)
         return 0
     sections = [s.strip() for s in a.only.split(",") if s.strip()]

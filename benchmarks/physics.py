@@ -13,7 +13,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from parl.bench.timing import Clock, Sample, interleave, rate, ratio, spread
+from benchmarks.timing import Clock, Sample, interleave, rate, ratio, spread
 from parl.sim.task import PegInHoleSim, TaskConfig
 
 REF_EVERY = 10          # hold reference queried at 100 Hz (the APF reference rate); torque at 1 kHz

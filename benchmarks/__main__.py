@@ -1,5 +1,5 @@
 import sys
 
-from parl.bench import main
+from benchmarks import main
 
 sys.exit(main())
