@@ -199,8 +199,8 @@ def validate(cfg) -> None:
         raise ConfigError(f"algo.num_envs={n_env}: must be an integer >= 1 dividing algo.frames_per_batch={a.frames_per_batch}")
     if backend not in ("serial", "parallel"):
         raise ConfigError(f"algo.collector_backend={backend!r}: allowed: serial, parallel")
-    from parl.agents.learner import DEFAULT_FACTORY
-    from parl.agents.sac import ACTIVATIONS, DEVICES, LOSSES, MATMUL_PRECISIONS   # the learner's own lists
+    from parl.agents.learner import DEFAULT_FACTORY, DEVICES
+    from parl.agents.sac import ACTIVATIONS, LOSSES, MATMUL_PRECISIONS   # the SAC learner's own lists
 
     target = a.get("_target_", None) or DEFAULT_FACTORY
     try:

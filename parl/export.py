@@ -247,7 +247,7 @@ def export(run_dir, checkpoint: str = "best", out=None, check_samples: int = 256
     spec["policy"]["export_check"] = {"samples": check_samples, "max_abs_error": err}
     text = json.dumps(spec, indent=2, allow_nan=False)
     out.mkdir(parents=True, exist_ok=True)
-    tmp = out / (POLICY_FILE + ".tmp")
+    tmp = out / ("tmp." + POLICY_FILE)   # torch.export.save wants the .pt2 suffix
     torch.export.save(program, str(tmp), extra_files={SPEC_FILE: text})
     tmp.replace(out / POLICY_FILE)
     (out / SPEC_FILE).write_text(text + "\n")

@@ -12,7 +12,7 @@ from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import OmegaConf
 
-from parl.config import validate
+from parl.config import ConfigError, validate
 from parl.interfaces import INTERFACES
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
@@ -21,6 +21,9 @@ OPTIONS = [(g, p.stem) for g in GROUPS for p in sorted((CONF / g).glob("*.yaml")
 EXPERIMENTS = [p.stem for p in sorted((CONF / "experiment").glob("*.yaml"))]
 LAUNCHERS = [p.stem for p in sorted((CONF / "hydra" / "launcher").glob("*.yaml"))]
 TUNED = sorted((CONF / "tuned").glob("*/*.yaml"))
+# PA-RL presets (their files say so): a baseline's 30,000 warm-up decisions do not fit `quick`'s
+# budget, and the Gaussian-count ablation sweeps an APF field.
+APF_ONLY = {"quick", "ablation_num_gaussians"}
 
 
 @pytest.fixture(scope="module")
@@ -51,8 +54,21 @@ def test_group_option_composes_and_validates(conf, group, name):
 @pytest.mark.parametrize("experiment", EXPERIMENTS)
 def test_experiment_composes_and_validates_with_every_interface(conf, experiment, action):
     cfg = conf(f"experiment={experiment}", f"action={action}")
+    if experiment in APF_ONLY and action != "apf":
+        with pytest.raises(ConfigError):
+            validate(cfg)
+        return
     validate(cfg)
     assert OmegaConf.to_container(cfg, resolve=True)
+
+
+@pytest.mark.parametrize("experiment", EXPERIMENTS)
+def test_experiment_sweep_values_each_validate(conf, experiment):
+    """Every value an experiment's own sweeper params name composes into a valid run."""
+    params = OmegaConf.select(conf(f"experiment={experiment}", return_hydra_config=True), "hydra.sweeper.params") or {}
+    for key, values in params.items():
+        for v in str(values).split(","):
+            validate(conf(f"experiment={experiment}", f"{key}={v.strip()}"))
 
 
 @pytest.mark.parametrize("launcher", LAUNCHERS)

@@ -16,6 +16,18 @@ from torch import nn
 
 # Configs written before algo._target_ existed were all SAC (parl.config.upgrade_config adds it).
 DEFAULT_FACTORY = "parl.agents.sac_learner.make_sac_learner"
+DEVICES = ("auto", "cpu", "cuda")
+
+
+def resolve_device(name: str) -> torch.device:
+    """The `device` field: auto -> cuda if a GPU is visible, else cpu."""
+    if name not in DEVICES:
+        raise ValueError(f"device={name!r}: allowed {DEVICES}")
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ValueError("device='cuda' but torch sees no CUDA device")
+    return torch.device(name)
 
 
 class Learner(Protocol):

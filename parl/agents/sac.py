@@ -17,10 +17,10 @@ from torchrl.modules.distributions import TanhNormal
 from torchrl.objectives import SACLoss, SoftUpdate, group_optimizers
 
 from parl.agents.fast_sac import MATMUL_PRECISIONS, FastSACLoss, FusedSoftUpdate
+from parl.agents.learner import DEVICES, resolve_device  # noqa: F401  (re-exported: the device is any learner's)
 from parl.agents.tensor_outputs import TensorOutputModule, TensorOutputValueOperator
 
 LOSSES = ("fast", "torchrl")
-DEVICES = ("auto", "cpu", "cuda")
 # algo.activation: the hidden-layer nonlinearity of the actor and the critics.
 ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
 
@@ -29,17 +29,6 @@ def activation_class(name: str) -> type[nn.Module]:
     if name not in ACTIVATIONS:
         raise ValueError(f"algo.activation={name!r}: allowed: {', '.join(ACTIVATIONS)}")
     return ACTIVATIONS[name]
-
-
-def resolve_device(name: str) -> torch.device:
-    """algo.device: auto -> cuda if a GPU is visible, else cpu."""
-    if name not in DEVICES:
-        raise ValueError(f"device={name!r}: allowed {DEVICES}")
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if name == "cuda" and not torch.cuda.is_available():
-        raise ValueError("device='cuda' but torch sees no CUDA device")
-    return torch.device(name)
 
 
 def make_actor_critic(env, hidden_sizes=(256, 256), activation: str = "relu"

@@ -46,8 +46,7 @@ from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import ParallelEnv, SerialEnv
 
-from parl.agents.learner import build_learner
-from parl.agents.sac import resolve_device
+from parl.agents.learner import build_learner, resolve_device
 from parl.config import env_kwargs, min_decisions, updates_per_batch, warmup_decisions
 from parl.envs.factory import make_env
 from parl.evaluation.grid import evaluate, pack_trajectories
