@@ -92,7 +92,7 @@ def load_policy(run_dir: Path, checkpoint: str):
     except Exception as e:  # noqa: BLE001
         raise ReportError(f"{cfg_path}: {e}") from e
     env = make_env(**kw, seed=int(cfg.eval.seed))
-    actor, _ = make_actor_critic(env, list(cfg.algo.hidden_sizes))
+    actor, _ = make_actor_critic(env, list(cfg.algo.hidden_sizes), str(cfg.algo.get("activation", "relu")))
     try:
         actor.load_state_dict(state)
     except RuntimeError as e:
