@@ -10,7 +10,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from parl.envs.peg_in_hole import ObsScale, ReferenceBounds
-from parl.interfaces import INTERFACES, get_interface
+from parl.interfaces import get_interface, interface_class
 from parl.sim.impedance import ImpedanceGains
 from parl.sim.task import TaskConfig
 
@@ -50,10 +50,16 @@ def obs_scale(cfg) -> ObsScale:
 
 
 def interface_kwargs(cfg) -> tuple[str, dict]:
+    """(action.name, the other action fields): get_interface's arguments. `action.cls`, when set,
+    is imported here, so a bad path fails before anything runs; it stays in the keyword arguments
+    so that every process building the env (collector workers, export, the robot runtime via
+    policy.json) imports the same class."""
     a = _plain(cfg.action)
     name = a.pop("name", None)
-    if name not in INTERFACES:
-        raise ConfigError(f"action.name={name!r}: unknown action interface; allowed: {sorted(INTERFACES)}")
+    try:
+        interface_class(name, a.get("cls"))
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
     return name, a
 
 

@@ -174,14 +174,6 @@ def _jsonable(x):
     return x
 
 
-_EXTRA_DEFINITIONS = {
-    "apf_offsets": "last_action[0:3(N+1)] / action.length_scale (attractor offsets now applied, m -> normalized)",
-    "prev_action": "2 (last_action - low) / (high - low) - 1 (the physical action now applied, normalized)",
-    "stiffness": "prev_action[3:6] (normalized stiffness K now applied)",
-    "damping_ratio": "prev_action[6:9] (normalized damping ratio now applied)",
-}
-
-
 def policy_spec(cfg, env, policy: DeterministicPolicy, source: dict) -> dict:
     """Everything the runtime needs, as plain JSON (see the module docstring)."""
     from omegaconf import OmegaConf
@@ -205,10 +197,7 @@ def policy_spec(cfg, env, policy: DeterministicPolicy, source: dict) -> dict:
     layout, off = [], 0
     for k in iface.obs_keys:
         if k in extra_dims:
-            entry = {"key": k, "dim": extra_dims[k], "source": "last_action",
-                     "definition": _EXTRA_DEFINITIONS.get(k, "interface.extra_observations(last_action)")}
-            if k == "apf_offsets":
-                entry["scale"] = iface.length_scale
+            entry = {"key": k, "dim": extra_dims[k], "source": "last_action", **iface.describe_observation(k)}
         elif k in state_keys:
             d, definition, scale, unit = state_keys[k]
             entry = {"key": k, "dim": d, "source": "robot_state", "definition": definition, "scale": scale,
@@ -236,7 +225,7 @@ def policy_spec(cfg, env, policy: DeterministicPolicy, source: dict) -> dict:
             "name": name, "kwargs": iface_kw, "action_dim": iface.action_dim,
             "low": iface.low, "high": iface.high, "initial_action": iface.initial_action(),
             "decode": "t = (clip(a, -1, 1) + 1) / 2; x = clip(low (1 - t) + high t, low, high)",
-            "variable_impedance": name == "vices",
+            "variable_impedance": iface.variable_impedance,
         },
         "timing": {
             "physics_dt_s": dt, "decision_period_s": iface.decision_steps * dt,

@@ -12,6 +12,25 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 
 
+def pytest_addoption(parser):
+    parser.addoption("--interface", action="append", default=[], metavar="NAME=package.module.Class",
+                     help="register this interface (as action.cls does) before collection, so the contract "
+                          "tests that iterate the registry (test_interfaces, test_gym, ...) also run on it")
+
+
+def pytest_configure(config):
+    from parl.interfaces import interface_class
+
+    for spec in config.getoption("--interface"):
+        name, sep, path = spec.partition("=")
+        if not (sep and name and path):
+            raise pytest.UsageError(f"--interface {spec!r}: allowed: NAME=package.module.Class")
+        try:
+            interface_class(name, path)
+        except ValueError as e:
+            raise pytest.UsageError(f"--interface {spec!r}: {e}") from None
+
+
 @pytest.fixture(scope="session")
 def real_sweep(tmp_path_factory):
     """Two real tcp_vel smoke trainings (seeds 1, 2) in one Hydra multirun: a real sweep layout."""

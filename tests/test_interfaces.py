@@ -157,14 +157,20 @@ def paper_bounds(name, itf):
     return np.array(PAPER_LOW[name], float), np.array(PAPER_HIGH[name], float)
 
 
-@pytest.mark.parametrize("name", NAMES)
-def test_decoding_endpoints_are_paper_ranges(name):
-    env = make_short(name, seed=0)
-    itf = env.base_env.interface
+@pytest.mark.parametrize("name", ["apf", *PAPER_LOW])
+def test_physical_bounds_are_paper_ranges(name):
+    itf = make_short(name, seed=0).base_env.interface
     lo, hi = paper_bounds(name, itf)
-    # numpy side: the interface's physical bounds are the paper's ranges
     np.testing.assert_array_equal(itf.low, lo)
     np.testing.assert_array_equal(itf.high, hi)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_decoding_endpoints_are_the_bounds(name):
+    env = make_short(name, seed=0)
+    itf = env.base_env.interface
+    lo, hi = itf.low, itf.high
+    # numpy side: -1 / +1 decode exactly to the physical bounds
     np.testing.assert_array_equal(itf.decode(-np.ones(itf.action_dim)), lo)
     np.testing.assert_array_equal(itf.decode(np.ones(itf.action_dim)), hi)
     # torch side: -1/+1 land exactly on the (float32) bounds; beyond [-1, 1] clamps to them
@@ -178,7 +184,7 @@ def test_decoding_endpoints_are_paper_ranges(name):
     batch = torch.stack([-torch.ones(A), torch.ones(A)])
     out = decode_torch(env, batch)
     assert torch.equal(out[0], torch.as_tensor(lo, dtype=f32)) and torch.equal(out[1], torch.as_tensor(hi, dtype=f32))
-    # through the env: the physical action the interface applies is the paper value (to float32
+    # through the env: the physical action the interface applies is the bound (to float32
     # rounding) and never outside the float64 bounds
     for sign, ref in ((-1.0, lo), (1.0, hi)):
         td = env.reset()
@@ -191,6 +197,10 @@ def test_decoding_endpoints_are_paper_ranges(name):
         ctrl = env.base_env.sim.controller
         np.testing.assert_allclose(ctrl.K, K)
         np.testing.assert_allclose(ctrl.D, ctrl.gains.damping(K, zeta))
+    if not itf.variable_impedance:   # the law leaves the configured gains alone
+        ctrl = env.base_env.sim.controller
+        np.testing.assert_array_equal(ctrl.K, ctrl.gains.stiffness)
+        np.testing.assert_array_equal(ctrl.D, ctrl.gains.damping())
     env.close()
 
 

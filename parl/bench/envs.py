@@ -51,7 +51,7 @@ class Path:
         if self.kind == "bare":
             s, it = self.sim, self.iface
             s.reset(self.offsets[k], self.errors[k])
-            it.reset(s)
+            it.reset(b.law)
             x0 = b.reference.reset(s.tip_pos, s.tip_pos)
             s.controller.set_target(x0, np.zeros(3))
             return
@@ -77,11 +77,11 @@ class Path:
             if self.kind == "bare":
                 ref_fn, ds, re = self.base._ref_fn, iface.decision_steps, iface.ref_every
                 integ = self.base._integrator     # the env's target integration rule (tick: its reference)
-                low, high = iface.low, iface.high
+                low, high, law = iface.low, iface.high, self.base.law
                 for _ in range(n):
                     a = np.clip(self.a_phys64[self.i % len(self.a_phys64)], low, high)
                     self.i += 1
-                    iface.begin_decision(a, sim)
+                    iface.begin_decision(a, law)
                     res = sim.advance(ds, ref_fn, re, integ)
                     steps += res.steps
                     if res.success or res.timeout or res.sim_error:

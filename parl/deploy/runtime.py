@@ -52,9 +52,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from parl.control.gains import TranslationalGains
 from parl.control.reference import BoundedReference
 from parl.deploy.robot import COMMAND_PERIOD, RobotState, SafetyLimits
-from parl.interfaces import get_interface
+from parl.interfaces import LawContext, get_interface
 from parl.interfaces.base import check_reference_bounds
 
 POLICY_FILE = "policy.pt"
@@ -70,44 +71,6 @@ def load_spec(artifact_dir) -> dict:
     if spec.get("format") != SPEC_FORMAT:
         raise ValueError(f"{path}: format {spec.get('format')!r}; this runtime reads {SPEC_FORMAT!r}")
     return spec
-
-
-class _Gains:
-    """The controller gains the interface laws see (ImpedanceGains.damping, without MuJoCo)."""
-
-    def __init__(self, c: dict):
-        self.stiffness = tuple(float(k) for k in c["stiffness"])
-        self.damping_ratio = float(c["damping_ratio"])
-        self.effective_mass = float(c["effective_mass"])
-
-    def damping(self, stiffness=None, ratio=None) -> np.ndarray:
-        k = np.asarray(self.stiffness if stiffness is None else stiffness, dtype=float)
-        z = self.damping_ratio if ratio is None else ratio
-        return 2.0 * np.asarray(z, dtype=float) * np.sqrt(k * self.effective_mass)
-
-
-class _GainCommand:
-    """Stands in for the simulator's controller: records the gains a variable-impedance law sets."""
-
-    def __init__(self, gains: _Gains):
-        self.gains = gains
-        self.K: np.ndarray | None = None
-        self.D: np.ndarray | None = None
-
-    def reset_gains(self) -> None:
-        self.K = self.D = None
-
-    def set_translational_gains(self, stiffness, damping) -> None:
-        self.K = np.array(stiffness, dtype=float)
-        self.D = np.array(damping, dtype=float)
-
-
-class _LawContext:
-    """The `sim` argument of the interfaces' numpy laws on the robot side: goal_hat and gains."""
-
-    def __init__(self, goal_hat: np.ndarray, gains: _Gains):
-        self.goal_hat = goal_hat
-        self.controller = _GainCommand(gains)
 
 
 def _vec(name: str, v, n: int = 3) -> np.ndarray:
@@ -177,7 +140,14 @@ class PolicyRuntime:
                              and abs(float(tm["reference_period_s"]) - self.period) < 1e-12)
         self.reference = BoundedReference(*(v if math.isfinite(v) else None for v in (self.limits.v_max, self.limits.l_max)),
                                           self.limits.ws_low, self.limits.ws_high, self.period)
-        self._ctx = _LawContext(self.goal_hat, _Gains(spec["controller"]))
+        c = spec["controller"]
+        self._ctx = LawContext(self.goal_hat, TranslationalGains([float(k) for k in c["stiffness"]],
+                                                                 float(c["damping_ratio"]), float(c["effective_mass"])))
+        # K and D are commanded only by an interface whose law sets them; the robot keeps its own otherwise.
+        self._commands_gains = self.interface.variable_impedance
+        if it.get("variable_impedance", self._commands_gains) != self._commands_gains:
+            raise ValueError(f"{SPEC_FILE}: interface.variable_impedance={it['variable_impedance']} but interface "
+                             f"{it['name']!r} declares {self._commands_gains}")
         self.reset()
 
     # -- episode ------------------------------------------------------------------------------
@@ -250,10 +220,9 @@ class PolicyRuntime:
         v_des = self.interface.desired_velocity(s.tip_pos, s.tip_vel, self._ctx)
         x_d, xdot_d = self.reference.step(v_des, s.tip_pos)
         self.ticks += 1
-        c = self._ctx.controller
-        K = None if c.K is None else c.K.copy()
-        D = None if c.D is None else c.D.copy()
-        return x_d, xdot_d, K, D
+        if not self._commands_gains:
+            return x_d, xdot_d, None, None
+        return x_d, xdot_d, self._ctx.gains.K.copy(), self._ctx.gains.D.copy()
 
 
 def run_robot_episode(robot, runtime: PolicyRuntime, max_ticks: int, done=None, check: bool = True) -> dict:

@@ -27,6 +27,7 @@ from torchrl.envs import EnvBase
 
 from parl.control.reference import BoundedReference
 from parl.interfaces.base import ActionInterface
+from parl.interfaces.context import LawContext
 from parl.sim.impedance import ImpedanceGains
 from parl.sim.task import PegInHoleSim, TaskConfig
 
@@ -76,6 +77,8 @@ class PegInHoleEnv(EnvBase):
         super().__init__(device=device, batch_size=torch.Size([]))
         self.interface = interface
         self.sim = PegInHoleSim(task, gains)
+        # What the interface's law sees of the simulation (both updated in place by the sim).
+        self.law = LawContext(goal_hat=self.sim.goal_hat, gains=self.sim.controller.translational)
         self.bounds = bounds or ReferenceBounds()
         self.bounds.validate()
         self.obs_scale = obs_scale or ObsScale()
@@ -125,10 +128,10 @@ class PegInHoleEnv(EnvBase):
 
     # -- core --------------------------------------------------------------------------------
     def _reference_update(self, p_c: np.ndarray, v_c: np.ndarray):
-        return self.reference.step(self.interface.desired_velocity(p_c, v_c, self.sim), p_c)
+        return self.reference.step(self.interface.desired_velocity(p_c, v_c, self.law), p_c)
 
     def _desired_velocity(self, p_c: np.ndarray, v_c: np.ndarray):
-        return self.interface.desired_velocity(p_c, v_c, self.sim)
+        return self.interface.desired_velocity(p_c, v_c, self.law)
 
     def _observation(self, physics_steps: int, sim_error: bool) -> dict:
         # One float32 buffer, one tensor, then views: building a dozen small tensors per
@@ -165,7 +168,7 @@ class PegInHoleEnv(EnvBase):
         s = self.sim
         s.reset(self.next_hole_offset, self.next_estimate_error)
         self.next_hole_offset = self.next_estimate_error = None
-        self.interface.reset(s)
+        self.interface.reset(self.law)
         x0 = self.reference.reset(s.tip_pos, s.tip_pos)
         s.controller.set_target(x0, np.zeros(3))
         self.counters.episode_return = 0.0
@@ -180,7 +183,7 @@ class PegInHoleEnv(EnvBase):
             raise ValueError(f"action: {action.tolist()} is not a finite vector of size {self.interface.action_dim}; "
                              "nothing was sent to the simulator")
         action = np.clip(action, self.interface.low, self.interface.high)
-        self.interface.begin_decision(action, self.sim)
+        self.interface.begin_decision(action, self.law)
         res = self.sim.advance(self.interface.decision_steps, self._ref_fn, self.interface.ref_every, self._integrator)
         sim_error = bool(res.sim_error)
         reward = self.sim.reward()

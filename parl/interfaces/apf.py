@@ -68,22 +68,26 @@ class APFInterface(ActionInterface):
         return APFParams(offsets=action[:k].reshape(self.N + 1, 3), weights=action[k:k + self.N + 1],
                          sigmas=action[k + self.N + 1:])
 
-    def begin_decision(self, action, sim) -> None:
-        super().begin_decision(action, sim)
+    def begin_decision(self, action, ctx) -> None:
+        super().begin_decision(action, ctx)
         self.params = self.to_params(self.action)
 
-    def reset(self, sim) -> None:
-        super().reset(sim)
+    def reset(self, ctx) -> None:
+        super().reset(ctx)
         self.params = self.to_params(self.action)
 
-    def desired_velocity(self, p_c, v_c, sim) -> np.ndarray:
-        return apf_velocity(p_c, sim.goal_hat, self.params, self.gain, self.length_scale, self.eps)
+    def desired_velocity(self, p_c, v_c, ctx) -> np.ndarray:
+        return apf_velocity(p_c, ctx.goal_hat, self.params, self.gain, self.length_scale, self.eps)
 
     def extra_observation_dims(self) -> dict[str, int]:
         return {"apf_offsets": 3 * (self.N + 1)}
 
     def extra_observations(self, last_action: torch.Tensor) -> dict[str, torch.Tensor]:
         return {"apf_offsets": last_action[..., : 3 * (self.N + 1)] / self.length_scale}
+
+    def describe_observation(self, key: str) -> dict:
+        return {"definition": "last_action[0:3(N+1)] / action.length_scale (attractor offsets now applied, "
+                              "m -> normalized)", "scale": self.length_scale}
 
 
 def _flat(p: APFParams) -> np.ndarray:

@@ -2,8 +2,9 @@
 
 An interface has two halves:
 * a numpy `ActionInterface` (the reference law): physical action bounds, decision period, and
-  `desired_velocity(p_c, v_c)` queried at the reference rate. It is shared with deployment, so it
-  knows nothing about torch.
+  `desired_velocity(p_c, v_c, ctx)` queried at the reference rate, with `ctx` a LawContext (the
+  goal estimate and the controller's settable gains; parl.interfaces.context), never the
+  simulator. It is shared with deployment, so it knows nothing about torch or MuJoCo.
 * `InterfaceTransform`, a TorchRL Transform that maps the policy's action in [-1, 1] affinely
   onto the physical bounds (inverse direction) and derives the interface's own observations from
   the base env's `last_action` (forward direction). Stateless, so it works on batched envs.
@@ -13,20 +14,65 @@ An interface has two halves:
 from __future__ import annotations
 
 import abc
-from typing import Callable
 
 import numpy as np
 import torch
 
-INTERFACES: dict[str, Callable[..., "ActionInterface"]] = {}
+from parl.interfaces.context import LawContext
+
+INTERFACES: dict[str, type["ActionInterface"]] = {}
 
 
 def register(name: str):
+    """Class decorator: the interface is built by `action.name=<name>` (and `action=<name>` with
+    conf/action/<name>.yaml). Importing the module registers it; parl's own modules are imported
+    by parl.interfaces, any other one through `action.cls` (interface_class)."""
     def deco(cls):
+        if name in INTERFACES and INTERFACES[name] is not cls:
+            raise ValueError(f"action.name={name!r}: already registered for {_path(INTERFACES[name])}")
         INTERFACES[name] = cls
         cls.name = name
         return cls
     return deco
+
+
+def _path(cls) -> str:
+    return f"{cls.__module__}.{cls.__qualname__}"
+
+
+def interface_class(name: str, cls: str | None = None) -> type["ActionInterface"]:
+    """The interface class of `action.name`. With `action.cls` (a dotted path
+    'package.module.Class', importable from sys.path / PYTHONPATH) the class is imported first and
+    registered as `name`: an interface from outside parl needs no edit of parl. ValueError naming
+    the field otherwise."""
+    if cls is not None:
+        obj = _import_class(cls)
+        if name in INTERFACES and INTERFACES[name] is not obj:
+            raise ValueError(f"action.cls={cls!r}: action.name={name!r} is already {_path(INTERFACES[name])}; "
+                             "allowed: a name not registered yet, or the class registered under it")
+        if INTERFACES.get(getattr(obj, "name", None)) is obj and obj.name != name:
+            raise ValueError(f"action.cls={cls!r} registers itself as {obj.name!r}, not action.name={name!r}")
+        register(name)(obj)
+    if name not in INTERFACES:
+        raise ValueError(f"action.name={name!r}: unknown interface; allowed: {sorted(INTERFACES)}, or any name "
+                         "with action.cls naming the class (package.module.Class)")
+    return INTERFACES[name]
+
+
+def _import_class(path) -> type["ActionInterface"]:
+    import importlib
+
+    module, _, attr = str(path).rpartition(".")
+    try:
+        if not module:
+            raise ImportError("not a dotted path")
+        obj = getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError) as e:
+        raise ValueError(f"action.cls={path!r}: cannot import it ({e}); allowed: a dotted path "
+                         "package.module.Class importable from sys.path (PYTHONPATH)") from None
+    if not (isinstance(obj, type) and issubclass(obj, ActionInterface)):
+        raise ValueError(f"action.cls={path!r}: {obj!r} is not a subclass of parl.interfaces.ActionInterface")
+    return obj
 
 
 REFERENCE_BOUNDS = ("v_max", "l_max")   # the env.bounds an interface's reference may obey (X always)
@@ -42,14 +88,15 @@ def check_reference_bounds(value) -> tuple[str, ...]:
     return tuple(n for n in REFERENCE_BOUNDS if n in names)
 
 
-def get_interface(name: str, obs_exclude=(), reference_bounds=None, **kwargs) -> "ActionInterface":
+def get_interface(name: str, obs_exclude=(), reference_bounds=None, cls: str | None = None,
+                  **kwargs) -> "ActionInterface":
     """Build an interface. obs_exclude: observation keys to drop from its obs_keys (ablations, e.g.
     ("wrench",) for a policy without force-torque input); every key must be one it observes.
     reference_bounds: which of env.bounds' v_max / l_max its reference obeys (None: the
-    interface's own default, the paper's; see ActionInterface.reference_bounds)."""
-    if name not in INTERFACES:
-        raise ValueError(f"action.name={name!r}: unknown interface; allowed: {sorted(INTERFACES)}")
-    iface = INTERFACES[name](**kwargs)
+    interface's own default, the paper's; see ActionInterface.reference_bounds).
+    cls: the class's dotted path, for an interface parl does not import (interface_class).
+    The other keyword arguments go to the class's constructor."""
+    iface = interface_class(name, cls)(**kwargs)
     if reference_bounds is not None:
         iface.reference_bounds = check_reference_bounds(reference_bounds)
     drop = tuple(obs_exclude or ())
@@ -79,6 +126,9 @@ class ActionInterface(abc.ABC):
     # which the contract tests (test_interfaces, test_gym) check the built env's specs against.
     expected_obs_dim: int
     expected_action_dim: int
+    # True when the law sets the controller's translational gains (ctx.gains.set, VICES): the
+    # exported policy.json says so and the deployment runtime then commands K and D every tick.
+    variable_impedance: bool = False
 
     @property
     def action_dim(self) -> int:
@@ -102,18 +152,19 @@ class ActionInterface(abc.ABC):
         """The physical action reported as `last_action` right after reset."""
         return 0.5 * (self.low + self.high)
 
-    def begin_decision(self, action: np.ndarray, sim) -> None:
+    def begin_decision(self, action: np.ndarray, ctx: LawContext) -> None:
         """Called once per decision with the physical action (already validated)."""
         self.action = np.asarray(action, dtype=float)
 
-    def reset(self, sim) -> None:
+    def reset(self, ctx: LawContext) -> None:
+        """Episode start: the initial action, the controller's configured gains."""
         self.action = self.initial_action()
-        sim.controller.reset_gains()
+        ctx.gains.reset()
 
     @abc.abstractmethod
-    def desired_velocity(self, p_c: np.ndarray, v_c: np.ndarray, sim) -> np.ndarray:
-        """Unsaturated reference velocity (m/s) at the current state; the bounded reference
-        generator saturates, integrates and constrains it."""
+    def desired_velocity(self, p_c: np.ndarray, v_c: np.ndarray, ctx: LawContext) -> np.ndarray:
+        """Unsaturated reference velocity (m/s) at the tip position p_c (m) and velocity v_c (m/s);
+        the bounded reference generator saturates, integrates and constrains it."""
 
     def extra_observations(self, last_action: torch.Tensor) -> dict[str, torch.Tensor]:
         """Interface-specific observations from the physical last action (batched; a torch tensor
@@ -122,6 +173,11 @@ class ActionInterface(abc.ABC):
 
     def extra_observation_dims(self) -> dict[str, int]:
         return {}
+
+    def describe_observation(self, key: str) -> dict:
+        """policy.json's entry for one of the extra observations (`definition`, and `scale` where
+        one applies): what a reader of the artifact needs to rebuild it."""
+        return {"definition": f"{type(self).__name__}.extra_observations(last_action)[{key!r}]"}
 
 
 def __getattr__(name: str):

@@ -27,5 +27,5 @@ class TCPPoseInterface(MotionCommandInterface):
         super().__init__(*self.symmetric_box("action.max_increment", max_increment, "m"), decision_period,
                          physics_dt)
 
-    def desired_velocity(self, p_c, v_c, sim) -> np.ndarray:
+    def desired_velocity(self, p_c, v_c, ctx) -> np.ndarray:
         return self.action[:3] / self.decision_period

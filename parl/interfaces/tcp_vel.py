@@ -14,7 +14,6 @@ import torch
 from parl.interfaces.base import ActionInterface, normalized, period_to_steps, register
 
 
-
 class MotionCommandInterface(ActionInterface):
     """Shared shape of the three 62.5 Hz baselines: one reference update per decision (the
     command is held over the decision and integrated per tick or applied at once,
@@ -49,6 +48,12 @@ class MotionCommandInterface(ActionInterface):
     def extra_observations(self, last_action: torch.Tensor) -> dict[str, torch.Tensor]:
         return {"prev_action": normalized(last_action, self.low, self.high)}
 
+    def describe_observation(self, key: str) -> dict:
+        if key == "prev_action":
+            return {"definition": "2 (last_action - low) / (high - low) - 1 (the physical action now applied, "
+                                  "normalized)"}
+        return super().describe_observation(key)
+
 
 @register("tcp_vel")
 class TCPVelInterface(MotionCommandInterface):
@@ -59,5 +64,5 @@ class TCPVelInterface(MotionCommandInterface):
     def __init__(self, max_speed: float = 0.03, decision_period: float = 0.016, physics_dt: float = 0.001):
         super().__init__(*self.symmetric_box("action.max_speed", max_speed, "m/s"), decision_period, physics_dt)
 
-    def desired_velocity(self, p_c, v_c, sim) -> np.ndarray:
+    def desired_velocity(self, p_c, v_c, ctx) -> np.ndarray:
         return self.action

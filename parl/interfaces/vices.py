@@ -23,6 +23,7 @@ class VICESInterface(MotionCommandInterface):
     reference_bounds = ()     # +-2 mm per component per decision (the action box) and X only
     expected_obs_dim = 27      # goal_rel 3 + wrench 6 + tcp_vel 3 + prev_action 9 + stiffness 3 + damping_ratio 3
     expected_action_dim = 9    # increment 3 + stiffness 3 + damping ratio 3
+    variable_impedance = True  # sets K and D per decision: the runtime commands them
 
     def __init__(self, max_increment: float = 0.002, stiffness_low=(200.0, 200.0, 250.0),
                  stiffness_high=(800.0, 800.0, 900.0), damping_low=(0.70, 0.70, 0.80),
@@ -35,17 +36,15 @@ class VICESInterface(MotionCommandInterface):
         high = np.concatenate([inc_high, stiffness_high, damping_high])
         super().__init__(low, high, decision_period, physics_dt)
 
-    def begin_decision(self, action, sim) -> None:
-        super().begin_decision(action, sim)
-        K, zeta = self.action[3:6], self.action[6:9]
-        sim.controller.set_translational_gains(K, sim.controller.gains.damping(K, zeta))
+    def begin_decision(self, action, ctx) -> None:
+        super().begin_decision(action, ctx)
+        ctx.gains.set(self.action[3:6], self.action[6:9])
 
-    def reset(self, sim) -> None:
-        super().reset(sim)
-        K, zeta = self.action[3:6], self.action[6:9]
-        sim.controller.set_translational_gains(K, sim.controller.gains.damping(K, zeta))
+    def reset(self, ctx) -> None:
+        super().reset(ctx)
+        ctx.gains.set(self.action[3:6], self.action[6:9])
 
-    def desired_velocity(self, p_c, v_c, sim) -> np.ndarray:
+    def desired_velocity(self, p_c, v_c, ctx) -> np.ndarray:
         return self.action[:3] / self.decision_period
 
     def extra_observation_dims(self) -> dict[str, int]:
@@ -54,3 +53,8 @@ class VICESInterface(MotionCommandInterface):
     def extra_observations(self, last_action: torch.Tensor) -> dict[str, torch.Tensor]:
         norm = normalized(last_action, self.low, self.high)
         return {"prev_action": norm, "stiffness": norm[..., 3:6], "damping_ratio": norm[..., 6:9]}
+
+    def describe_observation(self, key: str) -> dict:
+        own = {"stiffness": "prev_action[3:6] (normalized stiffness K now applied)",
+               "damping_ratio": "prev_action[6:9] (normalized damping ratio now applied)"}
+        return {"definition": own[key]} if key in own else super().describe_observation(key)

@@ -17,6 +17,7 @@ import mujoco
 import numba
 import numpy as np
 
+from parl.control.gains import TranslationalGains, damping
 from parl.sim.model import NJ
 
 
@@ -46,9 +47,9 @@ class ImpedanceGains:
                 raise ValueError(f"controller.{name}={val}: must be finite and >= 0")
 
     def damping(self, stiffness=None, ratio=None) -> np.ndarray:
-        k = np.asarray(self.stiffness if stiffness is None else stiffness, dtype=float)
-        z = self.damping_ratio if ratio is None else ratio
-        return 2.0 * np.asarray(z, dtype=float) * np.sqrt(k * self.effective_mass)
+        """D = 2 zeta sqrt(K m_eff) (parl.control.gains), by default of the configured K and zeta."""
+        return damping(self.stiffness if stiffness is None else stiffness,
+                       self.damping_ratio if ratio is None else ratio, self.effective_mass)
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -150,8 +151,11 @@ class CartesianImpedance:
         self.gains = gains
         self.tau_max = np.asarray(torque_limits, dtype=float).copy()
         self.q_null = np.asarray(q_null, dtype=float).copy()
-        self.K = np.asarray(gains.stiffness, dtype=float).copy()
-        self.D = gains.damping()
+        # K and D: the arrays the compiled loop reads; an interface's law sets them through
+        # `translational` (its LawContext.gains), the robot-side stand-in through set_translational_gains.
+        self.translational = TranslationalGains(gains.stiffness, gains.damping_ratio, gains.effective_mass)
+        self.K = self.translational.K
+        self.D = self.translational.D
         self.x_d = np.zeros(3)
         self.xdot_d = np.zeros(3)
         self.R_d = np.eye(3)
@@ -170,13 +174,12 @@ class CartesianImpedance:
         self.R_d[:] = R_d
 
     def set_translational_gains(self, stiffness: np.ndarray, damping: np.ndarray) -> None:
-        """Variable-impedance hook (VICES): both positive, per axis."""
+        """K (N/m) and D (N s/m) as commanded (parl.deploy.sim_robot): both positive, per axis."""
         self.K[:] = stiffness
         self.D[:] = damping
 
     def reset_gains(self) -> None:
-        self.K[:] = self.gains.stiffness
-        self.D[:] = self.gains.damping()
+        self.translational.reset()
 
     def apply(self) -> np.ndarray:
         m, d, g = self.m, self.d, self.gains

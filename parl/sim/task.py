@@ -167,7 +167,8 @@ class PegInHoleSim:
         self.scene.set_hole(self.hole_top)
         mujoco.mj_forward(m, d)
         self.goal[:] = self.hole_top - np.array([0.0, 0.0, c.goal_depth])   # in place: _loop_args holds it
-        self.goal_hat = self.goal + np.array([estimate_error[0], estimate_error[1], 0.0])
+        # in place: the interface's LawContext holds the array
+        self.goal_hat[:] = self.goal + np.array([estimate_error[0], estimate_error[1], 0.0])
         p = d.site_xpos[self.scene.ids.peg_tip]
         self.controller.reset_gains()
         self.controller.set_target(p, np.zeros(3))
