@@ -223,3 +223,49 @@ def test_apf_torch_decode_equals_decoder():
         np.testing.assert_allclose(q.sigmas, d.sigmas, rtol=2e-7)
         np.testing.assert_allclose(q.offsets, d.offsets, rtol=2e-7, atol=1e-8)
     env.close()
+
+
+# ------------------------------------------------------------------------------- the law's context
+
+@pytest.mark.parametrize("name", NAMES)
+def test_law_runs_on_a_law_context_alone(name):
+    """The numpy law needs nothing but a LawContext (what the robot runtime builds): the same
+    physical actions give the same reference velocities and gains as in the env, and only an
+    interface that declares variable_impedance changes the gains."""
+    from parl.control.gains import TranslationalGains
+    from parl.interfaces import LawContext
+
+    env = make_short(name, seed=0)
+    env.reset()
+    base, g = env.base_env, env.base_env.sim.controller.gains
+    assert base.law.goal_hat is base.sim.goal_hat and base.law.gains.K is base.sim.controller.K
+    itf = INTERFACES[name](**SHORT_KW.get(name, {}))
+    ctx = LawContext(base.sim.goal_hat.copy(), TranslationalGains(g.stiffness, g.damping_ratio, g.effective_mass))
+    itf.reset(ctx)
+    np.testing.assert_array_equal(itf.action, base.interface.action)
+    rng = np.random.default_rng(0)
+    for a in fixed_actions(itf.action_dim, 3):
+        phys = itf.decode(a.numpy().astype(np.float64))
+        base.interface.begin_decision(phys, base.law)
+        itf.begin_decision(phys, ctx)
+        p, v = base.sim.tip_pos + rng.normal(0, 0.01, 3), rng.normal(0, 0.01, 3)
+        np.testing.assert_array_equal(itf.desired_velocity(p, v, ctx), base.interface.desired_velocity(p, v, base.law))
+        np.testing.assert_array_equal(ctx.gains.K, base.sim.controller.K)
+        np.testing.assert_array_equal(ctx.gains.D, base.sim.controller.D)
+        changed = not np.array_equal(ctx.gains.K, g.stiffness)
+        assert changed == itf.variable_impedance
+    env.close()
+
+
+def test_translational_gains_damping_is_the_controllers():
+    from parl.control.gains import TranslationalGains
+    from parl.sim.impedance import ImpedanceGains
+
+    g = ImpedanceGains(stiffness=(500.0, 700.0, 900.0), damping_ratio=0.8, effective_mass=2.5)
+    t = TranslationalGains(g.stiffness, g.damping_ratio, g.effective_mass)
+    np.testing.assert_array_equal(t.D, g.damping())
+    t.set([300.0, 400.0, 600.0], [1.1, 0.9, 1.3])
+    np.testing.assert_array_equal(t.D, g.damping([300.0, 400.0, 600.0], [1.1, 0.9, 1.3]))
+    t.reset()
+    np.testing.assert_array_equal(t.K, g.stiffness)
+    np.testing.assert_array_equal(t.D, g.damping())

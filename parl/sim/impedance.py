@@ -152,7 +152,7 @@ class CartesianImpedance:
         self.tau_max = np.asarray(torque_limits, dtype=float).copy()
         self.q_null = np.asarray(q_null, dtype=float).copy()
         # K and D: the arrays the compiled loop reads; an interface's law sets them through
-        # `translational` (its LawContext.gains), the robot-side stand-in through set_translational_gains.
+        # `translational` (its LawContext.gains), SimRobot's commands through set_translational_gains.
         self.translational = TranslationalGains(gains.stiffness, gains.damping_ratio, gains.effective_mass)
         self.K = self.translational.K
         self.D = self.translational.D

@@ -276,7 +276,7 @@ class PegInHoleSim:
             first = phase == 0
             if first:
                 mujoco.mj_step1(m, d)
-                # the reference law may read the sim (interfaces get it): bring it up to date
+                # a reference callback may read the sim's state: bring it up to date
                 self.tick, self.inserted_ticks, self.sat_ticks, traj.n = (int(v) for v in st)
                 self._p[:] = p
                 if integrator is None:
