@@ -12,12 +12,15 @@ Each `tick(state)`:
      queries the TorchScript policy for the deterministic normalized action and decodes it with
      the interface's numpy `decode` (`begin_decision`);
   2. evaluates the interface's numpy reference law at the measured tip
-     (`desired_velocity`: the APF field g_v F_APF(p), or the commanded velocity);
+     (`desired_velocity`: the APF field g_v F_APF(p), or the commanded velocity) with the
+     LawContext the training env gives it too (parl.interfaces.context): the goal estimate and
+     the translational gains, built here from the hole estimate and policy.json "controller";
   3. runs the BoundedReference over the command period (saturate to v_max, integrate, clamp to
      the lead ball l_max around the tip, project into the workspace box; v_max and l_max only
      where policy.json reference.applies names them, as in training) and returns the bounded
-     equilibrium at the end of the period (x_d, xdot_d) and, for variable-impedance interfaces,
-     the gains (K, D); otherwise None, None (the nominal gains).
+     equilibrium at the end of the period (x_d, xdot_d) and, for an interface that declares
+     `variable_impedance` (VICES), the gains (K, D) its law set; otherwise None, None (the
+     robot keeps its own gains).
 
 Target integration (policy.json reference.integration, the training env's env.bounds.integration).
 "tick": in training the target advanced at every 1 ms tick from the latest reference velocity; on
