@@ -113,8 +113,8 @@ def test_contract_tests_take_it_from_the_command_line():
             "tests/test_evaluation.py", "tests/test_reference_bounds_env.py", "--interface", f"{NAME}={CLS}",
             "-k", NAME, timeout=600)
     summary = p.stdout.strip().splitlines()[-1]                  # e.g. "7 passed, 45 deselected in 12.4s"
-    m = re.match(r"(\d+) passed, \d+ deselected in ", summary)
-    assert m and int(m.group(1)) >= 7, p.stdout[-2000:]      # contract, decoding, gym, eval == rollout, bounds
+    m = re.match(r"(\d+) passed, \d+ deselected\b", summary)
+    assert m and int(m.group(1)) >= 7 and not re.search(r"failed|error", summary), p.stdout[-2000:]
 
 
 def test_bad_class_path_names_the_field():
