@@ -167,7 +167,8 @@ class PegInHoleSim:
         self.scene.set_hole(self.hole_top)
         mujoco.mj_forward(m, d)
         self.goal[:] = self.hole_top - np.array([0.0, 0.0, c.goal_depth])   # in place: _loop_args holds it
-        self.goal_hat = self.goal + np.array([estimate_error[0], estimate_error[1], 0.0])
+        # in place: the interface's LawContext holds the array
+        self.goal_hat[:] = self.goal + np.array([estimate_error[0], estimate_error[1], 0.0])
         p = d.site_xpos[self.scene.ids.peg_tip]
         self.controller.reset_gains()
         self.controller.set_target(p, np.zeros(3))
@@ -275,7 +276,7 @@ class PegInHoleSim:
             first = phase == 0
             if first:
                 mujoco.mj_step1(m, d)
-                # the reference law may read the sim (interfaces get it): bring it up to date
+                # a reference callback may read the sim's state: bring it up to date
                 self.tick, self.inserted_ticks, self.sat_ticks, traj.n = (int(v) for v in st)
                 self._p[:] = p
                 if integrator is None:
