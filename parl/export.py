@@ -48,6 +48,7 @@ from torch import nn
 
 from parl.deploy.runtime import POLICY_FILE, SPEC_FILE, SPEC_FORMAT
 from parl.provenance import versions
+from parl.tasks.peg_in_hole import STATE_OBSERVATIONS, state_observation_scales
 
 CHECKPOINTS = {"best": "best.pt", "last": "checkpoint.pt"}
 _EXPORT_ATOL = 1e-6
@@ -195,13 +196,11 @@ def policy_spec(cfg, env, policy: DeterministicPolicy, source: dict) -> dict:
     name, iface_kw = interface_kwargs(cfg)
     task = env_kwargs(cfg)["task"]
     extra_dims = iface.extra_observation_dims()
-    state_keys = {
-        "goal_rel": (3, "(goal_hat - tip_pos) / scale", sc.length, "m"),
-        "wrench": (6, "[force / scale[0:3], torque / scale[3:6]] (tared F/T, sensor frame)",
-                   [sc.force] * 3 + [sc.torque] * 3, "N, N m"),
-        "tcp_vel": (3, "tip_vel / scale", bounds.v_max, "m/s"),
-        "last_action": (iface.action_dim, "the physical action now applied", None, "physical"),
-    }
+    # The task's robot-state entries (parl.tasks.peg_in_hole, what the env and the runtime write),
+    # then the action now applied.
+    scales = state_observation_scales(sc, bounds.v_max)
+    state_keys = {e.key: (e.dim, e.definition, scales[e.key], e.unit) for e in STATE_OBSERVATIONS}
+    state_keys["last_action"] = (iface.action_dim, "the physical action now applied", None, "physical")
     layout, off = [], 0
     for k in iface.obs_keys:
         if k in extra_dims:

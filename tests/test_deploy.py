@@ -7,6 +7,8 @@ SimRobot (the RobotInterface over the MuJoCo simulation).
   and x_d in the workspace, including under constant worst-case actions that drive each bound
   active, and nothing is NaN.
 * The runtime imports neither TorchRL, TensorDict, Hydra, OmegaConf nor MuJoCo.
+* For the same state, the training env's observation, the layout policy.json describes and the
+  runtime's observation are the same float32 vector (one definition: parl.tasks.peg_in_hole).
 """
 from __future__ import annotations
 
@@ -31,12 +33,13 @@ from parl.deploy.runtime import PolicyRuntime, run_robot_episode
 from parl.deploy.sim_robot import SimRobot
 from parl.envs.factory import make_env
 from parl.export import export
+from parl.interfaces import INTERFACES
 
 from conftest import smoke_run  # noqa: E402  (shared with test_export/test_deploy)
 
 ROOT = Path(__file__).resolve().parents[1]
 FAST = ["budget.amount=1000", "eval.every=1000"]   # baselines: ~60 decisions
-OVERRIDES = {"apf": [], "tcp_vel": FAST, "vices": FAST}
+OVERRIDES = {"apf": [], "tcp_vel": FAST, "tcp_pose": FAST, "vices": FAST}
 
 
 
@@ -68,9 +71,9 @@ def env_rollout(run: Path, task, offset, n_decisions: int):
     env = make_env(**kw)
     actor, _ = make_actor_critic(env, list(cfg.algo.hidden_sizes))
     actor.load_state_dict(torch.load(run / "best.pt", weights_only=False)["actor"])
-    env.base_env.next_hole_offset = np.asarray(offset, dtype=float)
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        td = env.rollout(n_decisions, actor, break_when_any_done=True)
+        td = env.rollout(n_decisions, actor, tensordict=env.reset(hole_offset=offset), auto_reset=False,
+                         break_when_any_done=True)
     return env.base_env.episode_trajectory(), td["observation"].numpy(), kw
 
 
@@ -111,6 +114,41 @@ def test_runtime_reproduces_training_env(artifacts, action, steps, n_decisions, 
     path = np.linalg.norm(np.diff(tr_env["pos"], axis=0), axis=1).sum()
     assert path > 1e-3, "the peg barely moved: the comparison would be vacuous"
     check_bounds(log, rt.limits)
+
+
+# -- one observation definition: env == policy.json layout == runtime ---------------------------
+@pytest.mark.parametrize("action", sorted(INTERFACES))   # every registered interface
+def test_env_export_runtime_observations_agree(artifacts, action):
+    """At every decision of an episode (noise frozen, so the state determines the observation):
+    the env's flat observation equals the runtime's for the same robot state and applied action,
+    and each robot-state entry of policy.json's layout reads back as its value / scale there."""
+    from torchrl.envs.utils import step_mdp
+
+    run, art = artifacts[action]
+    cfg = OmegaConf.load(run / "config.yaml")
+    task = dataclasses.replace(env_kwargs(cfg)["task"], frozen_noise=True, timeout=10.0)
+    env = make_env(**{**env_kwargs(cfg), "task": task})
+    base, sim = env.base_env, env.base_env.sim
+    layout = json.loads((art / "policy.json").read_text())["observation"]["keys"]
+    td = env.reset(hole_offset=(0.004, -0.003))
+    rt = PolicyRuntime(art, sim.goal_hat.copy(), workspace_origin=sim.scene.nominal_hole_pos)
+    gen = torch.Generator().manual_seed(0)
+    for decision in range(3):
+        obs_env = td["observation"].numpy()
+        state = RobotState(time=sim.tick * sim.dt, tip_pos=sim.tip_pos.copy(), tip_vel=sim.tip_vel.copy(),
+                           wrench=sim.sensor.read().copy())
+        rt.interface.action = base.interface.action.copy()     # the physical action now applied
+        np.testing.assert_array_equal(rt.observation(state), obs_env, err_msg=f"decision {decision}")
+        values = {"goal_rel": sim.goal_hat - state.tip_pos, "wrench": state.wrench, "tcp_vel": state.tip_vel}
+        described = [e for e in layout if e["source"] == "robot_state"]
+        assert {e["key"] for e in described} == set(values) & set(base.interface.obs_keys)
+        for e in described:
+            expected = (values[e["key"]] / np.asarray(e["scale"])).astype(np.float32)
+            np.testing.assert_array_equal(obs_env[e["offset"]:e["offset"] + e["dim"]], expected, err_msg=e["key"])
+        td = env.step(td.set("action", torch.rand(base.interface.action_dim, generator=gen) * 2 - 1))
+        assert not bool(td["next", "done"]), "the episode ended before the comparison was done"
+        td = step_mdp(td)
+    assert np.linalg.norm(sim.tip_pos - sim.start_tip) > 1e-4, "the peg did not move: a vacuous comparison"
 
 
 # -- bounds over whole episodes -----------------------------------------------------------------

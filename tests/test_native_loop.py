@@ -34,20 +34,22 @@ def advance_python(sim, n_steps, reference, ref_every, integrator=None) -> Advan
         ctrl.apply()
         mujoco.mj_step2(m, d)
         i = traj.n
-        flag = record_tick(i, sim.tick * sim.dt, p, ctrl.twist, d.sensordata, sensor.fa, sensor.ta, R_site,
-                           sensor.hold_world, sensor.com, ctrl.tau, ctrl.x_d, d.qacc, traj.t, traj.pos, traj.vel,
-                           traj.wrench, traj.tau, traj.x_d, sim.goal, c.success_lateral_tol, c.success_depth_tol)
+        finite = record_tick(i, sim.tick * sim.dt, p, ctrl.twist, d.sensordata, sensor.fa, sensor.ta, R_site,
+                             sensor.hold_world, sensor.com, ctrl.tau, ctrl.x_d, d.qacc, traj.t, traj.pos, traj.vel,
+                             traj.wrench, traj.tau, traj.x_d)
         traj.n = i + 1
         sim.tick += 1
         res.steps += 1
-        if flag == 2:
+        if not finite:
             res.sim_error = "non-finite acceleration"
             break
         sim.sat_ticks = sim.sat_ticks + 1 if ctrl.saturated else 0
         if sim.sat_ticks >= sim.sat_ticks_limit:
             res.sim_error = "torque limit hit continuously"
             break
-        if flag == 1:
+        # The success rule written out in plain Python (the compiled one: parl.tasks.peg_in_hole).
+        dx, dy, tol = p[0] - sim.goal[0], p[1] - sim.goal[1], c.success_lateral_tol
+        if dx * dx + dy * dy <= tol * tol and abs(p[2] - sim.goal[2]) <= c.success_depth_tol:
             sim.inserted_ticks += 1
             if sim.inserted_ticks >= sim.hold_ticks:
                 sim.success, sim.success_time, res.success = True, sim.tick * sim.dt, True

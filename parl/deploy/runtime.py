@@ -56,6 +56,7 @@ from parl.control.reference import BoundedReference
 from parl.deploy.robot import COMMAND_PERIOD, RobotState, SafetyLimits
 from parl.interfaces import get_interface
 from parl.interfaces.base import check_reference_bounds
+from parl.tasks.peg_in_hole import ObsScale, state_observation
 
 POLICY_FILE = "policy.pt"
 SPEC_FILE = "policy.json"
@@ -148,7 +149,7 @@ class PolicyRuntime:
         self.obs_dims = {e["key"]: int(e["dim"]) for e in obs["keys"]}
         self.obs_dim = int(obs["dim"])
         sc = obs["scales"]
-        self._length, self._force, self._torque = float(sc["length"]), float(sc["force"]), float(sc["torque"])
+        self._scale = ObsScale(float(sc["length"]), float(sc["force"]), float(sc["torque"]))
         self._v_scale = float(sc["v_max"])
 
         ref = spec["reference"]
@@ -202,15 +203,13 @@ class PolicyRuntime:
     # -- the policy's input -------------------------------------------------------------------
     def observation(self, state: RobotState) -> np.ndarray:
         """The flat float32 observation the policy was trained on, for this state and the
-        physical action now applied (same float operations as PegInHoleEnv + InterfaceTransform)."""
+        physical action now applied: the task's robot-state entries as the training env writes
+        them (parl.tasks.peg_in_hole.write_state_observation), then the interface's own, in
+        policy.json's key order (InterfaceTransform's concatenation)."""
         s = state
         last = np.asarray(self.interface.action, dtype=np.float32)
-        parts = {
-            "goal_rel": ((self.goal_hat - s.tip_pos) / self._length).astype(np.float32),
-            "wrench": np.concatenate([s.wrench[:3] / self._force, s.wrench[3:] / self._torque]).astype(np.float32),
-            "tcp_vel": (s.tip_vel / self._v_scale).astype(np.float32),
-            "last_action": last,
-        }
+        parts = state_observation(self.goal_hat - s.tip_pos, s.wrench, s.tip_vel, self._scale, self._v_scale)
+        parts["last_action"] = last
         parts.update(self.interface.extra_observations(last))
         out = np.concatenate([np.asarray(parts[k], dtype=np.float32).reshape(-1) for k in self.obs_keys])
         if out.shape != (self.obs_dim,):

@@ -6,10 +6,11 @@ generator (the workspace X, and v_max / l_max where the interface's `reference_b
 them); the target is integrated at every 1 ms tick from the latest reference velocity, or jumps
 once per update (`ReferenceBounds.integration`). Torch is touched once per decision.
 
-Observations (float32, scaled to O(1) for a network):
-  goal_rel  (3)  (estimated goal - peg tip, noisy) / obs_length_scale  (default 0.05 m)
-  wrench    (6)  tared F/T, noisy; force / force_scale (10 N), torque / torque_scale (1 N m)
-  tcp_vel   (3)  peg-tip velocity / v_max
+Observations (float32, scaled to O(1) for a network; the robot-state entries are the task's,
+parl.tasks.peg_in_hole.STATE_OBSERVATIONS, written by its write_state_observation):
+  goal_rel  (3)  (estimated goal - peg tip, noisy) / obs_scale.length  (default 0.05 m)
+  wrench    (6)  tared F/T, noisy; force / obs_scale.force (10 N), torque / obs_scale.torque (1 N m)
+  tcp_vel   (3)  peg-tip velocity / bounds.v_max
   last_action (A) the physical action now applied (interfaces derive their observations from it)
 Info entries (not for the policy; logging and evaluation): success, distance (m), goal_err_xy (m),
 sim_error, physics_steps, episode_reward (running return of the episode). The per-tick trajectory of the episode stays in the env
@@ -29,6 +30,7 @@ from parl.control.reference import BoundedReference
 from parl.interfaces.base import ActionInterface
 from parl.sim.impedance import ImpedanceGains
 from parl.sim.task import PegInHoleSim, TaskConfig
+from parl.tasks.peg_in_hole import STATE_DIM, ObsScale, write_state_observation
 
 
 INTEGRATION_MODES = ("tick", "update")
@@ -53,11 +55,13 @@ class ReferenceBounds:
             raise ValueError(f"integration={self.integration!r}: allowed: {list(INTEGRATION_MODES)}")
 
 
-@dataclass
-class ObsScale:
-    length: float = 0.05   # m
-    force: float = 10.0    # N
-    torque: float = 1.0    # N m
+def _xy(name: str, v) -> np.ndarray | None:
+    if v is None:
+        return None
+    a = np.array(v, dtype=np.float64)
+    if a.shape != (2,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"reset {name}={np.asarray(v).tolist()}: allowed: 2 finite values (x, y) in metres")
+    return a
 
 
 class _Counters:
@@ -87,8 +91,6 @@ class PegInHoleEnv(EnvBase):
                                           self.sim.ws_low, self.sim.ws_high,
                                           dt if self.tick_integration else interface.ref_every * dt)
         self._integrator = self.reference if self.tick_integration else None
-        self.next_hole_offset: np.ndarray | None = None      # evaluator hooks, consumed by the next reset
-        self.next_estimate_error: np.ndarray | None = None
         # Per-step scalars live in a plain object: EnvBase is an nn.Module, whose __setattr__
         # costs ~12 us per assignment, every decision.
         self.counters = _Counters()
@@ -133,16 +135,13 @@ class PegInHoleEnv(EnvBase):
     def _observation(self, physics_steps: int, sim_error: bool) -> dict:
         # One float32 buffer, one tensor, then views: building a dozen small tensors per
         # decision costs more than the 16 physics steps of a baseline decision.
-        s, sc = self.sim, self.obs_scale
-        w = s.observe_wrench()
+        s = self.sim
+        w = s.observe_wrench()          # before the goal: the order the noise is drawn in
         A = self.interface.action_dim
-        buf = np.empty(3 + 6 + 3 + A + 1 + 2 + 1, dtype=np.float32)
-        buf[0:3] = s.observe_goal_rel() / sc.length
-        buf[3:6] = w[:3] / sc.force
-        buf[6:9] = w[3:] / sc.torque
-        buf[9:12] = s.tip_vel / self.bounds.v_max
-        buf[12:12 + A] = self.interface.action
-        k = 12 + A
+        buf = np.empty(STATE_DIM + A + 1 + 2 + 1, dtype=np.float32)
+        write_state_observation(buf, s.observe_goal_rel(), w, s.tip_vel, self.obs_scale, self.bounds.v_max)
+        buf[STATE_DIM:STATE_DIM + A] = self.interface.action
+        k = STATE_DIM + A
         buf[k] = s.distance()
         buf[k + 1:k + 3] = s.tip_pos[:2] - s.goal[:2]
         buf[k + 3] = self.counters.episode_return
@@ -161,10 +160,18 @@ class PegInHoleEnv(EnvBase):
             "physics_steps": torch.from_numpy(np.array([physics_steps], dtype=np.int64)),
         }
 
-    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+    def _reset(self, tensordict: TensorDictBase | None = None, hole_offset=None, estimate_error=None,
+               **kwargs) -> TensorDictBase:
+        """New episode. hole_offset / estimate_error (m, x-y; evaluation grids, scripted and
+        transfer runs): this episode's hole offset and goal-estimate error instead of the Table I
+        draws, passed as `env.reset(hole_offset=..., estimate_error=...)` (EnvBase.reset and
+        TransformedEnv hand reset keywords to this method; reset-TensorDict keys would not
+        reach it: TransformedEnv keeps only the state-spec keys of that TensorDict)."""
+        if kwargs:
+            raise TypeError(f"PegInHoleEnv.reset: unknown argument(s) {sorted(kwargs)}; "
+                            "allowed: hole_offset, estimate_error")
         s = self.sim
-        s.reset(self.next_hole_offset, self.next_estimate_error)
-        self.next_hole_offset = self.next_estimate_error = None
+        s.reset(_xy("hole_offset", hole_offset), _xy("estimate_error", estimate_error))
         self.interface.reset(s)
         x0 = self.reference.reset(s.tip_pos, s.tip_pos)
         s.controller.set_target(x0, np.zeros(3))

@@ -1,10 +1,11 @@
 """The 1 kHz loop between two reference updates as one compiled call.
 
 Per tick: mj_step1 -> mj_jacSite -> impedance law -> ctrl -> mj_step2 -> record the tick ->
-fault / insertion / timeout bookkeeping. MuJoCo's C functions are called from numba by symbol
-(`numba.types.ExternalFunction`) after libmujoco -- the library the mujoco wheel ships -- is
-loaded into the process with llvmlite, so nothing is built at install time and numba can still
-cache the compiled loop on disk (a symbol, unlike a ctypes address, is the same in every
+fault / insertion / timeout bookkeeping. Insertion and its hold are the task's rules, compiled
+where they are defined (parl.tasks.peg_in_hole.is_inserted / hold_success) and called here.
+MuJoCo's C functions are called from numba by symbol (`numba.types.ExternalFunction`) after
+libmujoco -- the library the mujoco wheel ships -- is loaded into the process with llvmlite, so
+nothing is built at install time and numba can still cache the compiled loop on disk (a symbol, unlike a ctypes address, is the same in every
 process). Called from Python once per reference period (10 ticks for PA-RL at 100 Hz, one
 decision for the baselines) instead of five Python->C transitions per tick: the per-tick Python
 overhead was ~22 us on ~44 us of MuJoCo work in contact (parl.bench).
@@ -32,6 +33,7 @@ from numba import types
 from parl.control.reference import _bounded_step
 from parl.sim.ft_sensor import tare_wrench
 from parl.sim.impedance import impedance_kernel
+from parl.tasks.peg_in_hole import hold_success, is_inserted
 
 
 def _load_libmujoco() -> str:
@@ -58,8 +60,8 @@ RAN, SUCCESS, TIMEOUT, NONFINITE, SATURATED = 0, 1, 2, 3, 4
 
 @numba.njit(cache=True)
 def record_tick(i, t, p, twist, sd, fa, ta, R_site, hold_world, com, tau, x_d, qacc,
-                T_t, T_pos, T_vel, T_wr, T_tau, T_xd, goal, lat_tol, depth_tol):
-    """Writes tick i of the trajectory; returns 1 if inserted, 2 if the state is non-finite."""
+                T_t, T_pos, T_vel, T_wr, T_tau, T_xd):
+    """Writes tick i of the trajectory; returns False if the state is non-finite."""
     T_t[i] = t
     for k in range(3):
         T_pos[i, k] = p[k]
@@ -70,12 +72,8 @@ def record_tick(i, t, p, twist, sd, fa, ta, R_site, hold_world, com, tau, x_d, q
     tare_wrench(sd, fa, ta, R_site, hold_world, com, T_wr[i])
     for k in range(qacc.shape[0]):
         if not np.isfinite(qacc[k]):
-            return 2
-    dx = p[0] - goal[0]
-    dy = p[1] - goal[1]
-    if dx * dx + dy * dy <= lat_tol * lat_tol and abs(p[2] - goal[2]) <= depth_tol:
-        return 1
-    return 0
+            return False
+    return True
 
 
 @numba.njit(cache=True)
@@ -109,12 +107,12 @@ def run_ticks(m_ptr, d_ptr, jacp_ptr, jacr_ptr, site, n, step1_done, state, max_
         mj_step2(m_ptr, d_ptr)
         # Record the state this tick's torque was computed from (time t = tick * dt).
         i = state[TRAJ_N]
-        flag = record_tick(i, state[TICK] * dt, p, twist, sd, fa, ta, R_site, hold_world, com, tau, x_d, qacc,
-                           T_t, T_pos, T_vel, T_wr, T_tau, T_xd, goal, lat_tol, depth_tol)
+        finite = record_tick(i, state[TICK] * dt, p, twist, sd, fa, ta, R_site, hold_world, com, tau, x_d, qacc,
+                             T_t, T_pos, T_vel, T_wr, T_tau, T_xd)
         state[TRAJ_N] = i + 1
         state[TICK] += 1
         # Faults: a diverging simulation ends the episode instead of poisoning the data.
-        if flag == 2:
+        if not finite:
             return k + 1, NONFINITE
         if saturated:
             state[SAT] += 1
@@ -122,10 +120,9 @@ def run_ticks(m_ptr, d_ptr, jacp_ptr, jacr_ptr, site, n, step1_done, state, max_
                 return k + 1, SATURATED
         else:
             state[SAT] = 0
-        if flag == 1:
-            state[INSERTED] += 1
-            if state[INSERTED] >= hold_ticks:
-                return k + 1, SUCCESS
-        else:
-            state[INSERTED] = 0
+        # The task's success rule (parl.tasks.peg_in_hole), at the tip this tick was recorded at.
+        held, success = hold_success(is_inserted(p, goal, lat_tol, depth_tol), state[INSERTED], hold_ticks)
+        state[INSERTED] = held
+        if success:
+            return k + 1, SUCCESS
     return n, RAN

@@ -1,10 +1,12 @@
-"""Peg-in-hole task on the simulated Panda: randomization (Table I), the 1 kHz loop, success,
-reward and timeout. Knows nothing about RL libraries or action interfaces: it advances the
-physics under a reference generator it queries at the reference rate.
+"""Peg-in-hole task on the simulated Panda: randomization (Table I), the 1 kHz loop, timeout and
+simulation faults. The task's rules (its TaskConfig, insertion and hold, reward, observation)
+are defined in parl.tasks.peg_in_hole; this module applies them to the simulated world. Knows
+nothing about RL libraries or action interfaces: it advances the physics under a reference
+generator it queries at the reference rate.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 import mujoco
@@ -14,56 +16,13 @@ from parl.sim import native_loop
 from parl.sim.ft_sensor import FTSensor
 from parl.sim.impedance import CartesianImpedance, ImpedanceGains
 from parl.sim.model import NJ, Scene
+from parl.tasks import peg_in_hole as rules
+from parl.tasks.peg_in_hole import TaskConfig
 
 # A reference generator, called every `ref_every` physics steps: (p_c, v_c) -> (x_d, xdot_d), the
 # impedance target held until the next call; or, when `advance` is given an integrator (target
 # integration at the control rate), (p_c, v_c) -> the desired velocity (3,) m/s it integrates.
 ReferenceFn = Callable[[np.ndarray, np.ndarray], "tuple[np.ndarray, np.ndarray] | np.ndarray"]
-
-
-@dataclass
-class TaskConfig:
-    """Task geometry, randomization and termination. Lengths in metres, times in seconds."""
-
-    hole_offset_range: float = 0.050          # Table I: hole offset U(-50, 50) mm per horizontal axis
-    goal_estimate_std: float = 0.0015         # Table I: goal-position estimation error N(0, 1.5 mm) on x, y, fixed per episode
-    goal_obs_noise_std: tuple[float, float, float] = (0.0005, 0.0005, 0.0003)  # Table I: per-observation goal-distance noise
-    force_noise_std: float = 0.2              # Table I: N per force axis
-    torque_noise_std: float = 0.02            # Table I: N m per torque axis
-    start_height: float = 0.030               # peg tip starts this far above the block top, over the nominal hole centre
-    goal_depth: float = 0.020                 # insertion goal p_g: tip this far below the block top on the hole axis
-    success_depth_tol: float = 0.003          # success: tip within this depth of the goal ...
-    success_lateral_tol: float = 0.0028       # ... and this close to the hole axis (radial clearance 1.8 mm + 1 mm)
-    success_hold: float = 2.0                 # paper: inserted continuously for 2 s
-    timeout: float = 20.0                     # SPEC-NOTES 7: real trials took 4.7-18.5 s
-    workspace_margin_xy: float = 0.075        # workspace X: nominal hole centre +- this in x, y ...
-    workspace_above_start: float = 0.030      # ... from the goal depth up to this far above the start height
-    reward_scale: float = 10.0                # r = reward_scale (1 - tanh(reward_sharpness d)) + success_bonus 1[success]
-    reward_sharpness: float = 45.0
-    success_bonus: float = 60.0
-    saturation_limit: float = 0.5             # s of continuous torque clipping that counts as a simulation fault
-    frozen_noise: bool = False                # True: no randomization, no noise (physics checks, scripted tests)
-
-    def validate(self) -> None:
-        checks = [
-            ("hole_offset_range", self.hole_offset_range, 0.0, 0.07),
-            ("goal_estimate_std", self.goal_estimate_std, 0.0, 0.02),
-            ("force_noise_std", self.force_noise_std, 0.0, 10.0),
-            ("torque_noise_std", self.torque_noise_std, 0.0, 1.0),
-            ("start_height", self.start_height, 0.005, 0.15),
-            ("goal_depth", self.goal_depth, 0.0, 0.028),
-            ("success_depth_tol", self.success_depth_tol, 1e-4, 0.02),
-            ("success_lateral_tol", self.success_lateral_tol, 1e-4, 0.02),
-            ("success_hold", self.success_hold, 0.0, 60.0),
-            ("timeout", self.timeout, 0.1, 3600.0),
-        ]
-        for name, val, lo, hi in checks:
-            if not (np.isfinite(val) and lo <= val <= hi):
-                raise ValueError(f"task.{name}={val}: allowed range [{lo}, {hi}]")
-        if len(self.goal_obs_noise_std) != 3 or min(self.goal_obs_noise_std) < 0:
-            raise ValueError(f"task.goal_obs_noise_std={list(self.goal_obs_noise_std)}: needs 3 values >= 0")
-        if self.success_hold >= self.timeout:
-            raise ValueError(f"task.success_hold={self.success_hold} must be < task.timeout={self.timeout}")
 
 
 class Trajectory:
@@ -194,8 +153,7 @@ class PegInHoleSim:
         return float(np.linalg.norm(self._p - self.goal))
 
     def reward(self) -> float:
-        c = self.cfg
-        return c.reward_scale * (1.0 - np.tanh(c.reward_sharpness * self.distance())) + c.success_bonus * float(self.success)
+        return rules.reward(self.distance(), self.success, self.cfg)
 
     def observe_goal_rel(self) -> np.ndarray:
         """Estimated goal minus peg tip, with per-observation noise (metres)."""
@@ -212,9 +170,8 @@ class PegInHoleSim:
         return w
 
     def is_inserted(self) -> bool:
-        p, g, c = self._p, self.goal, self.cfg
-        lateral = np.hypot(p[0] - g[0], p[1] - g[1])
-        return lateral <= c.success_lateral_tol and abs(p[2] - g[2]) <= c.success_depth_tol
+        """The tip is inserted now (the rule the 1 kHz loop applies at every tick)."""
+        return bool(rules.is_inserted(self._p, self.goal, self.cfg.success_lateral_tol, self.cfg.success_depth_tol))
 
     def episode_trajectory(self, rng: np.random.Generator | None = None) -> dict:
         """The episode so far at the physics rate; noisy wrench drawn from rng (default: own)."""

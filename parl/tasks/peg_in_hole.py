@@ -1,0 +1,148 @@
+"""The peg-in-hole task's rules, one definition each: its configuration, insertion and the hold
+that makes it a success, the reward, and the robot-state part of the policy's observation.
+
+Who uses what:
+  TaskConfig                 parl.sim.task.PegInHoleSim (randomization, termination), the configs
+  is_inserted, hold_success  the compiled 1 kHz loop (parl.sim.native_loop) at every tick, and
+                             PegInHoleSim.is_inserted: compiled (numba) because they run per tick
+  reward                     PegInHoleSim.reward, once per decision
+  ObsScale, STATE_OBSERVATIONS, write_state_observation / state_observation
+                             the training env (parl.envs.peg_in_hole), the export's policy.json
+                             layout (parl.export) and the robot runtime (parl.deploy.runtime)
+
+Numpy and numba only: the deployment runtime imports this module without torch or MuJoCo.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+
+@dataclass
+class TaskConfig:
+    """Task geometry, randomization and termination. Lengths in metres, times in seconds."""
+
+    hole_offset_range: float = 0.050          # Table I: hole offset U(-50, 50) mm per horizontal axis
+    goal_estimate_std: float = 0.0015         # Table I: goal-position estimation error N(0, 1.5 mm) on x, y, fixed per episode
+    goal_obs_noise_std: tuple[float, float, float] = (0.0005, 0.0005, 0.0003)  # Table I: per-observation goal-distance noise
+    force_noise_std: float = 0.2              # Table I: N per force axis
+    torque_noise_std: float = 0.02            # Table I: N m per torque axis
+    start_height: float = 0.030               # peg tip starts this far above the block top, over the nominal hole centre
+    goal_depth: float = 0.020                 # insertion goal p_g: tip this far below the block top on the hole axis
+    success_depth_tol: float = 0.003          # success: tip within this depth of the goal ...
+    success_lateral_tol: float = 0.0028       # ... and this close to the hole axis (radial clearance 1.8 mm + 1 mm)
+    success_hold: float = 2.0                 # paper: inserted continuously for 2 s
+    timeout: float = 20.0                     # SPEC-NOTES 7: real trials took 4.7-18.5 s
+    workspace_margin_xy: float = 0.075        # workspace X: nominal hole centre +- this in x, y ...
+    workspace_above_start: float = 0.030      # ... from the goal depth up to this far above the start height
+    reward_scale: float = 10.0                # r = reward_scale (1 - tanh(reward_sharpness d)) + success_bonus 1[success]
+    reward_sharpness: float = 45.0
+    success_bonus: float = 60.0
+    saturation_limit: float = 0.5             # s of continuous torque clipping that counts as a simulation fault
+    frozen_noise: bool = False                # True: no randomization, no noise (physics checks, scripted tests)
+
+    def validate(self) -> None:
+        checks = [
+            ("hole_offset_range", self.hole_offset_range, 0.0, 0.07),
+            ("goal_estimate_std", self.goal_estimate_std, 0.0, 0.02),
+            ("force_noise_std", self.force_noise_std, 0.0, 10.0),
+            ("torque_noise_std", self.torque_noise_std, 0.0, 1.0),
+            ("start_height", self.start_height, 0.005, 0.15),
+            ("goal_depth", self.goal_depth, 0.0, 0.028),
+            ("success_depth_tol", self.success_depth_tol, 1e-4, 0.02),
+            ("success_lateral_tol", self.success_lateral_tol, 1e-4, 0.02),
+            ("success_hold", self.success_hold, 0.0, 60.0),
+            ("timeout", self.timeout, 0.1, 3600.0),
+        ]
+        for name, val, lo, hi in checks:
+            if not (np.isfinite(val) and lo <= val <= hi):
+                raise ValueError(f"task.{name}={val}: allowed range [{lo}, {hi}]")
+        if len(self.goal_obs_noise_std) != 3 or min(self.goal_obs_noise_std) < 0:
+            raise ValueError(f"task.goal_obs_noise_std={list(self.goal_obs_noise_std)}: needs 3 values >= 0")
+        if self.success_hold >= self.timeout:
+            raise ValueError(f"task.success_hold={self.success_hold} must be < task.timeout={self.timeout}")
+
+
+# -- success ------------------------------------------------------------------------------------
+@numba.njit(cache=True)
+def is_inserted(p, goal, lateral_tol, depth_tol) -> bool:
+    """The peg tip p is inserted: within lateral_tol of the hole axis through `goal` and within
+    depth_tol of the goal depth. Squared lateral distance: no sqrt in the per-tick loop."""
+    dx = p[0] - goal[0]
+    dy = p[1] - goal[1]
+    return dx * dx + dy * dy <= lateral_tol * lateral_tol and abs(p[2] - goal[2]) <= depth_tol
+
+
+@numba.njit(cache=True)
+def hold_success(inserted, held, hold_ticks):
+    """(consecutive inserted ticks after this tick, success): insertion counts only while it lasts,
+    and the episode succeeds on an inserted tick once it has lasted hold_ticks
+    (TaskConfig.success_hold in physics steps)."""
+    if not inserted:
+        return 0, False
+    held += 1
+    return held, held >= hold_ticks
+
+
+# -- reward -------------------------------------------------------------------------------------
+def reward(distance: float, success: bool, c: TaskConfig) -> float:
+    """r = reward_scale (1 - tanh(reward_sharpness d)) + success_bonus 1[success], d the tip's
+    distance to the goal (m), taken at the end of each decision (SPEC-NOTES 4)."""
+    return c.reward_scale * (1.0 - np.tanh(c.reward_sharpness * distance)) + c.success_bonus * float(success)
+
+
+# -- the robot-state observation ----------------------------------------------------------------
+@dataclass
+class ObsScale:
+    """Divisors that bring the robot-state observation to O(1) for a network."""
+
+    length: float = 0.05   # m, goal_rel
+    force: float = 10.0    # N, wrench[0:3]
+    torque: float = 1.0    # N m, wrench[3:6]
+
+
+@dataclass(frozen=True)
+class StateObservation:
+    """One robot-state entry of the observation: its key, size, definition and unit (policy.json)."""
+
+    key: str
+    dim: int
+    definition: str
+    unit: str
+
+
+# In this order at the start of the env's observation buffer; tcp_vel's scale is the reference's
+# v_max (env.bounds.v_max), the others are ObsScale's.
+STATE_OBSERVATIONS = (
+    StateObservation("goal_rel", 3, "(goal_hat - tip_pos) / scale", "m"),
+    StateObservation("wrench", 6, "[force / scale[0:3], torque / scale[3:6]] (tared F/T, sensor frame)", "N, N m"),
+    StateObservation("tcp_vel", 3, "tip_vel / scale", "m/s"),
+)
+STATE_KEYS = tuple(e.key for e in STATE_OBSERVATIONS)
+STATE_DIM = sum(e.dim for e in STATE_OBSERVATIONS)
+
+
+def state_observation_scales(scale: ObsScale, v_scale: float) -> dict[str, float | list[float]]:
+    """The divisor of each STATE_OBSERVATIONS entry (per axis where it differs)."""
+    return {"goal_rel": scale.length, "wrench": [scale.force] * 3 + [scale.torque] * 3, "tcp_vel": v_scale}
+
+
+def write_state_observation(out: np.ndarray, goal_rel, wrench, tip_vel, scale: ObsScale, v_scale: float) -> None:
+    """out[0:STATE_DIM] = the scaled robot-state observation, in STATE_OBSERVATIONS order.
+
+    goal_rel: estimated goal - peg tip (m; the env adds its observation noise first); wrench: the
+    tared F/T reading (N, N m); tip_vel: m/s. The divisions run in float64 and round once on the
+    store into `out` (float32 in the env and the runtime alike)."""
+    out[0:3] = goal_rel / scale.length
+    out[3:6] = wrench[:3] / scale.force
+    out[6:9] = wrench[3:] / scale.torque
+    out[9:12] = tip_vel / v_scale
+
+
+def state_observation(goal_rel, wrench, tip_vel, scale: ObsScale, v_scale: float) -> dict[str, np.ndarray]:
+    """{key: float32 array} of the robot-state observation (views of one buffer)."""
+    buf = np.empty(STATE_DIM, dtype=np.float32)
+    write_state_observation(buf, goal_rel, wrench, tip_vel, scale, v_scale)
+    return dict(zip(STATE_KEYS, np.split(buf, np.cumsum([e.dim for e in STATE_OBSERVATIONS])[:-1])))
