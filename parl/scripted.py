@@ -197,9 +197,7 @@ def run_scripted_episode(env, policy: ScriptedPolicy, hole_offset, estimate_erro
     from torchrl.envs.utils import step_mdp
 
     base = env.base_env
-    base.next_hole_offset = np.asarray(hole_offset, dtype=float)
-    base.next_estimate_error = np.asarray(estimate_error, dtype=float)
-    td = env.reset()
+    td = env.reset(hole_offset=hole_offset, estimate_error=estimate_error)
     policy.reset(env)
     n, sim_error = 0, False
     while True:

@@ -32,8 +32,7 @@ def run(policy_name: str, seed: int = 12345, grid_mm=(-50.0, 0.0, 50.0), trials:
     for gx, gy in itertools.product(grid_mm, grid_mm):
         for _ in range(trials):
             env.set_seed(seed + k)
-            base.next_hole_offset = np.array([gx, gy]) / 1000.0
-            td = env.reset()
+            td = env.reset(hole_offset=np.array([gx, gy]) / 1000.0)
             pol.reset(env)
             with torch.no_grad():
                 while True:

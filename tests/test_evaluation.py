@@ -15,9 +15,9 @@ from parl.sim.task import TaskConfig
 def rollout_episode(env, actor, seed, hole):
     base = env.base_env
     env.set_seed(seed)
-    base.next_hole_offset = np.asarray(hole, dtype=float)
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        td = env.rollout(10_000, actor, break_when_any_done=True)
+        td = env.rollout(10_000, actor, tensordict=env.reset(hole_offset=hole), auto_reset=False,
+                         break_when_any_done=True)
     return base.episode_trajectory(), float(td["next", "reward"].sum()), td
 
 

@@ -5,12 +5,14 @@ Four paths, each with its own env instance, all fed the same random actions and 
 offsets / estimation errors at every reset, so the physics they run is the same state by state:
   bare      interface.begin_decision + sim.advance (+ the env's reset logic without observations)
   env_step  PegInHoleEnv._step: bare + reward, observation buffer, output TensorDict (parl code)
-  base      PegInHoleEnv.step_and_maybe_reset: + TorchRL EnvBase (done handling, "next"
-            nesting, step_mdp carrier, reset on done)
-  torchrl   TransformedEnv.step_and_maybe_reset: + InterfaceTransform (action map, flat
+  base      PegInHoleEnv step + step_mdp + reset on done: + TorchRL EnvBase (done handling,
+            "next" nesting, step_mdp carrier, reset on done)
+  torchrl   the same on the TransformedEnv: + InterfaceTransform (action map, flat
             observation): the env side of what the Collector runs per frame
-The TorchRL paths are driven like the collector drives them: the carrier returned by
-step_and_maybe_reset gets the next action and is passed back in. The blocks of the four paths
+The TorchRL paths are driven like the collector drives them, by the body of
+EnvBase.step_and_maybe_reset (step, _step_mdp, reset where done) written out so that the reset
+gets the episode's offsets (`reset(..., hole_offset=, estimate_error=)`): the carrier gets the
+next action and is passed back in. The blocks of the four paths
 are interleaved round by round.
 """
 from __future__ import annotations
@@ -45,30 +47,28 @@ class Path:
         self._reset()
 
     def _reset(self) -> None:
-        k = self.episode % len(self.offsets)
+        episode = self._next_episode()
         self.episode += 1
         b = self.base
         if self.kind == "bare":
             s, it = self.sim, self.iface
-            s.reset(self.offsets[k], self.errors[k])
+            s.reset(episode["hole_offset"], episode["estimate_error"])
             it.reset(s)
             x0 = b.reference.reset(s.tip_pos, s.tip_pos)
             s.controller.set_target(x0, np.zeros(3))
             return
-        b.next_hole_offset, b.next_estimate_error = self.offsets[k], self.errors[k]
         if self.kind == "torchrl":
-            self.td = self.env.reset()
+            self.td = self.env.reset(**episode)
         elif self.kind == "base":
-            self.td = b.reset()
+            self.td = b.reset(**episode)
         else:
-            b.reset()
+            b.reset(**episode)
             self.td = TensorDict({"action": self.a_phys[0]}, [])
 
-    def _arm_next_reset(self) -> None:
-        """TorchRL resets inside step_and_maybe_reset: preset the next episode's offsets (the env
-        consumes them only when it resets)."""
+    def _next_episode(self) -> dict:
+        """The reset arguments of the next episode (its hole offset and estimation error)."""
         k = self.episode % len(self.offsets)
-        self.base.next_hole_offset, self.base.next_estimate_error = self.offsets[k], self.errors[k]
+        return {"hole_offset": self.offsets[k], "estimate_error": self.errors[k]}
 
     def block(self, n: int) -> Sample:
         sim, iface = self.sim, self.iface
@@ -107,10 +107,11 @@ class Path:
                     td.set("action", acts[self.i % len(acts)])
                     self.i += 1
                     t0 = sim.tick
-                    self._arm_next_reset()
-                    out, td = env.step_and_maybe_reset(td)
+                    out = env.step(td)
+                    td = env._step_mdp(out)
                     nxt = out.get("next")
                     if nxt.get("done").item():
+                        td = env.reset(td, select_reset_only=True, **self._next_episode())
                         steps += int(nxt.get("physics_steps").item())
                         self.episodes_done += 1
                         self.episode += 1

@@ -102,16 +102,16 @@ class PegInHoleGymEnv(gymnasium.Env):
             self.env.set_seed(int(self.np_random.integers(0, 2**62)))
             self._task_seeded = True
         opts = dict(options or {})
-        base = self.env.base_env
-        for key, attr in (("hole_offset", "next_hole_offset"), ("estimate_error", "next_estimate_error")):
+        chosen = {}
+        for key in ("hole_offset", "estimate_error"):
             if key in opts:
                 v = np.asarray(opts.pop(key), dtype=float)
                 if v.shape != (2,) or not np.all(np.isfinite(v)):
                     raise ValueError(f"options[{key!r}]={v.tolist()}: allowed: 2 finite values (x, y) in metres")
-                setattr(base, attr, v)
+                chosen[key] = v
         if opts:
             raise ValueError(f"options: unknown keys {sorted(opts)}; allowed: ['estimate_error', 'hole_offset']")
-        self._td = self.env.reset()
+        self._td = self.env.reset(**chosen)
         return self._td.get("observation").numpy().copy(), self._info(self._td)
 
     def step(self, action):

@@ -75,11 +75,10 @@ def run_grid_episode(env, policy, seed: int, hole_offset_m: np.ndarray) -> tuple
     act = observation_policy(policy)
     base = env.base_env
     env.set_seed(seed)
-    base.next_hole_offset = np.asarray(hole_offset_m, dtype=float)
     max_steps = base.sim.max_ticks // base.interface.decision_steps + 2
     rewards = []
     with torch.no_grad():
-        obs = tf._call(base._reset())
+        obs = tf._call(base._reset(hole_offset=hole_offset_m))
         for _ in range(max_steps):
             action = act(obs.get("observation"))
             nxt = base._step(TensorDict({"action": tf._inv_apply_transform(action)}, batch_size=[]))

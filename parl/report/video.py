@@ -110,7 +110,6 @@ def record_episode(env, actor, seed: int, hole_offset_m):
     base = env.base_env
     sim = base.sim
     env.set_seed(seed)
-    base.next_hole_offset = np.asarray(hole_offset_m, dtype=float)
     ts, qs = [], []
 
     def rec(*_):
@@ -119,7 +118,7 @@ def record_episode(env, actor, seed: int, hole_offset_m):
 
     max_steps = sim.max_ticks // base.interface.decision_steps + 2
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        td = env.reset()
+        td = env.reset(hole_offset=hole_offset_m)
         rec()
         env.rollout(max_steps, actor, tensordict=td, auto_reset=False, break_when_any_done=True, callback=rec)
     return np.asarray(ts), np.stack(qs), bool(sim.success), float(sim.distance())
