@@ -10,7 +10,8 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from parl.config import ConfigError, validate
-from parl.training.loop import EVAL_COLUMNS, TRAIN_COLUMNS, train
+from parl.training.loop import train
+from parl.training.schema import EVAL_COLUMNS, TRAIN_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
 

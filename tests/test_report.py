@@ -288,6 +288,24 @@ def _check_cell(cell: str, values: list[float]) -> None:
 
 
 @pytest.mark.slow
+def test_report_reads_the_columns_training_writes(real_sweep):
+    """One CSV schema (parl.training.schema): a real run's files have exactly the columns the loop
+    declares, the report loads all of them, and the hand-written older layout above (without the
+    optional columns) lacks only optional ones."""
+    from parl.report.load import load_run
+    from parl.training.schema import (EVAL_COLUMNS, OPTIONAL_EVAL_COLUMNS, OPTIONAL_TRAIN_COLUMNS,
+                                      TRAIN_COLUMNS)
+
+    run = next(p for p in sorted(real_sweep.iterdir()) if (p / "train.csv").is_file())
+    for name, columns in (("train.csv", TRAIN_COLUMNS), ("eval.csv", EVAL_COLUMNS)):
+        with open(run / name, newline="") as f:
+            assert next(csv.reader(f)) == columns, name
+    r = load_run(run)
+    assert list(r.train) == TRAIN_COLUMNS and list(r.eval) == EVAL_COLUMNS
+    assert set(TRAIN_COLUMNS) - set(TRAIN_HEADER) <= set(OPTIONAL_TRAIN_COLUMNS)
+    assert set(EVAL_COLUMNS) - set(EVAL_HEADER) <= set(OPTIONAL_EVAL_COLUMNS)
+
+
 def test_report_on_real_runs(real_sweep, tmp_path):
     runs = sorted(p for p in real_sweep.iterdir() if (p / "train.csv").is_file())
     assert len(runs) == 2 and [p.name.split(",")[0] for p in runs] == ["action=tcp_vel"] * 2

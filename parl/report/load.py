@@ -3,11 +3,12 @@
 A run dir is any directory holding both ``config.yaml`` and ``train.csv`` (what
 ``parl.training.loop.train`` writes); it is found at any depth below the given paths, so a
 single run, a multirun sweep (``outputs/multirun/<date>/<action>_s<seed>/``) or the whole
-``outputs/`` tree can be passed. train.csv/eval.csv written before the gradient_step column
-existed load too (the column is optional). Runs are grouped by action interface (``action.name`` in
-config.yaml) and seed (``seed``), methods in the paper's order.
+``outputs/`` tree can be passed. The columns are the training loop's (parl.training.schema);
+train.csv/eval.csv written before its optional columns existed load too. Runs are grouped by
+action interface (``action.name`` in config.yaml) and seed (``seed``), methods in the paper's order.
 
-Only numpy, PyYAML (a dependency of omegaconf) and the csv module are used.
+Only numpy, PyYAML (a dependency of omegaconf), the csv module and parl.training.schema (plain
+lists of column names) are used.
 """
 from __future__ import annotations
 
@@ -20,14 +21,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-TRAIN_COLUMNS = ("physics_step", "decision_step", "episode", "return", "success", "final_distance",
-                 "endpoint_err_x", "endpoint_err_y")
-EVAL_COLUMNS = ("physics_step", "grid_x_mm", "grid_y_mm", "trial", "success", "final_distance", "peak_force",
-                "torque_variation", "rms_acceleration", "path_length", "completion_time")
-# Written since issue #13 (parl.evaluation.metrics): read when present, so older run dirs still load.
-# peak_force_filtered: peak of the measured force after the 100 Hz sensor low-pass (N);
-# rms_acceleration_100hz: A_RMS from the tip velocity sampled at 100 Hz (m/s^2).
-OPTIONAL_EVAL_COLUMNS = ("peak_force_filtered", "rms_acceleration_100hz")
+from parl.training.schema import REQUIRED_EVAL_COLUMNS, REQUIRED_TRAIN_COLUMNS
 
 # The paper's methods, in its order, with its labels; any other action name sorts after them.
 METHOD_ORDER = ("apf", "tcp_vel", "tcp_pose", "vices")
@@ -227,12 +221,12 @@ def load_run(path) -> Run:
     if "seed" not in cfg:
         raise ReportError(f"{cfg_path}: no seed")
     seed = int(cfg["seed"])
-    train = read_csv(path / "train.csv", TRAIN_COLUMNS)
+    train = read_csv(path / "train.csv", REQUIRED_TRAIN_COLUMNS)
     ev_path = path / "eval.csv"
     if ev_path.is_file():
-        ev = read_csv(ev_path, EVAL_COLUMNS)
+        ev = read_csv(ev_path, REQUIRED_EVAL_COLUMNS)
     else:  # a run killed before its first evaluation
-        ev = {c: np.zeros(0) for c in EVAL_COLUMNS}
+        ev = {c: np.zeros(0) for c in REQUIRED_EVAL_COLUMNS}
     expected = None
     try:
         expected = len(cfg["eval"]["grid_mm"]) ** 2 * int(cfg["eval"]["trials"])

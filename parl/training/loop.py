@@ -55,12 +55,8 @@ from parl.provenance import versions
 from parl.training.checkpoint import load, save_atomic
 from parl.training.csv_rows import RowWriter, truncate_rows
 from parl.training.loggers import make_logger
+from parl.training.schema import EVAL_COLUMNS, TRAIN_COLUMNS
 
-TRAIN_COLUMNS = ["physics_step", "decision_step", "gradient_step", "episode", "return", "success", "final_distance",
-                 "endpoint_err_x", "endpoint_err_y", "sim_error", "wall_time"]
-EVAL_COLUMNS = ["physics_step", "decision_step", "gradient_step", "grid_x_mm", "grid_y_mm", "trial", "success", "final_distance",
-                "peak_force", "peak_force_true", "torque_variation", "rms_acceleration", "path_length",
-                "completion_time", "return", "peak_force_filtered", "rms_acceleration_100hz"]
 RB_KEYS = ["observation", "action", ("next", "observation"), ("next", "reward"), ("next", "done"),
            ("next", "terminated")]
 

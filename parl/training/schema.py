@@ -1,0 +1,28 @@
+"""The columns of train.csv and eval.csv, defined once: the training loop writes them
+(parl.training.loop) and the report reads them (parl.report.load).
+
+Every column is written by the loop, in this order. The report requires all but the
+OPTIONAL ones, which run dirs written before they existed lack (or which it does not read):
+those load too, with the column absent.
+"""
+from __future__ import annotations
+
+# One row per finished training episode.
+TRAIN_COLUMNS = ["physics_step", "decision_step", "gradient_step", "episode", "return", "success", "final_distance",
+                 "endpoint_err_x", "endpoint_err_y", "sim_error", "wall_time"]
+# One row per evaluation episode (grid position x trial) of each evaluated checkpoint; the metrics are
+# parl.evaluation.metrics.episode_metrics'.
+EVAL_COLUMNS = ["physics_step", "decision_step", "gradient_step", "grid_x_mm", "grid_y_mm", "trial", "success",
+                "final_distance", "peak_force", "peak_force_true", "torque_variation", "rms_acceleration",
+                "path_length", "completion_time", "return", "peak_force_filtered", "rms_acceleration_100hz"]
+
+# Not required on reading: columns added after the first runs (gradient_step; since issue #13
+# peak_force_filtered, the peak of the measured force after the 100 Hz sensor low-pass in N, and
+# rms_acceleration_100hz, A_RMS from the tip velocity sampled at 100 Hz in m/s^2) and columns the
+# report does not read (sim_error, wall_time, the eval rows' decision_step, peak_force_true, return).
+OPTIONAL_TRAIN_COLUMNS = ("gradient_step", "sim_error", "wall_time")
+OPTIONAL_EVAL_COLUMNS = ("decision_step", "gradient_step", "peak_force_true", "return", "peak_force_filtered",
+                         "rms_acceleration_100hz")
+
+REQUIRED_TRAIN_COLUMNS = tuple(c for c in TRAIN_COLUMNS if c not in OPTIONAL_TRAIN_COLUMNS)
+REQUIRED_EVAL_COLUMNS = tuple(c for c in EVAL_COLUMNS if c not in OPTIONAL_EVAL_COLUMNS)
