@@ -52,6 +52,25 @@ def test_transfer_on_smoke_run(tmp_path):
     assert transfer.main([str(run), "--conditions", "bogus"]) == 2
 
 
+def test_summary_is_the_evaluation_aggregate():
+    """transfer.summarize and the evaluation's metrics.aggregate are one rule: the same numbers
+    for the same trials (failures with NaN completion time included)."""
+    from parl.evaluation.metrics import aggregate
+
+    rows = [{"condition": c, "success": s, "final_distance": d, "peak_force": f, "peak_force_true": f / 2,
+             "completion_time": t}
+            for c, s, d, f, t in [("a", 1, 0.001, 4.0, 3.5), ("a", 0, 0.02, 9.0, float("nan")),
+                                  ("a", 1, 0.002, 5.0, 6.0), ("b", 0, 0.03, 2.0, float("nan"))]]
+    summary = transfer.summarize(rows, ["a", "b"])
+    for s in summary:
+        agg = aggregate(r for r in rows if r["condition"] == s["condition"])
+        assert s["trials"] == agg["n_episodes"] and s["success_rate"] == agg["success_rate"]
+        assert s["final_distance_mm"] == 1000 * agg["final_distance"] and s["peak_force"] == agg["peak_force"]
+        np.testing.assert_equal(s["completion_time"], agg["completion_time"])
+    assert summary[0]["success_rate"] == 2 / 3 and summary[0]["completion_time"] == 4.75
+    assert summary[1]["trials"] == 1 and np.isnan(summary[1]["completion_time"])
+
+
 def test_conditions_and_wrappers():
     assert len(transfer.grid_offsets(3, 50.0)) == 9 and transfer.grid_offsets(1, 50.0) == [(0.0, 0.0)]
     p = transfer.perturbations_of("all")

@@ -55,6 +55,7 @@ from pathlib import Path
 import numpy as np
 
 from parl.deploy.robot import RobotState
+from parl.evaluation.metrics import aggregate
 
 PERTURBATIONS = ("friction_0.5", "friction_1.5", "ft_bias", "latency", "tilt")
 CONDITIONS = ("nominal",) + PERTURBATIONS + ("all",)
@@ -205,14 +206,14 @@ def _job(args):
 
 
 def summarize(rows: list[dict], conditions) -> list[dict]:
+    """One row per condition: its trials aggregated as an evaluation is (parl.evaluation.metrics.
+    aggregate: means over all trials, completion time over the successful ones)."""
     out = []
     for c in conditions:
-        rs = [r for r in rows if r["condition"] == c]
-        ct = [r["completion_time"] for r in rs if r["success"]]
-        out.append({"condition": c, "trials": len(rs), "success_rate": float(np.mean([r["success"] for r in rs])),
-                    "final_distance_mm": 1000 * float(np.mean([r["final_distance"] for r in rs])),
-                    "peak_force": float(np.mean([r["peak_force"] for r in rs])),
-                    "completion_time": float(np.mean(ct)) if ct else float("nan")})
+        agg = aggregate(r for r in rows if r["condition"] == c)
+        out.append({"condition": c, "trials": agg["n_episodes"], "success_rate": agg["success_rate"],
+                    "final_distance_mm": 1000 * agg["final_distance"], "peak_force": agg["peak_force"],
+                    "completion_time": agg["completion_time"]})
     return out
 
 
