@@ -151,6 +151,19 @@ def test_env_export_runtime_observations_agree(artifacts, action):
     assert np.linalg.norm(sim.tip_pos - sim.start_tip) > 1e-4, "the peg did not move: a vacuous comparison"
 
 
+def test_runtime_damping_is_the_controllers():
+    """The runtime's gains (from policy.json's controller entry) give the simulator's D for every
+    stiffness / ratio a variable-impedance law may set (one rule: parl.control.damping)."""
+    from parl.deploy.runtime import _Gains
+    from parl.sim.impedance import ImpedanceGains
+
+    g = ImpedanceGains(stiffness=(800.0, 900.0, 1200.0), damping_ratio=0.7, effective_mass=2.5)
+    rt = _Gains(dataclasses.asdict(g))
+    for K, z in [(None, None), ((300.0, 400.0, 5000.0), None), ((300.0, 400.0, 5000.0), (0.5, 1.0, 2.0))]:
+        np.testing.assert_array_equal(rt.damping(K, z), g.damping(K, z))
+    np.testing.assert_allclose(g.damping(), 2 * 0.7 * np.sqrt(np.array([800.0, 900.0, 1200.0]) * 2.5), rtol=1e-15)
+
+
 # -- bounds over whole episodes -----------------------------------------------------------------
 @pytest.mark.parametrize("action", ["apf", "tcp_vel", "vices"])
 def test_episode_at_100hz_holds_bounds(artifacts, action):

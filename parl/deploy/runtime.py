@@ -52,6 +52,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from parl.control.damping import damping
 from parl.control.reference import BoundedReference
 from parl.deploy.robot import COMMAND_PERIOD, RobotState, SafetyLimits
 from parl.interfaces import get_interface
@@ -82,9 +83,8 @@ class _Gains:
         self.effective_mass = float(c["effective_mass"])
 
     def damping(self, stiffness=None, ratio=None) -> np.ndarray:
-        k = np.asarray(self.stiffness if stiffness is None else stiffness, dtype=float)
-        z = self.damping_ratio if ratio is None else ratio
-        return 2.0 * np.asarray(z, dtype=float) * np.sqrt(k * self.effective_mass)
+        return damping(self.stiffness if stiffness is None else stiffness,
+                       self.damping_ratio if ratio is None else ratio, self.effective_mass)
 
 
 class _GainCommand:

@@ -17,6 +17,7 @@ import mujoco
 import numba
 import numpy as np
 
+from parl.control.damping import damping
 from parl.sim.model import NJ
 
 
@@ -46,9 +47,9 @@ class ImpedanceGains:
                 raise ValueError(f"controller.{name}={val}: must be finite and >= 0")
 
     def damping(self, stiffness=None, ratio=None) -> np.ndarray:
-        k = np.asarray(self.stiffness if stiffness is None else stiffness, dtype=float)
-        z = self.damping_ratio if ratio is None else ratio
-        return 2.0 * np.asarray(z, dtype=float) * np.sqrt(k * self.effective_mass)
+        """D for these gains, or for the given stiffness / ratio (parl.control.damping)."""
+        return damping(self.stiffness if stiffness is None else stiffness,
+                       self.damping_ratio if ratio is None else ratio, self.effective_mass)
 
 
 @numba.njit(cache=True, fastmath=False)
