@@ -10,10 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def damping(stiffness, ratio, effective_mass: float) -> np.ndarray:
-    """D = 2 zeta sqrt(K m_eff) per axis (N s/m), for stiffness K (N/m) and damping ratio zeta."""
-    return 2.0 * np.asarray(ratio, dtype=float) * np.sqrt(np.asarray(stiffness, dtype=float) * effective_mass)
+from parl.control.damping import damping   # the one damping rule (re-exported here)
 
 
 class TranslationalGains:

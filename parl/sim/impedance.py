@@ -47,7 +47,7 @@ class ImpedanceGains:
                 raise ValueError(f"controller.{name}={val}: must be finite and >= 0")
 
     def damping(self, stiffness=None, ratio=None) -> np.ndarray:
-        """D = 2 zeta sqrt(K m_eff) (parl.control.gains), by default of the configured K and zeta."""
+        """D = 2 zeta sqrt(K m_eff) (parl.control.damping), by default of the configured K and zeta."""
         return damping(self.stiffness if stiffness is None else stiffness,
                        self.damping_ratio if ratio is None else ratio, self.effective_mass)
 

@@ -60,11 +60,8 @@ from parl.training.run_state import RunState, rng_state, set_rng_state
 from parl.training.stop import StopRequested
 from parl.training.timing import NullTimer
 
-TRAIN_COLUMNS = ["physics_step", "decision_step", "gradient_step", "episode", "return", "success", "final_distance",
-                 "endpoint_err_x", "endpoint_err_y", "sim_error", "wall_time"]
-EVAL_COLUMNS = ["physics_step", "decision_step", "gradient_step", "grid_x_mm", "grid_y_mm", "trial", "success", "final_distance",
-                "peak_force", "peak_force_true", "torque_variation", "rms_acceleration", "path_length",
-                "completion_time", "return", "peak_force_filtered", "rms_acceleration_100hz", "sim_error"]
+from parl.training.schema import EVAL_COLUMNS, TRAIN_COLUMNS
+
 RB_KEYS = ["observation", "action", ("next", "observation"), ("next", "reward"), ("next", "done"),
            ("next", "terminated")]
 EVAL_LOGGED = ("success_rate", "final_distance", "peak_force", "torque_variation", "rms_acceleration", "path_length")
