@@ -10,14 +10,16 @@ Who uses what:
                              the training env (parl.envs.peg_in_hole), the export's policy.json
                              layout (parl.export) and the robot runtime (parl.deploy.runtime)
 
-Numpy and numba only: the deployment runtime imports this module without torch or MuJoCo.
+Numpy only, plus numba where installed (parl.control.jit: the plain functions otherwise): the
+deployment runtime imports this module without torch, MuJoCo or numba.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
+
+from parl.control.jit import njit
 
 
 @dataclass
@@ -66,7 +68,7 @@ class TaskConfig:
 
 
 # -- success ------------------------------------------------------------------------------------
-@numba.njit(cache=True)
+@njit(cache=True)
 def is_inserted(p, goal, lateral_tol, depth_tol) -> bool:
     """The peg tip p is inserted: within lateral_tol of the hole axis through `goal` and within
     depth_tol of the goal depth. Squared lateral distance: no sqrt in the per-tick loop."""
@@ -75,7 +77,7 @@ def is_inserted(p, goal, lateral_tol, depth_tol) -> bool:
     return dx * dx + dy * dy <= lateral_tol * lateral_tol and abs(p[2] - goal[2]) <= depth_tol
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def hold_success(inserted, held, hold_ticks):
     """(consecutive inserted ticks after this tick, success): insertion counts only while it lasts,
     and the episode succeeds on an inserted tick once it has lasted hold_ticks
