@@ -363,3 +363,20 @@ def test_baseline_own_bounds_in_the_runtime(artifacts):
     assert rt.reference.applies == () and np.all(np.isfinite(rt.limits.ws_low))
     assert rt.limits.violations([0.0, 0.0, 0.01], [0.5, 0.0, 0.0], [0.0, 0.0, 0.0]) == []   # fast, far ahead: allowed
     assert rt.limits.violations([1.0, 0.0, 0.01], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])          # outside X: not
+
+
+def test_lead_check_allows_what_the_workspace_projection_adds():
+    """The reference clamps x_d to the lead ball, then projects it into the workspace box. With the
+    tip outside the box by d_out, the projected x_d may lie up to l_max + d_out from the tip (the
+    projection is non-expansive): SafetyLimits must accept that and still refuse anything beyond.
+    (A PA-RL transfer trial was stopped at ||x_d - p|| = l_max + 1.2 um with the tip just outside a face.)"""
+    from parl.deploy.robot import SafetyLimits
+    lim = SafetyLimits(v_max=0.03, l_max=0.01, ws_low=np.zeros(3), ws_high=np.ones(3))
+    inside = np.array([0.5, 0.5, 0.5])
+    assert lim.violations(inside + [0.01 - 1e-7, 0, 0], np.zeros(3), inside) == []
+    assert lim.violations(inside + [0.01 + 1e-7, 0, 0], np.zeros(3), inside)        # tip inside: l_max
+    out = np.array([1.0005, 0.5, 0.5])                                               # 0.5 mm outside x = 1
+    x_d = np.array([1.0, 0.5 + np.sqrt((0.0105 - 1e-7) ** 2 - 0.0005 ** 2), 0.5])  # in the box
+    assert lim.violations(x_d, np.zeros(3), out) == []
+    x_far = np.array([1.0, 0.5 + np.sqrt((0.0105 + 1e-6) ** 2 - 0.0005 ** 2), 0.5])
+    assert any("tip outside the workspace" in v for v in lim.violations(x_far, np.zeros(3), out))

@@ -42,7 +42,9 @@ Commands
 Safety bounds (held by every command `PolicyRuntime.tick` returns; `SafetyLimits` checks them)
   x_d inside the workspace box (task frame) for every interface, and where policy.json
   reference.applies names them (the interface's own bounds, as in training):
-  ||xdot_d|| <= v_max and ||x_d - tip_pos|| <= l_max (tip_pos: the state read this tick); a
+  ||xdot_d|| <= v_max and ||x_d - tip_pos|| <= l_max (tip_pos: the state read this tick; plus
+  the tip's distance outside the workspace box, where the box projection after the lead clamp
+  wins); a
   bound that does not apply is +inf in `SafetyLimits`. For PA-RL with the defaults (v_max
   0.03 m/s, l_max 10 mm, K 1000 N/m) the spring force of the commanded equilibrium stays below
   K l_max = 10 N; TCP-Vel has v_max and X; TCP-Pose and VICES only X (their +-2 mm per decision
@@ -131,8 +133,14 @@ class SafetyLimits:
         if v > self.v_max + tol:
             out.append(f"||xdot_d|| = {v:.6g} m/s > v_max = {self.v_max} m/s")
         lead = float(np.linalg.norm(x_d - p))
-        if lead > self.l_max + tol:
-            out.append(f"||x_d - p|| = {lead:.6g} m > l_max = {self.l_max} m")
+        # The reference projects x_d into the workspace after the lead clamp. Projection onto the
+        # box is non-expansive, so with the tip outside the box by d_out (tracking overshoot of a
+        # face) the projected x_d is within l_max + d_out of the tip: that much lead is the
+        # workspace bound winning, not a lead violation.
+        d_out = float(np.linalg.norm(p - np.clip(p, self.ws_low, self.ws_high)))
+        if lead > self.l_max + d_out + tol:
+            out.append(f"||x_d - p|| = {lead:.6g} m > l_max = {self.l_max} m"
+                       + (f" + {d_out:.3g} m (tip outside the workspace)" if d_out > 0 else ""))
         if np.any(x_d < self.ws_low - tol) or np.any(x_d > self.ws_high + tol):
             out.append(f"x_d = {x_d.tolist()} outside the workspace [{self.ws_low.tolist()}, {self.ws_high.tolist()}]")
         return out
