@@ -7,11 +7,14 @@ defaults:
   - action: apf           # action interface: apf | tcp_vel | tcp_pose | vices
   - eval: grid            # fixed 3x3-grid evaluation protocol
   - logger: wandb         # wandb (offline) | csv | none ; train.csv/eval.csv are always written
+  - tuned_set: none       # which conf/tuned/<set>/ a preset uses (see below); presets override it
   - experiment: null      # presets: smoke | quick | paper | ablation_*
   - debug: null           # debug presets: default (tiny, verbose)
-  # per-method learner values tuned for a preset: conf/tuned/<experiment>/<action>.yaml (optional;
-  # e.g. tuned/equal_decisions/apf.yaml). Command-line overrides still win.
-  - optional tuned@_global_: ${experiment}/${action}
+  # per-method learner values tuned for a preset: conf/tuned/<tuned_set>/<action>.yaml (optional),
+  # where a preset picks the set (experiment=equal_decisions: `override /tuned_set: equal_decisions`).
+  # A group of its own rather than ${experiment}, so list presets (experiment=[smoke,x]) compose.
+  # Command-line overrides still win.
+  - optional tuned@_global_: ${tuned_set}/${action}
 
 seed: 0                   # one seed for torch, numpy, the simulator noise and replay sampling
 budget:                   # training budget (SPEC-NOTES 1; docs/design.md "Budget unit")

@@ -16,7 +16,7 @@ from parl.config import ConfigError, validate
 from parl.interfaces import INTERFACES
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
-GROUPS = ("algo", "action", "env", "eval", "logger", "debug")
+GROUPS = ("algo", "action", "env", "eval", "logger", "debug", "tuned_set")
 OPTIONS = [(g, p.stem) for g in GROUPS for p in sorted((CONF / g).glob("*.yaml"))]
 EXPERIMENTS = [p.stem for p in sorted((CONF / "experiment").glob("*.yaml"))]
 LAUNCHERS = [p.stem for p in sorted((CONF / "hydra" / "launcher").glob("*.yaml"))]

@@ -14,6 +14,8 @@
 # Evaluated every 2,500 decisions (4 evaluations, none at the start): one baseline evaluation is
 # 27 episodes of up to 1,250 decisions (3.4x the whole training budget in decisions), so more
 # evaluations would cost more than the training.
+defaults:
+  - override /tuned_set: equal_decisions   # conf/tuned/equal_decisions/<action>.yaml
 budget:
   unit: decisions
   amount: 10000
