@@ -15,7 +15,7 @@ from __future__ import annotations
 import csv
 import math
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -276,8 +276,7 @@ def as_variant(run: Run, variant: str) -> Run:
     """The run grouped as method "<action>+<variant>" (e.g. an ablation of the same interface)."""
     if VARIANT_SEP in variant or not variant:
         raise ReportError(f"variant name {variant!r}: must be non-empty and not contain {VARIANT_SEP!r}")
-    return Run(path=run.path, config=run.config, action=f"{run.action}{VARIANT_SEP}{variant}", seed=run.seed,
-               train=run.train, eval=run.eval)
+    return replace(run, action=f"{run.action}{VARIANT_SEP}{variant}")
 
 
 def load(paths, duplicates: str = "error", variants: dict | None = None) -> dict[str, list[Run]]:
