@@ -59,6 +59,10 @@ BUDGETS = {None: ("decisions", 5_000_000, 250_000), "paper": ("decisions", 5_000
            "quick": ("decisions", 3_000, 500), "smoke": ("physics_steps", 4000, 2000)}
 
 
+# the conf/tuned/<set>/ each preset reads (equal time reuses the equal-decisions search, issue #19)
+TUNED_SET = {"equal_decisions": "equal_decisions", "equal_time": "equal_decisions"}
+
+
 @pytest.mark.parametrize("action", ACTIONS)
 @pytest.mark.parametrize("experiment", [None, "smoke", "quick", "paper", "equal_time", "equal_decisions"])
 @pytest.mark.parametrize("logger", ["wandb", "csv", "none"])
@@ -76,7 +80,7 @@ def test_every_config_combination_composes_and_validates(hydra_conf, action, exp
     assert env_kwargs(cfg)["action"] == action
     a = cfg.algo
     lr, gamma, buf, warm = PAPER_SAC[action]
-    tuned = Path(CONF_DIR) / "tuned" / str(experiment) / f"{action}.yaml"
+    tuned = Path(CONF_DIR) / "tuned" / str(TUNED_SET.get(experiment)) / f"{action}.yaml"
     if tuned.is_file():   # per-method values of a preset's recorded search override the paper's
         t = OmegaConf.load(tuned).algo
         lr = t.get("lr", lr)
