@@ -56,12 +56,15 @@
          peg (k = m_c / tc^2 = 1.2-1.9e4 N/m for the 4.6-7.6 kg contact mass). Chosen as the softest
          contact whose transient penetration when landing at the 3 cm/s speed bound stays under
          15 % of the 1.8 mm radial clearance: 0.20 mm (30 ms: 0.31 mm), landing peak 21 N (5 ms:
-         89 N), 0.033 mm under a steady 10 N press (parl.sim.validation; docs/design.md). solimp
-         width 0.2 mm stays well under the clearance. -->
+         89 N). solimp: impedance 0.5 at first touch rising to 0.99 within 0.05 mm. With 0.95 at
+         first touch, MuJoCo's convex friction lifted the sliding peg off the surface every ~12 ms
+         (an 80 Hz bounce, one-tick 10 N force drops, A_RMS 0.4-0.7 m/s^2 at 4 mm/s); with 0.5 it
+         slides in contact (0.01-0.06 m/s^2), and a 10 N press (0.039 mm) or a landing (0.204 mm)
+         still sees the stiff end (parl.sim.validation; docs/design.md, "First-touch impedance"). -->
     <default class="peg"><geom contype="2" conaffinity="0" friction="0.3 0.005 0.0001" rgba="0.8 0.6 0.2 1"
-      solref="0.02 1" solimp="0.95 0.99 0.0002 0.5 2" condim="4" density="0"/></default>
+      solref="0.02 1" solimp="0.5 0.99 0.00005 0.5 2" condim="4" density="0"/></default>
     <default class="env"><geom contype="0" conaffinity="2" friction="0.3 0.005 0.0001" rgba="0.4 0.5 0.7 1"
-      solref="0.02 1" solimp="0.95 0.99 0.0002 0.5 2" condim="4"/></default>
+      solref="0.02 1" solimp="0.5 0.99 0.00005 0.5 2" condim="4"/></default>
   </default>
   <worldbody>
     <light pos="0.5 -0.5 1.5" dir="0 0.3 -1"/>

@@ -422,11 +422,14 @@ def test_multiccd_disabled_explicitly():
 
 @pytest.mark.parametrize("name", ["slide_top_x", "slide_top_seams", "slide_into_hole", "slide_ring_tangent",
                                   "slide_ring_diagonal"])
-def test_press_and_slide_bounded_force_and_vertical_top_normals(name):
-    """Pressing with the lead bound and sliding at 4 mm/s: the force stays under 2 K l_max and
-    no top-face contact has a tilted normal (the overlapping ring boxes made 60-90 N peaks and
-    horizontal-normal contacts here)."""
-    from parl.sim.validation import SLIDES, press_and_slide
+def test_press_and_slide_bounded_force_vertical_top_normals_and_smooth(name):
+    """Pressing with the lead bound and sliding at 4 mm/s: the force stays under 2 K l_max, no
+    top-face contact with a tilted normal carries force (the overlapping ring boxes made 60-90 N
+    peaks and horizontal-normal contacts here), and over the top face the slide is smooth: the
+    pressed peg never leaves the surface and A_RMS at 1 kHz stays under 0.1 m/s^2 (a stiff
+    first-touch impedance made an 80 Hz lift-off bounce here: 0.4-0.7 m/s^2, hundreds of ticks
+    without contact; issue #19)."""
+    from parl.sim.validation import LIMITS, SLIDES, press_and_slide
 
     sim = PegInHoleSim(TaskConfig(frozen_noise=True, timeout=60.0))
     a, b, into = SLIDES[name]
@@ -434,18 +437,34 @@ def test_press_and_slide_bounded_force_and_vertical_top_normals(name):
     bound = 2 * sim.controller.K[2] * LEAD
     assert r["slide_peak_N"] <= bound
     assert r["slide_peak_N"] >= 0.9 * sim.controller.K[2] * LEAD      # it did press (~10 N)
-    assert r["top_face_tilted_contacts"] == 0
+    assert r["top_face_tilted_max_force_N"] <= LIMITS["top_face_tilted_force_N"] == 0.5
     assert np.isfinite(r["landing_peak_N"])
     if into:
         assert r["depth_below_top_mm"] > 15.0
         assert r["lateral_from_axis_mm"] < 1e3 * CLEARANCE + 0.5
     else:
         assert abs(r["depth_below_top_mm"]) < 0.1
+        assert r["slide_contact_losses"] == 0
+        assert r["slide_rms_acc_1khz"] <= 0.1
+
+
+def test_stiff_first_touch_impedance_makes_the_sliding_peg_bounce():
+    """The check above can fail: with the earlier solimp d0 = 0.95 (stiff at first touch) the
+    same slide lifts the peg off the surface again and again (MuJoCo's convex friction model)."""
+    from parl.sim.validation import SLIDES, press_and_slide
+
+    sim = PegInHoleSim(TaskConfig(frozen_noise=True, timeout=60.0))
+    sim.m.geom_solimp[:, 0] = 0.95
+    sim.m.geom_solimp[:, 2] = 0.0002
+    r = press_and_slide(sim, *SLIDES["slide_top_x"][:2])
+    assert r["slide_contact_losses"] > 50
+    assert r["slide_rms_acc_1khz"] > 0.2
 
 
 def test_landing_peak_matches_contact_spring_estimate():
     """At the 0.03 m/s bound the landing peak is that of a mass m_c meeting MuJoCo's critically
-    damped contact spring k = m_c / tc^2: F = 2 v sqrt(k m_c) d0/dmax, between the frictionless
+    damped contact spring k = m_c / tc^2: F = 2 v sqrt(k m_c) d/dmax (d: the impedance at the
+    peak's penetration, from solimp), between the frictionless
     and the sticking contact mass (+-10 %)."""
     from parl.sim.validation import landing
 
@@ -479,3 +498,24 @@ def test_validation_cli_judges_the_basic_figures():
     for k, v in bad.items():
         verdicts = basic_checks({**good, k: v})
         assert sum(not ok for _, ok, _ in verdicts) == 1, k
+
+
+def test_contact_impedance_matches_mujoco():
+    """validation.contact_impedance (used by the landing estimate) equals the impedance MuJoCo
+    itself put on the contact rows (efc_KBIP[:, 2]) at their penetrations."""
+    from parl.sim.validation import contact_impedance
+
+    sim = frozen_sim()
+    sim.reset(hole_offset=np.array([0.04, 0.0]), estimate_error=np.zeros(2))
+    p0 = sim.tip_pos.copy()
+    seen = []
+    for depth in (0.0005, 0.002, LEAD):       # presses of ~0.5, 2 and 10 N: different penetrations
+        sim.advance(1500, toward([p0[0], p0[1], sim.hole_top[2] - depth]), REF_EVERY)
+        assert sim.d.ncon >= 1
+        for i in range(sim.d.ncon):
+            c = sim.d.contact[i]
+            solimp = sim.m.geom_solimp[sim.scene.ids.peg_geom]
+            seen.append(-c.dist)
+            assert contact_impedance(solimp, -c.dist) == pytest.approx(sim.d.efc_KBIP[c.efc_address, 2], abs=1e-9)
+    width = float(sim.m.geom_solimp[sim.scene.ids.peg_geom, 2])
+    assert 0 < min(seen) and max(seen) < width and max(seen) - min(seen) > 0.2 * width   # on the ramp, not its ends

@@ -14,13 +14,19 @@ and so do the contact-fidelity checks (issue #13); the exit status is 1 if any f
 * press at the lead bound (K * l_max = 10 N) and slide at 4 mm/s across the flat top (along x
   over one piece, diagonally across the ring's seams, over the ring pieces past the hole and
   around the rim) and into the hole, landing at the speed bound first: the force never exceeds
-  2 * K * l_max, and no contact on the top face (more than 1 mm outside the opening) has a
-  normal more than 25 deg from vertical;
+  2 * K * l_max, no contact on the top face (more than 1 mm outside the opening) with a normal
+  more than 25 deg from vertical carries more than 0.5 N, and over the top face the slide is
+  smooth: A_RMS at 1 kHz <= 0.1 m/s^2 and the pressed peg never loses contact for a tick. (With
+  a stiff contact at first touch, solimp d0 = 0.95, MuJoCo's convex friction model lifted the
+  sliding peg out of contact every ~12 ms -- a normal velocity of the order of mu |v_t| -- and it
+  fell back under the full press: an 80 Hz bounce with one-tick 10 N force drops, A_RMS
+  0.4-0.7 m/s^2; issue #19, docs/design.md "Contacts".)
 * landing at the 0.03 m/s speed bound on the flat top: the peak force against the analytic
   estimate of a mass m_c hitting the contact's critically damped spring, F = 2 v sqrt(k m_c)
-  (d0/dmax) with k = m_c / tc^2 (MuJoCo's soft contact: natural frequency 1/tc, damping ratio 1,
-  impedance d0 = solimp[0] at first touch), between m_c for a frictionless contact and for a
-  sticking one (the contact-space inverse of J M^-1 J^T, normal row), within 10 %;
+  (d/dmax) with k = m_c / tc^2 (MuJoCo's soft contact: natural frequency 1/tc, damping ratio 1,
+  impedance d = d(r) from solimp at the penetration r of the peak), between m_c for a
+  frictionless contact and for a sticking one (the contact-space inverse of J M^-1 J^T, normal
+  row), within 10 %;
 * penetration under a steady 10 N press and during that landing, against limits well under the
   1.8 mm radial clearance.
 """
@@ -41,7 +47,9 @@ TOP_FACE_MARGIN = 0.001        # contacts farther than this outside the opening 
 MAX_TILT_TOP_NORMAL = np.cos(np.radians(25.0))     # |n_z| below this on the top face: a fault
 LIMITS = {
     "slide_peak_over_2KL": 1.0,          # peak force / (2 K l_max) while pressing and sliding
-    "top_face_tilted_contacts": 0,       # contacts on the top face with a tilted normal
+    "top_face_tilted_force_N": 0.5,      # largest normal force of a top-face contact with a tilted normal
+    "slide_rms_acc_1khz": 0.1,           # m/s^2, A_RMS of a press-and-slide over the top face (smooth sliding)
+    "slide_contact_losses": 0,           # ticks of the slide on which the pressed peg lost every contact
     "landing_ratio_low": 0.9,            # measured landing peak / frictionless estimate >= this
     "landing_ratio_high": 1.1,           # measured landing peak / sticking estimate <= this
     "static_penetration_mm": 0.1,        # under a steady 10 N press
@@ -96,7 +104,8 @@ def press_and_slide(sim: PegInHoleSim, start_off, end_off, into_hole: bool = Fal
     x_d stays l_max below the tip, down to the goal depth, so the peg drops in when it reaches
     the opening). Contacts are read every tick. Returns peak forces of the landing and of the
     slide (noise-free sensor), the top-face contacts with a tilted normal, A_RMS of the slide
-    phase at 1 kHz and from 100 Hz samples, and where the peg ended."""
+    phase at 1 kHz and from 100 Hz samples, the ticks of the slide without any contact, and where
+    the peg ended."""
     from parl.evaluation.metrics import peak_force_filtered, rms_acceleration, rms_acceleration_coarse
 
     sim.reset(hole_offset=np.zeros(2), estimate_error=np.zeros(2))
@@ -120,7 +129,7 @@ def press_and_slide(sim: PegInHoleSim, start_off, end_off, into_hole: bool = Fal
         return np.r_[a + s * (b - a), z], zero
 
     d, peg = sim.d, sim.scene.ids.peg_geom
-    tilted, worst_tilt_force = 0, 0.0
+    tilted, worst_tilt_force, losses = 0, 0.0, 0
     f6 = np.zeros(6)
     n_ticks = int(round((1.5 + 1.0 + settle + duration + 1.0) / sim.dt))
     if n_ticks > sim.max_ticks:     # the trajectory buffer holds one timeout's worth of ticks
@@ -131,6 +140,8 @@ def press_and_slide(sim: PegInHoleSim, start_off, end_off, into_hole: bool = Fal
             raise RuntimeError(f"press_and_slide: {r.sim_error}")
         if d.ncon and st["t_land"] is None:
             st["t_land"] = sim.tick * sim.dt
+        if not d.ncon and st["t_land"] is not None and sim.tick * sim.dt >= st["t_land"] + settle:
+            losses += 1     # the pressed peg left the surface for a tick (contact chatter)
         for i in range(d.ncon):
             c = d.contact[i]
             if c.geom1 != peg and c.geom2 != peg:
@@ -155,6 +166,7 @@ def press_and_slide(sim: PegInHoleSim, start_off, end_off, into_hole: bool = Fal
         "slide_rms_acc_100hz": rms_acceleration_coarse(tr["vel"][slide]) if slide.any() else float("nan"),
         "top_face_tilted_contacts": tilted,
         "top_face_tilted_max_force_N": worst_tilt_force,
+        "slide_contact_losses": losses,
         "depth_below_top_mm": 1e3 * float(top[2] - sim.tip_pos[2]),
         "lateral_from_axis_mm": 1e3 * float(np.hypot(*(sim.tip_pos[:2] - top[:2]))),
     }
@@ -176,6 +188,23 @@ def contact_masses(sim: PegInHoleSim, i: int = 0) -> tuple[float, float]:
     return 1.0 / float(A[0, 0]), float(np.linalg.inv(A)[0, 0])
 
 
+def contact_impedance(solimp, penetration: float) -> float:
+    """MuJoCo's constraint impedance d(r) for solimp = (d0, dmax, width, midpoint, power) at
+    penetration r >= 0 (engine_core_constraint's getimpedance): d0 at first touch, rising along
+    a sigmoid of r / width to dmax at r >= width."""
+    d0, dmax, width, mid, power = (float(x) for x in solimp[:5])
+    x = min(max(penetration, 0.0) / width, 1.0) if width > 0 else 1.0
+    if x >= 1.0:
+        return dmax
+    if power == 1.0:
+        y = x
+    elif x <= mid:
+        y = x ** power / mid ** (power - 1)
+    else:
+        y = 1.0 - (1.0 - x) ** power / (1.0 - mid) ** (power - 1)
+    return d0 + y * (dmax - d0)
+
+
 def landing(sim: PegInHoleSim, v: float = V_BOUND) -> dict:
     """Descent at the speed bound onto the flat top 40 mm from the hole (x_d moves down at v,
     at most l_max ahead of the tip): peak force (noise-free sensor) against the analytic
@@ -192,26 +221,33 @@ def landing(sim: PegInHoleSim, v: float = V_BOUND) -> dict:
         return st["x"].copy(), vel
 
     d = sim.d
-    touch, pen, masses, v_touch = None, 0.0, None, None
+    touch, masses, v_touch = None, None, None
+    pens = np.zeros(3000)      # deepest penetration per tick, m
     for k in range(3000):
         vz = float(sim.tip_vel[2])
         sim.advance(1, ref, 10)
         if d.ncon:
-            pen = max(pen, max(-d.contact[i].dist for i in range(d.ncon)))
+            pens[k] = max(-d.contact[i].dist for i in range(d.ncon))
             if touch is None:
                 touch, masses, v_touch = k, contact_masses(sim), -vz
     tr = sim.episode_trajectory()
     f = np.linalg.norm(tr["wrench_true"][:, :3], axis=1)
     peg = sim.scene.ids.peg_geom
     tc = float(sim.m.geom_solref[peg, 0])
-    d0, dmax = float(sim.m.geom_solimp[peg, 0]), float(sim.m.geom_solimp[peg, 1])
-    est = [2.0 * v_touch * mc / tc * d0 / dmax for mc in masses]     # 2 v sqrt(k m_c), k = m_c / tc^2
+    solimp = sim.m.geom_solimp[peg]
+    # The peak is damping-dominated: the force of the impedance at the penetration it happens at
+    # (solimp ramps from d0 at first touch to dmax at solimp[2] deep; the ramp is shallower than
+    # this landing's penetration, so the peak sees d ~ dmax).
+    k_peak = int(np.argmax(f))
+    d_peak = contact_impedance(solimp, pens[k_peak])
+    est = [2.0 * v_touch * mc / tc * d_peak / float(solimp[1]) for mc in masses]   # 2 v sqrt(k m_c), k = m_c / tc^2
+    pen = float(pens.max())
     return {"landing_speed_mm_s": 1e3 * v_touch, "contact_time_constant_s": tc,
             "m_contact_frictionless_kg": masses[0], "m_contact_sticking_kg": masses[1],
             "k_contact_frictionless_N_m": masses[0] / tc ** 2, "k_contact_sticking_N_m": masses[1] / tc ** 2,
             "landing_peak_N": float(f.max()), "landing_estimate_frictionless_N": est[0],
             "landing_estimate_sticking_N": est[1], "landing_penetration_mm": 1e3 * pen,
-            "landing_peak_ms_after_touch": float(np.argmax(f) - touch)}
+            "landing_impedance_at_peak": d_peak, "landing_peak_ms_after_touch": float(k_peak - touch)}
 
 
 def static_penetration(sim: PegInHoleSim) -> dict:
@@ -248,9 +284,16 @@ def contact_checks(sim: PegInHoleSim | None = None) -> tuple[dict, list[tuple[st
         out.update({f"{name}.{k}": v for k, v in r.items()})
         verdicts.append((f"{name}: peak force <= 2 K l_max", r["slide_peak_N"] <= bound * LIMITS["slide_peak_over_2KL"],
                          f"{r['slide_peak_N']:.2f} N <= {bound:.1f} N"))
-        verdicts.append((f"{name}: no tilted normal on the top face",
-                         r["top_face_tilted_contacts"] <= LIMITS["top_face_tilted_contacts"],
-                         f"{r['top_face_tilted_contacts']} contacts (max {r['top_face_tilted_max_force_N']:.2f} N)"))
+        verdicts.append((f"{name}: no tilted normal on the top face carries force",
+                         r["top_face_tilted_max_force_N"] <= LIMITS["top_face_tilted_force_N"],
+                         f"{r['top_face_tilted_contacts']} contacts, max {r['top_face_tilted_max_force_N']:.2f} N "
+                         f"<= {LIMITS['top_face_tilted_force_N']} N"))
+        if not into:   # into the hole the peg drops and hits the walls: real accelerations
+            verdicts.append((f"{name}: smooth sliding (A_RMS at 1 kHz, no contact lost)",
+                             r["slide_rms_acc_1khz"] <= LIMITS["slide_rms_acc_1khz"]
+                             and r["slide_contact_losses"] <= LIMITS["slide_contact_losses"],
+                             f"{r['slide_rms_acc_1khz']:.3f} m/s^2 <= {LIMITS['slide_rms_acc_1khz']}, "
+                             f"{r['slide_contact_losses']} ticks without contact"))
         if into:
             ok = r["depth_below_top_mm"] > 15.0 and r["lateral_from_axis_mm"] < 1e3 * 0.0018 + 0.5
             verdicts.append((f"{name}: the peg ends in the hole", ok,

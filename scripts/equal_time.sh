@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# The equal-simulated-time comparison of issue #19, end to end and resumable: rerun the same
+# command after an interruption (or in the next sitting) and every finished run is skipped, every
+# unfinished one continues from its checkpoint (README, "Sweeps"). Run from the repository root:
+#   nohup bash scripts/equal_time.sh > outputs/equal_time.log 2>&1 &
+# Steps: (1) 4 methods x seeds 0-2 at experiment=equal_time (5x10^6 physics steps, evaluated every
+# 2.5x10^5 and at the start) with the equal-decisions tuned values; (2) the sim-to-sim transfer
+# check of each method's best policy; (3) the report; (4) the equal-decisions sweep again in the
+# current contact (its first run predates the first-touch impedance fix), so that both readings
+# stand side by side in one world. Results: docs/results/equal_time/.
+set -euo pipefail
+PY=${PY:-.venv/bin/python}
+SW=${SW:-outputs/multirun/equal_time}
+SW_ED=${SW_ED:-outputs/multirun/equal_decisions_v3}
+SEEDS=${SEEDS:-0,1,2}
+export OMP_NUM_THREADS=1
+common=(hydra/launcher=local2 logger=csv progress=false)
+# Baselines first: they are the long runs (~312k SAC updates each), PA-RL's three fill the end.
+$PY -m parl.main -m experiment=equal_time action=tcp_vel,tcp_pose,vices,apf seed=$SEEDS \
+    "${common[@]}" hydra.sweep.dir=$SW
+for a in apf tcp_vel tcp_pose vices; do
+    [ -f $SW/transfer_$a/summary.csv ] || $PY -m parl.deploy.transfer $SW --action $a --out $SW/transfer_$a --workers 2
+done
+$PY -m parl.report $SW --out $SW/report
+$PY -m parl.main -m experiment=equal_decisions action=apf,tcp_vel,tcp_pose,vices seed=$SEEDS \
+    "${common[@]}" hydra.sweep.dir=$SW_ED
+$PY -m parl.report $SW_ED --out $SW_ED/report
