@@ -1,9 +1,9 @@
-"""Performance bench: `python -m benchmarks [--quick] [--out outputs/bench] [--profile]`.
+"""Performance bench: `python -m benchmarks [--quick] [--out outputs/bench] [--only SECTIONS] [--profile]`.
 
 Measures, in one run, (1) raw mj_step/s of the scene in contact and in free space, (2) the 1 kHz
 controlled loop (PegInHoleSim.advance) against it on the same state, (3) decision steps/s of
-every interface from the bare simulation up to the TorchRL env, (4) SAC updates/s of the TorchRL
-loss against a plain-PyTorch reference, (5) end-to-end training throughput of apf and tcp_vel
+every interface from the bare simulation up to the TorchRL env, (4) SAC updates/s of the training
+update (FastSACLoss) and of TorchRL's stock SACLoss against a plain-PyTorch reference, (5) end-to-end training throughput of apf and tcp_vel
 with the wall time split into collection / update / evaluation, (6) peak RSS of training runs
 in child processes, (7) the throughput of a 2-job joblib multirun against one job. Prints a table (with informational PASS/FAIL target ratios) and writes
 <out>/bench_<timestamp>.json and <out>/latest.json.

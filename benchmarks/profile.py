@@ -4,7 +4,8 @@
   snapshot (mj_step1+mj_step2, + controller.apply, + record_tick, full PegInHoleSim.advance),
   interleaved, and the pieces called alone (mj_jacSite, impedance_kernel, record_tick);
 * cProfile of a tcp_vel TransformedEnv.step_and_maybe_reset loop, of sac_update (batch 256, 2x256), of the
-  training Collector (tcp_vel, policy-driven) and of one evaluation episode (env.rollout).
+  training Collector (tcp_vel, policy-driven) and of one evaluation episode (parl.evaluation.grid.run_grid_episode,
+  the evaluation's env.rollout bypass).
 Reports go to <out>/profile_<timestamp>/ and the top entries are printed.
 """
 from __future__ import annotations

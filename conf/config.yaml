@@ -8,7 +8,8 @@ defaults:
   - eval: grid            # fixed 3x3-grid evaluation protocol
   - logger: wandb         # wandb (offline) | csv | none ; train.csv/eval.csv are always written
   - tuned_set: none       # which conf/tuned/<set>/ a preset uses (see below); presets override it
-  - experiment: null      # presets: smoke | quick | paper | ablation_*
+  - experiment: null      # presets: smoke | quick | paper | equal_time | equal_decisions | tuning_equal_decisions
+                          # | shared_reference | ablation_*
   - debug: null           # debug presets: default (tiny, verbose)
   # per-method learner values tuned for a preset: conf/tuned/<tuned_set>/<action>.yaml (optional),
   # where a preset picks the set (experiment=equal_decisions: `override /tuned_set: equal_decisions`).

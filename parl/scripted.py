@@ -1,6 +1,6 @@
 """Scripted sanity policies for the peg-in-hole env, and a 3x3 hole-offset grid evaluation.
 
-Two hand-written controllers, each driving the real TorchRL env through its normalized action
+Hand-written controllers, each driving the real TorchRL env through its normalized action
 (the same path a learned policy takes):
 
 * ``apf``: a hand-set potential field. One linear attractor (weight 0.5), both Gaussian
@@ -17,7 +17,7 @@ Two hand-written controllers, each driving the real TorchRL env through its norm
   0.03 m/s pace and uses TCP-Pose's whole +-2 mm per decision (up to 0.125 m/s per component):
   what its own bounds allow and PA-RL's bounded reference took away (0.48 mm per decision).
 
-Both go through an approach waypoint: the target (the linear attractor's offset for ``apf``) sits
+All go through an approach waypoint: the target (the linear attractor's offset for ``apf``) sits
 ``approach_height`` above the estimated goal until the tip is within ``lateral_tol`` of the
 estimated hole axis, then at the estimated goal itself. A straight line from the start pose to a
 goal 50 mm to the side runs into the block's top surface, and with friction 0.3 the peg then

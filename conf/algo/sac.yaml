@@ -1,7 +1,7 @@
 # Soft Actor-Critic. Paper: 2x256 ReLU actor and twin critics, batch 256, tau 0.005, one gradient
 # step per decision. lr, gamma, buffer and warm-up are per method (set in action/*.yaml).
 # algo=sac (this file): parl's FastSACLoss, a TorchRL SACLoss subclass with a plain-tensor
-# forward (same parameters, state_dict, SoftUpdate, losses and gradients; ~1.4x faster on CPU).
+# forward (same parameters, state_dict, SoftUpdate, losses and gradients; ~1.5x the stock loss's updates/s on CPU).
 # algo=sac_torchrl: TorchRL's stock SACLoss. See docs/performance.md.
 _target_: parl.agents.sac_learner.make_sac_learner   # the learner factory, called as factory(algo, env, device)
                            # (parl.agents.learner.build_learner): builds policy, update step and state

@@ -12,8 +12,9 @@ directly and computes the same losses:
 
 - the actor MLP with `F.linear`, loc / scale as NormalParamExtractor("biased_softplus_1.0"),
   the reparametrized sample and its log-probability as `TanhNormal.rsample_and_log_prob` scores
-  it (Normal log-density of the pre-tanh value minus the tanh log-Jacobian; torchrl's
-  `safetanh_noeps` for the squashing);
+  it (Normal log-density of the pre-tanh value minus the tanh log-Jacobian), squashed with
+  `torch.tanh` where SACLoss uses torchrl's `safetanh_noeps` (`_safe_tanh`: they differ only where
+  |u| > 7.25, by < 1e-6; without grad the same clamp is applied);
 - both critics as one batched matmul (`baddbmm` on the [2, ...] stacked weights), three times:
   target critics on (a', s') without grad, critics on (a, s) for the TD loss, detached critics
   on (pi(s), s) for the actor loss;

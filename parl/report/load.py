@@ -2,7 +2,7 @@
 
 A run dir is any directory holding both ``config.yaml`` and ``train.csv`` (what
 ``parl.training.loop.train`` writes); it is found at any depth below the given paths, so a
-single run, a multirun sweep (``outputs/multirun/<date>/<action>_s<seed>/``) or the whole
+single run, a multirun sweep (``outputs/multirun/<date>/<overrides>/``, e.g. ``action=apf,seed=0``) or the whole
 ``outputs/`` tree can be passed. The columns are the training loop's (parl.training.schema);
 train.csv/eval.csv written before its optional columns existed load too. Runs are grouped by
 action interface (``action.name`` in config.yaml) and seed (``seed``), methods in the paper's order.

@@ -434,7 +434,8 @@ def compute(groups: dict[str, list[Run]], reps: int = DEFAULT_REPS, seed: int = 
 
 
 def from_paths(paths, duplicates: str = "error", **kw) -> Statistics:
-    """compute() of the runs found below ``paths`` (what the notebooks call)."""
+    """compute() of the runs found below ``paths`` (load + compute in one call; the notebooks load
+    and call compute themselves)."""
     return compute(load(paths, duplicates=duplicates), **kw)
 
 
