@@ -1,6 +1,6 @@
 """Every file in conf/ composes into a config parl accepts: each group option (algo, action,
 env, eval, logger, debug), each experiment preset with every action interface, each
-hydra/launcher against its plugin's schema, and each tuned/<experiment>/<action>.yaml, whose
+hydra/launcher against its plugin's schema, and each tuned/<tuned_set>/<action>.yaml, whose
 values must reach the composed config. A new file in conf/ is picked up without editing this test."""
 from __future__ import annotations
 
