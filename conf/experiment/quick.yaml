@@ -3,7 +3,7 @@
 # decisions, 6x10^4 buffer) for 3,000 decisions (6x10^6 physics steps), evaluated at the start and
 # every 500 decisions (7 evaluations). Chosen to show PA-RL learning within ~10 minutes of one
 # core: a PA-RL decision costs ~2000 physics steps at ~24k/s (docs/performance.md; ~15k/s measured
-# while other jobs shared the cores) plus one SAC update (~37/s), i.e. ~0.11 s, plus 7 evaluations
+# while other jobs shared the cores) plus one SAC update (~10 ms), i.e. ~0.09 s, plus 7 evaluations
 # of 27 episodes of <= 20 s each. Check run (seed 0, 2026-12-14, this preset): 2,422 s of wall
 # clock at ~30 % of a core (load 4-7 on the 2 cores), i.e. ~12 CPU-minutes; eval success 0/27 up
 # to 1,000 decisions, then 7/27 at 2,000, 20/27 at 2,500, 14/27 at 3,000 (mean final distance 25 ->
