@@ -2,12 +2,18 @@
 
 Validation errors are `ConfigError`s naming the field, the value and what is allowed; the entry
 point turns them into one message and exit code 2 before anything is written under outputs/.
+The env.* groups' keys and types are checked by OmegaConf, against structured configs of their
+dataclasses (build_dataclass); the ranges by the dataclasses' validate() and the checks below.
 """
 from __future__ import annotations
 
+import dataclasses
+import re
+import typing
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf, open_dict
+from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
 
 from parl.envs.peg_in_hole import ObsScale, ReferenceBounds
 from parl.interfaces import get_interface, interface_class
@@ -24,25 +30,21 @@ def _plain(node) -> dict[str, Any]:
 
 
 def task_config(cfg) -> TaskConfig:
-    t = _plain(cfg.env.task)
-    t["goal_obs_noise_std"] = tuple(t["goal_obs_noise_std"])
-    return _build("env.task", TaskConfig, t)
+    return build_dataclass("env.task", TaskConfig, _plain(cfg.env.task))
 
 
 def controller_gains(cfg) -> ImpedanceGains:
-    g = _plain(cfg.env.controller)
-    g["stiffness"] = tuple(g["stiffness"])
-    return _build("env.controller", ImpedanceGains, g)
+    return build_dataclass("env.controller", ImpedanceGains, _plain(cfg.env.controller))
 
 
 def reference_bounds(cfg) -> ReferenceBounds:
     """env.bounds: v_max, l_max (> 0, finite) and integration (tick | update); ReferenceBounds.validate
     names the field. Which bounds apply is per interface (action.reference_bounds, get_interface)."""
-    return _build("env.bounds", ReferenceBounds, _plain(cfg.env.bounds))
+    return build_dataclass("env.bounds", ReferenceBounds, _plain(cfg.env.bounds))
 
 
 def obs_scale(cfg) -> ObsScale:
-    s = _build("env.obs_scale", ObsScale, _plain(cfg.env.obs_scale))
+    s = build_dataclass("env.obs_scale", ObsScale, _plain(cfg.env.obs_scale))
     for name in ("length", "force", "torque"):
         if not (getattr(s, name) > 0):
             raise ConfigError(f"env.obs_scale.{name}={getattr(s, name)}: must be > 0")
@@ -258,13 +260,41 @@ def validate(cfg) -> None:
         raise ConfigError(f"logger.mode={mode!r}: allowed: {', '.join(WANDB_MODES)} (logger.backend=wandb)")
 
 
-def _build(prefix: str, cls, values: dict):
-    allowed = set(cls.__dataclass_fields__)
-    unknown = set(values) - allowed
-    if unknown:
-        raise ConfigError(f"{prefix}: unknown field(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
+def _given(values: dict, field: str):
+    key, _, index = field.partition("[")
+    v = values.get(key)
     try:
-        obj = cls(**values)
+        return v[int(index.rstrip("]"))] if index else v
+    except (TypeError, IndexError, KeyError, ValueError):
+        return v
+
+
+def build_dataclass(prefix: str, cls, values: dict):
+    """cls(**values), validated. Keys and types: OmegaConf's structured config of the dataclass
+    (OmegaConf.structured(cls) merged with values: unknown keys and values that do not convert to
+    the field's type raise); ranges: cls.validate(). Errors are ConfigErrors naming
+    `prefix.field`. Tuple fields are ListConfigs to OmegaConf (any length; validate() checks it)
+    and become tuples again here, so the object is the one cls(...) builds (OmegaConf.to_object
+    would leave lists)."""
+    types = typing.get_type_hints(cls)
+    hints = {f.name: types[f.name] for f in dataclasses.fields(cls)}
+    try:
+        node = OmegaConf.merge(OmegaConf.structured(cls), values)
+    except ConfigKeyError as e:
+        raise ConfigError(f"{prefix}.{e.key}: unknown field; allowed fields: {', '.join(hints)}") from None
+    except OmegaConfBaseException as e:   # ValidationError: the value does not convert to the type
+        field, why = str(getattr(e, "full_key", "") or ""), str(e).splitlines()[0]   # no full_key/object_type lines
+        top = re.split(r"[.\[]", field)[0]
+        if top not in hints:
+            raise ConfigError(f"{prefix}: {why}") from None
+        want = hints[top].__name__ if isinstance(hints[top], type) else str(hints[top]).replace("typing.", "")
+        raise ConfigError(f"{prefix}.{field}={_given(values, field)!r}: expected {want} ({why})") from None
+    kw = OmegaConf.to_container(node)
+    for k, hint in hints.items():
+        if typing.get_origin(hint) is tuple:
+            kw[k] = tuple(kw[k])
+    try:
+        obj = cls(**kw)
         if hasattr(obj, "validate"):
             obj.validate()
     except (TypeError, ValueError) as e:

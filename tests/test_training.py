@@ -112,6 +112,9 @@ BAD_CONFIGS = [
     ("algo.gamma=1.5", "algo.gamma"),
     ("env.bounds.l_max=-0.01", "l_max"),
     ("env.task.timeout=0.01", "timeout"),
+    ("+env.controller.stiffnes=[1,2,3]", "env.controller.stiffnes"),   # unknown key (OmegaConf structured)
+    ("env.controller.damping_ratio=abc", "env.controller.damping_ratio"),   # wrong type
+    ("env.task.frozen_noise=maybe", "env.task.frozen_noise"),
 ]
 
 
@@ -123,7 +126,28 @@ def test_bad_config_is_rejected_naming_the_field(hydra_conf, override, field):
         validate(cfg)
 
 
-@pytest.mark.parametrize("override,field", [BAD_CONFIGS[1], ("resume=/nonexistent/run", "resume")])
+def test_env_key_and_type_errors_name_the_path_and_what_is_allowed(hydra_conf):
+    """env.* groups are checked by OmegaConf structured configs of their dataclasses; the error is
+    still one ConfigError line naming the full path and the allowed fields / expected type."""
+    from parl.config import ConfigError
+    cases = [("+env.controller.stiffnes=[1,2,3]",
+              r"^env\.controller\.stiffnes: unknown field; allowed fields: stiffness, damping_ratio, effective_mass,"),
+             ("+env.obs_scale.len=1", r"^env\.obs_scale\.len: unknown field; allowed fields: length, force, torque$"),
+             ("env.controller.damping_ratio=abc", r"^env\.controller\.damping_ratio='abc': expected float \("),
+             ("env.controller.stiffness=5", r"^env\.controller\.stiffness=5: expected tuple\[float, float, float\]"),
+             ("env.task.goal_obs_noise_std=[0.1,a,0.1]", r"^env\.task\.goal_obs_noise_std\[1\]='a': expected tuple\[float, float, float\] \(Value 'a'")]
+    for override, match in cases:
+        cfg = compose(config_name="config", overrides=["experiment=smoke", override])
+        with pytest.raises(ConfigError, match=match) as e:
+            validate(cfg)
+        assert "\n" not in str(e.value)
+    # the objects are the dataclasses' own: tuple fields are tuples, numbers floats
+    kw = env_kwargs(compose(config_name="config", overrides=["experiment=smoke", "env.controller.stiffness=[800,900,1000]"]))
+    assert kw["gains"].stiffness == (800.0, 900.0, 1000.0) and isinstance(kw["gains"].stiffness, tuple)
+    assert isinstance(kw["task"].goal_obs_noise_std, tuple) and isinstance(kw["task"].timeout, float)
+
+
+@pytest.mark.parametrize("override,field", [BAD_CONFIGS[1], BAD_CONFIGS[-3], ("resume=/nonexistent/run", "resume")])
 def test_bad_config_exits_2_before_writing_anything(tmp_path, override, field):
     proc = run_main("experiment=smoke", override, f"hydra.run.dir={tmp_path / 'run'}", check=False, timeout=120)
     assert proc.returncode == 2, proc.stderr[-2000:]

@@ -22,7 +22,6 @@ Only numpy and gymnasium are imported here at module level, so `import parl` (wh
 """
 from __future__ import annotations
 
-from dataclasses import fields, is_dataclass
 from typing import Any
 
 import gymnasium
@@ -43,12 +42,9 @@ def _config(cls, value, name: str):
     """Accept None, an instance of the config dataclass, or a dict of its fields."""
     if value is None or isinstance(value, cls):
         return value
-    if isinstance(value, dict):
-        allowed = {f.name for f in fields(cls)} if is_dataclass(cls) else set()
-        unknown = sorted(set(value) - allowed)
-        if unknown:
-            raise ValueError(f"{name}: unknown keys {unknown}; allowed: {sorted(allowed)}")
-        return cls(**value)
+    if isinstance(value, dict):   # keys and types: OmegaConf's structured config of cls, as for conf/
+        from parl.config import build_dataclass
+        return build_dataclass(name, cls, {k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in value.items()})
     raise ValueError(f"{name}: {type(value).__name__}; allowed: None, a dict or {cls.__name__}")
 
 

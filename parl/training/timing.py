@@ -21,6 +21,16 @@ class NullTimer:
         pass
 
 
+# Why not torchrl's timeit (torchrl._utils.timeit, TorchRL 0.14.1, checked in its source, issue #17):
+# its registry (class attribute _REG, one per process) keeps per name only [mean s/call, total s,
+# calls]; todict(percall=False) gives the totals, the call count only the private _REG. erase()
+# zeroes it between runs (names stay, at 0.0), so sequential runs' totals would work. What it does
+# not have: the start of a block is kept on the timeit instance and never recorded (mark_start /
+# mark_end pop it), so neither first_start["update"] nor the eval spans exist, and the bench's
+# steady-state rate (first gradient step to the end, evaluations after it taken out) and warmup_s
+# cannot be computed; no counters (eval_physics_steps); wall time from time.time(), not
+# perf_counter. The bench's other timer, benchmarks.timing.Clock, also needs thread CPU time and
+# one sample per interleaved round, which a per-name mean/total cannot give.
 class LoopTimer:
     """Seconds and calls per block, the start of each block's first call, and the (start, end)
     spans of the blocks named in `spans_of` (evaluations by default: few and long)."""
