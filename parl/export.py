@@ -38,54 +38,22 @@ import torch
 from parl.deploy.runtime import POLICY_FILE, SPEC_FILE, SPEC_FORMAT
 from parl.provenance import versions
 from parl.tasks.peg_in_hole import STATE_OBSERVATIONS, state_observation_scales
+from parl.training.checkpoint import CHECKPOINTS, load_run_policy
 
-CHECKPOINTS = {"best": "best.pt", "last": "checkpoint.pt"}
 _EXPORT_ATOL = 1e-6
 
 
-# -- loading a run ------------------------------------------------------------------------------
-def load_run(run_dir, checkpoint: str = "best"):
-    """(config as DictConfig, the checkpoint file's dict, source metadata) of a run's checkpoint:
-    best.pt (the best evaluation's policy) or checkpoint.pt (the latest learner state)."""
-    from omegaconf import OmegaConf
-
-    run_dir = Path(run_dir)
-    if checkpoint not in CHECKPOINTS:
-        raise ValueError(f"checkpoint={checkpoint!r}: allowed: {sorted(CHECKPOINTS)}")
-    path = run_dir / CHECKPOINTS[checkpoint]
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such checkpoint (is {run_dir} a parl run dir?)")
-    ck = torch.load(path, map_location="cpu", weights_only=False)
-    if "config" in ck:
-        cfg = OmegaConf.create(ck["config"])
-    elif (run_dir / "config.yaml").is_file():
-        cfg = OmegaConf.load(run_dir / "config.yaml")
-    else:
-        raise FileNotFoundError(f"{path} has no config and {run_dir / 'config.yaml'} is missing")
-    source = {"run_dir": str(run_dir.resolve()), "checkpoint": checkpoint, "file": path.name}
+# -- the source run -----------------------------------------------------------------------------
+def checkpoint_source(run_dir, checkpoint: str, ck: dict) -> dict:
+    """policy.json "source": the run dir, the checkpoint (best | last) and its file, and where in
+    training it was taken."""
+    source = {"run_dir": str(Path(run_dir).resolve()), "checkpoint": checkpoint, "file": CHECKPOINTS[checkpoint]}
     if checkpoint == "best":
         source.update(physics_step=ck.get("physics_step"), eval=ck.get("eval"))
     else:
         counters = ck.get("counters", {})
         source.update(physics_step=counters.get("physics"), decisions=counters.get("decisions"))
-    return cfg, ck, source
-
-
-def load_learner(cfg, ck: dict, checkpoint: str = "best"):
-    """(env, learner) built as the training loop builds them (conf/algo `_target_`, on the CPU),
-    with the checkpoint loaded: best.pt's policy, or checkpoint.pt's whole learner state."""
-    from parl.agents.learner import build_learner
-    from parl.config import env_kwargs
-    from parl.envs.factory import make_env
-
-    env = make_env(**env_kwargs(cfg))
-    learner = build_learner(cfg.algo, env, "cpu")
-    if checkpoint == "best":
-        learner.policy.load_state_dict(ck["actor"])
-    else:
-        learner.load_state_dict(ck)
-    learner.policy.eval()
-    return env, learner
+    return source
 
 
 def actor_deterministic(actor, obs: torch.Tensor) -> torch.Tensor:
@@ -216,11 +184,15 @@ def policy_spec(cfg, env, description: dict, source: dict) -> dict:
 
 # -- export -------------------------------------------------------------------------------------
 def export(run_dir, checkpoint: str = "best", out=None, check_samples: int = 256) -> Path:
-    """Write policy.pt2 and policy.json for a run's checkpoint; returns the output directory."""
+    """Write policy.pt2 and policy.json for a run's checkpoint (the env and learner of
+    parl.training.checkpoint.load_run_policy); returns the output directory."""
     run_dir = Path(run_dir)
+    if checkpoint not in CHECKPOINTS:
+        raise ValueError(f"checkpoint={checkpoint!r}: allowed: {sorted(CHECKPOINTS)}")
     out = Path(out) if out is not None else run_dir / f"export_{checkpoint}"
-    cfg, ck, source = load_run(run_dir, checkpoint)
-    env, learner = load_learner(cfg, ck, checkpoint)
+    rp = load_run_policy(run_dir, checkpoint)
+    cfg, env, learner = rp.cfg, rp.env, rp.learner
+    source = checkpoint_source(run_dir, checkpoint, rp.ck)
     obs_dim = int(env.observation_spec["observation"].shape[-1])
     program = export_program(learner.deterministic_policy(), obs_dim)
     gen = torch.Generator().manual_seed(0)

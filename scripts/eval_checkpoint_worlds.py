@@ -17,18 +17,18 @@ from omegaconf import OmegaConf
 
 from parl.evaluation.grid import evaluate
 from parl.evaluation.metrics import aggregate
-from parl.export import load_learner, load_run
+from parl.training.checkpoint import build_policy, read_checkpoint
 
 KEYS = ("success_rate", "final_distance", "peak_force", "peak_force_filtered", "peak_force_true",
         "torque_variation", "rms_acceleration", "rms_acceleration_100hz")
 
 
-def grid(cfg, ck, xml):
+def grid(cfg, ck, path, xml):
     from parl.sim import model
     defaults = model.Scene.__init__.__defaults__
     model.Scene.__init__.__defaults__ = (xml,) + defaults[1:]
     try:
-        env, learner = load_learner(cfg, ck, "best")
+        env, learner = build_policy(cfg, ck, path)
         e = cfg.eval
         rows, _ = evaluate(env, learner.deterministic_policy(), list(e.grid_mm), int(e.trials), int(e.seed), 0.001)
         env.close()
@@ -44,9 +44,9 @@ def main() -> None:
     p.add_argument("--eps-mm", nargs="*", default=[])
     a = p.parse_args()
     torch.set_num_threads(1)
-    cfg, ck, src = load_run(a.run_dir, "best")
-    print(f"# checkpoint {src['run_dir']} best.pt at physics step {src.get('physics_step')}; "
-          f"training eval: {src.get('eval')}")
+    cfg, ck, path = read_checkpoint(a.run_dir, "best")
+    print(f"# checkpoint {path.resolve()} at physics step {ck.get('physics_step')}; "
+          f"training eval: {ck.get('eval')}")
     print("| world | success | final dist mm | peak F N (meas.) | peak F N (100 Hz LP) | peak F N (true) "
           "| D_tau N m | A_RMS 1 kHz | A_RMS 100 Hz |")
     print("|---|---|---|---|---|---|---|---|---|")
@@ -58,7 +58,7 @@ def main() -> None:
         if eps_mm is not None:
             c.action.pop("eps", None)
             c.action["eps_mm"] = eps_mm
-        r = grid(c, ck, xml)
+        r = grid(c, ck, path, xml)
         print(f"| {label} | {r['success_rate']:.3f} | {1e3 * r['final_distance']:.2f} | {r['peak_force']:.2f} | "
               f"{r['peak_force_filtered']:.2f} | {r['peak_force_true']:.2f} | {r['torque_variation']:.4f} | "
               f"{r['rms_acceleration']:.3f} | {r['rms_acceleration_100hz']:.3f} |", flush=True)

@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from parl.report import figures as F
+from parl.report import summary as S
+from parl.report import tables as T
 from parl.report.__main__ import main as report_main
 from parl.report.load import ReportError, find_run_dirs, group_runs, load, load_run, read_csv
 
@@ -132,7 +133,7 @@ def test_best_checkpoint_selection_and_first_full_success(tmp_path):
         for t, (s, dd) in enumerate(zip(succ, dists)):
             rows.append(eval_row(step, s, dd, pf=step + t, tv=0.001 * (t + 1), ct=2.0 + t if s else "nan", trial=t))
     r = load_run(make_run(tmp_path / "r", "tcp_vel", 0, [train_row(100, 1, 1.0, 0)], rows, trials=2))
-    b = F.best_checkpoint(r)
+    b = S.best_checkpoint(r)
     assert b["step"] == 200 and b["success_rate"] == 1.0 and b["n_episodes"] == 2
     assert b["final_distance"] == pytest.approx(0.002)
     assert b["peak_force"] == pytest.approx(200.5) and b["torque_variation"] == pytest.approx(0.0015)
@@ -141,18 +142,18 @@ def test_best_checkpoint_selection_and_first_full_success(tmp_path):
     # a run that never reaches 100 %: completion time over successful episodes only
     r2 = load_run(make_run(tmp_path / "r2", "tcp_vel", 1, [train_row(100, 1, 1.0, 0)],
                            [eval_row(0, 1, 0.002, ct=4.0, trial=0), eval_row(0, 0, 0.03, trial=1)], trials=2))
-    b2 = F.best_checkpoint(r2)
+    b2 = S.best_checkpoint(r2)
     assert b2["first_full_success"] is None and b2["completion_time"] == pytest.approx(4.0)
-    s = F.method_summary([r, r2])
+    s = S.method_summary([r, r2])
     assert s["success_rate"] == pytest.approx((75.0, np.std([100, 50], ddof=1)))
     assert s["final_distance"][0] == pytest.approx((2.0 + 16.0) / 2)
     assert s["first_full_success"] == (100.0, 0.0) and s["n_full_success"] == 1
-    table = F.results_table({"tcp_vel": [r, r2]})
+    table = T.results_table({"tcp_vel": [r, r2]})
     row = next(ln for ln in table.splitlines() if ln.startswith("| TCP-Vel |"))
     assert "| 75.0 ± 35.4 |" in row and "| 9.00 ± 9.90 |" in row and "100 ± 0 (1/2 seeds; others never)" in row
     # no evaluation at all
     r3 = load_run(make_run(tmp_path / "r3", "tcp_vel", 2, [train_row(100, 1, 1.0, 0)]))
-    assert F.best_checkpoint(r3) is None
+    assert S.best_checkpoint(r3) is None
 
 
 def test_curves_on_hand_written_runs(tmp_path):
@@ -160,22 +161,22 @@ def test_curves_on_hand_written_runs(tmp_path):
                           [eval_row(0, 0, 0.04), eval_row(300, 1, 0.002)]))
     b = load_run(make_run(tmp_path / "b", "apf", 1, [train_row(100, 1, 3.0, 0), train_row(200, 2, 5.0, 1)],
                           [eval_row(0, 0, 0.02), eval_row(200, 0, 0.01)]))
-    grid, m, s, ys = F.return_curves([a, b], window=1, n=3)
+    grid, m, s, ys = S.return_curves([a, b], window=1, n=3)
     np.testing.assert_allclose(grid, [100, 150, 200])        # common range of both seeds
     np.testing.assert_allclose(ys, [[1.0, 1.5, 2.0], [3.0, 4.0, 5.0]])
     np.testing.assert_allclose(m, [2.0, 2.75, 3.5])
     np.testing.assert_allclose(s, np.std(ys, axis=0, ddof=1))
-    grid, m, s, ys = F.cumulative_success_curves([a, b], n=5)
+    grid, m, s, ys = S.cumulative_success_curves([a, b], n=5)
     np.testing.assert_allclose(grid, [0, 50, 100, 150, 200])
     np.testing.assert_allclose(ys, [[0, 0, 1, 1, 1], [0, 0, 0, 0, 1]])
-    ec = F.eval_curves([a, b])
+    ec = S.eval_curves([a, b])
     grid, m, _, ys = ec["success_rate"]
     np.testing.assert_allclose(grid, [0, 200])
     np.testing.assert_allclose(ys, [[0, 2 / 3], [0, 0]])      # seed 0 interpolated between 0 and 300
     np.testing.assert_allclose(ec["final_distance"][1], [0.03, (0.04 - 0.038 * 2 / 3 + 0.01) / 2])
-    np.testing.assert_allclose(F.smooth(np.array([1.0, 3.0, 5.0, 7.0]), 2), [1.0, 2.0, 4.0, 6.0])
-    assert F.mean_std([1.0, float("nan"), 3.0]) == (2.0, pytest.approx(math.sqrt(2)))
-    assert F.mean_std([4.0]) == (4.0, 0.0)
+    np.testing.assert_allclose(S.smooth(np.array([1.0, 3.0, 5.0, 7.0]), 2), [1.0, 2.0, 4.0, 6.0])
+    assert S.mean_std([1.0, float("nan"), 3.0]) == (2.0, pytest.approx(math.sqrt(2)))
+    assert S.mean_std([4.0]) == (4.0, 0.0)
 
 
 def test_motion_vs_best_baseline(tmp_path):
@@ -191,23 +192,23 @@ def test_motion_vs_best_baseline(tmp_path):
     run("tcp_pose", 1, 1, 0.002, pf=10.0, tv=0.004, acc=0.15, pl=0.1)   # means 10, 0.004, 0.2, 0.1
     run("vices", 0, 0, 0.0005, pf=2.0, tv=2.0, acc=2.0, pl=2.0)     # nearest, but 0 % success
     groups = load([tmp_path])
-    assert F.best_baseline(groups) == "tcp_pose"
-    table = F.motion_vs_baseline_table(groups)
+    assert S.best_baseline(groups) == "tcp_pose"
+    table = T.motion_vs_baseline_table(groups)
     assert "Best baseline: **TCP-Pose**" in table
     rows = {ln.split("|")[1].strip(): [c.strip() for c in ln.strip().strip("|").split("|")[1:]]
             for ln in table.splitlines() if ln.startswith("| ") and not ln.startswith("| Method")}
     # columns: peak force, torque variation, path length, RMS acceleration (MOTION_METRICS order)
-    assert [k for k, _, _ in F.MOTION_METRICS] == ["peak_force", "torque_variation", "path_length",
+    assert [k for k, _, _ in S.MOTION_METRICS] == ["peak_force", "torque_variation", "path_length",
                                                     "rms_acceleration"]
     assert rows["PA-RL"] == ["-35 %", "-50 %", "+20 %", "±0 %"]
     assert rows["TCP-Pose"] == ["baseline"] * 4
     assert rows["TCP-Vel"] == ["-90 %", "+24900 %", "+900 %", "+400 %"]
     assert rows["VICES"][0] == "-80 %"
-    assert F.relative_change(1.0, 0.0) != F.relative_change(1.0, 0.0)   # nan
+    assert S.relative_change(1.0, 0.0) != S.relative_change(1.0, 0.0)   # nan
     # one baseline: it is the best one whatever its numbers; only apf: no comparison
     groups2 = load([tmp_path / "tcp_vel_s0", tmp_path / "apf_s0"])
-    assert F.best_baseline(groups2) == "tcp_vel"
-    assert "no comparison" in F.motion_vs_baseline_table(load([tmp_path / "apf_s0"]))
+    assert S.best_baseline(groups2) == "tcp_vel"
+    assert "no comparison" in T.motion_vs_baseline_table(load([tmp_path / "apf_s0"]))
     # results.md carries the table
     out = tmp_path / "out"
     assert report_main([str(tmp_path / n) for n in ("apf_s0", "apf_s1", "tcp_pose_s0", "tcp_pose_s1")]
@@ -385,13 +386,12 @@ def test_best_run_of_a_method_across_seeds(tmp_path):
 def test_runs_table_from_summaries(tmp_path):
     import json
     from parl.report.load import load
-    from parl.report.runs_table import runs_table
     d = simple_run(tmp_path / "a", "tcp_vel", 3)
     (d / "summary.json").write_text(json.dumps({"physics_steps": 200, "decisions": 13, "updates": 7,
                                                 "wall_time_s": 12.4, "interrupted": False,
                                                 "versions": {"parl_git_commit": "0123456789abcdef"}}))
     simple_run(tmp_path / "b", "apf", 0)            # still running: no summary.json
-    t = runs_table(load([tmp_path]))
+    t = T.runs_table(load([tmp_path]))
     assert "| TCP-Vel | 3 | 200 | 13 | 7 | 12 | `0123456789ab` |" in t
     assert "| PA-RL | 0 | 200 (running or interrupted) | - |" in t
 
@@ -404,7 +404,7 @@ def test_results_table_reports_filtered_peak_and_100hz_acceleration(tmp_path):
     write_csv(d / "eval.csv", header, [eval_row(100, 1, 0.002, pf=30.0, acc=0.9) + [12.5, 0.25]])
     new = load_run(d)
     old = load_run(simple_run(tmp_path / "old", "tcp_vel", 0))
-    table = F.results_table({"apf": [new], "tcp_vel": [old]})
+    table = T.results_table({"apf": [new], "tcp_vel": [old]})
     head = table.splitlines()[0]
     assert "Peak force, 100 Hz sensor low-pass (N)" in head and "RMS acceleration, 100 Hz samples (m/s²)" in head
     cells = [c.strip() for c in next(ln for ln in table.splitlines() if ln.startswith("| PA-RL |")).split("|")[1:-1]]

@@ -249,9 +249,9 @@ def test_cli_on_committed_common_budget_runs(tmp_path):
 
 
 def test_report_core_does_not_import_pandas_or_rliable():
-    code = ("import sys, parl.report, parl.report.load, parl.report.figures, parl.report.__main__, "
-            "parl.evaluation.selection; bad = [m for m in ('pandas', 'rliable') if m in sys.modules]; "
-            "assert not bad, bad")
+    code = ("import sys, parl.report, parl.report.load, parl.report.summary, parl.report.figures, "
+            "parl.report.tables, parl.report.__main__, parl.evaluation.selection; "
+            "bad = [m for m in ('pandas', 'rliable') if m in sys.modules]; assert not bad, bad")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=60)
     assert p.returncode == 0, p.stderr
 

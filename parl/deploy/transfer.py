@@ -252,8 +252,9 @@ def main(argv=None) -> int:
                          "order of older runs (SortedObsPolicy)")
     a = ap.parse_args(argv)
     from parl.config import env_kwargs
-    from parl.export import export, load_run
+    from parl.export import export
     from parl.report.load import ReportError
+    from parl.training.checkpoint import read_checkpoint
 
     conds = [c.strip() for c in a.conditions.split(",") if c.strip()]
     try:
@@ -268,7 +269,7 @@ def main(argv=None) -> int:
             print(f"parl.deploy.transfer: best {a.action} run: {run_dir} (eval success {best['success_rate']:.3f}, "
                   f"final distance {1000 * best['final_distance']:.1f} mm at step {best['step']})", file=sys.stderr)
         out = Path(a.out) if a.out else run_dir / "transfer"
-        cfg, _, _ = load_run(run_dir, a.checkpoint)
+        cfg, _, _ = read_checkpoint(run_dir, a.checkpoint)
         art = export(run_dir, a.checkpoint, out / f"export_{a.checkpoint}")
     except (FileNotFoundError, KeyError, ValueError, RuntimeError, ReportError) as e:
         print(f"parl.deploy.transfer: {e}", file=sys.stderr)

@@ -1,7 +1,8 @@
 """Results report: figures and tables of the paper's "Experiment Results" section from run dirs.
 
 CLI: ``python -m parl.report <run or sweep dirs...> --out <dir>``. Library: :func:`load` finds and
-groups runs, :mod:`parl.report.figures` builds the figures and the results table.
+groups runs, :mod:`parl.report.summary` computes the curves and best-checkpoint summaries,
+:mod:`parl.report.figures` draws the figures and :mod:`parl.report.tables` writes the tables of results.md.
 ``python -m parl.report video <run> --checkpoint best`` renders one evaluation episode
 (:mod:`parl.report.video`).
 """

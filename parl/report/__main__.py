@@ -19,8 +19,8 @@ import matplotlib
 matplotlib.use("Agg")
 
 from parl.report import figures as F  # noqa: E402
+from parl.report import tables as T  # noqa: E402
 from parl.report.load import ReportError, label, load  # noqa: E402
-from parl.report.runs_table import runs_table  # noqa: E402
 
 
 def write_statistics(groups, out, reps: int, seed: int, points: int = 50) -> str | None:
@@ -93,9 +93,9 @@ def build_report(paths, out, seed: int | None = None, window: int = 10, duplicat
           "checkpoint (completion time: successful episodes only). Table values are mean ± sample "
           "std (ddof=1) across seeds. *First 100 % success*: the first physics step at which a seed's "
           "evaluation success rate reached 100 %, averaged over the seeds that reached it.", "",
-          "## Summary (best checkpoint)", "", F.results_table(groups),
-          "## Motion quality vs best baseline", "", F.motion_vs_baseline_table(groups),
-          "## Runs", "", runs_table(groups), "## Figures", ""]
+          "## Summary (best checkpoint)", "", T.results_table(groups),
+          "## Motion quality vs best baseline", "", T.motion_vs_baseline_table(groups),
+          "## Runs", "", T.runs_table(groups), "## Figures", ""]
     for title, name in pngs:
         md += [f"### {title}", "", f"![{title}]({name})", ""]
     if (out / "statistics.md").is_file() and statistics:

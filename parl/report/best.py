@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from parl.evaluation.selection import select_best_run
-from parl.report.figures import best_checkpoint
+from parl.report.summary import best_checkpoint
 from parl.report.load import ReportError, find_run_dirs, load_run
 
 

@@ -1,16 +1,12 @@
-"""Summaries and figures of the paper's "Experiment Results" section, from loaded runs.
+"""Figures of the paper's "Experiment Results" section, from loaded runs.
 
 Every figure function takes ``groups`` ({action: [Run, ...]}, from :func:`parl.report.load.load`)
 and returns a :class:`matplotlib.figure.Figure` built without pyplot, so it works under the Agg
-backend of the CLI as inline in a notebook; :func:`save` writes it.
-
-Across-seed statistics: mean and sample standard deviation (ddof=1; 0 for a single seed).
-Curves are interpolated per seed onto a common physics-step grid spanning the range every seed
-of the method covers (linear for returns and eval metrics, step-wise for cumulative counts).
+backend of the CLI as inline in a notebook; :func:`save` writes it. What the figures plot (curves,
+best checkpoints, across-seed mean and std) is computed by :mod:`parl.report.summary`.
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -18,18 +14,12 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator, ScalarFormatter
 
-from parl.evaluation.metrics import aggregate
-from parl.evaluation.selection import select_best_checkpoint
 from parl.report.load import METHOD_ORDER, ReportError, Run, label
+from parl.report.summary import (MOTION_METRICS, best_checkpoint, cumulative_success_curves, eval_curves, mean_std,
+                                 return_curves)
 
 _COLORS = {"apf": "tab:blue", "tcp_vel": "tab:orange", "tcp_pose": "tab:green", "vices": "tab:purple"}
 _EXTRA = ["tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray", "tab:red"]
-
-# Motion-quality metrics: eval.csv column, axis title, unit.
-MOTION_METRICS = (("peak_force", "Peak force", "N"),
-                  ("torque_variation", "Torque variation $D_\\tau$", "N m"),
-                  ("path_length", "Path length", "m"),
-                  ("rms_acceleration", "RMS acceleration", "m/s$^2$"))
 
 
 def color(action: str, groups=None) -> str:
@@ -38,139 +28,6 @@ def color(action: str, groups=None) -> str:
     unknown = sorted(a for a in (groups or [action]) if a not in METHOD_ORDER)
     i = unknown.index(action) if action in unknown else 0
     return _EXTRA[i % len(_EXTRA)]
-
-
-# ----------------------------------------------------------------------------------------------
-# statistics
-
-
-def mean_std(values) -> tuple[float, float]:
-    """Mean and sample std (ddof=1; 0 for one value) of the finite values; (nan, nan) if none."""
-    v = np.asarray([x for x in values if x is not None and np.isfinite(x)], dtype=float)
-    if v.size == 0:
-        return math.nan, math.nan
-    return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0
-
-
-def _stack_mean_std(ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    m = ys.mean(axis=0)
-    s = ys.std(axis=0, ddof=1) if ys.shape[0] > 1 else np.zeros_like(m)
-    return m, s
-
-
-def smooth(y: np.ndarray, window: int) -> np.ndarray:
-    """Trailing moving average over ``window`` samples (fewer at the start)."""
-    y = np.asarray(y, dtype=float)
-    if window <= 1 or y.size == 0:
-        return y.copy()
-    c = np.concatenate([[0.0], np.cumsum(y)])
-    i = np.arange(1, y.size + 1)
-    lo = np.maximum(0, i - window)
-    return (c[i] - c[lo]) / (i - lo)
-
-
-def common_grid(ranges, n: int = 200, points=None) -> np.ndarray:
-    """Steps in the range every curve covers: ``points`` inside it (if given), else n even steps."""
-    lo = max(r[0] for r in ranges)
-    hi = min(r[1] for r in ranges)
-    if hi < lo:
-        return np.zeros(0)
-    if points is not None:
-        p = np.unique(np.asarray(points, dtype=float))
-        return p[(p >= lo) & (p <= hi)]
-    return np.linspace(lo, hi, n) if hi > lo else np.array([lo], dtype=float)
-
-
-def interp_previous(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
-    """Step-wise (last value at or before x) interpolation; xp sorted, x >= xp[0]."""
-    idx = np.searchsorted(xp, x, side="right") - 1
-    return fp[np.clip(idx, 0, len(fp) - 1)]
-
-
-def return_curves(runs: list[Run], window: int = 10, n: int = 200):
-    """(grid, mean, std, per-seed) of the smoothed training episode return over physics steps."""
-    cur = [(r.train["physics_step"], smooth(r.train["return"], window)) for r in runs if r.train["physics_step"].size]
-    if not cur:
-        return None
-    grid = common_grid([(x[0], x[-1]) for x, _ in cur], n)
-    ys = np.stack([np.interp(grid, x, y) for x, y in cur])
-    return (grid, *_stack_mean_std(ys), ys)
-
-
-def cumulative_success_curves(runs: list[Run], n: int = 200):
-    """(grid, mean, std, per-seed) of the number of successful training episodes so far."""
-    cur = []
-    for r in runs:
-        x = r.train["physics_step"]
-        if x.size:
-            cur.append((np.concatenate([[0.0], x]), np.concatenate([[0.0], np.cumsum(r.train["success"] > 0.5)])))
-    if not cur:
-        return None
-    grid = common_grid([(0.0, x[-1]) for x, _ in cur], n)
-    ys = np.stack([interp_previous(grid, x, y) for x, y in cur])
-    return (grid, *_stack_mean_std(ys), ys)
-
-
-def eval_per_checkpoint(run: Run) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(steps, success rate in [0, 1], mean final distance in m) of each evaluation of a run."""
-    st = run.eval_steps()
-    ps = run.eval["physics_step"]
-    sr = np.array([np.mean(run.eval["success"][ps == s] > 0.5) for s in st])
-    fd = np.array([np.mean(run.eval["final_distance"][ps == s]) for s in st])
-    return st.astype(float), sr, fd
-
-
-def eval_curves(runs: list[Run]):
-    """{'success_rate', 'final_distance'}: (grid, mean, std, per-seed) over the union of the
-    seeds' checkpoint steps inside their common range (linear interpolation between
-    checkpoints; exact where every seed evaluated at the same steps)."""
-    per = [eval_per_checkpoint(r) for r in runs if r.eval["physics_step"].size]
-    if not per:
-        return None
-    grid = common_grid([(s[0], s[-1]) for s, _, _ in per], points=np.concatenate([s for s, _, _ in per]))
-    out = {}
-    for k, j in (("success_rate", 1), ("final_distance", 2)):
-        ys = np.stack([np.interp(grid, p[0], p[j]) for p in per])
-        out[k] = (grid, *_stack_mean_std(ys), ys)
-    return out
-
-
-def best_checkpoint(run: Run) -> dict | None:
-    """The run's best checkpoint (select_best_checkpoint: highest success, then lower mean final
-    distance, then earlier step) with aggregate()'s metrics over all its episodes, plus
-    'step' and 'first_full_success' (first physics step whose eval success is 100%, or None).
-    None if the run has no evaluation yet."""
-    rows = run.eval_rows()
-    if not rows:
-        return None
-    step = select_best_checkpoint(rows)
-    agg = aggregate([r for r in rows if r["step"] == step])
-    steps, sr, _ = eval_per_checkpoint(run)
-    full = steps[sr >= 1.0]
-    return {**agg, "step": int(step), "first_full_success": int(full[0]) if full.size else None}
-
-
-def method_summary(runs: list[Run]) -> dict:
-    """Across-seed (mean, std) of the best-checkpoint metrics of a method's runs, with the
-    per-seed values. Distances in mm, success rate in %."""
-    per = [(r, best_checkpoint(r)) for r in runs]
-    ok = [(r, b) for r, b in per if b is not None]
-    out = {"n_seeds": len(runs), "n_evaluated": len(ok), "seeds": [r.seed for r in runs],
-           "budgets": sorted({r.budget_label for r in runs if r.budget is not None}),
-           "per_seed": {r.seed: b for r, b in per}}
-    scale = {"success_rate": 100.0, "final_distance": 1000.0}
-    for k in ("success_rate", "final_distance", "peak_force", "peak_force_filtered", "torque_variation",
-              "rms_acceleration", "rms_acceleration_100hz", "path_length", "completion_time"):
-        out[k] = mean_std([b[k] * scale.get(k, 1.0) for _, b in ok if k in b])
-    out["n_completion"] = sum(1 for _, b in ok if np.isfinite(b["completion_time"]))
-    ff = [b["first_full_success"] for _, b in ok if b["first_full_success"] is not None]
-    out["first_full_success"] = mean_std(ff)
-    out["n_full_success"] = len(ff)
-    return out
-
-
-# ----------------------------------------------------------------------------------------------
-# figures
 
 
 def _steps_axis(ax) -> None:
@@ -407,122 +264,3 @@ def save(fig: Figure, path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=130)
     return path
-
-
-# ----------------------------------------------------------------------------------------------
-# results table
-
-
-def _fmt(ms: tuple[float, float], fmt: str = ".3g") -> str:
-    m, s = ms
-    if not np.isfinite(m):
-        return "n/a"
-    return f"{m:{fmt}} ± {s:{fmt}}"
-
-
-def results_table(groups: dict[str, list[Run]]) -> str:
-    """Markdown table, one row per method, of the across-seed mean ± std of the best-checkpoint
-    metrics, and a per-seed table per method."""
-    head = ("| Method | Success rate (%) | Final distance (mm) | Peak force (N) "
-            "| Peak force, 100 Hz sensor low-pass (N) | Torque variation (N m) "
-            "| RMS acceleration (m/s²) | RMS acceleration, 100 Hz samples (m/s²) | Path length (m) "
-            "| Completion time (s) | First 100 % success (physics step) | Seeds | Budget |")
-    lines = [head, "|" + "---|" * 13]
-    for a, runs in groups.items():
-        s = method_summary(runs)
-        n_ev = s["n_evaluated"]
-        ct = _fmt(s["completion_time"])
-        if 0 < s["n_completion"] < n_ev:
-            ct += f" ({s['n_completion']}/{n_ev} seeds)"
-        if s["n_full_success"] == 0:
-            ff = "never"
-        else:
-            ff = _fmt(s["first_full_success"], ".4g")
-            if s["n_full_success"] < n_ev:
-                ff += f" ({s['n_full_success']}/{n_ev} seeds; others never)"
-        budget = ", ".join(s["budgets"]) or "n/a"
-        seeds = f"{s['n_seeds']}" + (f" ({n_ev} evaluated)" if n_ev < s["n_seeds"] else "")
-        lines.append(f"| {label(a)} | {_fmt(s['success_rate'], '.1f')} | {_fmt(s['final_distance'], '.2f')} "
-                     f"| {_fmt(s['peak_force'])} | {_fmt(s['peak_force_filtered'])} | {_fmt(s['torque_variation'])} "
-                     f"| {_fmt(s['rms_acceleration'])} | {_fmt(s['rms_acceleration_100hz'])} "
-                     f"| {_fmt(s['path_length'])} | {ct} | {ff} | {seeds} | {budget} |")
-    out = ["\n".join(lines), ""]
-    for a, runs in groups.items():
-        out.append(f"#### {label(a)} (`{a}`): per seed\n")
-        out.append("| Seed | Best checkpoint (physics step) | Episodes | Success rate (%) | Final distance (mm) "
-                   "| Peak force (N) | Peak force, 100 Hz LP (N) | Torque variation (N m) | RMS acceleration (m/s²) "
-                   "| RMS acc., 100 Hz samples (m/s²) | Path length (m) "
-                   "| Completion time (s) | First 100 % success | Last physics step | Run dir |")
-        out.append("|" + "---|" * 15)
-        for r in runs:
-            b = best_checkpoint(r)
-            if b is None:
-                out.append(f"| {r.seed} | no evaluation yet | | | | | | | | | | | | {r.last_step:,} | `{r.path}` |")
-                continue
-            ct = f"{b['completion_time']:.3g}" if np.isfinite(b["completion_time"]) else "n/a"
-            ff = f"{b['first_full_success']:,}" if b["first_full_success"] is not None else "never"
-            out.append(f"| {r.seed} | {b['step']:,} | {b['n_episodes']} | {100 * b['success_rate']:.1f} "
-                       f"| {1000 * b['final_distance']:.2f} | {b['peak_force']:.3g} "
-                       f"| {b.get('peak_force_filtered', float('nan')):.3g} | {b['torque_variation']:.3g} "
-                       f"| {b['rms_acceleration']:.3g} | {b.get('rms_acceleration_100hz', float('nan')):.3g} "
-                       f"| {b['path_length']:.3g} | {ct} | {ff} | {r.last_step:,} "
-                       f"| `{r.path}` |")
-        out.append("")
-    return "\n".join(out)
-
-
-# ----------------------------------------------------------------------------------------------
-# motion quality against the best baseline
-
-
-def best_baseline(groups: dict[str, list[Run]], summaries: dict | None = None) -> str | None:
-    """The best baseline: the non-``apf`` method with the highest across-seed mean best-checkpoint
-    success rate, ties to the lower mean final distance (then the paper's order). None when no
-    baseline has an evaluated seed."""
-    summaries = summaries or {a: method_summary(r) for a, r in groups.items()}
-    cand = [a for a in groups if a != "apf" and np.isfinite(summaries[a]["success_rate"][0])]
-    if not cand:
-        return None
-
-    def key(a):
-        fd = summaries[a]["final_distance"][0]
-        return (-summaries[a]["success_rate"][0], fd if np.isfinite(fd) else math.inf)
-
-    return min(cand, key=key)   # min() keeps the first of equal keys: groups are in the paper's order
-
-
-def relative_change(value: float, reference: float) -> float:
-    """(value - reference) / |reference|, as a fraction; nan when either is not finite or reference is 0."""
-    if not (np.isfinite(value) and np.isfinite(reference)) or reference == 0:
-        return math.nan
-    return (value - reference) / abs(reference)
-
-
-def _pct(x: float) -> str:
-    if not np.isfinite(x):
-        return "n/a"
-    return f"{100 * x:+.0f} %".replace("+0 %", "±0 %").replace("-0 %", "±0 %")
-
-
-def motion_vs_baseline_table(groups: dict[str, list[Run]]) -> str:
-    """Markdown table, one row per method, of the relative change of the across-seed mean of each
-    motion-quality metric (best checkpoint) against the best baseline (:func:`best_baseline`)."""
-    summaries = {a: method_summary(r) for a, r in groups.items()}
-    base = best_baseline(groups, summaries)
-    if base is None:
-        return "No baseline (non-PA-RL method) with an evaluation: no comparison.\n"
-    b = summaries[base]
-    sr, fd = b["success_rate"][0], b["final_distance"][0]
-    head = "| Method | " + " | ".join(f"{t.split(' $')[0]} vs best baseline" for _, t, _ in MOTION_METRICS) + " |"
-    lines = [f"Best baseline: **{label(base)}** (`{base}`; best-checkpoint success rate {sr:.1f} %, final "
-             f"distance {fd:.2f} mm, means across seeds). Relative change of each method's mean "
-             "best-checkpoint metric: (method - baseline) / baseline; negative = lower than the baseline "
-             "(lower is smoother / gentler for all four).", "", head, "|" + "---|" * (len(MOTION_METRICS) + 1)]
-    for a in groups:
-        s = summaries[a]
-        if a == base:
-            cells = ["baseline"] * len(MOTION_METRICS)
-        else:
-            cells = [_pct(relative_change(s[k][0], b[k][0])) for k, _, _ in MOTION_METRICS]
-        lines.append(f"| {label(a)} | " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"

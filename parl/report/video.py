@@ -1,6 +1,7 @@
 """python -m parl.report video <run> --checkpoint best [--out file.mp4] [--grid-x MM --grid-y MM]
 
-Rebuilds the env and the actor of a run from its config.yaml and best.pt, runs one deterministic
+Rebuilds the env and the actor of a run from its checkpoint (best.pt, checkpoint.pt or a .pt file;
+parl.training.checkpoint, as parl.export does) and its config, runs one deterministic
 evaluation episode (the hole offset of one grid cell, the run's eval seed) and renders it offscreen
 with mujoco.Renderer at --fps frames per second (default 25). The joint positions are recorded
 after every decision step of the episode (62.5 Hz for 16-tick decisions; parl.sim is not changed)
@@ -63,42 +64,6 @@ def pick_gl_backend(timeout: float = 120.0) -> str:
         errs.append(f"{gl}: {last}")
     raise RenderUnavailable(f"offscreen rendering unavailable (tried MUJOCO_GL={', '.join(tried)}): "
                             + "; ".join(errs))
-
-
-def load_policy(run_dir: Path, checkpoint: str):
-    """(env, actor, cfg) rebuilt from the run's config.yaml and its checkpoint (best.pt or a path)."""
-    import torch
-    from omegaconf import OmegaConf
-
-    from parl.agents.sac import make_actor_critic
-    from parl.config import env_kwargs
-    from parl.envs.factory import make_env
-    from parl.report.load import ReportError
-
-    cfg_path = run_dir / "config.yaml"
-    if not cfg_path.is_file():
-        raise ReportError(f"{run_dir}: no config.yaml (not a run dir)")
-    cfg = OmegaConf.load(cfg_path)
-    ck_path = run_dir / "best.pt" if checkpoint == "best" else Path(checkpoint)
-    if not ck_path.is_file():
-        raise ReportError(f"{ck_path}: no such checkpoint (the run has not evaluated yet?)")
-    try:
-        ck = torch.load(ck_path, map_location="cpu", weights_only=False)
-        state = ck["actor"]
-    except Exception as e:  # noqa: BLE001 - any unreadable file is an input problem
-        raise ReportError(f"{ck_path}: cannot read an actor state dict: {e}") from e
-    try:
-        kw = env_kwargs(cfg)
-    except Exception as e:  # noqa: BLE001
-        raise ReportError(f"{cfg_path}: {e}") from e
-    env = make_env(**kw, seed=int(cfg.eval.seed))
-    actor, _ = make_actor_critic(env, list(cfg.algo.hidden_sizes), str(cfg.algo.get("activation", "relu")))
-    try:
-        actor.load_state_dict(state)
-    except RuntimeError as e:
-        raise ReportError(f"{ck_path}: actor does not match config.yaml: {e}") from e
-    actor.eval()
-    return env, actor, cfg, ck
 
 
 def record_episode(env, actor, seed: int, hole_offset_m):
@@ -171,8 +136,8 @@ def write_video(frames, out: Path, fps: float) -> tuple[Path, str]:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m parl.report video", description=__doc__.splitlines()[0])
     p.add_argument("run", help="a run dir (config.yaml and best.pt)")
-    p.add_argument("--checkpoint", default="best", help="'best' (best.pt of the run) or a path to a .pt file "
-                   "holding {'actor': state_dict}")
+    p.add_argument("--checkpoint", default="best", help="'best' (best.pt of the run), 'last' (its checkpoint.pt) "
+                   "or a path to a .pt file holding {'actor': state_dict} or a learner state")
     p.add_argument("--out", default=None, help="output file (default: <run>/video_best.mp4)")
     p.add_argument("--grid-x", type=float, default=0.0, help="hole offset x of the episode, mm")
     p.add_argument("--grid-y", type=float, default=0.0, help="hole offset y of the episode, mm")
@@ -181,11 +146,11 @@ def main(argv=None) -> int:
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
     a = p.parse_args(argv)
-    from parl.report.load import ReportError
+    from parl.training.checkpoint import CheckpointError, checkpoint_path, load_run_policy
 
     run = Path(a.run)
     out = Path(a.out) if a.out else run / f"video_{Path(a.checkpoint).stem}.mp4"
-    ck_path = run / "best.pt" if a.checkpoint == "best" else Path(a.checkpoint)
+    ck_path = checkpoint_path(run, a.checkpoint)
     for f in (run / "config.yaml", ck_path):      # cheap input checks before probing GL
         if not f.is_file():
             print(f"parl.report video: error: {f}: no such file (a run dir with config.yaml; best.pt "
@@ -201,11 +166,12 @@ def main(argv=None) -> int:
         if gl in ("egl", "osmesa"):
             os.environ.setdefault("PYOPENGL_PLATFORM", gl)
     try:
-        env, actor, cfg, ck = load_policy(run, a.checkpoint)
-    except ReportError as e:
+        rp = load_run_policy(run, a.checkpoint)
+    except CheckpointError as e:
         print(f"parl.report video: error: {e}", file=sys.stderr)
         return 2
-    seed = int(cfg.eval.seed) if a.seed is None else a.seed
+    env, actor, cfg, ck = rp.env, rp.actor, rp.cfg, rp.ck
+    seed = int(cfg.eval.seed) if a.seed is None else a.seed   # record_episode seeds the env with it
     ts, qs, success, dist = record_episode(env, actor, seed, [a.grid_x / 1000.0, a.grid_y / 1000.0])
     try:
         frames = render_frames(env.base_env.sim, ts, qs, a.fps, a.width, a.height)
