@@ -265,3 +265,19 @@ def test_wall_clock_column_of_eval_csv_wins(tmp_path):
     c = st.checkpoints
     assert c["wall_time"].tolist() == [1.5, 42.0] and set(c.wall_time_source) == {"eval.csv wall_time"}
     assert row(st.first_100, seed=0).wall_time == 42.0
+
+
+def test_one_best_baseline_rule():
+    """pick_best_baseline is the rule both report paths use: highest success, ties to the lower
+    final distance, then the order given; PA-RL and unevaluated methods never win."""
+    import math
+
+    from parl.report.summary import pick_best_baseline, seed_iqm
+
+    assert pick_best_baseline([("apf", 90.0, 1.0), ("tcp_vel", 0.0, 30.0), ("tcp_pose", 3.7, 40.0)]) == "tcp_pose"
+    assert pick_best_baseline([("tcp_vel", 0.0, 30.0), ("tcp_pose", 0.0, 20.0), ("vices", 0.0, 20.0)]) == "tcp_pose"
+    assert pick_best_baseline([("tcp_vel", math.nan, 1.0), ("vices", 0.0, math.nan)]) == "vices"
+    assert pick_best_baseline([("apf", 50.0, 1.0), ("tcp_vel", math.nan, 1.0)]) is None
+    # IQM over seeds: 25 % cut at each end (rliable's aggregate_iqm for one task)
+    assert seed_iqm([0, 10, 10, 100]) == 10.0
+    assert seed_iqm([0, 30, 60]) == 30.0

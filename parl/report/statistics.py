@@ -217,17 +217,12 @@ def aggregate_table(groups, ckpt: pd.DataFrame, bs: Bootstrap) -> pd.DataFrame:
 
 
 def best_baseline(agg: pd.DataFrame) -> str | None:
-    """The baseline (any method but PA-RL) with the highest IQM best-checkpoint success rate; ties
-    to the lower mean best-checkpoint final distance, then the paper's order. None if no baseline
-    has an evaluated seed."""
-    t = agg[(agg["checkpoint"] == "best") & (agg["statistic"] == "IQM") & (agg["method"] != PA_RL)
-            & (agg["n_seeds"] > 0)]
-    if not len(t):
-        return None
-    order = {a: i for i, a in enumerate(t["method"])}   # agg rows follow the paper's order
-    key = lambda r: (-r.success_pct, r.final_distance_mm if np.isfinite(r.final_distance_mm) else math.inf,
-                     order[r.method])
-    return min(t.itertuples(), key=key).method
+    """The best baseline by parl.report.summary.pick_best_baseline (the one rule), from the IQM
+    best-checkpoint success rate and mean best-checkpoint final distance rows of `agg`."""
+    from parl.report.summary import pick_best_baseline
+
+    t = agg[(agg["checkpoint"] == "best") & (agg["statistic"] == "IQM") & (agg["n_seeds"] > 0)]
+    return pick_best_baseline((r.method, r.success_pct, r.final_distance_mm) for r in t.itertuples())
 
 
 def improvement_table(groups, ckpt: pd.DataFrame, bs: Bootstrap) -> pd.DataFrame:

@@ -149,20 +149,36 @@ def method_summary(runs: list[Run]) -> dict:
     return out
 
 
-def best_baseline(groups: dict[str, list[Run]], summaries: dict | None = None) -> str | None:
-    """The best baseline: the non-``apf`` method with the highest across-seed mean best-checkpoint
-    success rate, ties to the lower mean final distance (then the paper's order). None when no
-    baseline has an evaluated seed."""
-    summaries = summaries or {a: method_summary(r) for a, r in groups.items()}
-    cand = [a for a in groups if a != "apf" and np.isfinite(summaries[a]["success_rate"][0])]
+def pick_best_baseline(candidates) -> str | None:
+    """The one best-baseline rule of every report table: among (method, success %, final
+    distance) of the methods other than PA-RL (``apf``), given in the paper's order, the highest
+    IQM best-checkpoint success rate, ties to the lower final distance, then the paper's order.
+    Non-finite successes (no evaluated seed) are skipped; None if nothing is left."""
+    cand = [(a, s, d) for a, s, d in candidates if a != "apf" and np.isfinite(s)]
     if not cand:
         return None
+    # min() keeps the first of equal keys: the candidates come in the paper's order
+    return min(cand, key=lambda c: (-c[1], c[2] if np.isfinite(c[2]) else math.inf))[0]
 
-    def key(a):
-        fd = summaries[a]["final_distance"][0]
-        return (-summaries[a]["success_rate"][0], fd if np.isfinite(fd) else math.inf)
 
-    return min(cand, key=key)   # min() keeps the first of equal keys: groups are in the paper's order
+def seed_iqm(values) -> float:
+    """IQM of per-seed values: rliable's aggregate_iqm for one task (scipy trim_mean, 25 % cut
+    at each end); NaN for none."""
+    from scipy.stats import trim_mean
+
+    v = np.asarray(values, dtype=float)
+    return float(trim_mean(v, 0.25)) if v.size else math.nan
+
+
+def best_baseline(groups: dict[str, list[Run]], summaries: dict | None = None) -> str | None:
+    """The best baseline by :func:`pick_best_baseline` over the per-seed best-checkpoint success
+    rates (IQM) and the across-seed mean final distance."""
+    summaries = summaries or {a: method_summary(r) for a, r in groups.items()}
+
+    def success_iqm(a):
+        return seed_iqm([100.0 * b["success_rate"] for b in summaries[a]["per_seed"].values() if b is not None])
+
+    return pick_best_baseline((a, success_iqm(a), summaries[a]["final_distance"][0]) for a in groups)
 
 
 def relative_change(value: float, reference: float) -> float:
