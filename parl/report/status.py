@@ -1,0 +1,176 @@
+"""`python -m parl.report.status SWEEP_OR_RUN_DIR`: where each run of a sweep stands, and
+whether its CSVs are whole.
+
+Per run: budget progress (in the run's budget unit; summary.json's count for a finished run, the
+last finished training episode's for an unfinished one), decisions, gradient steps, wall clock,
+evaluations so far, the last evaluation's success, the age of checkpoint.pt, finished or not.
+Integrity of what a resumed run wrote (README, "Sweeps"):
+
+* train.csv: episode numbers consecutive (no gap, no duplicate) and physics_step never
+  decreasing;
+* eval.csv: every checkpoint has exactly grid^2 x trials episodes, each (grid cell, trial) once,
+  checkpoints strictly increasing, and as many as the protocol asks for at that progress
+  (one at the start if eval.at_start, then one per eval.every of the budget unit).
+
+Exit status 1 if any run's CSVs fail a check, so a sweep script can stop on it.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+UNIT_COLUMN = {"decisions": "decision_step", "physics_steps": "physics_step"}
+
+
+@dataclass
+class RunStatus:
+    run_dir: Path
+    unit: str
+    amount: int
+    progress: int = 0                # in the budget unit
+    decisions: int = 0
+    gradient_steps: int = 0
+    wall_s: float = 0.0
+    evaluations: int = 0
+    last_success: float = float("nan")
+    checkpoint_age_s: float | None = None
+    finished: bool = False
+    problems: list[str] = field(default_factory=list)
+
+
+def _rows(path: Path) -> list[dict]:
+    if not path.is_file():
+        return []
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def check_train(rows: list[dict]) -> list[str]:
+    """Gaps or duplicates in train.csv's episode numbers, and physics steps going back."""
+    out = []
+    eps = [int(r["episode"]) for r in rows]
+    for a, b in zip(eps, eps[1:]):
+        if b != a + 1:
+            out.append(f"train.csv: episode {a} followed by {b} ({'duplicate' if b <= a else 'gap'})")
+    steps = [int(r["physics_step"]) for r in rows]
+    out += [f"train.csv: physics_step goes back from {a} to {b}" for a, b in zip(steps, steps[1:]) if b < a]
+    return out
+
+
+def check_eval(rows: list[dict], episodes_per_eval: int, expected_evals: int | None) -> list[str]:
+    """Each checkpoint whole (episodes_per_eval rows, each grid cell and trial once), checkpoints
+    strictly increasing, and (if given) as many as the protocol expects."""
+    out, order, cells = [], [], {}
+    for r in rows:
+        s = int(r["physics_step"])
+        if not order or order[-1] != s:
+            if s in cells:
+                out.append(f"eval.csv: checkpoint {s} appears twice")
+            order.append(s)
+            cells.setdefault(s, [])
+        cells[s].append((r["grid_x_mm"], r["grid_y_mm"], r["trial"]))
+    for s, c in cells.items():
+        if len(c) != episodes_per_eval or len(set(c)) != len(c):
+            out.append(f"eval.csv: checkpoint {s} has {len(c)} episodes ({len(set(c))} distinct), "
+                       f"expected {episodes_per_eval}")
+    out += [f"eval.csv: checkpoint {b} after {a}" for a, b in zip(order, order[1:]) if b <= a]
+    if expected_evals is not None and len(cells) != expected_evals:
+        out.append(f"eval.csv: {len(cells)} checkpoints, the protocol expects {expected_evals} at this progress")
+    return out
+
+
+def expected_evaluations(progress: int, every: int, at_start: bool, finished: bool, amount: int) -> int:
+    """Evaluations the protocol has run by `progress` (budget unit): one at the start if asked,
+    one per `every` reached, and the final one of a finished run if the budget is not a multiple."""
+    n = int(at_start) + progress // every
+    if finished and amount % every:
+        n += 1
+    return n
+
+
+def run_status(run_dir: Path) -> RunStatus:
+    cfg = OmegaConf.load(run_dir / "config.yaml")
+    unit, amount = str(cfg.budget.unit), int(cfg.budget.amount)
+    st = RunStatus(run_dir, unit, amount)
+    train = _rows(run_dir / "train.csv")
+    ev = _rows(run_dir / "eval.csv")
+    summary = run_dir / "summary.json"
+    sj = json.loads(summary.read_text()) if summary.is_file() else {}
+    st.finished = bool(sj.get("finished"))
+    if st.finished:       # the run's own end count (train.csv's last row is its last whole episode)
+        st.progress = int(sj["physics_steps"] if unit == "physics_steps" else sj["decisions"])
+        st.decisions, st.gradient_steps, st.wall_s = int(sj["decisions"]), int(sj["updates"]), float(sj["wall_time_s"])
+    elif train:           # an unfinished run: as of its last finished training episode
+        last = train[-1]
+        st.progress = int(last[UNIT_COLUMN[unit]])
+        st.decisions, st.gradient_steps = int(last["decision_step"]), int(last["gradient_step"])
+        st.wall_s = float(last["wall_time"])
+    ck = run_dir / "checkpoint.pt"
+    st.checkpoint_age_s = time.time() - ck.stat().st_mtime if ck.is_file() else None
+    per_eval = len(cfg.eval.grid_mm) ** 2 * int(cfg.eval.trials) if "grid_mm" in cfg.eval else None
+    steps = sorted({int(r["physics_step"]) for r in ev})
+    st.evaluations = len(steps)
+    if steps:
+        last_rows = [r for r in ev if int(r["physics_step"]) == steps[-1]]
+        st.last_success = sum(float(r["success"]) for r in last_rows) / len(last_rows)
+        # progress at the last evaluation, in the budget unit (the train.csv row of an episode
+        # ending after it is what the CSV has; evaluations are at batch boundaries)
+        eval_progress = int(last_rows[-1][UNIT_COLUMN[unit]])
+    else:
+        eval_progress = 0
+    st.problems += check_train(train)
+    if per_eval:
+        expected = expected_evaluations(eval_progress, int(cfg.eval.every), bool(cfg.eval.get("at_start", True)),
+                                        st.finished, amount) if ev else None
+        st.problems += check_eval(ev, per_eval, expected)
+    return st
+
+
+def run_dirs(path: Path) -> list[Path]:
+    """The run dirs under a sweep dir (or the dir itself if it is a run)."""
+    if (path / "config.yaml").is_file():
+        return [path]
+    return sorted(p.parent for p in path.glob("*/config.yaml"))
+
+
+def _age(s: float | None) -> str:
+    return "-" if s is None else f"{s / 60:.0f} min"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m parl.report.status", description=__doc__.split("\n\n")[0])
+    ap.add_argument("path", type=Path, help="a sweep dir (its run dirs are the subdirs with config.yaml) or a run dir")
+    args = ap.parse_args(argv)
+    if not args.path.is_dir():
+        print(f"parl.report.status: {args.path}: no such directory", file=sys.stderr)
+        return 2
+    dirs = run_dirs(args.path)
+    if not dirs:
+        print(f"parl.report.status: {args.path}: no run dirs (subdirs with config.yaml)", file=sys.stderr)
+        return 2
+    print("| run | progress | decisions | gradient steps | wall clock | evaluations | last success | checkpoint age | state |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    bad = 0
+    for d in dirs:
+        s = run_status(d)
+        pct = 100.0 * s.progress / s.amount
+        state = "finished" if s.finished else "unfinished"
+        print(f"| {d.name} | {pct:.1f} % of {s.amount:,} {s.unit} | {s.decisions:,} | {s.gradient_steps:,} | "
+              f"{s.wall_s / 3600:.2f} h | {s.evaluations} | {100 * s.last_success:.1f} % | "
+              f"{_age(s.checkpoint_age_s)} | {state} |")
+        bad += bool(s.problems)
+        for p in s.problems:
+            print(f"  PROBLEM {d.name}: {p}")
+    print(f"{len(dirs)} runs, {sum(run_status(d).finished for d in dirs)} finished, {bad} with CSV problems")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

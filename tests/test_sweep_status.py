@@ -1,0 +1,71 @@
+"""parl.report.status: the integrity checks of a run's CSVs fire on a gap, a duplicate and an
+incomplete or repeated evaluation, and pass a whole run (synthetic run dirs, no training)."""
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from parl.report import status
+
+GRID = [-50.0, 0.0, 50.0]
+
+
+def write_run(d, episodes, checkpoints, finished=False, drop_eval_row=False):
+    d.mkdir(parents=True)
+    (d / "config.yaml").write_text(
+        "budget: {unit: physics_steps, amount: 1000000}\n"
+        f"eval: {{grid_mm: {GRID}, trials: 3, every: 250000, at_start: true}}\n")
+    with (d / "train.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["physics_step", "decision_step", "gradient_step", "episode", "wall_time"])
+        for i, e in enumerate(episodes):
+            w.writerow([20000 * (i + 1), 1250 * (i + 1), 1000 * i, e, 10.0 * i])
+    with (d / "eval.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["physics_step", "decision_step", "gradient_step", "grid_x_mm", "grid_y_mm", "trial", "success"])
+        for s in checkpoints:
+            cells = [(x, y, t) for x in GRID for y in GRID for t in range(3)]
+            for x, y, t in cells[:-1] if drop_eval_row else cells:
+                w.writerow([s, s // 16, s // 20, x, y, t, 1])
+    if finished:
+        (d / "summary.json").write_text(json.dumps({"finished": True, "physics_steps": 1000000, "decisions": 62500,
+                                                    "updates": 50000, "wall_time_s": 100.0}))
+    return d
+
+
+def test_a_whole_run_passes(tmp_path):
+    d = write_run(tmp_path / "ok", episodes=range(1, 26), checkpoints=[0, 250000, 500000])
+    s = status.run_status(d)
+    assert s.problems == [] and s.evaluations == 3 and s.progress == 500000
+    assert status.main([str(tmp_path)]) == 0
+
+
+@pytest.mark.parametrize("episodes, needle", [([1, 2, 4, 5], "gap"), ([1, 2, 2, 3], "duplicate")])
+def test_train_gap_and_duplicate(tmp_path, episodes, needle):
+    s = status.run_status(write_run(tmp_path / "r", episodes=episodes, checkpoints=[0]))
+    assert any(needle in p for p in s.problems)
+
+
+def test_eval_incomplete_repeated_or_missing_checkpoints(tmp_path):
+    s = status.run_status(write_run(tmp_path / "a", episodes=range(1, 26), checkpoints=[0, 250000], drop_eval_row=True))
+    assert any("has 26 episodes" in p for p in s.problems)
+    s = status.run_status(write_run(tmp_path / "b", episodes=range(1, 26), checkpoints=[0, 250000, 0]))
+    assert any("appears twice" in p for p in s.problems)
+    # progress 500k with at_start: 3 evaluations expected, 2 written
+    s = status.run_status(write_run(tmp_path / "c", episodes=range(1, 26), checkpoints=[0, 500000]))
+    assert any("expects 3" in p for p in s.problems)
+    assert status.main([str(tmp_path)]) == 1
+
+
+def test_finished_run_counts_from_summary(tmp_path):
+    d = write_run(tmp_path / "f", episodes=range(1, 26), checkpoints=[0, 250000, 500000, 750000, 1000000], finished=True)
+    s = status.run_status(d)
+    assert s.finished and s.progress == 1000000 and s.problems == []
+
+
+def test_not_a_sweep_dir(tmp_path, capsys):
+    assert status.main([str(tmp_path / "missing")]) == 2
+    assert status.main([str(tmp_path)]) == 2
+    assert "no run dirs" in capsys.readouterr().err
