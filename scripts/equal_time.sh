@@ -7,7 +7,7 @@
 # 2.5x10^5 and at the start) with the equal-decisions tuned values; (2) the sim-to-sim transfer
 # check of each method's best policy; (3) the report; (4) the equal-decisions sweep again in the
 # current contact (its first run predates the first-touch impedance fix), so that both readings
-# stand side by side in one world. Results: docs/results/equal_time/.
+# stand side by side in one world; (5) that table (parl.report.readings). Results: docs/results/equal_time/.
 set -euo pipefail
 PY=${PY:-.venv/bin/python}
 SW=${SW:-outputs/multirun/equal_time}
@@ -25,3 +25,5 @@ $PY -m parl.report $SW --out $SW/report
 $PY -m parl.main -m experiment=equal_decisions action=apf,tcp_vel,tcp_pose,vices seed=$SEEDS \
     "${common[@]}" hydra.sweep.dir=$SW_ED
 $PY -m parl.report $SW_ED --out $SW_ED/report
+# (5) both readings side by side, in one world
+$PY -m parl.report.readings "$SW_ED/report:equal decisions" "$SW/report:equal time" --out $SW/report/readings.md
