@@ -3,6 +3,7 @@ SIGKILL, determinism. Runs go through `python -m parl.main` in subprocesses, as 
 from __future__ import annotations
 
 import csv
+import json
 import os
 import signal
 import subprocess
@@ -11,6 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
+import torch
 from conftest import wait_for_train_rows
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
@@ -225,6 +227,13 @@ def test_sigkill_and_resume_loses_and_duplicates_no_rows(tmp_path):
             resume = []      # killed before any checkpoint: start over
     run_main(*common, *resume, f"hydra.run.dir={run}" if not resume else f"hydra.run.dir={tmp_path / 'log'}")
     assert kills >= 2
+    # where the wall clock went, over every session (summary.json "time_s", parl.training.timing)
+    t = json.loads((run / "summary.json").read_text())["time_s"]
+    assert {"collect", "update", "eval", "checkpoint"} <= set(t["blocks"])
+    assert sum(t["blocks"].values()) + t["other"] == pytest.approx(json.loads((run / "summary.json").read_text())["wall_time_s"], abs=0.05)
+    assert sum(t["share"].values()) == pytest.approx(1.0, abs=1e-3)
+    ck = torch.load(run / "checkpoint.pt", weights_only=False)
+    assert ck["counters"]["block_seconds"]["update"] > 0      # kept across the kills
     assert read_csv(run / "eval.csv") == read_csv(ref / "eval.csv")
     assert without_wall_time(read_csv(run / "train.csv")) == without_wall_time(read_csv(ref / "train.csv"))
 

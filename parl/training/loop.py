@@ -58,7 +58,7 @@ from parl.training.csv_rows import RowWriter, truncate_rows
 from parl.training.loggers import make_logger
 from parl.training.run_state import RunState, rng_state, set_rng_state
 from parl.training.stop import StopRequested
-from parl.training.timing import NullTimer
+from parl.training.timing import LoopTimer
 
 from parl.training.schema import EVAL_COLUMNS, TRAIN_COLUMNS
 
@@ -124,6 +124,7 @@ class Training:
         self.train_rows = RowWriter(run_dir / "train.csv", TRAIN_COLUMNS)
         self.eval_rows = RowWriter(run_dir / "eval.csv", EVAL_COLUMNS)
         (run_dir / "trajectories").mkdir(exist_ok=True)
+        self.seconds_before = dict(st.block_seconds)   # earlier sessions' block times
         self.start_clock()
         self.info: dict = {}
 
@@ -134,6 +135,12 @@ class Training:
 
     def progress(self) -> int:
         return self.st.progress(self.unit)
+
+    def block_seconds(self) -> dict[str, float]:
+        """Wall seconds per timed block over the whole run so far (earlier sessions + this one)."""
+        now = getattr(self.timer, "seconds", {})
+        return {k: round(self.seconds_before.get(k, 0.0) + now.get(k, 0.0), 3)
+                for k in sorted(set(self.seconds_before) | set(now))}
 
     # -- stages of a batch ------------------------------------------------------------------------
     def record_episodes(self, batch) -> None:
@@ -198,6 +205,7 @@ class Training:
 
     def checkpoint(self, kind: str) -> None:
         self.st.wall = time.perf_counter() - self.t0
+        self.st.block_seconds = self.block_seconds()
         with self.timer.block("checkpoint"):
             save_atomic({**self.learner.state_dict(), "replay_buffer": self.rb.state_dict(),
                          "counters": self.st.as_dict(), "rng": rng_state(self.train_env), "kind": kind,
@@ -246,6 +254,11 @@ class Training:
         pbar.set_postfix(phys=st.physics, dec=st.decisions, upd=st.updates, ep=st.episodes,
                          eval_succ=f"{last:.2f}", refresh=False)
 
+    def time_shares(self) -> dict:
+        """Where the run's wall clock went: seconds per timed block over all sessions, the rest
+        ("other": env resets, CSV and logger writes, the Python loop) and each one's share."""
+        return _shares(self.block_seconds(), time.perf_counter() - self.t0)
+
     def close(self) -> None:
         self.train_rows.close()
         self.eval_rows.close()
@@ -258,9 +271,16 @@ class Training:
                 "budget": {"unit": self.unit, "amount": self.budget}, "finished": finished,
                 "physics_steps": st.physics, "decisions": st.decisions, "episodes": st.episodes,
                 "updates": st.updates, "wall_time_s": round(time.perf_counter() - self.t0, 2),
+                "time_s": self.time_shares(),
                 "interrupted": not finished,   # the loop only stops early on a signal
                 "signal": stop.signal_name, "last_eval_success": st.last_eval_success, "best": st.best,
                 "sim_errors": self.train_env.base_env.sim_errors if single else None, "versions": code_versions}
+
+
+def _shares(seconds: dict[str, float], wall: float) -> dict:
+    other = max(0.0, wall - sum(seconds.values()))
+    return {"blocks": seconds, "other": round(other, 3),
+            "share": {k: round(v / wall, 4) for k, v in {**seconds, "other": other}.items()} if wall > 0 else {}}
 
 
 def progress_bar(cfg, st: RunState, interface):
@@ -274,10 +294,11 @@ def progress_bar(cfg, st: RunState, interface):
 
 def train(cfg, run_dir: Path, timer=None) -> dict:
     """Train (or continue, if run_dir holds a checkpoint.pt) the run of `cfg`; returns the summary
-    also written to summary.json. `timer`: a parl.training.timing.LoopTimer to time the blocks."""
+    also written to summary.json (with "time_s": where the wall clock went, over all sessions).
+    `timer`: the parl.training.timing.LoopTimer that times the blocks (default: a new one)."""
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
-    timer = timer if timer is not None else NullTimer()
+    timer = timer if timer is not None else LoopTimer()   # ~1 us per block: always on (summary.json "time_s")
     code_versions = versions()   # at the start: the code this run imported, not HEAD when it ends
     torch.set_num_threads(int(cfg.torch_threads))
     torch.manual_seed(int(cfg.seed))

@@ -16,7 +16,9 @@ class RunState:
     at which the next evaluation is due; train_rows, eval_rows: CSV rows written (a resume cuts
     the files back to them); wall: training seconds before this session; best: score and steps
     of the best evaluation (best.pt); evals_done; last_eval_success: success rate of the last
-    evaluation (None before the first)."""
+    evaluation (None before the first); block_seconds: wall seconds per timed block of the loop
+    (parl.training.timing: collect, rb_extend, rb_sample, update, eval, checkpoint) over every
+    session up to this checkpoint, so a resumed run's summary covers the whole run."""
 
     next_eval: int
     physics: int = 0
@@ -29,6 +31,7 @@ class RunState:
     best: dict | None = None
     evals_done: int = 0
     last_eval_success: float | None = None
+    block_seconds: dict = dataclasses.field(default_factory=dict)
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)

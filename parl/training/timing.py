@@ -1,6 +1,6 @@
-"""Timed blocks of the training loop. `train(cfg, run_dir, timer=LoopTimer())` measures where the
-wall time goes (the bench does, benchmarks/training.py); without a timer the blocks cost a no-op
-context manager each.
+"""Timed blocks of the training loop. `train()` always times them (a LoopTimer costs ~1 us per block,
+against milliseconds per update) and writes their totals over all sessions of the run into
+summary.json's "time_s"; the bench passes its own LoopTimer to read spans too (benchmarks/training.py).
 
 Blocks: collect (one batch from the Collector), rb_extend, rb_sample, update (one gradient
 step), eval (the grid evaluation's rollouts), checkpoint (best.pt and checkpoint.pt writes).
@@ -11,14 +11,6 @@ from __future__ import annotations
 import contextlib
 import time
 from collections import defaultdict
-
-
-class NullTimer:
-    def block(self, name: str):
-        return contextlib.nullcontext()
-
-    def count(self, name: str, amount: float) -> None:
-        pass
 
 
 # Why not torchrl's timeit (torchrl._utils.timeit, TorchRL 0.14.1, checked in its source, issue #17):
