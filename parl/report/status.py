@@ -158,8 +158,8 @@ def main(argv=None) -> int:
     print("| run | progress | decisions | gradient steps | wall clock | evaluations | last success | checkpoint age | state |")
     print("|---|---|---|---|---|---|---|---|---|")
     bad = 0
-    for d in dirs:
-        s = run_status(d)
+    statuses = [run_status(d) for d in dirs]
+    for d, s in zip(dirs, statuses):
         pct = 100.0 * s.progress / s.amount
         state = "finished" if s.finished else "unfinished"
         print(f"| {d.name} | {pct:.1f} % of {s.amount:,} {s.unit} | {s.decisions:,} | {s.gradient_steps:,} | "
@@ -168,7 +168,7 @@ def main(argv=None) -> int:
         bad += bool(s.problems)
         for p in s.problems:
             print(f"  PROBLEM {d.name}: {p}")
-    print(f"{len(dirs)} runs, {sum(run_status(d).finished for d in dirs)} finished, {bad} with CSV problems")
+    print(f"{len(dirs)} runs, {sum(s.finished for s in statuses)} finished, {bad} with CSV problems")
     return 1 if bad else 0
 
 
