@@ -26,6 +26,8 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
+from parl.report.load import ReportError, find_run_dirs
+
 UNIT_COLUMN = {"decisions": "decision_step", "physics_steps": "physics_step"}
 
 
@@ -133,27 +135,21 @@ def run_status(run_dir: Path) -> RunStatus:
     return st
 
 
-def run_dirs(path: Path) -> list[Path]:
-    """The run dirs under a sweep dir (or the dir itself if it is a run)."""
-    if (path / "config.yaml").is_file():
-        return [path]
-    return sorted(p.parent for p in path.glob("*/config.yaml"))
-
-
 def _age(s: float | None) -> str:
     return "-" if s is None else f"{s / 60:.0f} min"
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m parl.report.status", description=__doc__.split("\n\n")[0])
-    ap.add_argument("path", type=Path, help="a sweep dir (its run dirs are the subdirs with config.yaml) or a run dir")
+    ap.add_argument("path", type=Path, help="a sweep dir (its run dirs: the dirs below it with config.yaml and train.csv) or a run dir")
     args = ap.parse_args(argv)
     if not args.path.is_dir():
         print(f"parl.report.status: {args.path}: no such directory", file=sys.stderr)
         return 2
-    dirs = run_dirs(args.path)
-    if not dirs:
-        print(f"parl.report.status: {args.path}: no run dirs (subdirs with config.yaml)", file=sys.stderr)
+    try:
+        dirs = find_run_dirs([args.path])   # the report's own discovery (config.yaml + train.csv)
+    except ReportError as e:
+        print(f"parl.report.status: {args.path}: no run dirs ({e})", file=sys.stderr)
         return 2
     print("| run | progress | decisions | gradient steps | wall clock | evaluations | last success | checkpoint age | state |")
     print("|---|---|---|---|---|---|---|---|---|")
