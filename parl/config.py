@@ -219,6 +219,8 @@ def validate(cfg) -> None:
     activation = a.get("activation", "relu")
     if activation not in ACTIVATIONS:
         raise ConfigError(f"algo.activation={activation!r}: allowed: {', '.join(ACTIVATIONS)}")
+    if not isinstance(a.get("critic_layer_norm", False), bool):
+        raise ConfigError(f"algo.critic_layer_norm={a.critic_layer_norm!r}: allowed: true, false")
 
     loss, prec = a.get("loss", "fast"), a.get("matmul_precision", "fp32")
     if loss not in LOSSES:

@@ -263,3 +263,38 @@ def test_hydra_algo_group_selects_the_loss_and_validates_the_new_fields():
     if not torch.cuda.is_available():
         with pytest.raises(ConfigError, match="device"):
             compose(["action=tcp_vel", "device=cuda"])
+
+
+@pytest.mark.parametrize("action", ["tcp_vel", "apf"])
+def test_fast_loss_with_critic_layer_norm_equals_torchrl_sacloss(action):
+    """algo.critic_layer_norm: the critics' LayerNorms (per-critic scale and shift on the stacked
+    [2, ...] parameters) give FastSACLoss the stock SACLoss's losses and gradients."""
+    torch.manual_seed(0)
+    env = make_env(action=action, seed=0)
+    actor, qvalue = make_actor_critic(env, (32, 32), critic_layer_norm=True)
+    assert sum(isinstance(m, torch.nn.LayerNorm) for m in qvalue.modules()) == 2
+    ref = make_sac(actor, qvalue, GAMMA, TAU, LR, 0.5, loss="torchrl")[0]
+    fast = make_sac(copy.deepcopy(actor), copy.deepcopy(qvalue), GAMMA, TAU, LR, 0.5, loss="fast")[0]
+    fast.load_state_dict(ref.state_dict())
+    # Distinct LayerNorm scale/shift per critic, so a mix-up of the two critics' parameters shows.
+    with torch.no_grad():
+        for k, v in ref.qvalue_network_params.flatten_keys().items():
+            if v.ndim == 2 and v.shape[-1] == 32 and ("1" in k.split(".") or "4" in k.split(".")):
+                v.copy_(torch.randn_like(v) * 0.3 + (1.0 if k.endswith("weight") else 0.0))
+    fast.load_state_dict(ref.state_dict())
+    obs_dim, act_dim = env.observation_spec["observation"].shape[-1], env.action_spec.shape[-1]
+    batch = random_batch(40, obs_dim, act_dim, seed=3)
+    torch.manual_seed(11)
+    out_ref = ref(batch.clone())
+    torch.manual_seed(11)
+    out_fast = fast(batch.clone())
+    for k in out_ref.keys():
+        torch.testing.assert_close(out_fast[k], out_ref[k], rtol=1e-5, atol=1e-5, msg=k)
+    for out in (out_ref, out_fast):
+        (out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]).backward()
+    g_ref, g_fast = grads(ref), grads(fast)
+    ln_keys = [k for k in g_ref if k.startswith("q.module.1.") or k.startswith("q.module.4.")]
+    assert len(ln_keys) == 4, sorted(g_ref)
+    for k in g_ref:
+        assert g_ref[k] is not None and g_ref[k].abs().sum() > 0, k
+        torch.testing.assert_close(g_fast[k], g_ref[k], rtol=1e-4, atol=1e-5, msg=k)

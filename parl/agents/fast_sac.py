@@ -30,7 +30,8 @@ with the same torch seed both classes give the same losses and gradients
 (tests/test_fast_sac.py). `matmul_precision="bf16"` runs the network matmuls under
 `torch.autocast(bfloat16)` only; the losses, optimizer state and master weights stay float32.
 
-Supported: what parl.agents.sac builds (MLPs with ReLU, Tanh or ELU hidden layers, TanhNormal on [-1, 1] without tanh_loc,
+Supported: what parl.agents.sac builds (MLPs with ReLU, Tanh or ELU hidden layers, optionally a
+LayerNorm after each hidden Linear of the critic, TanhNormal on [-1, 1] without tanh_loc,
 loss_function "l2", reduction "mean", no alpha bounds, no skip_done_states, a TD(0) value
 estimator). Anything else raises at construction or at the first forward; use algo=sac_torchrl.
 """
@@ -68,24 +69,31 @@ _ACTIVATIONS = {nn.ReLU: torch.relu, nn.Tanh: torch.tanh, nn.ELU: F.elu}
 
 
 def _linear_keys(params: TensorDictBase, mlp: nn.Module, prefix: tuple[str, ...]):
-    """([(weight key, bias key), ...] of the Linear layers of `mlp`, found in `params` under
-    `prefix`; the hidden activation as a function). `mlp` is an nn.Sequential of Linear layers and
-    one activation type of _ACTIVATIONS; any other layer is refused."""
+    """([(weight key, bias key, LayerNorm keys or None), ...] of the Linear layers of `mlp`, found
+    in `params` under `prefix`; the hidden activation as a function). `mlp` is an nn.Sequential of
+    Linear layers, one activation type of _ACTIVATIONS and, optionally, a LayerNorm right after a
+    Linear (algo.critic_layer_norm); any other layer is refused. LayerNorm keys: (weight key, bias
+    key, eps)."""
     keys, acts = [], set()
     for name, m in mlp.named_children():
         if isinstance(m, nn.Linear):
-            keys.append(((*prefix, name, "weight"), (*prefix, name, "bias")))
+            keys.append([(*prefix, name, "weight"), (*prefix, name, "bias"), None])
+        elif isinstance(m, nn.LayerNorm) and keys and keys[-1][2] is None and m.elementwise_affine \
+                and m.bias is not None and len(m.normalized_shape) == 1:
+            keys[-1][2] = ((*prefix, name, "weight"), (*prefix, name, "bias"), float(m.eps))
         elif type(m) in _ACTIVATIONS and not (isinstance(m, nn.ELU) and m.alpha != 1.0):
             acts.add(type(m))
         else:
-            raise ValueError(f"FastSACLoss: MLP layer {name} is {m}; only Linear and "
-                             f"{', '.join(c.__name__ for c in _ACTIVATIONS)} (ELU alpha=1) are supported")
+            raise ValueError(f"FastSACLoss: MLP layer {name} is {m}; only Linear, LayerNorm (affine, after a "
+                             f"Linear) and {', '.join(c.__name__ for c in _ACTIVATIONS)} (ELU alpha=1) are supported")
     if len(acts) > 1:
         raise ValueError(f"FastSACLoss: one activation type per MLP, got {sorted(c.__name__ for c in acts)}")
-    for wk, bk in keys:
-        if wk not in params.keys(True, True) or bk not in params.keys(True, True):
-            raise ValueError(f"FastSACLoss: parameter {wk} or {bk} not found")
-    return keys, _ACTIVATIONS[acts.pop()] if acts else torch.relu
+    have = set(params.keys(True, True))
+    for wk, bk, ln in keys:
+        for k in (wk, bk) + ((ln[0], ln[1]) if ln else ()):
+            if k not in have:
+                raise ValueError(f"FastSACLoss: parameter {k} not found")
+    return [tuple(k) for k in keys], _ACTIVATIONS[acts.pop()] if acts else torch.relu
 
 
 class FastSACLoss(SACLoss):
@@ -130,8 +138,8 @@ class FastSACLoss(SACLoss):
     def _param_lists(self):
         c = self.__dict__.get("_parl_param_cache")
         if c is None:
-            def get(td, keys):
-                return [(td.get(w), td.get(b)) for w, b in keys]
+            def get(td, keys):   # per Linear: (weight, bias, LayerNorm (weight, bias, eps) or None)
+                return [(td.get(w), td.get(b), ln and (td.get(ln[0]), td.get(ln[1]), ln[2])) for w, b, ln in keys]
             c = self.__dict__["_parl_param_cache"] = (
                 get(self.actor_network_params, self._actor_keys),
                 get(self.qvalue_network_params, self._q_keys),
@@ -161,8 +169,10 @@ class FastSACLoss(SACLoss):
         rsample_and_log_prob)."""
         x = obs
         with self._autocast(obs.device):
-            for i, (w, b) in enumerate(layers):
+            for i, (w, b, ln) in enumerate(layers):
                 x = F.linear(x, w, b)
+                if ln is not None:
+                    x = F.layer_norm(x, x.shape[-1:], ln[0], ln[1], ln[2])
                 if i < len(layers) - 1:
                     x = self._actor_act(x)
         loc, s = x.float().chunk(2, -1)
@@ -178,8 +188,11 @@ class FastSACLoss(SACLoss):
         x = torch.cat([action, obs], -1)
         x = x.unsqueeze(0).expand(len(layers[0][0]), *x.shape)
         with self._autocast(obs.device):
-            for i, (w, b) in enumerate(layers):
+            for i, (w, b, ln) in enumerate(layers):
                 x = torch.baddbmm(b.unsqueeze(-2), x, w.transpose(-1, -2))
+                if ln is not None:   # per critic: normalise, then that critic's [2, 1, H] scale and shift
+                    x = torch.addcmul(ln[1].unsqueeze(-2), F.layer_norm(x, x.shape[-1:], eps=ln[2]),
+                                      ln[0].unsqueeze(-2))
                 if i < len(layers) - 1:
                     x = self._q_act(x)
         return x.float().squeeze(-1)
@@ -210,7 +223,8 @@ class FastSACLoss(SACLoss):
         loss_qvalue = (q - target).square().sum(0).mean()
 
         a, lp = self._policy(obs, actor_p)
-        qa = self._critics(a, obs, [(w.detach(), b.detach()) for w, b in q_p])
+        qa = self._critics(a, obs, [(w.detach(), b.detach(), ln and (ln[0].detach(), ln[1].detach(), ln[2]))
+                                    for w, b, ln in q_p])
         loss_actor = (alpha * lp - qa.min(0)[0]).mean()
         lp = lp.detach()
         loss_alpha = (-log_alpha * (lp + self.target_entropy)).mean()

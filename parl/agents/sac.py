@@ -31,10 +31,12 @@ def activation_class(name: str) -> type[nn.Module]:
     return ACTIVATIONS[name]
 
 
-def make_actor_critic(env, hidden_sizes=(256, 256), activation: str = "relu"
+def make_actor_critic(env, hidden_sizes=(256, 256), activation: str = "relu", critic_layer_norm: bool = False
                       ) -> tuple[ProbabilisticActor, TensorOutputValueOperator]:
     """TanhNormal actor on [-1, 1] and one Q network (SACLoss makes the twin), both MLPs of
-    `hidden_sizes` with `activation` (ACTIVATIONS), shaped by the env's specs."""
+    `hidden_sizes` with `activation` (ACTIVATIONS), shaped by the env's specs. critic_layer_norm:
+    a LayerNorm after each hidden Linear of the critic (Linear, LayerNorm, activation), which
+    bounds how far the critic can extrapolate (docs/design.md, "Critic divergence")."""
     act = activation_class(activation)
     action_spec = env.action_spec_unbatched
     n_act = action_spec.shape[-1]
@@ -45,8 +47,10 @@ def make_actor_critic(env, hidden_sizes=(256, 256), activation: str = "relu"
         spec=action_spec, in_keys=["loc", "scale"], distribution_class=TanhNormal,
         distribution_kwargs={"low": action_spec.space.low, "high": action_spec.space.high, "tanh_loc": False},
         default_interaction_type=InteractionType.RANDOM, return_log_prob=False)
-    qvalue = TensorOutputValueOperator(module=MLP(num_cells=list(hidden_sizes), out_features=1, activation_class=act),
-                           in_keys=["action", "observation"])
+    norm = ({"norm_class": nn.LayerNorm, "norm_kwargs": [{"normalized_shape": int(h)} for h in hidden_sizes]}
+            if critic_layer_norm else {})
+    qvalue = TensorOutputValueOperator(module=MLP(num_cells=list(hidden_sizes), out_features=1, activation_class=act,
+                                                  **norm), in_keys=["action", "observation"])
     with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
         td = env.fake_tensordict()
         actor(td)

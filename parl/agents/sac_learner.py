@@ -63,10 +63,11 @@ class SACLearner:
 
 
 def make_sac_learner(algo, env, device: torch.device) -> SACLearner:
-    """The `_target_` of conf/algo/sac*.yaml: SAC with algo's networks (hidden_sizes, activation),
+    """The `_target_` of conf/algo/sac*.yaml: SAC with algo's networks (hidden_sizes, activation,
+    critic_layer_norm),
     loss (loss, matmul_precision, compile, cudagraphs) and update (gamma, tau, lr, alpha_init)."""
     activation = str(algo.get("activation", "relu"))
-    actor, qvalue = make_actor_critic(env, algo.hidden_sizes, activation)
+    actor, qvalue = make_actor_critic(env, algo.hidden_sizes, activation, bool(algo.get("critic_layer_norm", False)))
     policy = actor
     if device.type != "cpu":
         actor, qvalue = copy.deepcopy(actor).to(device), qvalue.to(device)
