@@ -11,7 +11,7 @@ from omegaconf import OmegaConf
 
 from parl.config import ConfigError, validate
 from parl.training.loop import train
-from parl.training.schema import EVAL_COLUMNS, TRAIN_COLUMNS
+from parl.training.schema import EVAL_COLUMNS, LEARNER_COLUMNS, TRAIN_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -52,8 +52,9 @@ def test_parallel_smoke_run_matches_single_env_outputs(tmp_path):
     assert [int(r["decision_step"]) for r in tr] == [1, 2]
     cols, ev = _rows(d / "eval.csv")
     assert cols == EVAL_COLUMNS and len(ev) == 1   # one grid position, one trial, one evaluation
-    for row in tr + ev:
-        assert all(v != "" for c, v in row.items() if c != "completion_time"), row
+    for row in tr + ev:   # learner columns stay empty until the first gradient step
+        empty_ok = {"completion_time"} | (set(LEARNER_COLUMNS) if row.get("gradient_step") == "0" else set())
+        assert all(v != "" for c, v in row.items() if c not in empty_ok), row
     assert s["sim_errors"] is None and not s["interrupted"]
     assert (d / "checkpoint.pt").is_file() and (d / "best.pt").is_file()
 

@@ -206,7 +206,10 @@ def _kill_when(proc, run: Path, predicate, timeout=120):
 
 
 def test_sigkill_and_resume_loses_and_duplicates_no_rows(tmp_path):
-    common = ["action=tcp_vel", "experiment=smoke", "seed=2", "budget.amount=6000", "eval.every=1500"]
+    # 0.5 s episodes (31 decisions) end between the evaluations (every 94 decisions), so train.csv
+    # has rows to compare
+    common = ["action=tcp_vel", "experiment=smoke", "seed=2", "budget.amount=6000", "eval.every=1500",
+              "env.task.timeout=0.5", "env.task.success_hold=0.1"]
     ref = tmp_path / "ref"
     run_main(*common, f"hydra.run.dir={ref}")
     run = tmp_path / "killed"
@@ -236,6 +239,8 @@ def test_sigkill_and_resume_loses_and_duplicates_no_rows(tmp_path):
     assert ck["counters"]["block_seconds"]["update"] > 0      # kept across the kills
     assert read_csv(run / "eval.csv") == read_csv(ref / "eval.csv")
     assert without_wall_time(read_csv(run / "train.csv")) == without_wall_time(read_csv(ref / "train.csv"))
+    # the learner columns are among the identical ones: filled once updates began
+    assert len(read_csv(ref / "train.csv")) >= 6 and any(r["q_policy"] != "" for r in read_csv(ref / "train.csv"))
 
 
 def test_diverging_simulation_is_truncated_counted_and_training_continues(tmp_path):

@@ -112,7 +112,8 @@ def _make_step(loss, target_updater, optimizer):
 
 def sac_update(loss, target_updater, optimizer, batch) -> dict[str, torch.Tensor]:
     """One gradient step on actor, critics and temperature, then the target soft update. Returns
-    detached 0-d tensors (no device sync here: call float() when logging)."""
+    detached 0-d tensors (no device sync here: call float() when logging): loss_actor,
+    loss_qvalue, alpha and q_policy."""
     step = loss.__dict__.get("_parl_update_step")
     if step is not None:
         if batch.device is not None and batch.device.type == "cuda":
@@ -125,8 +126,11 @@ def sac_update(loss, target_updater, optimizer, batch) -> dict[str, torch.Tensor
         total.backward()
         optimizer.step()
         target_updater.step()
+    # q_policy: the batch mean of min(Q1, Q2) at the policy's actions, from the actor loss
+    # (mean(alpha log pi - min Q)) and the entropy (-mean(log pi)) of the same draw.
+    q_policy = -(out["alpha"] * out["entropy"] + out["loss_actor"])
     return {"loss_actor": out["loss_actor"].detach(), "loss_qvalue": out["loss_qvalue"].detach(),
-            "alpha": out["alpha"].detach()}
+            "alpha": out["alpha"].detach(), "q_policy": q_policy.detach()}
 
 
 class SampledTanhNormalPolicy(TensorDictModuleBase):

@@ -12,7 +12,11 @@ Integrity of what a resumed run wrote (README, "Sweeps"):
   checkpoints strictly increasing, and as many as the protocol asks for at that progress
   (one at the start if eval.at_start, then one per eval.every of the budget unit).
 
-Exit status 1 if any run's CSVs fail a check, so a sweep script can stop on it.
+The critic column is parl.report.critic's bound check: the critics' estimate q_policy against
+the largest return the task can pay; a critic above it has diverged, which counts as a problem.
+
+Exit status 1 if any run's CSVs fail a check or its critic has diverged, so a sweep script can
+stop on it.
 """
 from __future__ import annotations
 
@@ -26,6 +30,7 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
+from parl.report.critic import bound_check
 from parl.report.load import ReportError, find_run_dirs
 
 UNIT_COLUMN = {"decisions": "decision_step", "physics_steps": "physics_step"}
@@ -44,6 +49,7 @@ class RunStatus:
     last_success: float = float("nan")
     checkpoint_age_s: float | None = None
     finished: bool = False
+    critic: str = "-"                # q_policy / its bound (parl.report.critic), "-" before any update
     problems: list[str] = field(default_factory=list)
 
 
@@ -132,6 +138,12 @@ def run_status(run_dir: Path) -> RunStatus:
         expected = expected_evaluations(eval_progress, int(cfg.eval.every), bool(cfg.eval.get("at_start", True)),
                                         st.finished, amount) if ev else None
         st.problems += check_eval(ev, per_eval, expected)
+    b = bound_check(run_dir)
+    if b is not None:
+        st.critic = f"{b.q_last:,.0f} / {b.bound_last:,.0f}"
+        if b.diverged:
+            st.problems.append(f"critic: q_policy {b.q_last:,.0f} above the largest payable return {b.bound_last:,.0f} "
+                               f"since physics step {b.first_above:,.0f} (diverged; python -m parl.report.critic --returns)")
     return st
 
 
@@ -151,8 +163,9 @@ def main(argv=None) -> int:
     except ReportError as e:
         print(f"parl.report.status: {args.path}: no run dirs ({e})", file=sys.stderr)
         return 2
-    print("| run | progress | decisions | gradient steps | wall clock | evaluations | last success | checkpoint age | state |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| run | progress | decisions | gradient steps | wall clock | evaluations | last success | checkpoint age | "
+          "critic q / bound | state |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     bad = 0
     statuses = [run_status(d) for d in dirs]
     for d, s in zip(dirs, statuses):
@@ -160,11 +173,11 @@ def main(argv=None) -> int:
         state = "finished" if s.finished else "unfinished"
         print(f"| {d.name} | {pct:.1f} % of {s.amount:,} {s.unit} | {s.decisions:,} | {s.gradient_steps:,} | "
               f"{s.wall_s / 3600:.2f} h | {s.evaluations} | {100 * s.last_success:.1f} % | "
-              f"{_age(s.checkpoint_age_s)} | {state} |")
+              f"{_age(s.checkpoint_age_s)} | {s.critic} | {state} |")
         bad += bool(s.problems)
         for p in s.problems:
             print(f"  PROBLEM {d.name}: {p}")
-    print(f"{len(dirs)} runs, {sum(s.finished for s in statuses)} finished, {bad} with CSV problems")
+    print(f"{len(dirs)} runs, {sum(s.finished for s in statuses)} finished, {bad} with problems")
     return 1 if bad else 0
 
 

@@ -60,7 +60,7 @@ from parl.training.run_state import RunState, rng_state, set_rng_state
 from parl.training.stop import StopRequested
 from parl.training.timing import LoopTimer
 
-from parl.training.schema import EVAL_COLUMNS, TRAIN_COLUMNS
+from parl.training.schema import EVAL_COLUMNS, LEARNER_COLUMNS, TRAIN_COLUMNS
 
 RB_KEYS = ["observation", "action", ("next", "observation"), ("next", "reward"), ("next", "done"),
            ("next", "terminated")]
@@ -90,8 +90,9 @@ def make_replay_buffer(algo, device) -> TensorDictReplayBuffer:
                                   batch_size=int(algo.batch_size) * max(updates_per_batch(algo), 1))
 
 
-def episode_rows(batch, st: RunState, t0: float) -> list[dict]:
-    """train.csv rows of the episodes that ended in `batch` (flat, time-major)."""
+def episode_rows(batch, st: RunState, t0: float, learner_stats: dict | None = None) -> list[dict]:
+    """train.csv rows of the episodes that ended in `batch` (flat, time-major); learner_stats: the
+    LEARNER_COLUMNS values of the last gradient step (none before the first)."""
     nxt = batch["next"]
     cum = st.physics + torch.cumsum(nxt["physics_steps"].reshape(-1), 0)
     rows = []
@@ -102,7 +103,8 @@ def episode_rows(batch, st: RunState, t0: float) -> list[dict]:
                      "return": float(nxt["episode_reward"][i]), "success": int(nxt["success"][i]),
                      "final_distance": float(nxt["distance"][i]),
                      "endpoint_err_x": float(err[0]), "endpoint_err_y": float(err[1]),
-                     "sim_error": int(nxt["sim_error"][i]), "wall_time": round(time.perf_counter() - t0, 3)})
+                     "sim_error": int(nxt["sim_error"][i]), "wall_time": round(time.perf_counter() - t0, 3),
+                     **(learner_stats or {})})
     return rows
 
 
@@ -143,8 +145,15 @@ class Training:
                 for k in sorted(set(self.seconds_before) | set(now))}
 
     # -- stages of a batch ------------------------------------------------------------------------
+    def learner_stats(self) -> dict:
+        """The last gradient step's LEARNER_COLUMNS (a resumed run: its checkpoint's, until its first)."""
+        if not self.info:
+            return dict(self.st.learner_stats)
+        return {k: float(self.info[k]) for k in LEARNER_COLUMNS if k in self.info}
+
     def record_episodes(self, batch) -> None:
-        rows = episode_rows(batch, self.st, self.t0)
+        done = batch["next", "done"]
+        rows = episode_rows(batch, self.st, self.t0, self.learner_stats() if bool(done.any()) else None)
         self.st.episodes += len(rows)
         if rows:
             self.train_rows.write(rows)
@@ -206,6 +215,7 @@ class Training:
     def checkpoint(self, kind: str) -> None:
         self.st.wall = time.perf_counter() - self.t0
         self.st.block_seconds = self.block_seconds()
+        self.st.learner_stats = self.learner_stats()
         with self.timer.block("checkpoint"):
             save_atomic({**self.learner.state_dict(), "replay_buffer": self.rb.state_dict(),
                          "counters": self.st.as_dict(), "rng": rng_state(self.train_env), "kind": kind,

@@ -18,7 +18,9 @@ class RunState:
     of the best evaluation (best.pt); evals_done; last_eval_success: success rate of the last
     evaluation (None before the first); block_seconds: wall seconds per timed block of the loop
     (parl.training.timing: collect, rb_extend, rb_sample, update, eval, checkpoint) over every
-    session up to this checkpoint, so a resumed run's summary covers the whole run."""
+    session up to this checkpoint, so a resumed run's summary covers the whole run; learner_stats:
+    the last gradient step's values of train.csv's learner columns (a resumed run's first rows
+    carry them, as the uninterrupted run's do)."""
 
     next_eval: int
     physics: int = 0
@@ -32,6 +34,7 @@ class RunState:
     evals_done: int = 0
     last_eval_success: float | None = None
     block_seconds: dict = dataclasses.field(default_factory=dict)
+    learner_stats: dict = dataclasses.field(default_factory=dict)
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)

@@ -8,8 +8,13 @@ those load too, with the column absent.
 from __future__ import annotations
 
 # One row per finished training episode.
+# The learner columns (LEARNER_COLUMNS) are the last gradient step's values when the episode ended
+# (empty before the first): entropy temperature, critic loss and q_policy, the mean over the batch of
+# min(Q1, Q2) at the policy's own actions (the critics' value estimate; parl.report.critic checks it
+# against the largest return the task can pay).
+LEARNER_COLUMNS = ["alpha", "loss_qvalue", "q_policy"]
 TRAIN_COLUMNS = ["physics_step", "decision_step", "gradient_step", "episode", "return", "success", "final_distance",
-                 "endpoint_err_x", "endpoint_err_y", "sim_error", "wall_time"]
+                 "endpoint_err_x", "endpoint_err_y", "sim_error", "wall_time", *LEARNER_COLUMNS]
 # One row per evaluation episode (grid position x trial) of each evaluated checkpoint; the metrics are
 # parl.evaluation.metrics.episode_metrics'.
 EVAL_COLUMNS = ["physics_step", "decision_step", "gradient_step", "grid_x_mm", "grid_y_mm", "trial", "success",
@@ -23,7 +28,7 @@ EVAL_COLUMNS = ["physics_step", "decision_step", "gradient_step", "grid_x_mm", "
 # eval sim_error (issue #18): 1 if the episode was stopped by the simulator's guards (torque limit held
 # 0.5 s, non-finite or unstable state), as a real robot's reflex would stop it; the report reads it
 # where present (checkpoints.csv safety_stop_rate).
-OPTIONAL_TRAIN_COLUMNS = ("gradient_step", "sim_error", "wall_time")
+OPTIONAL_TRAIN_COLUMNS = ("gradient_step", "sim_error", "wall_time", *LEARNER_COLUMNS)
 OPTIONAL_EVAL_COLUMNS = ("decision_step", "gradient_step", "peak_force_true", "return", "peak_force_filtered",
                          "rms_acceleration_100hz", "sim_error")
 
