@@ -10,7 +10,9 @@ matmul (weights stacked [2, out, in], `baddbmm`), one actor forward for the curr
 the next observations, no redundant critic forward, one fused Adam over all parameters (Adam is
 per-parameter: the same maths as three Adams with one learning rate), the target update as one
 `torch._foreach_lerp_`. `matmul_precision="bf16"` runs the network matmuls under bf16 autocast
-(losses, Adam, master weights fp32).
+(losses, Adam, master weights fp32). `critic_layer_norm=True` puts a LayerNorm after each hidden
+layer of the critics (algo.critic_layer_norm), one native `layer_norm` per critic with its own
+scale and shift.
 
 The maths (SACLoss v2 as parl configures it): tanh-Gaussian actor (MLP -> loc, softplus-biased
 scale as NormalParamExtractor "biased_softplus_1.0", scale_lb 1e-4), log-probability of the
@@ -40,20 +42,26 @@ def _init_linear(n_in: int, n_out: int, lead: tuple = ()) -> tuple[nn.Parameter,
 
 class PlainSAC:
     def __init__(self, obs_dim: int, act_dim: int, hidden=(256, 256), gamma: float = 0.995, tau: float = 0.005,
-                 lr: float = 3e-4, alpha_init: float = 1.0, matmul_precision: str = "fp32"):
+                 lr: float = 3e-4, alpha_init: float = 1.0, matmul_precision: str = "fp32",
+                 critic_layer_norm: bool = False):
         self.gamma, self.tau = gamma, tau
         self.bf16 = matmul_precision == "bf16"
         sizes_a = [obs_dim, *hidden, 2 * act_dim]
         sizes_q = [obs_dim + act_dim, *hidden, 1]
         self.actor = [_init_linear(i, o) for i, o in zip(sizes_a[:-1], sizes_a[1:])]
+        # per critic layer: (weight, bias) or, with the LayerNorm after a hidden layer,
+        # (weight, bias, LayerNorm scale, LayerNorm shift), all stacked over the two critics
         self.q = [_init_linear(i, o, (2,)) for i, o in zip(sizes_q[:-1], sizes_q[1:])]
-        self.q_target = [(w.detach().clone(), b.detach().clone()) for w, b in self.q]
+        if critic_layer_norm:
+            self.q = [(w, b, nn.Parameter(torch.ones(2, w.shape[1])), nn.Parameter(torch.zeros(2, w.shape[1])))
+                      if i < len(self.q) - 1 else (w, b) for i, (w, b) in enumerate(self.q)]
+        self.q_target = [tuple(p.detach().clone() for p in layer) for layer in self.q]
         self.log_alpha = nn.Parameter(torch.tensor(math.log(alpha_init)))
         self.target_entropy = -float(act_dim)
         self.scale_bias = math.log(math.expm1(1.0 - 0.01))   # softplus(0 + b) + 0.01 = 1
         self.params = [p for wb in self.actor + self.q for p in wb] + [self.log_alpha]
-        self.q_flat = [p for wb in self.q for p in wb]
-        self.q_target_flat = [p for wb in self.q_target for p in wb]
+        self.q_flat = [p for layer in self.q for p in layer]
+        self.q_target_flat = [p for layer in self.q_target for p in layer]
         self.opt = torch.optim.Adam(self.params, lr=lr, fused=True)
 
     def load_from_sacloss(self, loss) -> "PlainSAC":
@@ -90,8 +98,11 @@ class PlainSAC:
     def _q(self, action, obs, layers):
         x = torch.cat([action, obs], -1).expand(2, -1, -1)
         with self._autocast():
-            for i, (w, b) in enumerate(layers):
+            for i, (w, b, *ln) in enumerate(layers):
                 x = torch.baddbmm(b.unsqueeze(1), x, w.transpose(1, 2))
+                if ln:
+                    x = torch.stack([F.layer_norm(xi, xi.shape[-1:], g, c)
+                                     for xi, g, c in zip(x.unbind(0), ln[0].unbind(0), ln[1].unbind(0))])
                 if i < len(layers) - 1:
                     x = x.relu()
         return x.float().squeeze(-1)
@@ -104,7 +115,7 @@ class PlainSAC:
             target = rew + self.gamma * (~terminated).float() * v2
         loss_q = (self._q(act, obs, self.q) - target).square().sum(0).mean()
         a, lp = self._sample(obs)
-        frozen = [(w.detach(), b.detach()) for w, b in self.q]   # the actor term must not move the critics
+        frozen = [tuple(p.detach() for p in layer) for layer in self.q]   # the actor term must not move the critics
         loss_actor = (alpha * lp - self._q(a, obs, frozen).min(0)[0]).mean()
         loss_alpha = (-self.log_alpha * (lp.detach() + self.target_entropy)).mean()
         return loss_actor, loss_q, loss_alpha, alpha

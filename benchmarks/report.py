@@ -16,6 +16,8 @@ TARGETS = [
     ("training SAC update vs plain PyTorch, worst size", "sac.train_over_plain_min", ">=", 0.95,
      "make_sac+sac_update (FastSACLoss) updates/s over benchmarks/plain_sac.py, batch 256, 2x256, 1 thread, "
      "min over the 15/3, 27/9 and 18/14 sizes"),
+    ("the same with LayerNorm critics (algo.critic_layer_norm)", "sac.train_ln_over_plain_ln_min", ">=", 0.95,
+     "as above, both sides with a LayerNorm after each hidden critic layer"),
     ("tcp_vel end-to-end grad steps vs bare sac_update", "e2e.tcp_vel.grad_steps_steady_over_reference", ">=", 0.85,
      "training-loop gradient steps/s after warm-up, evaluations excluded, over standalone sac_update/s"),
     ("APF full budget (5e6 physics steps) projected wall", "projection.apf_5e6_wall_s", "<=", 300.0,

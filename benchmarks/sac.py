@@ -2,7 +2,8 @@
 sac_update: FastSACLoss, algo=sac), TorchRL's stock SACLoss (algo=sac_torchrl) and the plain-
 PyTorch reference (benchmarks/plain_sac.py, outside the package), fp32 and bf16 matmuls, at the
 three network sizes of the comparison: tcp_vel / tcp_pose (observation 15, action 3), vices
-(27, 9) and PA-RL (apf, 18, 14); batch 256, 2x256 ReLU, one thread. All cases of one size start
+(27, 9) and PA-RL (apf, 18, 14); batch 256, 2x256 ReLU, one thread; and both with LayerNorm
+critics (algo.critic_layer_norm: the _ln cases). All cases of one size start
 from the same weights and run interleaved in one `interleave` call (rotated order, per-round
 ratios, medians).
 """
@@ -18,7 +19,7 @@ from benchmarks.timing import Clock, Sample, interleave, rate, ratio, spread
 HIDDEN, BATCH = (256, 256), 256
 GAMMA, TAU, LR = 0.995, 0.005, 3e-4
 SIZES = {"tcp_vel": (15, 3), "vices": (27, 9), "apf": (18, 14)}   # env -> (obs dim, action dim)
-CASES = ("plain", "train", "torchrl", "plain_bf16", "train_bf16")
+CASES = ("plain", "train", "torchrl", "plain_bf16", "train_bf16", "plain_ln", "train_ln")   # _ln: algo.critic_layer_norm
 ORACLE = Path(__file__).resolve().parent / "plain_sac.py"
 
 
@@ -43,7 +44,8 @@ def random_batches(n: int, batch=BATCH, obs_dim=15, act_dim=3, seed: int = 0) ->
     return out
 
 
-def build(action: str = "tcp_vel", seed: int = 0, hidden=HIDDEN, loss: str = "fast", matmul_precision: str = "fp32"):
+def build(action: str = "tcp_vel", seed: int = 0, hidden=HIDDEN, loss: str = "fast", matmul_precision: str = "fp32",
+          critic_layer_norm: bool = False):
     """(loss, target updater, optimizer) exactly as training builds them, on `action`'s env specs."""
     from parl.agents.sac import make_actor_critic, make_sac
     from parl.envs.factory import make_env
@@ -52,7 +54,7 @@ def build(action: str = "tcp_vel", seed: int = 0, hidden=HIDDEN, loss: str = "fa
     dims = (env.observation_spec["observation"].shape[-1], env.action_spec.shape[-1])
     if action in SIZES and dims != SIZES[action]:
         raise RuntimeError(f"bench: {action} env has obs/act {dims}; expected {SIZES[action]}")
-    actor, qvalue = make_actor_critic(env, hidden)
+    actor, qvalue = make_actor_critic(env, hidden, critic_layer_norm=critic_layer_norm)
     return make_sac(actor, qvalue, GAMMA, TAU, LR, loss=loss, matmul_precision=matmul_precision)
 
 
@@ -68,6 +70,9 @@ def build_all(action: str, hidden=HIDDEN) -> dict:
     obs_dim, act_dim = SIZES[action]
     for name, prec in (("plain", "fp32"), ("plain_bf16", "bf16")):
         out[name] = oracle.PlainSAC(obs_dim, act_dim, hidden, GAMMA, TAU, LR, matmul_precision=prec).load_from_sacloss(train[0])
+    out["train_ln"] = build(action, hidden=hidden, critic_layer_norm=True)
+    out["plain_ln"] = oracle.PlainSAC(obs_dim, act_dim, hidden, GAMMA, TAU, LR,
+                                      critic_layer_norm=True).load_from_sacloss(out["train_ln"][0])
     return out
 
 
@@ -94,7 +99,7 @@ def run(quick: bool) -> tuple[dict, dict]:
     figs, ctx = {}, {"block_updates": n, "rounds": rounds, "batch_size": BATCH, "hidden_sizes": list(HIDDEN),
                      "sizes": {k: list(v) for k, v in SIZES.items()}, "torch_num_threads": torch.get_num_threads(),
                      "iqr": {}}
-    worst = None
+    worst = worst_ln = None
     for action, (obs_dim, act_dim) in SIZES.items():
         sacs = build_all(action)
         batches = random_batches(8, obs_dim=obs_dim, act_dim=act_dim)
@@ -110,13 +115,17 @@ def run(quick: bool) -> tuple[dict, dict]:
             figs[p + f"{name}_updates_per_s"] = rate(res[name], "updates")
             figs[p + f"{name}_updates_per_cpu_s"] = rate(res[name], "updates", "cpu")
         for num, den in (("train", "plain"), ("torchrl", "plain"), ("train", "torchrl"),
-                         ("train_bf16", "plain_bf16"), ("train_bf16", "train")):
+                         ("train_bf16", "plain_bf16"), ("train_bf16", "train"), ("train_ln", "plain_ln"),
+                         ("train_ln", "train")):
             figs[p + f"{num}_over_{den}"] = ratio(res[num], res[den], "updates")
             ctx["iqr"][f"{action}.{num}_over_{den}"] = spread(res[num], res[den], "updates")
         figs[p + "train_over_plain_cpu"] = ratio(res["train"], res["plain"], "updates", "cpu")
         r = figs[p + "train_over_plain"]
         worst = r if worst is None else min(worst, r)
+        r = figs[p + "train_ln_over_plain_ln"]
+        worst_ln = r if worst_ln is None else min(worst_ln, r)
     figs["sac.train_over_plain_min"] = worst
+    figs["sac.train_ln_over_plain_ln_min"] = worst_ln
     return figs, ctx
 
 

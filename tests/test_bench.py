@@ -90,8 +90,8 @@ def test_quick_bench_writes_complete_positive_json(tmp_path):
         assert k in proc.stdout
 
 
-@pytest.mark.parametrize("loss_name", ["torchrl", "fast"])
-def test_plain_oracle_matches_the_loss_modules_losses_and_gradients(loss_name):
+@pytest.mark.parametrize("loss_name,layer_norm", [("torchrl", False), ("fast", False), ("torchrl", True), ("fast", True)])
+def test_plain_oracle_matches_the_loss_modules_losses_and_gradients(loss_name, layer_norm):
     """Same weights and the same torch seed: the plain reference (benchmarks/plain_sac.py) computes
     the losses and gradients of TorchRL's SACLoss and of FastSACLoss, so the bench compares
     implementations of one computation."""
@@ -100,9 +100,15 @@ def test_plain_oracle_matches_the_loss_modules_losses_and_gradients(loss_name):
     oracle = sac_bench.load_oracle()
     torch.manual_seed(0)
     env = make_env(action="tcp_vel", seed=0)
-    actor, qvalue = make_actor_critic(env, (64, 64))
+    actor, qvalue = make_actor_critic(env, (64, 64), critic_layer_norm=layer_norm)
     loss, _, _ = make_sac(actor, qvalue, sac_bench.GAMMA, sac_bench.TAU, sac_bench.LR, alpha_init=0.5, loss=loss_name)
-    plain = oracle.PlainSAC(15, 3, (64, 64), sac_bench.GAMMA, alpha_init=0.5).load_from_sacloss(loss)
+    if layer_norm:   # scale/shift away from 1/0, distinct per critic
+        with torch.no_grad():
+            for k, v in loss.qvalue_network_params.flatten_keys().items():
+                if k.split(".")[1] in ("1", "4"):
+                    v.add_(torch.randn_like(v) * 0.3)
+    plain = oracle.PlainSAC(15, 3, (64, 64), sac_bench.GAMMA, alpha_init=0.5,
+                            critic_layer_norm=layer_norm).load_from_sacloss(loss)
     batch = sac_bench.random_batches(1, batch=32)[0]
     torch.manual_seed(7)
     out = loss(batch.clone())
@@ -198,7 +204,8 @@ def test_loop_timer_times_the_loops_blocks_without_changing_the_run(tmp_path):
 
 def test_targets_and_projection_from_figures():
     figs = {"physics.contact.controlled_over_raw": 0.9, "env.tcp_vel.torchrl_over_bare": 0.5,
-            "sac.train_over_plain_min": 0.96, "e2e.tcp_vel.grad_steps_steady_over_reference": 0.9,
+            "sac.train_over_plain_min": 0.96, "sac.train_ln_over_plain_ln_min": 0.9,
+            "e2e.tcp_vel.grad_steps_steady_over_reference": 0.9,
             "e2e.apf.physics_steps_per_s": 20000.0, "e2e.apf.wall_s": 10.0, "e2e.apf.share.eval": 0.5,
             "e2e.apf.eval_physics_steps_per_s": 40000.0, "multirun.two_job_speedup": 1.5,
             "e2e.tcp_vel.wall_s": 20.0, "sac.tcp_vel.train_updates_per_s": 100.0,
@@ -227,6 +234,7 @@ def test_targets_and_projection_from_figures():
     assert figs["projection.comparison_12_runs_2_jobs_measured_speedup_s"] == pytest.approx(runs * 0.75 / 1.5)
     passed = {t["figure"]: t["pass"] for t in report.evaluate_targets(figs)}
     assert passed == {"physics.contact.controlled_over_raw": True, "env.tcp_vel.torchrl_over_bare": False,
-                      "sac.train_over_plain_min": True, "e2e.tcp_vel.grad_steps_steady_over_reference": True,
+                      "sac.train_over_plain_min": True, "sac.train_ln_over_plain_ln_min": False,
+                      "e2e.tcp_vel.grad_steps_steady_over_reference": True,
                       "projection.apf_5e6_wall_s": True, "projection.baseline_full_free_core_s": True,
                       "projection.comparison_12_runs_2_jobs_s": True, "multirun.two_job_speedup": False}
