@@ -49,7 +49,8 @@ def training_actor(run: Path, checkpoint: str):
     """The actor as training builds it, loaded the way the loop saves/resumes (independent of parl.export)."""
     cfg = OmegaConf.load(run / "config.yaml")
     env = make_env(**env_kwargs(cfg))
-    actor, qvalue = make_actor_critic(env, list(cfg.algo.hidden_sizes))
+    actor, qvalue = make_actor_critic(env, list(cfg.algo.hidden_sizes),
+                                      critic_layer_norm=bool(cfg.algo.get("critic_layer_norm", False)))
     if checkpoint == "best":
         actor.load_state_dict(torch.load(run / "best.pt", weights_only=False)["actor"])
     else:

@@ -14,9 +14,10 @@ compile: false             # torch.compile the whole update step (loss+backward+
 cudagraphs: false          # CUDA graphs of the update step (tensordict CudaGraphModule); device=cuda only
 hidden_sizes: [256, 256]   # actor and each critic
 activation: relu           # hidden-layer nonlinearity of actor and critics: relu | tanh | elu
-critic_layer_norm: false   # LayerNorm after each hidden Linear of both critics (Linear, LayerNorm,
-                           # activation); the paper's critics have none. Candidate fix for the critic
-                           # overestimation seen at equal time (docs/design.md, "Critic divergence")
+critic_layer_norm: true    # LayerNorm after each hidden Linear of both critics (Linear, LayerNorm,
+                           # activation). The paper's critics have none; without it the critics of
+                           # two of the first four equal-time baseline runs diverged (docs/design.md,
+                           # "Critic divergence"). false: the paper's plain 2x256 ReLU critics
 batch_size: 256
 tau: 0.005                 # target smoothing coefficient
 lr: 3.0e-4                 # Adam learning rate for actor, critics and temperature
