@@ -190,7 +190,11 @@ class FastSACLoss(SACLoss):
         with self._autocast(obs.device):
             for i, (w, b, ln) in enumerate(layers):
                 x = torch.baddbmm(b.unsqueeze(-2), x, w.transpose(-1, -2))
-                if ln is not None:   # per critic: normalise, then that critic's [2, 1, H] scale and shift
+                # per critic: normalise, then that critic's [2, 1, H] scale and shift. One native
+                # layer_norm per critic with its own affine is ~5 % faster per update (the bench's
+                # plain_ln), but changes results at 1e-7 per step; kept while the equal-time sweep
+                # that started on this form runs (docs/performance.md)
+                if ln is not None:
                     x = torch.addcmul(ln[1].unsqueeze(-2), F.layer_norm(x, x.shape[-1:], eps=ln[2]),
                                       ln[0].unsqueeze(-2))
                 if i < len(layers) - 1:
