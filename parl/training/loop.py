@@ -90,9 +90,9 @@ def make_replay_buffer(algo, device) -> TensorDictReplayBuffer:
                                   batch_size=int(algo.batch_size) * max(updates_per_batch(algo), 1))
 
 
-def episode_rows(batch, st: RunState, t0: float, learner_stats: dict | None = None) -> list[dict]:
-    """train.csv rows of the episodes that ended in `batch` (flat, time-major); learner_stats: the
-    LEARNER_COLUMNS values of the last gradient step (none before the first)."""
+def episode_rows(batch, st: RunState, t0: float) -> list[dict]:
+    """train.csv rows of the episodes that ended in `batch` (flat, time-major), without the
+    learner columns (Training.record_episodes adds them)."""
     nxt = batch["next"]
     cum = st.physics + torch.cumsum(nxt["physics_steps"].reshape(-1), 0)
     rows = []
@@ -103,8 +103,7 @@ def episode_rows(batch, st: RunState, t0: float, learner_stats: dict | None = No
                      "return": float(nxt["episode_reward"][i]), "success": int(nxt["success"][i]),
                      "final_distance": float(nxt["distance"][i]),
                      "endpoint_err_x": float(err[0]), "endpoint_err_y": float(err[1]),
-                     "sim_error": int(nxt["sim_error"][i]), "wall_time": round(time.perf_counter() - t0, 3),
-                     **(learner_stats or {})})
+                     "sim_error": int(nxt["sim_error"][i]), "wall_time": round(time.perf_counter() - t0, 3)})
     return rows
 
 
@@ -152,10 +151,12 @@ class Training:
         return {k: float(self.info[k]) for k in LEARNER_COLUMNS if k in self.info}
 
     def record_episodes(self, batch) -> None:
-        done = batch["next", "done"]
-        rows = episode_rows(batch, self.st, self.t0, self.learner_stats() if bool(done.any()) else None)
+        rows = episode_rows(batch, self.st, self.t0)
         self.st.episodes += len(rows)
         if rows:
+            stats = self.learner_stats()   # the LEARNER_COLUMNS, the same for every row of a batch
+            for r in rows:
+                r.update(stats)
             self.train_rows.write(rows)
             self.st.train_rows = self.train_rows.rows
             for r in rows:
