@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
-from parl.report.load import ReportError, find_run_dirs
+from parl.report.load import ReportError, find_run_dirs, read_csv
 
 
 def value_bound(gamma: float, reward_scale: float, success_bonus: float, alpha, action_dim: int):
@@ -47,17 +47,6 @@ class CriticSeries:
     alpha: np.ndarray
     q_policy: np.ndarray
     source: str          # "train.csv" or "logger (approx)"
-
-
-def _float_rows(path: Path, cols: tuple[str, ...]) -> list[tuple[float, ...]]:
-    with path.open(newline="") as f:
-        out = []
-        for r in csv.DictReader(f):
-            try:
-                out.append(tuple(float(r[c]) for c in cols))
-            except (KeyError, ValueError):   # empty before the first gradient step
-                continue
-    return out
 
 
 def _scalar_csv(path: Path) -> dict[int, float]:
@@ -75,11 +64,12 @@ def action_dim_of(cfg) -> int:
 def critic_series(run_dir: Path, action_dim) -> CriticSeries | None:
     """The run's (physics step, alpha, q_policy) over training, or None if it logged none.
     action_dim: a function of nothing giving the action's size (only the logger route needs it)."""
-    rows = _float_rows(run_dir / "train.csv", ("physics_step", "alpha", "q_policy")) \
-        if (run_dir / "train.csv").is_file() else []
-    if rows:
-        a = np.array(rows)
-        return CriticSeries(a[:, 0], a[:, 1], a[:, 2], "train.csv")
+    if (run_dir / "train.csv").is_file():
+        t = read_csv(run_dir / "train.csv", ("physics_step",))   # learner columns empty (NaN) before the first update
+        if "q_policy" in t and "alpha" in t:
+            ok = np.isfinite(t["q_policy"]) & np.isfinite(t["alpha"])
+            if ok.any():
+                return CriticSeries(t["physics_step"][ok], t["alpha"][ok], t["q_policy"][ok], "train.csv")
     scalars = sorted(run_dir.glob("logs/*/scalars/train"))
     if scalars and (scalars[0] / "alpha.csv").is_file() and (scalars[0] / "loss_actor.csv").is_file():
         alpha, actor = _scalar_csv(scalars[0] / "alpha.csv"), _scalar_csv(scalars[0] / "loss_actor.csv")
