@@ -219,6 +219,9 @@ def validate(cfg) -> None:
     activation = a.get("activation", "relu")
     if activation not in ACTIVATIONS:
         raise ConfigError(f"algo.activation={activation!r}: allowed: {', '.join(ACTIVATIONS)}")
+    from parl.training.success_value import SUCCESS_VALUES
+    if a.get("success_value", "terminal") not in SUCCESS_VALUES:
+        raise ConfigError(f"algo.success_value={a.success_value!r}: allowed: {', '.join(SUCCESS_VALUES)}")
     if not isinstance(a.get("critic_layer_norm", False), bool):
         raise ConfigError(f"algo.critic_layer_norm={a.critic_layer_norm!r}: allowed: true, false")
 

@@ -117,6 +117,7 @@ BAD_CONFIGS = [
     ("+env.controller.stiffnes=[1,2,3]", "env.controller.stiffnes"),   # unknown key (OmegaConf structured)
     ("env.controller.damping_ratio=abc", "env.controller.damping_ratio"),   # wrong type
     ("env.task.frozen_noise=maybe", "env.task.frozen_noise"),
+    ("algo.success_value=maybe", "algo.success_value"),
 ]
 
 

@@ -18,6 +18,12 @@ critic_layer_norm: true    # LayerNorm after each hidden Linear of both critics 
                            # activation). The paper's critics have none; without it the critics of
                            # two of the first four equal-time baseline runs diverged (docs/design.md,
                            # "Critic divergence"). false: the paper's plain 2x256 ReLU critics
+success_value: absorbing   # what the learner takes a success to be worth after it ends the episode:
+                           # absorbing: the peg stays in the hole, the final state's dense reward paid
+                           # forever (the replay reward of a success becomes r + gamma/(1-gamma) (r - bonus));
+                           # terminal: value 0, the literal reading, under which the baselines' gamma 0.995
+                           # makes hovering near the hole worth more than inserting (docs/design.md,
+                           # "Success value"). The env's rewards, train.csv and evaluation are the paper's either way
 batch_size: 256
 tau: 0.005                 # target smoothing coefficient
 lr: 3.0e-4                 # Adam learning rate for actor, critics and temperature

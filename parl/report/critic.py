@@ -16,7 +16,10 @@ divergence"); the losses then grow without the learning curve saying why. Two ch
 * **returns** (`--returns`, needs checkpoint.pt; builds the run's learner): min(Q1, Q2) on the
   newest replay transitions against the discounted return actually collected after each (same
   gamma, rewards only: the soft return adds the entropy bonus, negative at SAC's target entropy,
-  so an honest critic sits at or below it). Only transitions whose return is known count: their
+  so an honest critic sits at or below it). The rewards are the replay buffer's, i.e. the
+  learner's: with algo.success_value=absorbing a success's reward carries the absorbing state's
+  value (parl.training.success_value), which the bound above already covers (that state pays at
+  most r_max per decision). Only transitions whose return is known count: their
   episode terminated, or they lie >= horizon decisions before its truncation (gamma^horizon < 2 %).
 
 Exit status 1 if a run's critic is above its bound, 2 on bad input.

@@ -58,6 +58,7 @@ from parl.training.csv_rows import RowWriter, truncate_rows
 from parl.training.loggers import make_logger
 from parl.training.run_state import RunState, rng_state, set_rng_state
 from parl.training.stop import StopRequested
+from parl.training.success_value import learner_reward
 from parl.training.timing import LoopTimer
 
 from parl.training.schema import EVAL_COLUMNS, LEARNER_COLUMNS, TRAIN_COLUMNS
@@ -119,6 +120,8 @@ class Training:
         self.batch_size, self.n_upd = int(a.batch_size), updates_per_batch(a)
         self.interface = eval_env.base_env.interface
         self.dt = eval_env.base_env.sim.dt
+        self.success_bonus = float(eval_env.base_env.sim.cfg.success_bonus)
+        self.success_value = str(a.get("success_value", "terminal"))   # configs before it: the literal reading
         self.warm = warmup_decisions(a, min_decisions(cfg, self.interface.decision_steps))
         self.ckpt_every = float(cfg.get("checkpoint_every_s", 0) or 0)
         self.config = OmegaConf.to_container(cfg, resolve=True)
@@ -170,7 +173,12 @@ class Training:
         """Extend the buffer with the batch; past the warm-up, one round of gradient steps."""
         st, timer = self.st, self.timer
         with timer.block("rb_extend"):
-            self.rb.extend(batch.reshape(-1).select(*RB_KEYS))
+            data = batch.reshape(-1).select(*RB_KEYS)
+            # the learner's reward (algo.success_value): a new tensor, the batch's own stays the env's
+            data["next", "reward"] = learner_reward(data["next", "reward"], data["next", "terminated"],
+                                                    float(self.cfg.algo.gamma), self.success_bonus,
+                                                    self.success_value)
+            self.rb.extend(data)
         if not (st.decisions > self.warm and len(self.rb) >= self.batch_size):
             return
         if self.n_upd:
