@@ -15,8 +15,10 @@ SW_ED=${SW_ED:-outputs/multirun/equal_decisions_v3}
 SEEDS=${SEEDS:-0,1,2}
 export OMP_NUM_THREADS=1
 common=(hydra/launcher=local2 logger=csv progress=false)
-# Baselines first: they are the long runs (~312k SAC updates each), PA-RL's three fill the end.
-$PY -m parl.main -m experiment=equal_time action=tcp_vel,tcp_pose,vices,apf seed=$SEEDS \
+# Seed-major (Hydra sweeps the first argument slowest): seed 0 of every method first, so a problem
+# particular to one method shows within the first ~6 h rather than at the end; the run dirs are
+# named by sorted overrides, so the order can change between sittings without moving a run.
+$PY -m parl.main -m experiment=equal_time seed=$SEEDS action=tcp_vel,tcp_pose,vices,apf \
     "${common[@]}" hydra.sweep.dir=$SW
 for a in apf tcp_vel tcp_pose vices; do
     [ -f $SW/transfer_$a/summary.csv ] || $PY -m parl.deploy.transfer $SW --action $a --out $SW/transfer_$a --workers 2
