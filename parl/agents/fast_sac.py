@@ -190,13 +190,12 @@ class FastSACLoss(SACLoss):
         with self._autocast(obs.device):
             for i, (w, b, ln) in enumerate(layers):
                 x = torch.baddbmm(b.unsqueeze(-2), x, w.transpose(-1, -2))
-                # per critic: normalise, then that critic's [2, 1, H] scale and shift. One native
-                # layer_norm per critic with its own affine is ~5 % faster per update (the bench's
-                # plain_ln), but changes results at 1e-7 per step; kept while the equal-time sweep
-                # that started on this form runs (docs/performance.md)
+                # one native layer_norm per critic with its own affine: what each stock critic's
+                # nn.LayerNorm computes, and ~5 % faster per update than normalising both at once
+                # and applying the stacked scale and shift with addcmul (docs/performance.md)
                 if ln is not None:
-                    x = torch.addcmul(ln[1].unsqueeze(-2), F.layer_norm(x, x.shape[-1:], eps=ln[2]),
-                                      ln[0].unsqueeze(-2))
+                    x = torch.stack([F.layer_norm(xi, xi.shape[-1:], g, c, ln[2])
+                                     for xi, g, c in zip(x.unbind(0), ln[0].unbind(0), ln[1].unbind(0))])
                 if i < len(layers) - 1:
                     x = self._q_act(x)
         return x.float().squeeze(-1)
