@@ -69,3 +69,26 @@ def test_not_a_sweep_dir(tmp_path, capsys):
     assert status.main([str(tmp_path / "missing")]) == 2
     assert status.main([str(tmp_path)]) == 2
     assert "no run dirs" in capsys.readouterr().err
+
+
+def _eval_rows(succ_ret):
+    return [{"physics_step": str(k * 1000), "success": str(int(i < round(s * 27))), "return": str(r)}
+            for k, (s, r) in enumerate(succ_ret) for i in range(27)]
+
+
+def test_success_collapse_warns_only_when_success_falls_while_return_rises():
+    assert status.success_collapse(_eval_rows([(0.0, 50), (0.7, 3600), (0.0, 6000)])) is not None
+    assert status.success_collapse(_eval_rows([(0.0, 50), (0.7, 3600), (0.0, 2000)])) is None   # return fell too
+    assert status.success_collapse(_eval_rows([(0.0, 50), (0.7, 3600), (0.6, 6000)])) is None   # success held
+    assert status.success_collapse(_eval_rows([(0.0, 50), (0.15, 3600), (0.0, 6000)])) is None  # never learned
+    assert status.success_collapse(_eval_rows([(0.7, 3600)])) is None
+
+
+def test_success_collapse_flags_the_run_that_found_it():
+    """The second equal-time sweep's TCP-Vel seed 1 (docs/design.md, "Success value"): 19/27 at
+    3.75x10^6 physics steps, 0/27 at the end with a higher return; its seed 0 never learned."""
+    from pathlib import Path
+    base = Path(__file__).resolve().parents[1] / "docs" / "results" / "equal_time" / "terminal_success"
+    w = status.success_collapse(status._rows(base / "tcp_vel_s1" / "eval.csv"))
+    assert w is not None and "3,750,039" in w
+    assert status.success_collapse(status._rows(base / "tcp_vel_s0" / "eval.csv")) is None

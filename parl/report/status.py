@@ -15,6 +15,11 @@ Integrity of what a resumed run wrote (README, "Sweeps"):
 The critic column is parl.report.critic's bound check: the critics' estimate q_policy against
 the largest return the task can pay; a critic above it has diverged, which counts as a problem.
 
+A warning (printed, not a problem: the exit status ignores it) marks a run whose evaluation
+success collapsed while its mean evaluation return rose (`success_collapse`): the signature of a
+task that pays more for not succeeding (docs/design.md, "Success value"; check the run with
+scripts/success_incentive.py).
+
 Exit status 1 if any run's CSVs fail a check or its critic has diverged, so a sweep script can
 stop on it.
 """
@@ -51,6 +56,7 @@ class RunStatus:
     finished: bool = False
     critic: str = "-"                # q_policy / its bound (parl.report.critic), "-" before any update
     problems: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
 
 
 def _rows(path: Path) -> list[dict]:
@@ -103,6 +109,25 @@ def expected_evaluations(progress: int, every: int, at_start: bool, finished: bo
     return n
 
 
+def success_collapse(rows: list[dict], min_best: float = 0.25) -> str | None:
+    """A warning if the last evaluation's success is at most half the best one's (the best at least
+    min_best) while its mean return is higher than at the best; else None."""
+    by_step: dict[int, list[dict]] = {}
+    for r in rows:
+        by_step.setdefault(int(r["physics_step"]), []).append(r)
+    if len(by_step) < 2:
+        return None
+    steps = sorted(by_step)
+    succ = {k: sum(float(r["success"]) for r in by_step[k]) / len(by_step[k]) for k in steps}
+    ret = {k: sum(float(r["return"]) for r in by_step[k]) / len(by_step[k]) for k in steps}
+    best, last = max(steps, key=lambda k: (succ[k], -k)), steps[-1]
+    if succ[best] >= min_best and succ[last] <= succ[best] / 2 and ret[last] > ret[best]:
+        return (f"success {100 * succ[best]:.0f} % at physics step {best:,} -> {100 * succ[last]:.0f} % at the last "
+                f"evaluation while the mean evaluation return rose {ret[best]:,.0f} -> {ret[last]:,.0f}: does the "
+                f"task pay more for not succeeding? (docs/design.md, \"Success value\"; scripts/success_incentive.py)")
+    return None
+
+
 def run_status(run_dir: Path) -> RunStatus:
     cfg = OmegaConf.load(run_dir / "config.yaml")
     unit, amount = str(cfg.budget.unit), int(cfg.budget.amount)
@@ -138,6 +163,10 @@ def run_status(run_dir: Path) -> RunStatus:
         expected = expected_evaluations(eval_progress, int(cfg.eval.every), bool(cfg.eval.get("at_start", True)),
                                         st.finished, amount) if ev else None
         st.problems += check_eval(ev, per_eval, expected)
+    if ev and "return" in ev[0]:
+        w = success_collapse(ev)
+        if w:
+            st.warnings.append(w)
     b = bound_check(run_dir)
     if b is not None:
         st.critic = f"{b.q_last:,.0f} / {b.bound_last:,.0f}"
@@ -177,6 +206,8 @@ def main(argv=None) -> int:
         bad += bool(s.problems)
         for p in s.problems:
             print(f"  PROBLEM {d.name}: {p}")
+        for w in s.warnings:
+            print(f"  WARNING {d.name}: {w}")
     print(f"{len(dirs)} runs, {sum(s.finished for s in statuses)} finished, {bad} with problems")
     return 1 if bad else 0
 
