@@ -359,8 +359,12 @@ def train(cfg, run_dir: Path, timer=None) -> dict:
     F = int(a.frames_per_batch)
     warm_left = -(-max(0, training.warm - st.decisions) // F) * F
     # The MLP policy needs no InitTracker/recurrent-state transforms: opt out of auto-registration.
+    # device: collection runs on the CPU whatever the learner's device (its policy is a CPU copy);
+    # naming it makes env, policy and storing device equal, so the Collector skips a TensorDict
+    # .to() per decision (~11 % of collection; batches identical).
     collector = Collector(train_env, learner.collection_policy, frames_per_batch=F, total_frames=-1,
-                          init_random_frames=warm_left or None, auto_register_policy_transforms=False)
+                          init_random_frames=warm_left or None, auto_register_policy_transforms=False,
+                          device=torch.device("cpu"))
     if resumed:
         set_rng_state(train_env, ck["rng"])
     collector.reset()
