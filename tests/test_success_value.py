@@ -81,7 +81,7 @@ def test_training_stores_the_learners_reward_and_keeps_the_envs():
     algo = OmegaConf.create({"gamma": gamma, "buffer_size": 16, "batch_size": 2, "utd_ratio": 1.0,
                              "frames_per_batch": n})
     stub = SimpleNamespace(st=SimpleNamespace(decisions=0), timer=LoopTimer(), warm=10 ** 9, batch_size=2,
-                           rb=make_replay_buffer(algo, torch.device("cpu")), cfg=OmegaConf.create({"algo": algo}),
+                           rb=make_replay_buffer(algo, torch.device("cpu")), gamma=gamma,
                            success_bonus=TASK.success_bonus, success_value="absorbing")
     Training.learn(stub, batch)
     stored = stub.rb[:n]

@@ -120,7 +120,7 @@ class Training:
         self.batch_size, self.n_upd = int(a.batch_size), updates_per_batch(a)
         self.interface = eval_env.base_env.interface
         self.dt = eval_env.base_env.sim.dt
-        self.success_bonus = float(eval_env.base_env.sim.cfg.success_bonus)
+        self.gamma, self.success_bonus = float(a.gamma), float(eval_env.base_env.sim.cfg.success_bonus)
         self.success_value = str(a.get("success_value", "terminal"))   # configs before it: the literal reading
         self.warm = warmup_decisions(a, min_decisions(cfg, self.interface.decision_steps))
         self.ckpt_every = float(cfg.get("checkpoint_every_s", 0) or 0)
@@ -176,8 +176,7 @@ class Training:
             data = batch.reshape(-1).select(*RB_KEYS)
             # the learner's reward (algo.success_value): a new tensor, the batch's own stays the env's
             data["next", "reward"] = learner_reward(data["next", "reward"], data["next", "terminated"],
-                                                    float(self.cfg.algo.gamma), self.success_bonus,
-                                                    self.success_value)
+                                                    self.gamma, self.success_bonus, self.success_value)
             self.rb.extend(data)
         if not (st.decisions > self.warm and len(self.rb) >= self.batch_size):
             return
