@@ -19,10 +19,10 @@ import sys
 
 import numpy as np
 import torch
-from tensordict import TensorDict
 
-from parl.evaluation.grid import check_bypassable, grid_positions, observation_policy
+from parl.evaluation.grid import grid_positions
 from parl.report.critic import min_twin_q
+from parl.report.probe import probe_rollout
 from parl.training.checkpoint import load_run_policy
 from parl.training.success_value import learner_reward
 
@@ -30,29 +30,20 @@ MOTION_INTERFACES = ("tcp_vel", "tcp_pose", "vices")
 
 
 def rollout(rp, seed: int, offset_mm, switch_at: int | None):
-    """Rewards, terminated flag, success, and (at switch_at) the observation and both actions."""
-    env = rp.env
-    tf, base = check_bypassable(env), env.base_env
-    act = observation_policy(rp.learner.deterministic_policy())
-    env.set_seed(seed)
-    obs = tf._call(base._reset(hole_offset=np.asarray(offset_mm, float) / 1000.0))
-    rewards, at = [], None
-    with torch.no_grad():
-        for k in range(base.sim.max_ticks // base.interface.decision_steps + 2):
-            o = obs.get("observation")
-            a = act(o)
-            if switch_at is not None and k >= switch_at:
-                forced = a.clone()
-                forced[..., 2] = -1.0          # normalized action: z motion fully down
-                if k == switch_at:
-                    at = (o, a, forced)
-                a = forced
-            nxt = base._step(TensorDict({"action": tf._inv_apply_transform(a)}, batch_size=[]))
-            rewards.append(float(nxt.get("reward")))
-            if bool(nxt.get("done")):
-                break
-            obs = tf._call(nxt)
-    return np.array(rewards), bool(nxt.get("terminated")), at
+    """Rewards, terminated flag, and (at switch_at) the observation and both actions."""
+    at = []
+
+    def force_down(k, o, a):
+        if switch_at is None or k < switch_at:
+            return None
+        forced = a.clone()
+        forced[..., 2] = -1.0          # normalized action: z motion fully down
+        if k == switch_at:
+            at.append((o, a, forced))
+        return forced
+
+    rewards, terminated = probe_rollout(rp, seed, offset_mm, force_down)
+    return rewards, terminated, (at[0] if at else None)
 
 
 def learner_return(rewards, terminated: bool, k: int, gamma: float, bonus: float, mode: str) -> float:

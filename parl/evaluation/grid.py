@@ -61,6 +61,34 @@ def check_bypassable(env) -> InterfaceTransform:
     return interface_transform(env)
 
 
+def grid_episode_steps(env, policy, seed: int, hole_offset_m: np.ndarray, hook=None):
+    """The transitions of one deterministic episode, one TensorDict per decision (its "reward",
+    "done", "terminated", "sim_error", ...), ending with the done one.
+
+    `hook(k, observation, action)`, if given, is called before decision k is sent and may return
+    another action to execute instead (None keeps the policy's): for diagnostics that perturb or
+    inspect a trained policy (parl.report.probe). Raises ValueError for an env with transforms
+    beyond the interface (check_bypassable). Runs under torch.no_grad()."""
+    tf = check_bypassable(env)
+    act = observation_policy(policy)
+    base = env.base_env
+    env.set_seed(seed)
+    max_steps = base.sim.max_ticks // base.interface.decision_steps + 2
+    with torch.no_grad():
+        obs = tf._call(base._reset(hole_offset=hole_offset_m))
+        for k in range(max_steps):
+            o = obs.get("observation")
+            action = act(o)
+            if hook is not None:
+                replaced = hook(k, o, action)
+                action = action if replaced is None else replaced
+            nxt = base._step(TensorDict({"action": tf._inv_apply_transform(action)}, batch_size=[]))
+            yield nxt
+            if bool(nxt.get("done")):
+                return
+            obs = tf._call(nxt)
+
+
 def run_grid_episode(env, policy, seed: int, hole_offset_m: np.ndarray) -> tuple[dict, float]:
     """One deterministic episode; returns its per-tick trajectory and its return. The trajectory's
     "sim_error" says whether the episode was stopped by the simulator's guards (torque limit held
@@ -68,28 +96,16 @@ def run_grid_episode(env, policy, seed: int, hole_offset_m: np.ndarray) -> tuple
 
     The same transitions as `env.rollout(..., break_when_any_done=True)` with the actor under
     DETERMINISTIC exploration (test_evaluation checks the rows are identical), driven through the
-    base env's `_reset`/`_step` and the interface transform directly: EnvBase.step's spec checks
-    and key shuffling plus the distribution module cost ~2.3 ms per decision, four times the
-    physics of a 62.5 Hz decision, and an evaluation runs 27 episodes of up to 1250 decisions.
-    Raises ValueError for an env with transforms beyond the interface (check_bypassable).
+    base env's `_reset`/`_step` and the interface transform directly (grid_episode_steps):
+    EnvBase.step's spec checks and key shuffling plus the distribution module cost ~2.3 ms per
+    decision, four times the physics of a 62.5 Hz decision, and an evaluation runs 27 episodes of
+    up to 1250 decisions. Raises ValueError for an env with transforms beyond the interface.
     """
-    tf = check_bypassable(env)
-    act = observation_policy(policy)
-    base = env.base_env
-    env.set_seed(seed)
-    max_steps = base.sim.max_ticks // base.interface.decision_steps + 2
-    rewards = []
-    with torch.no_grad():
-        obs = tf._call(base._reset(hole_offset=hole_offset_m))
-        for _ in range(max_steps):
-            action = act(obs.get("observation"))
-            nxt = base._step(TensorDict({"action": tf._inv_apply_transform(action)}, batch_size=[]))
-            rewards.append(nxt.get("reward"))
-            if bool(nxt.get("done")):
-                break
-            obs = tf._call(nxt)
+    rewards, nxt = [], None
+    for nxt in grid_episode_steps(env, policy, seed, hole_offset_m):
+        rewards.append(nxt.get("reward"))
     ret = float(torch.stack(rewards).sum())
-    traj = base.episode_trajectory()
+    traj = env.base_env.episode_trajectory()
     traj["sim_error"] = bool(nxt.get("sim_error"))
     return traj, ret
 
