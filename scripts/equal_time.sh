@@ -7,7 +7,8 @@
 # 2.5x10^5 and at the start) with the equal-decisions tuned values; (2) the sim-to-sim transfer
 # check of each method's best policy; (3) the report; (4) the equal-decisions sweep again in the
 # current contact (its first run predates the first-touch impedance fix), so that both readings
-# stand side by side in one world; (5) that table (parl.report.readings). Results: docs/results/equal_time/.
+# stand side by side in one world; (5) that table (parl.report.readings); (6) the paper's claims
+# against both (parl.report.paper). Results: docs/results/equal_time/.
 set -euo pipefail
 PY=${PY:-.venv/bin/python}
 SW=${SW:-outputs/multirun/equal_time}
@@ -29,3 +30,5 @@ $PY -m parl.main -m experiment=equal_decisions action=apf,tcp_vel,tcp_pose,vices
 $PY -m parl.report $SW_ED --out $SW_ED/report
 # (5) both readings side by side, in one world
 $PY -m parl.report.readings "$SW_ED/report:equal decisions" "$SW/report:equal time" --out $SW/report/readings.md
+# (6) the paper's claims against both readings
+$PY -m parl.report.paper "$SW_ED/report:equal decisions" "$SW/report:equal time" --out $SW/report/paper.md

@@ -24,9 +24,10 @@ class ReadingError(ValueError):
     pass
 
 
-def read_report(report_dir: Path) -> dict[str, pd.DataFrame]:
+def read_report(report_dir: Path, files=FILES) -> dict[str, pd.DataFrame]:
+    """{file name: table} of the report CSVs `files` in `report_dir`."""
     out = {}
-    for name in FILES:
+    for name in files:
         p = Path(report_dir) / name
         if not p.is_file():
             raise ReadingError(f"{p}: missing (run `python -m parl.report <sweep> --out {report_dir}` first)")
@@ -93,8 +94,10 @@ def parse_reading(arg: str) -> tuple[Path, str]:
     return Path(path), name
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m parl.report.readings", description=__doc__.split("\n\n")[0])
+def table_cli(argv, prog: str, doc: str, per_report, render) -> int:
+    """The command line shared by the tables over several reports: REPORT_DIR:NAME arguments, each
+    turned into per_report(report_dir), then render({name: that}) printed or written to --out."""
+    ap = argparse.ArgumentParser(prog=prog, description=doc.split("\n\n")[0])
     ap.add_argument("readings", nargs="+", help="REPORT_DIR:NAME, one per reading, in column order")
     ap.add_argument("--out", type=Path, default=None, help="write the table here (default: print it)")
     args = ap.parse_args(argv)
@@ -102,17 +105,22 @@ def main(argv=None) -> int:
         readings = {}
         for arg in args.readings:
             path, name = parse_reading(arg)
-            readings[name] = reading_rows(read_report(path))
+            readings[name] = per_report(path)
     except ReadingError as e:
-        print(f"parl.report.readings: {e}", file=sys.stderr)
+        print(f"{prog.split()[-1]}: {e}", file=sys.stderr)
         return 2
-    table = side_by_side(readings)
+    table = render(readings)
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(table)
     else:
         print(table, end="")
     return 0
+
+
+def main(argv=None) -> int:
+    return table_cli(argv, "python -m parl.report.readings", __doc__,
+                     lambda path: reading_rows(read_report(path)), side_by_side)
 
 
 if __name__ == "__main__":
