@@ -82,6 +82,10 @@ def test_success_collapse_warns_only_when_success_falls_while_return_rises():
     assert status.success_collapse(_eval_rows([(0.0, 50), (0.7, 3600), (0.6, 6000)])) is None   # success held
     assert status.success_collapse(_eval_rows([(0.0, 50), (0.15, 3600), (0.0, 6000)])) is None  # never learned
     assert status.success_collapse(_eval_rows([(0.7, 3600)])) is None
+    # absorbing success: the logged return says nothing about the incentive, any collapse warns
+    w = status.success_collapse(_eval_rows([(0.0, 50), (0.7, 3600), (0.0, 2000)]), success_value="absorbing")
+    assert w is not None and "absorbing" in w and "return rose" not in w
+    assert status.success_collapse(_eval_rows([(0.0, 50), (0.7, 3600), (0.6, 2000)]), success_value="absorbing") is None
 
 
 def test_success_collapse_flags_the_run_that_found_it():

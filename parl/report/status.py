@@ -16,9 +16,9 @@ The critic column is parl.report.critic's bound check: the critics' estimate q_p
 the largest return the task can pay; a critic above it has diverged, which counts as a problem.
 
 A warning (printed, not a problem: the exit status ignores it) marks a run whose evaluation
-success collapsed while its mean evaluation return rose (`success_collapse`): the signature of a
-task that pays more for not succeeding (docs/design.md, "Success value"; check the run with
-scripts/success_incentive.py).
+success collapsed (`success_collapse`; with the terminal reading of success only while its mean
+evaluation return rose: the signature of a task that pays more for not succeeding, docs/design.md,
+"Success value"; check the run with scripts/success_incentive.py).
 
 Exit status 1 if any run's CSVs fail a check or its critic has diverged, so a sweep script can
 stop on it.
@@ -109,9 +109,12 @@ def expected_evaluations(progress: int, every: int, at_start: bool, finished: bo
     return n
 
 
-def success_collapse(rows: list[dict], min_best: float = 0.25) -> str | None:
+def success_collapse(rows: list[dict], min_best: float = 0.25, success_value: str = "terminal") -> str | None:
     """A warning if the last evaluation's success is at most half the best one's (the best at least
-    min_best) while its mean return is higher than at the best; else None."""
+    min_best); else None. With the terminal reading of success it warns only when the mean
+    evaluation return rose meanwhile: the signature of a task that pays more for not succeeding.
+    With the absorbing reading that signature means nothing (the logged return ends at success,
+    the learner's does not), so any such collapse warns, pointing at jams and the incentive check."""
     by_step: dict[int, list[dict]] = {}
     for r in rows:
         by_step.setdefault(int(r["physics_step"]), []).append(r)
@@ -121,11 +124,16 @@ def success_collapse(rows: list[dict], min_best: float = 0.25) -> str | None:
     succ = {k: sum(float(r["success"]) for r in by_step[k]) / len(by_step[k]) for k in steps}
     ret = {k: sum(float(r["return"]) for r in by_step[k]) / len(by_step[k]) for k in steps}
     best, last = max(steps, key=lambda k: (succ[k], -k)), steps[-1]
-    if succ[best] >= min_best and succ[last] <= succ[best] / 2 and ret[last] > ret[best]:
-        return (f"success {100 * succ[best]:.0f} % at physics step {best:,} -> {100 * succ[last]:.0f} % at the last "
-                f"evaluation while the mean evaluation return rose {ret[best]:,.0f} -> {ret[last]:,.0f}: does the "
+    if succ[best] < min_best or succ[last] > succ[best] / 2:
+        return None
+    fell = f"success {100 * succ[best]:.0f} % at physics step {best:,} -> {100 * succ[last]:.0f} % at the last evaluation"
+    if success_value == "terminal":
+        if ret[last] <= ret[best]:
+            return None
+        return (f"{fell} while the mean evaluation return rose {ret[best]:,.0f} -> {ret[last]:,.0f}: does the "
                 f"task pay more for not succeeding? (docs/design.md, \"Success value\"; scripts/success_incentive.py)")
-    return None
+    return (f"{fell} (learner: {success_value} success): jammed short of the goal, or paid to stop there? "
+            f"(the evaluation's final distances; scripts/success_incentive.py, scripts/critic_slice.py)")
 
 
 def run_status(run_dir: Path) -> RunStatus:
@@ -164,7 +172,7 @@ def run_status(run_dir: Path) -> RunStatus:
                                         st.finished, amount) if ev else None
         st.problems += check_eval(ev, per_eval, expected)
     if ev and "return" in ev[0]:
-        w = success_collapse(ev)
+        w = success_collapse(ev, success_value=str(cfg.algo.get("success_value", "terminal")))
         if w:
             st.warnings.append(w)
     b = bound_check(run_dir)
