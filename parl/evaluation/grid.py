@@ -68,7 +68,8 @@ def grid_episode_steps(env, policy, seed: int, hole_offset_m: np.ndarray, hook=N
     `hook(k, observation, action)`, if given, is called before decision k is sent and may return
     another action to execute instead (None keeps the policy's): for diagnostics that perturb or
     inspect a trained policy (parl.report.probe). Raises ValueError for an env with transforms
-    beyond the interface (check_bypassable). Runs under torch.no_grad()."""
+    beyond the interface (check_bypassable). Runs under torch.no_grad(), which (thread-local) also
+    holds for the caller while it has a step in hand: meant for inference only."""
     tf = check_bypassable(env)
     act = observation_policy(policy)
     base = env.base_env
