@@ -187,6 +187,19 @@ def test_curves_on_a_shared_grid_wall_clock_and_first_100(tmp_path):
     assert b.loc[b.is_best, "physics_step"].tolist() == [200] and b.loc[b.is_last, "physics_step"].tolist() == [300]
 
 
+def test_curves_far_apart_get_a_log_axis(tmp_path):
+    # equal simulated time: one method makes 100x the decisions of the other in the same physics steps
+    make_run(tmp_path, "apf", 0, [dict(step=0, successes=0), dict(step=1000, successes=4)])
+    make_run(tmp_path, "tcp_vel", 0, [dict(step=0, successes=0), dict(step=100_000, successes=2)])
+    st = stats(tmp_path, n_points=5)
+    assert S.wide_span(st.curves["decision_step"])
+    assert not S.wide_span(st.curves["decision_step"][lambda d: d["method"] == "apf"])
+    fig = S.fig_curves(st)
+    scales = {ax.get_xlabel().split(",")[0]: ax.get_xscale() for ax in fig.axes}
+    assert scales["policy decisions"] == "log"
+    assert all(min(line.get_xdata()) > 0 for line in fig.axes[0].get_lines())   # 0 has no place on it
+
+
 def test_first_100_never_and_change_vs_best_baseline(tmp_path):
     # baselines: tcp_vel IQM best success 25 %, vices 75 % -> best baseline vices (not the paper's first)
     for s in range(2):

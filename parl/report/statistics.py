@@ -438,6 +438,19 @@ def from_paths(paths, duplicates: str = "error", **kw) -> Statistics:
 # figure
 
 
+LOG_SPAN = 20.0   # methods whose curves end this many times apart on an axis get a log x axis
+
+
+def wide_span(curves: pd.DataFrame) -> bool:
+    """Whether the methods' curves on one x axis end more than LOG_SPAN times apart: on a linear
+    axis the shorter ones would be squeezed against 0."""
+    if not len(curves):
+        return False
+    ends = curves.groupby("method")["x_value"].max()
+    ends = ends[ends > 0]
+    return len(ends) > 1 and ends.max() > LOG_SPAN * ends.min()
+
+
 def fig_curves(st: Statistics, statistic: str = "iqm") -> Figure:
     """Success rate (%) against decisions, physics steps, gradient steps and wall clock: the
     across-seed IQM (or mean) and its bootstrap CI band per method."""
@@ -450,6 +463,9 @@ def fig_curves(st: Statistics, statistic: str = "iqm") -> Figure:
     methods = list(dict.fromkeys(st.checkpoints["method"])) if len(st.checkpoints) else []
     for ax, (x, lab) in zip(axes, CURVE_AXES):
         c = st.curves[x]
+        log_x = wide_span(c)
+        if log_x:
+            c = c[c["x_value"] > 0]
         for a in methods:
             d = c[c["method"] == a]
             if not len(d):
@@ -463,8 +479,12 @@ def fig_curves(st: Statistics, statistic: str = "iqm") -> Figure:
             ax.text(0.5, 0.5, f"no {x} recorded", ha="center", va="center", transform=ax.transAxes, color="0.4")
         else:
             ax.legend(fontsize=8)
-        ax.set_xlabel(lab)
-        ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4), useMathText=True)
+        if log_x:    # e.g. equal simulated time: PA-RL's decisions are 1/125 of a baseline's
+            ax.set_xscale("log")
+            ax.set_xlabel(f"{lab}, log scale (the start, at 0, not shown)")
+        else:
+            ax.set_xlabel(lab)
+            ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4), useMathText=True)
         ax.grid(alpha=0.3)
         ax.set_ylim(-3, 103)
     axes[0].set_ylabel(f"eval success rate, {'IQM' if statistic == 'iqm' else 'mean'} across seeds (%)")
