@@ -7,10 +7,16 @@ Replays evaluation grid episodes (same seeds and hole offsets as the evaluation)
 deterministic actions. At each decision in --at it prints the peg tip relative to the goal, the
 reward there and the value of holding that state forever (r / (1 - gamma), what a critic of a
 policy that stays should approach), the critic's min(Q1, Q2) at the policy's action, and Q along
-each action axis over [-1, 1] with the other components at the policy's. A policy stuck away from
-the goal whose critic ranks every one-decision deviation below staying, by more than the reward
-could change in one decision, sits in a self-consistent local optimum of actor and critic; one
-whose slice rises towards the goal has a critic that knows better and an actor that lags it.
+each action axis over [-1, 1] with the other components at the policy's.
+
+How to read it: SAC's actor climbs its critic, so a converged actor sits at a local maximum of
+every slice; that alone says nothing. A slice that rises away from the policy's action means the
+critic knows a better action and the actor lags it. A slice with its only peak at the policy's
+action, in a state short of the goal, means the critic sees no single-decision change that pays
+more: the policy is at a local optimum of actor and critic together, which only a change
+sustained over many decisions (or exploration) could leave. Far from the policy's action the
+replay buffer holds few actions of that state, so how steeply Q falls towards +-1 is the
+network's extrapolation, not a measured cost.
 """
 from __future__ import annotations
 
