@@ -26,7 +26,7 @@ import sys
 import numpy as np
 import torch
 
-from parl.evaluation.grid import grid_positions
+from parl.evaluation.grid import grid_episodes
 from parl.report.critic import min_twin_q
 from parl.report.probe import probe_rollout
 from parl.training.checkpoint import load_run_policy
@@ -85,9 +85,9 @@ def main(argv=None) -> int:
     torch.set_num_threads(1)
     rp = load_run_policy(args.run_dir, args.checkpoint)
     e = rp.cfg.eval
-    offsets = [xy for xy in grid_positions(list(e.grid_mm)) for _ in range(int(e.trials))]
-    if max(episodes) >= len(offsets):
-        print(f"critic_slice: --episodes={args.episodes}: allowed: 0 to {len(offsets) - 1}", file=sys.stderr)
+    grid_eps = grid_episodes(list(e.grid_mm), e.trials, e.seed)
+    if max(episodes) >= len(grid_eps):
+        print(f"critic_slice: --episodes={args.episodes}: allowed: 0 to {len(grid_eps) - 1}", file=sys.stderr)
         return 2
     grid = np.linspace(-1.0, 1.0, args.points)
     print(f"{args.run_dir} ({rp.path.name}, gamma {rp.cfg.algo.gamma}); Q slices at action values "
@@ -96,7 +96,8 @@ def main(argv=None) -> int:
           "Q along the axis | best slice value |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for ep in episodes:
-        rows = slice_episode(rp, int(e.seed) + ep, offsets[ep], at, args.points)
+        seed, offset_mm, _ = grid_eps[ep]
+        rows = slice_episode(rp, seed, offset_mm, at, args.points)
         for r in rows:
             q = r["q_slice"]
             d = ", ".join(f"{v:+.1f}" for v in r["tip_minus_goal_mm"])

@@ -20,7 +20,7 @@ import sys
 import numpy as np
 import torch
 
-from parl.evaluation.grid import grid_positions
+from parl.evaluation.grid import grid_episodes
 from parl.report.critic import min_twin_q
 from parl.report.probe import probe_rollout
 from parl.training.checkpoint import load_run_policy
@@ -82,32 +82,27 @@ def main(argv=None) -> int:
     print("|---|---|---|---|---|---|---|---|")
     counts = {"episodes": 0, "policy_success": 0, "forced_success": 0, "terminal_prefers_failing": 0,
               "absorbing_prefers_failing": 0, "critic_prefers_policy": 0}
-    k_ep = 0
-    for gx, gy in grid_positions(list(e.grid_mm)):
-        for _ in range(int(e.trials)):
-            seed = int(e.seed) + k_ep
-            r, term, _ = rollout(rp, seed, (gx, gy), None)
-            counts["episodes"] += 1
-            if term:
-                counts["policy_success"] += 1
-                print(f"| {k_ep} | {gx:+.0f}, {gy:+.0f} | success | - | - | - | - | - |")
-                k_ep += 1
-                continue
-            k = int(args.switch * len(r))
-            rf, term_f, (o, a, forced) = rollout(rp, seed, (gx, gy), k)
-            g = {m: (learner_return(r, term, k, gamma, bonus, m), learner_return(rf, term_f, k, gamma, bonus, m))
-                 for m in ("terminal", "absorbing")}
-            q_pi = float(min_twin_q(rp.learner.loss, o[None], a[None]))
-            q_f = float(min_twin_q(rp.learner.loss, o[None], forced[None]))
-            if term_f:
-                counts["forced_success"] += 1
-                counts["terminal_prefers_failing"] += g["terminal"][0] > g["terminal"][1]
-                counts["absorbing_prefers_failing"] += g["absorbing"][0] > g["absorbing"][1]
-                counts["critic_prefers_policy"] += q_pi > q_f
-            print(f"| {k_ep} | {gx:+.0f}, {gy:+.0f} | fail | {'success' if term_f else 'fail'} | "
-                  f"{g['terminal'][0]:,.0f} / {g['absorbing'][0]:,.0f} | {g['terminal'][1]:,.0f} / "
-                  f"{g['absorbing'][1]:,.0f} | {q_pi:,.0f} | {q_f:,.0f} |")
-            k_ep += 1
+    for k_ep, (seed, (gx, gy), _) in enumerate(grid_episodes(list(e.grid_mm), e.trials, e.seed)):
+        r, term, _ = rollout(rp, seed, (gx, gy), None)
+        counts["episodes"] += 1
+        if term:
+            counts["policy_success"] += 1
+            print(f"| {k_ep} | {gx:+.0f}, {gy:+.0f} | success | - | - | - | - | - |")
+            continue
+        k = int(args.switch * len(r))
+        rf, term_f, (o, a, forced) = rollout(rp, seed, (gx, gy), k)
+        g = {m: (learner_return(r, term, k, gamma, bonus, m), learner_return(rf, term_f, k, gamma, bonus, m))
+             for m in ("terminal", "absorbing")}
+        q_pi = float(min_twin_q(rp.learner.loss, o[None], a[None]))
+        q_f = float(min_twin_q(rp.learner.loss, o[None], forced[None]))
+        if term_f:
+            counts["forced_success"] += 1
+            counts["terminal_prefers_failing"] += g["terminal"][0] > g["terminal"][1]
+            counts["absorbing_prefers_failing"] += g["absorbing"][0] > g["absorbing"][1]
+            counts["critic_prefers_policy"] += q_pi > q_f
+        print(f"| {k_ep} | {gx:+.0f}, {gy:+.0f} | fail | {'success' if term_f else 'fail'} | "
+              f"{g['terminal'][0]:,.0f} / {g['absorbing'][0]:,.0f} | {g['terminal'][1]:,.0f} / "
+              f"{g['absorbing'][1]:,.0f} | {q_pi:,.0f} | {q_f:,.0f} |")
     c = counts
     print(f"\n{c['policy_success']}/{c['episodes']} policy successes; of the {c['episodes'] - c['policy_success']} "
           f"failures, forcing z down succeeds in {c['forced_success']}. Among those, the policy's failing "

@@ -7,7 +7,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from parl.agents.sac import make_actor_critic
 from parl.envs.factory import make_env
-from parl.evaluation.grid import evaluate, observation_policy, run_grid_episode
+from parl.evaluation.grid import evaluate, grid_episodes, observation_policy, run_grid_episode
 from parl.interfaces import INTERFACES
 from parl.sim.task import TaskConfig
 
@@ -66,3 +66,14 @@ def test_evaluation_refuses_transforms_it_would_skip():
         run_grid_episode(env, actor, 0, np.zeros(2))
     with pytest.raises(ValueError, match="StepCounter"):
         evaluate(env, actor, [0.0], trials=1, seed=0, dt=0.001)
+
+
+def test_grid_episodes_order_seeds_and_trials():
+    """Episode k of an evaluation uses seed + k; the trials of one grid position are consecutive,
+    and positions run x-major as in the rows evaluate writes (the replay tools rely on this)."""
+    eps = grid_episodes([-1.0, 0.0, 1.0], trials=3, seed=100)
+    assert len(eps) == 27
+    assert [s for s, _, _ in eps] == list(range(100, 127))
+    assert [t for _, _, t in eps[:6]] == [0, 1, 2, 0, 1, 2]
+    assert [xy for _, xy, _ in eps[:4]] == [(-1.0, -1.0)] * 3 + [(-1.0, 0.0)]
+    assert eps[-1] == (126, (1.0, 1.0), 2)

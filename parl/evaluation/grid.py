@@ -20,6 +20,14 @@ def grid_positions(grid_mm) -> list[tuple[float, float]]:
     return [(x, y) for x, y in itertools.product(grid_mm, grid_mm)]
 
 
+def grid_episodes(grid_mm, trials: int, seed: int) -> list[tuple[int, tuple[float, float], int]]:
+    """The evaluation's episodes in order, as (episode seed, hole offset in mm, trial): episode k
+    uses seed + k, trials consecutive episodes per grid position. Every tool that replays an
+    evaluation episode (parl.report.probe's callers) takes its seed and offset from here."""
+    cells = [(xy, trial) for xy in grid_positions(grid_mm) for trial in range(int(trials))]
+    return [(int(seed) + k, xy, trial) for k, (xy, trial) in enumerate(cells)]
+
+
 def observation_policy(policy):
     """observation tensor -> normalized action. parl's TanhNormal actor becomes its deterministic
     head as a plain module (parl.agents.deterministic.plain_policy: the same arithmetic as TorchRL's
@@ -115,16 +123,13 @@ def evaluate(env, policy, grid_mm, trials: int, seed: int, dt: float) -> tuple[l
     """Rows (one per episode: grid x/y in mm, trial, metrics, return) and their trajectories."""
     rows, trajs = [], []
     act = observation_policy(policy)
-    k = 0
-    for gx, gy in grid_positions(grid_mm):
-        for trial in range(trials):
-            traj, ret = run_grid_episode(env, act, seed + k, np.array([gx, gy]) / 1000.0)
-            m = episode_metrics(traj, traj["goal"], traj["success"], dt=dt, success_time=traj["success_time"])
-            m["success"] = int(m["success"])   # 0/1 in the CSV, like train.csv
-            rows.append({"grid_x_mm": gx, "grid_y_mm": gy, "trial": trial, **m, "return": ret,
-                         "sim_error": int(traj["sim_error"])})
-            trajs.append(traj)
-            k += 1
+    for ep_seed, (gx, gy), trial in grid_episodes(grid_mm, trials, seed):
+        traj, ret = run_grid_episode(env, act, ep_seed, np.array([gx, gy]) / 1000.0)
+        m = episode_metrics(traj, traj["goal"], traj["success"], dt=dt, success_time=traj["success_time"])
+        m["success"] = int(m["success"])   # 0/1 in the CSV, like train.csv
+        rows.append({"grid_x_mm": gx, "grid_y_mm": gy, "trial": trial, **m, "return": ret,
+                     "sim_error": int(traj["sim_error"])})
+        trajs.append(traj)
     return rows, trajs
 
 
