@@ -436,3 +436,17 @@ def test_variant_dirs_are_reported_as_their_own_methods(tmp_path):
     assert "TCP-Vel (shared_reference)" in (out / "statistics.md").read_text()
     with pytest.raises(SystemExit):
         report_main([str(tmp_path / "main"), "--variant", "no-colon", "--out", str(out)])
+
+
+def test_time_split_table_shares_and_ratios(tmp_path):
+    import json
+    from parl.report.load import load
+    d = simple_run(tmp_path / "a", "vices", 1)
+    blocks = {"update": 60.0, "collect": 20.0, "eval": 10.0, "rb_extend": 2.0, "rb_sample": 3.0, "checkpoint": 1.0}
+    (d / "summary.json").write_text(json.dumps({"physics_steps": 200, "decisions": 13, "updates": 7,
+                                                "wall_time_s": 100.0, "time_s": {"blocks": blocks, "other": 4.0}}))
+    simple_run(tmp_path / "b", "apf", 0)            # no summary.json: no row
+    t = T.time_split_table(load([tmp_path]))
+    assert "| VICES | 1 | 0.03 | 60.0 | 20.0 | 10.0 | 5.0 | 5.0 | 0.667 | 0.600 |" in t
+    assert "PA-RL" not in t
+    assert T.time_split_table(load([tmp_path / "b"])) is None

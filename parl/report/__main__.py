@@ -95,7 +95,14 @@ def build_report(paths, out, seed: int | None = None, window: int = 10, duplicat
           "evaluation success rate reached 100 %, averaged over the seeds that reached it.", "",
           "## Summary (best checkpoint)", "", T.results_table(groups),
           "## Motion quality vs best baseline", "", T.motion_vs_baseline_table(groups),
-          "## Runs", "", T.runs_table(groups), "## Figures", ""]
+          "## Runs", "", T.runs_table(groups)]
+    split = T.time_split_table(groups)
+    if split:
+        md += ["## Where the wall clock went", "", "Shares of each finished run's wall clock (summary.json "
+               "\"time_s\", summed over the sessions of a resumed run). The ratios are the run's gradient "
+               "steps per second over the update block's own rate: what the loop around the update costs.", "",
+               split]
+    md += ["## Figures", ""]
     for title, name in pngs:
         md += [f"### {title}", "", f"![{title}]({name})", ""]
     if (out / "statistics.md").is_file() and statistics:

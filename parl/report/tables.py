@@ -1,7 +1,7 @@
 """Markdown tables of the report's results.md, from loaded runs: the best-checkpoint summary per
 method and per seed, motion quality against the best baseline, and the per-run bookkeeping (budget
 actually run, decisions, gradient steps, wall clock and code version, from each run's summary.json,
-written when training ends). The numbers come from :mod:`parl.report.summary`.
+written when training ends) and where each run's wall clock went (summary.json's "time_s"). The numbers come from :mod:`parl.report.summary`.
 """
 from __future__ import annotations
 
@@ -123,3 +123,31 @@ def runs_table(groups: dict[str, list[Run]]) -> str:
                          f"`{commit[:12]}`" if commit != "not recorded" else commit]
             lines.append("| " + " | ".join([label(a), str(r.seed), *cells, f"`{r.path}`"]) + " |")
     return "\n".join(lines) + "\n"
+
+
+# summary.json "time_s" blocks (parl.training.timing) grouped as the report shows them
+TIME_COLUMNS = (("update", ("update",)), ("collection", ("collect",)), ("evaluation", ("eval",)),
+                ("replay", ("rb_extend", "rb_sample")), ("checkpoints + other", ("checkpoint", "other")))
+
+
+def time_split_table(groups: dict[str, list[Run]]) -> str | None:
+    """One row per finished run whose summary.json has "time_s": the share of its wall clock in
+    each block, and the gradient steps per second of the whole run over the update block's own
+    rate, without and with the evaluations (1.0 = nothing but updates). None when no run has it."""
+    head = (["Method", "Seed", "Wall clock (h)"] + [f"{name} (%)" for name, _ in TIME_COLUMNS]
+            + ["Gradient steps/s over update rate, evaluations out", "same, evaluations in"])
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for a, runs in groups.items():
+        for r in sorted(runs, key=lambda r: r.seed):
+            s = _summary(r)
+            t = (s or {}).get("time_s")
+            if not t:
+                continue
+            secs = {**t.get("blocks", {}), "other": float(t.get("other", 0.0))}
+            wall = float(s["wall_time_s"])
+            shares = [100.0 * sum(float(secs.get(b, 0.0)) for b in blocks) / wall for _, blocks in TIME_COLUMNS]
+            upd, ev = float(secs.get("update", 0.0)), float(secs.get("eval", 0.0))
+            ratio = [f"{upd / w:.3f}" if upd > 0 and w > 0 else "-" for w in (wall - ev, wall)]
+            lines.append("| " + " | ".join([label(a), str(r.seed), f"{wall / 3600:.2f}",
+                                            *(f"{x:.1f}" for x in shares), *ratio]) + " |")
+    return "\n".join(lines) + "\n" if len(lines) > 2 else None
