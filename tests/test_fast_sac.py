@@ -223,6 +223,7 @@ def test_collection_policy_gives_the_actors_actions_bit_for_bit_and_follows_upda
     actor, qvalue = make_actor_critic(env, (32, 32))
     pol = collection_policy(actor)
     assert isinstance(pol, SampledTanhNormalPolicy)
+    assert pol._forwards is not None          # the layer-by-layer path is the one compared below
     loss, upd, opt = make_sac(actor, qvalue, GAMMA, TAU, LR)
 
     def collect(policy, seed):
@@ -298,3 +299,16 @@ def test_fast_loss_with_critic_layer_norm_equals_torchrl_sacloss(action):
     for k in g_ref:
         assert g_ref[k] is not None and g_ref[k].abs().sum() > 0, k
         torch.testing.assert_close(g_fast[k], g_ref[k], rtol=1e-4, atol=1e-5, msg=k)
+
+
+def test_collection_policy_falls_back_to_the_network_call_where_hooks_are_registered():
+    """The layer-by-layer path skips nn.Module hooks, so an actor with a hook keeps the module call."""
+    from parl.agents.sac import collection_policy
+    env = make_env(action="tcp_vel", seed=0)
+    actor, _ = make_actor_critic(env, (32, 32))
+    seen = []
+    actor.module[0].module[0][0].register_forward_hook(lambda m, i, o: seen.append(1))
+    pol = collection_policy(actor)
+    assert pol._forwards is None
+    pol(env.fake_tensordict())
+    assert seen == [1]

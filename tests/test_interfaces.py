@@ -269,3 +269,27 @@ def test_translational_gains_damping_is_the_controllers():
     t.reset()
     np.testing.assert_array_equal(t.K, g.stiffness)
     np.testing.assert_array_equal(t.D, g.damping())
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_action_map_is_bit_identical_to_the_torch_formula(name):
+    """InterfaceTransform maps actions in float32 numpy for speed; it must give exactly what the
+    float32 torch formula it replaced gives, for random, boundary, out-of-range and batched actions."""
+    tf = _transform(make_short(name, seed=0))
+    lo, hi = tf._low, tf._high
+
+    def torch_formula(a):
+        t = 0.5 * (a.clamp(-1.0, 1.0) + 1.0)
+        return torch.minimum(torch.maximum(lo * (1.0 - t) + hi * t, lo), hi)
+
+    g = torch.Generator().manual_seed(0)
+    n = lo.numel()
+    special = torch.tensor([-1.0, 1.0, 0.0, -1.0 + 2 ** -24, 1.0 - 2 ** -24, 1e-30, -3.0, 7.5])
+    cases = [torch.rand(n, generator=g) * 2 - 1, torch.rand(64, n, generator=g) * 6 - 3,
+             special[torch.randint(len(special), (256, n), generator=g)]]
+    for a in cases:
+        out = tf._inv_apply_transform(a)
+        assert out.dtype == torch.float32 and out.shape == a.shape
+        assert torch.equal(out, torch_formula(a))
+    with pytest.raises(ValueError, match="action: non-finite"):
+        tf._inv_apply_transform(torch.full((n,), float("nan")))

@@ -147,15 +147,36 @@ class SampledTanhNormalPolicy(TensorDictModuleBase):
         self.actor = actor
         self.net = actor.module[0].module   # Sequential(MLP, NormalParamExtractor): obs -> (loc, scale)
         self._lim = 1.0 - torch.finfo(torch.float32).resolution
+        # The network's leaf layers' forward methods, called in order: the same arithmetic as
+        # self.net(obs) without nn.Module.__call__'s hook handling per layer (~35 of the network's
+        # ~110 us at batch 1). Only for a plain chain of layers without hooks; else self.net.
+        # Hooks registered after construction would be skipped: none are (checked here once).
+        mlp, head = self.net
+        layers = list(mlp.children()) if isinstance(mlp, MLP) and not mlp._reshape_out else []
+        plain = bool(layers) and all(not list(m.children()) for m in layers) and not _has_hooks(self.net)
+        self._forwards = [m.forward for m in layers] + [head.forward] if plain else None
+
+    def _loc_scale(self, obs):
+        if self._forwards is None:
+            return self.net(obs)
+        x = obs
+        for f in self._forwards[:-1]:
+            x = f(x)
+        return self._forwards[-1](x)
 
     def forward(self, tensordict):
         if exploration_type() not in (ExplorationType.RANDOM, None):
             return self.actor(tensordict)
         with torch.no_grad():
-            loc, scale = self.net(tensordict.get("observation"))
+            loc, scale = self._loc_scale(tensordict.get("observation"))
             action = torch.tanh(torch.normal(loc, scale)).clamp_(-self._lim, self._lim)
         tensordict.set("action", action)
         return tensordict
+
+
+def _has_hooks(module: nn.Module) -> bool:
+    return any(m._forward_hooks or m._forward_pre_hooks for m in module.modules()) or bool(
+        nn.modules.module._global_forward_hooks or nn.modules.module._global_forward_pre_hooks)
 
 
 def collection_policy(actor):

@@ -5,6 +5,7 @@ import the interfaces' reference laws without TorchRL.
 """
 from __future__ import annotations
 
+import numpy as np
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite, Unbounded
@@ -24,17 +25,24 @@ class InterfaceTransform(Transform):
         self.interface = interface
         self.register_buffer("_low", torch.as_tensor(interface.low, dtype=torch.float32))
         self.register_buffer("_high", torch.as_tensor(interface.high, dtype=torch.float32))
+        self._low_np, self._high_np = self._low.numpy(), self._high.numpy()   # views of the buffers
 
     # policy -> env
     def _inv_apply_transform(self, action: torch.Tensor) -> torch.Tensor:
-        if not torch.isfinite(action).all():
+        # In float32 numpy: on a few-element action the eight torch ops of this map cost ~60 us per
+        # decision, numpy's ~10 us; the same IEEE float32 operations, so the result is bit-identical
+        # (tests/test_interfaces.py checks it against the torch formula).
+        a = action.detach().cpu().numpy().astype(np.float32, copy=False)
+        if not np.isfinite(a).all():
             raise ValueError(f"action: non-finite values {action.tolist()} from the policy; "
                              "allowed: finite values in [-1, 1] (nothing was sent to the simulator)")
-        t = 0.5 * (action.clamp(-1.0, 1.0) + 1.0)
+        lo, hi = self._low_np, self._high_np
+        t = np.float32(0.5) * (np.clip(a, np.float32(-1.0), np.float32(1.0)) + np.float32(1.0))
         # Convex combination (as APFDecoder.decode): -1 -> low and +1 -> high exactly in float32
         # (low + t * (high - low) misses high by an ulp); the clamp removes rounding overshoot.
-        x = self._low * (1.0 - t) + self._high * t
-        return torch.minimum(torch.maximum(x, self._low), self._high)
+        x = lo * (np.float32(1.0) - t) + hi * t
+        out = torch.from_numpy(np.minimum(np.maximum(x, lo), hi))
+        return out if action.device == out.device else out.to(action.device)
 
     # env -> policy
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
