@@ -110,6 +110,19 @@ def main(cfg: DictConfig) -> float:
         validate(cfg)
     except ConfigError as e:
         _fail(str(e))
+    from parl.training.run_lock import RunDirBusy, RunDirLock
+    try:
+        with RunDirLock(run_dir):
+            return _run(cfg, run_dir)
+    except RunDirBusy as e:
+        # In a multirun the other jobs go on; nan: this job produced no result of its own.
+        print(f"parl: {e}; skipped", file=sys.stderr)
+        return float("nan")
+
+
+def _run(cfg: DictConfig, run_dir: Path) -> float:
+    """Check the run dir against the config (skip a finished run, continue an unfinished one of the
+    same config, refuse another config's), then train; under the run dir's lock."""
     if cfg.resume is None:
         old = stored_config(run_dir)
         if old is not None:
