@@ -1,0 +1,112 @@
+"""`python -m parl.report.failures SWEEP_OR_RUN_DIR ... [--last 8] [--bins 0,2,3,5]`: where a
+run's evaluation failures are, against the goal-estimate error of each episode.
+
+Every evaluation replays the same 27 episodes (episode k: seed eval.seed + k, its grid cell and
+trial; parl.evaluation.grid.grid_episodes), so the goal-estimate error an episode starts with (the
+Table I draw, |goal_hat - goal| in x-y) is the same at every evaluation. This redraws those
+errors with each run's own config (one env reset per episode, no policy) and prints, per run, the
+failure rate over its last `--last` whole evaluations in each error bin, and per grid position:
+a policy that inserts only where the estimate is close fails in the top bin, one that has not
+learned the task fails everywhere. Exit status 2 on bad input.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from parl.report.load import ReportError, label, load
+
+
+def estimate_errors_mm(cfg) -> np.ndarray:
+    """(27, 2) goal-estimate error (goal_hat - goal, x-y, mm) of each evaluation episode, drawn
+    as the evaluation draws it (env seeded with the episode seed, reset with its hole offset)."""
+    from omegaconf import DictConfig, OmegaConf
+
+    from parl.config import env_kwargs, upgrade_config
+    from parl.envs.factory import make_env
+    from parl.evaluation.grid import grid_episodes
+
+    cfg = cfg if isinstance(cfg, DictConfig) else upgrade_config(OmegaConf.create(cfg))
+    env = make_env(**env_kwargs(cfg), seed=0)
+    base, e = env.base_env, cfg.eval
+    out = []
+    for seed, (gx, gy), _ in grid_episodes(list(e.grid_mm), e.trials, e.seed):
+        env.set_seed(seed)
+        base._reset(hole_offset=np.array([gx, gy]) / 1000.0)
+        out.append(1000.0 * (base.sim.goal_hat - base.sim.goal)[:2])
+    return np.array(out)
+
+
+def failure_table(groups, last: int, bins: list[float]) -> str:
+    """Markdown: per run, failure rates by goal-estimate error bin (the last bin also takes errors
+    above its upper edge) and by grid cell, over the run's last `last` whole evaluations."""
+    edges = list(bins)
+    names = [f"{a:g}-{b:g} mm" for a, b in zip(edges[:-2], edges[1:-1])] + [f">= {edges[-2]:g} mm"]
+    head = ["Method", "Seed", "Evaluations", *(f"fail, error {n}" for n in names), "fail by grid cell (x, y mm)"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    counts = set()
+    for a, runs in groups.items():
+        for r in sorted(runs, key=lambda r: r.seed):
+            err = np.linalg.norm(estimate_errors_mm(r.config), axis=1)
+            n_ep = len(err)
+            ev = r.eval
+            steps = [s for s in r.eval_steps() if int((ev["physics_step"] == s).sum()) == n_ep][-last:]
+            if not steps:
+                lines.append(f"| {label(a)} | {r.seed} | 0 | " + " | ".join("-" for _ in names) + " | - |")
+                continue
+            fail = np.stack([1 - ev["success"][ev["physics_step"] == s] for s in steps])   # (evals, episodes)
+            which = np.digitize(err, edges[1:-1])
+            per_bin = [f"{100 * fail[:, which == b].mean():.0f} %" if (which == b).any() else "-"
+                       for b in range(len(names))]
+            cells = {}
+            for k, (gx, gy) in enumerate(zip(ev["grid_x_mm"][:n_ep], ev["grid_y_mm"][:n_ep])):
+                cells.setdefault((gx, gy), []).append(k)
+            by_cell = ", ".join(f"({gx:+.0f}, {gy:+.0f}) {100 * fail[:, ks].mean():.0f} %"
+                                for (gx, gy), ks in sorted(cells.items()) if fail[:, ks].any())
+            lines.append(f"| {label(a)} | {r.seed} | {len(steps)} | " + " | ".join(per_bin) + f" | {by_cell or 'none'} |")
+            counts.add(tuple(int(c) for c in np.bincount(which, minlength=len(names))))
+    note = ""
+    if len(counts) == 1:
+        (c,) = counts
+        note = ("\nEpisodes per error bin (of the " + str(sum(c)) + " an evaluation replays): "
+                + ", ".join(f"{n} {k}" for n, k in zip(names, c)) + ".\n")
+    elif counts:
+        note = "\nThe runs' evaluations draw different goal-estimate errors (different eval or task settings).\n"
+    return "\n".join(lines) + "\n" + note
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m parl.report.failures", description=__doc__.split("\n\n")[0])
+    ap.add_argument("paths", nargs="+", help="sweep or run dirs")
+    ap.add_argument("--last", type=int, default=8, help="whole evaluations per run, the latest (default 8)")
+    ap.add_argument("--bins", default="0,2,3,5", help="edges of the goal-estimate error bins, mm, increasing")
+    ap.add_argument("--out", default=None, help="also write the table to this Markdown file")
+    a = ap.parse_args(argv)
+    try:
+        bins = [float(x) for x in a.bins.split(",")]
+    except ValueError:
+        bins = []
+    if len(bins) < 2 or any(b <= c for c, b in zip(bins, bins[1:])) or min(bins) < 0:
+        print(f"parl.report.failures: --bins={a.bins!r}: allowed: two or more increasing edges >= 0, "
+              "comma-separated (mm)", file=sys.stderr)
+        return 2
+    if a.last < 1:
+        print(f"parl.report.failures: --last={a.last}: allowed: >= 1", file=sys.stderr)
+        return 2
+    try:
+        table = failure_table(load(a.paths), a.last, bins)
+    except ReportError as e:
+        print(f"parl.report.failures: {e}", file=sys.stderr)
+        return 2
+    if a.out:
+        with open(a.out, "w") as f:
+            f.write(f"# Evaluation failures by goal-estimate error\n\n`python -m parl.report.failures "
+                    f"{' '.join(a.paths)} --last {a.last} --bins {a.bins}`\n\n{table}")
+    print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
