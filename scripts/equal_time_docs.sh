@@ -3,8 +3,8 @@
 # from another worktree: point SW / SW_ED at its sweep dirs). Everything here reads small files and
 # writes under docs/results/, so it runs with the current code whatever code trained the runs:
 #   SW=/path/outputs/multirun/equal_time SW_ED=/path/outputs/multirun/equal_decisions_v3 bash scripts/equal_time_docs.sh
-# Writes: docs/results/equal_time/{runs,report,transfer}/, readings.md, paper.md and
-# docs/results/equal_decisions_v3/{runs,report}/. Checkpoints and logger folders stay behind. Stops
+# Writes: docs/results/equal_time/{runs,report,transfer}/, readings.md, paper.md, failures.md and
+# docs/results/equal_decisions_v3/{runs,report}/, failures.md. Checkpoints and logger folders stay behind. Stops
 # at the first failing step (a status with problems included).
 set -euo pipefail
 shopt -s nullglob
@@ -29,3 +29,6 @@ done
 $PY -m parl.deploy.transfer_table "$SW" --out "$DOC/transfer"
 $PY -m parl.report.readings "$DOC_ED/report:equal decisions" "$DOC/report:equal time" --out "$DOC/readings.md"
 $PY -m parl.report.paper "$DOC_ED/report:equal decisions" "$DOC/report:equal time" --out "$DOC/paper.md"
+# Where the evaluation failures are (goal-estimate error, grid cell), over each run's last 8 evaluations.
+$PY -m parl.report.failures "$SW" --out "$DOC/failures.md"
+$PY -m parl.report.failures "$SW_ED" --last 2 --out "$DOC_ED/failures.md"
