@@ -96,3 +96,23 @@ def test_success_collapse_flags_the_run_that_found_it():
     w = status.success_collapse(status._rows(base / "tcp_vel_s1" / "eval.csv"))
     assert w is not None and "3,750,039" in w
     assert status.success_collapse(status._rows(base / "tcp_vel_s0" / "eval.csv")) is None
+
+
+def test_time_left_uses_the_recent_pace():
+    rows = lambda pts: [{"wall_time": t, "physics_step": p} for t, p in pts]   # noqa: E731
+    # 100 steps/s over the last half hour; the faster start (250 steps/s) does not count
+    train = rows([(0, 0), (1000, 250000), (2200, 250000), (4000, 430000)])
+    assert status.time_left(train, "physics_step", 1_000_000) == pytest.approx((1_000_000 - 430000) / 100.0)
+    assert status.time_left(train[:1], "physics_step", 1_000_000) is None
+    assert status.time_left(rows([(5, 10), (5, 10)]), "physics_step", 100) is None
+
+
+def test_unfinished_run_shows_time_left_finished_does_not(tmp_path, capsys):
+    write_run(tmp_path / "sw" / "a", episodes=range(1, 26), checkpoints=[0, 250000])
+    write_run(tmp_path / "sw" / "b", episodes=range(1, 51), checkpoints=[0, 250000, 500000, 750000, 1000000],
+              finished=True)
+    status.main([str(tmp_path / "sw")])
+    out = capsys.readouterr().out
+    # run a: 20000 physics steps per 10 s of wall clock, 500,000 steps at 240 s -> 500,000 / 2000 = 250 s left
+    assert "| a | 50.0 % of 1,000,000 physics_steps | 31,250 | 24,000 | 0.07 h | 0.07 h |" in out
+    assert "| b | 100.0 % of 1,000,000 physics_steps | 62,500 | 50,000 | 0.03 h | - |" in out

@@ -3,6 +3,7 @@ whether its CSVs are whole.
 
 Per run: budget progress (in the run's budget unit; summary.json's count for a finished run, the
 last finished training episode's for an unfinished one), decisions, gradient steps, wall clock,
+for an unfinished run the wall clock it still needs at its pace over the last half hour,
 evaluations so far, the last evaluation's success, the age of checkpoint.pt, finished or not.
 Integrity of what a resumed run wrote (README, "Sweeps"):
 
@@ -55,6 +56,7 @@ class RunStatus:
     checkpoint_age_s: float | None = None
     finished: bool = False
     critic: str = "-"                # q_policy / its bound (parl.report.critic), "-" before any update
+    left_s: float | None = None      # wall clock still needed at the run's recent pace (unfinished runs)
     problems: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
 
@@ -98,6 +100,24 @@ def check_eval(rows: list[dict], episodes_per_eval: int, expected_evals: int | N
     if expected_evals is not None and len(cells) != expected_evals:
         out.append(f"eval.csv: {len(cells)} checkpoints, the protocol expects {expected_evals} at this progress")
     return out
+
+
+PACE_WINDOW_S = 1800.0   # the recent pace: the train.csv rows of the last half hour of the run's wall clock
+
+
+def time_left(train: list[dict], column: str, amount: int) -> float | None:
+    """Seconds of wall clock the run still needs at its pace over its last PACE_WINDOW_S (its
+    evaluations included: they recur within the window), None before two rows span any time.
+    The pace of a run's warm-up (collection without updates) is faster than what follows, so an
+    estimate made then is low."""
+    if len(train) < 2:
+        return None
+    t_end, p_end = float(train[-1]["wall_time"]), int(train[-1][column])
+    first = next((r for r in train if float(r["wall_time"]) >= t_end - PACE_WINDOW_S), train[0])
+    dt, dp = t_end - float(first["wall_time"]), p_end - int(first[column])
+    if dt <= 0 or dp <= 0:
+        return None
+    return max(0, amount - p_end) * dt / dp
 
 
 def expected_evaluations(progress: int, every: int, at_start: bool, finished: bool, amount: int) -> int:
@@ -153,6 +173,7 @@ def run_status(run_dir: Path) -> RunStatus:
         st.progress = int(last[UNIT_COLUMN[unit]])
         st.decisions, st.gradient_steps = int(last["decision_step"]), int(last["gradient_step"])
         st.wall_s = float(last["wall_time"])
+        st.left_s = time_left(train, UNIT_COLUMN[unit], amount)
     ck = run_dir / "checkpoint.pt"
     st.checkpoint_age_s = time.time() - ck.stat().st_mtime if ck.is_file() else None
     per_eval = len(cfg.eval.grid_mm) ** 2 * int(cfg.eval.trials) if "grid_mm" in cfg.eval else None
@@ -200,16 +221,16 @@ def main(argv=None) -> int:
     except ReportError as e:
         print(f"parl.report.status: {args.path}: no run dirs ({e})", file=sys.stderr)
         return 2
-    print("| run | progress | decisions | gradient steps | wall clock | evaluations | last success | checkpoint age | "
-          "critic q / bound | state |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("| run | progress | decisions | gradient steps | wall clock | left at recent pace | evaluations | last success | "
+          "checkpoint age | critic q / bound | state |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     bad = 0
     statuses = [run_status(d) for d in dirs]
     for d, s in zip(dirs, statuses):
         pct = 100.0 * s.progress / s.amount
         state = "finished" if s.finished else "unfinished"
         print(f"| {d.name} | {pct:.1f} % of {s.amount:,} {s.unit} | {s.decisions:,} | {s.gradient_steps:,} | "
-              f"{s.wall_s / 3600:.2f} h | {s.evaluations} | {100 * s.last_success:.1f} % | "
+              f"{s.wall_s / 3600:.2f} h | {'-' if s.left_s is None else f'{s.left_s / 3600:.2f} h'} | {s.evaluations} | {100 * s.last_success:.1f} % | "
               f"{_age(s.checkpoint_age_s)} | {s.critic} | {state} |")
         bad += bool(s.problems)
         for p in s.problems:
