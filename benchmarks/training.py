@@ -87,14 +87,18 @@ def e2e(action: str, quick: bool, extra: tuple[str, ...] = (), section: str = "e
 
 
 def e2e_tcp_vel_with_reference(quick: bool, loss: str = "fast") -> tuple[dict, dict]:
-    """tcp_vel end-to-end run bracketed by standalone sac_update probes of the same networks and
-    batch size, so the e2e/standalone ratio compares rates taken minutes, not sections, apart.
+    """tcp_vel end-to-end run bracketed by standalone sac_update probes of the same networks (the
+    run's hidden sizes and critic LayerNorm) and batch size, so the e2e/standalone ratio compares rates taken minutes, not sections, apart.
     loss="torchrl": the same with algo=sac_torchrl (section e2e_torchrl, the stock SACLoss path)."""
     from benchmarks import sac as sac_bench
     secs = 1.0 if quick else 6.0
     section = "e2e" if loss == "fast" else f"e2e_{loss}"
     extra = () if loss == "fast" else (f"algo=sac_{loss}",)
-    sac = sac_bench.build("tcp_vel", loss=loss)
+    # The probes' networks as the e2e run's config builds them (LayerNorm critics by default since
+    # the second equal-time sweep): a probe without them would flatter the bare update by ~15 %.
+    algo = compose(e2e_overrides("tcp_vel", quick)[0] + list(extra)).algo
+    sac = sac_bench.build("tcp_vel", hidden=tuple(algo.hidden_sizes), loss=loss,
+                          critic_layer_norm=bool(algo.get("critic_layer_norm", False)))
     before, sac, batches = sac_bench.update_rate_probe(secs, sac, sac_bench.random_batches(8))
     figs, ctx = e2e("tcp_vel", quick, extra, section)
     after, _, _ = sac_bench.update_rate_probe(secs, sac, batches)
