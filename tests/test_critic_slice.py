@@ -59,3 +59,31 @@ def test_critic_slice_prints_one_row_per_decision_and_axis(real_sweep):
         b = subprocess.run([sys.executable, str(SCRIPT), str(run), *bad], capture_output=True, text=True,
                            timeout=300, cwd=ROOT)
         assert b.returncode == 2 and field in b.stderr, (bad, b.stderr[-500:])
+
+
+def test_peak_force_events_reports_the_trajectory_peak(real_sweep):
+    """scripts/peak_force_events.py: the reported peak is the trajectory's largest |F|, located
+    where the trajectory has it; bad --episodes exits 2."""
+    sys.path.insert(0, str(ROOT / "scripts"))
+    try:
+        from peak_force_events import peak_event
+    finally:
+        sys.path.pop(0)
+    t = np.arange(5) * 0.001
+    force = np.zeros((5, 6))
+    force[3, :3] = [3.0, 4.0, 0.0]          # |F| = 5 N at tick 3
+    vel = np.zeros((5, 3))
+    vel[0] = [0.0, 0.0, -0.03]              # 30 mm/s 10 ms before: clipped to the first tick
+    traj = {"t": t, "force": force, "pos": np.tile([0.0, 0.0, 0.02], (5, 1)), "vel": vel,
+            "goal": np.zeros(3), "success": False}
+    p = peak_event(traj, 0.001)
+    assert p["tick"] == 3 and p["peak_N"] == pytest.approx(5.0) and p["speed_before_mm_s"] == pytest.approx(30.0)
+    assert np.allclose(p["tip_minus_goal_mm"], [0.0, 0.0, 20.0])
+    run = first_run(real_sweep)
+    ok = subprocess.run([sys.executable, str(ROOT / "scripts/peak_force_events.py"), str(run), "--checkpoint", "last",
+                         "--episodes", "0"], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert ok.returncode == 0, ok.stderr[-2000:]
+    assert "| 0 | " in ok.stdout
+    bad = subprocess.run([sys.executable, str(ROOT / "scripts/peak_force_events.py"), str(run), "--episodes", "99"],
+                         capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert bad.returncode == 2 and "allowed: comma-separated integers 0 to" in bad.stderr
