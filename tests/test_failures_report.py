@@ -71,3 +71,23 @@ def test_failure_rates_by_bin(cfg, tmp_path, capsys):
     assert f"0-2 mm {n_lo}," in out.read_text()
     assert main([str(tmp_path / "sweep"), "--bins", "3,2"]) == 2
     assert "--bins='3,2'" in capsys.readouterr().err
+
+
+def test_rows_are_matched_by_cell_not_order(cfg):
+    """eval.csv rows in any order give the same failures; a row outside the grid is refused."""
+    import pandas as pd
+
+    from parl.evaluation.grid import grid_episodes
+    from parl.report.failures import episode_failures
+    from parl.report.load import ReportError
+
+    eps = grid_episodes(list(cfg.eval.grid_mm), cfg.eval.trials, cfg.eval.seed)
+    ok = np.arange(len(eps)) % 3 == 0
+    ev = pd.DataFrame({"physics_step": 0, "grid_x_mm": [e[1][0] for e in eps],
+                       "grid_y_mm": [e[1][1] for e in eps], "trial": [e[2] for e in eps], "success": ok.astype(int)})
+    shuffled = ev.iloc[np.random.default_rng(0).permutation(len(ev))].reset_index(drop=True)
+    np.testing.assert_array_equal(episode_failures(shuffled, [0], cfg)[0], 1.0 - ok)
+    bad = ev.copy()
+    bad.loc[5, "grid_x_mm"] = 7.0
+    with pytest.raises(ReportError, match=r"grid cell \(7.0"):
+        episode_failures(bad, [0], cfg)

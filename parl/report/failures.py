@@ -39,30 +39,64 @@ def estimate_errors_mm(cfg) -> np.ndarray:
     return np.array(out)
 
 
+def episode_failures(ev, steps, cfg) -> np.ndarray:
+    """`ev`: eval.csv's columns (a mapping of name -> array). (len(steps), episodes) 1 where an evaluation episode failed, columns in episode order k
+    (parl.evaluation.grid.grid_episodes): each eval.csv row is matched by its grid cell and trial,
+    so the table does not depend on the order the rows were written in."""
+    from parl.evaluation.grid import grid_episodes
+
+    index = {(float(gx), float(gy), int(t)): k
+             for k, (_, (gx, gy), t) in enumerate(grid_episodes(list(cfg.eval.grid_mm), cfg.eval.trials, cfg.eval.seed))}
+    fail = np.full((len(steps), len(index)), np.nan)
+    for i, s in enumerate(steps):
+        m = np.asarray(ev["physics_step"]) == s
+        cols = (np.asarray(ev[c])[m] for c in ("grid_x_mm", "grid_y_mm", "trial", "success"))
+        for gx, gy, t, ok in zip(*cols):
+            k = index.get((float(gx), float(gy), int(t)))
+            if k is None:
+                raise ReportError(f"eval.csv row at physics_step {s}: grid cell ({gx}, {gy}) trial {t} "
+                                  f"is not one of the run's evaluation episodes (eval.grid_mm, eval.trials)")
+            fail[i, k] = 1.0 - float(ok)
+    if np.isnan(fail).any():
+        raise ReportError(f"eval.csv: an evaluation at physics_step(s) {sorted(set(np.array(steps)[np.isnan(fail).any(1)]))} "
+                          "lacks some of its episodes (a cell and trial repeated)")
+    return fail
+
+
 def failure_table(groups, last: int, bins: list[float]) -> str:
     """Markdown: per run, failure rates by goal-estimate error bin (the last bin also takes errors
     above its upper edge) and by grid cell, over the run's last `last` whole evaluations."""
+    from omegaconf import OmegaConf
+
+    from parl.config import env_kwargs, upgrade_config
+    from parl.evaluation.grid import grid_episodes
+
     edges = list(bins)
     names = [f"{a:g}-{b:g} mm" for a, b in zip(edges[:-2], edges[1:-1])] + [f">= {edges[-2]:g} mm"]
     head = ["Method", "Seed", "Evaluations", *(f"fail, error {n}" for n in names), "fail by grid cell (x, y mm)"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     counts = set()
+    errors = {}                          # runs with the same env and eval settings draw the same errors
     for a, runs in groups.items():
         for r in sorted(runs, key=lambda r: r.seed):
-            err = np.linalg.norm(estimate_errors_mm(r.config), axis=1)
+            cfg = upgrade_config(OmegaConf.create(r.config))
+            key = repr(env_kwargs(cfg)) + OmegaConf.to_yaml(cfg.eval)
+            if key not in errors:
+                errors[key] = np.linalg.norm(estimate_errors_mm(cfg), axis=1)
+            err = errors[key]
             n_ep = len(err)
             ev = r.eval
             steps = [s for s in r.eval_steps() if int((ev["physics_step"] == s).sum()) == n_ep][-last:]
             if not steps:
                 lines.append(f"| {label(a)} | {r.seed} | 0 | " + " | ".join("-" for _ in names) + " | - |")
                 continue
-            fail = np.stack([1 - ev["success"][ev["physics_step"] == s] for s in steps])   # (evals, episodes)
+            fail = episode_failures(ev, steps, cfg)                 # (evals, episodes)
             which = np.digitize(err, edges[1:-1])
             per_bin = [f"{100 * fail[:, which == b].mean():.0f} %" if (which == b).any() else "-"
                        for b in range(len(names))]
             cells = {}
-            for k, (gx, gy) in enumerate(zip(ev["grid_x_mm"][:n_ep], ev["grid_y_mm"][:n_ep])):
-                cells.setdefault((gx, gy), []).append(k)
+            for k, (_, xy, _) in enumerate(grid_episodes(list(cfg.eval.grid_mm), cfg.eval.trials, cfg.eval.seed)):
+                cells.setdefault(xy, []).append(k)
             by_cell = ", ".join(f"({gx:+.0f}, {gy:+.0f}) {100 * fail[:, ks].mean():.0f} %"
                                 for (gx, gy), ks in sorted(cells.items()) if fail[:, ks].any())
             lines.append(f"| {label(a)} | {r.seed} | {len(steps)} | " + " | ".join(per_bin) + f" | {by_cell or 'none'} |")
