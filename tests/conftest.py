@@ -31,6 +31,16 @@ def pytest_configure(config):
             raise pytest.UsageError(f"--interface {spec!r}: {e}") from None
 
 
+ED_RESULTS = REPO / "docs" / "results" / "equal_decisions"
+
+
+@pytest.fixture
+def committed_readings():
+    """The committed equal-decisions report and its shared-reference ablation as the `DIR:label`
+    arguments parl.report.readings and parl.report.paper take (no training)."""
+    return [f"{ED_RESULTS / 'report'}:equal decisions", f"{ED_RESULTS / 'ablation'}:shared reference"]
+
+
 @pytest.fixture(scope="session")
 def real_sweep(tmp_path_factory):
     """Two real tcp_vel smoke trainings (seeds 1, 2) in one Hydra multirun: a real sweep layout."""

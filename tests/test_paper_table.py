@@ -2,20 +2,18 @@
 equal-decisions report (no training), whose README quotes the same numbers by hand."""
 from __future__ import annotations
 
-from pathlib import Path
 
 import pandas as pd
 
 from parl.report import paper
 from parl.report.readings import read_report
 
-ROOT = Path(__file__).resolve().parents[1]
-ED = ROOT / "docs" / "results" / "equal_decisions"
+from conftest import ED_RESULTS as ED
 
 
-def test_figures_of_the_committed_report(tmp_path):
+def test_figures_of_the_committed_report(tmp_path, committed_readings):
     out = tmp_path / "paper.md"
-    assert paper.main([f"{ED / 'report'}:equal decisions", f"{ED / 'ablation'}:shared reference", "--out", str(out)]) == 0
+    assert paper.main([*committed_readings, "--out", str(out)]) == 0
     lines = out.read_text().splitlines()
     assert lines[0] == "| paper's claim | paper | equal decisions | shared reference |"
     assert len(lines) == 2 + len(paper.CLAIMS)

@@ -2,17 +2,15 @@
 equal-decisions report and its shared-reference ablation (no training)."""
 from __future__ import annotations
 
-from pathlib import Path
 
 from parl.report import readings
 
-ROOT = Path(__file__).resolve().parents[1]
-ED = ROOT / "docs" / "results" / "equal_decisions"
+from conftest import ED_RESULTS as ED
 
 
-def test_side_by_side_from_committed_reports(tmp_path):
+def test_side_by_side_from_committed_reports(tmp_path, committed_readings):
     out = tmp_path / "both.md"
-    assert readings.main([f"{ED / 'report'}:equal decisions", f"{ED / 'ablation'}:shared reference", "--out", str(out)]) == 0
+    assert readings.main([*committed_readings, "--out", str(out)]) == 0
     lines = out.read_text().splitlines()
     assert lines[0].count("equal decisions:") == 4 and lines[0].count("shared reference:") == 4
     pa = next(l for l in lines if l.startswith("| PA-RL |"))
