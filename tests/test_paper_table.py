@@ -2,7 +2,6 @@
 equal-decisions report (no training), whose README quotes the same numbers by hand."""
 from __future__ import annotations
 
-
 import pandas as pd
 
 from parl.report import paper

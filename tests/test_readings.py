@@ -2,7 +2,6 @@
 equal-decisions report and its shared-reference ablation (no training)."""
 from __future__ import annotations
 
-
 from parl.report import readings
 
 from conftest import ED_RESULTS as ED
