@@ -65,9 +65,9 @@ def test_failure_rates_by_bin(cfg, tmp_path, capsys):
     assert main([str(tmp_path / "sweep"), "--last", "2", "--bins", "0,2,3,5", "--out", str(out)]) == 0
     row = next(ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("| TCP-Vel |"))
     cells = [c.strip() for c in row.split("|")[1:-1]]
-    assert cells[2] == "2" and cells[3] == "0 %"
-    assert all(c in ("100 %", "-") for c in cells[4:6]) and "100 %" in cells[4:6]
     n_lo = int((err < 2.0).sum())
+    assert cells[2] == "2" and cells[3] == f"{100 * (1 - n_lo / len(err)):.0f} %" and cells[4] == "0 %"
+    assert all(c in ("100 %", "-") for c in cells[5:7]) and "100 %" in cells[5:7]
     assert f"0-2 mm {n_lo}," in out.read_text()
     assert main([str(tmp_path / "sweep"), "--bins", "3,2"]) == 2
     assert "--bins='3,2'" in capsys.readouterr().err

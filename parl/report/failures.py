@@ -5,7 +5,8 @@ Every evaluation replays the same 27 episodes (episode k: seed eval.seed + k, it
 trial; parl.evaluation.grid.grid_episodes), so the goal-estimate error an episode starts with (the
 Table I draw, |goal_hat - goal| in x-y) is the same at every evaluation. This redraws those
 errors with each run's own config (one env reset per episode, no policy) and prints, per run, the
-failure rate over its last `--last` whole evaluations in each error bin, and per grid position:
+failure rate over its last `--last` whole evaluations (all episodes: 100 % minus the success a
+run sustains over that stretch), in each error bin, and per grid position:
 a policy that inserts only where the estimate is close fails in the top bin, one that has not
 learned the task fails everywhere. Exit status 2 on bad input.
 """
@@ -73,7 +74,8 @@ def failure_table(groups, last: int, bins: list[float]) -> str:
 
     edges = list(bins)
     names = [f"{a:g}-{b:g} mm" for a, b in zip(edges[:-2], edges[1:-1])] + [f">= {edges[-2]:g} mm"]
-    head = ["Method", "Seed", "Evaluations", *(f"fail, error {n}" for n in names), "fail by grid cell (x, y mm)"]
+    head = ["Method", "Seed", "Evaluations", "fail, all episodes", *(f"fail, error {n}" for n in names),
+            "fail by grid cell (x, y mm)"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     counts = set()
     errors = {}                          # runs with the same env and eval settings draw the same errors
@@ -88,7 +90,7 @@ def failure_table(groups, last: int, bins: list[float]) -> str:
             ev = r.eval
             steps = [s for s in r.eval_steps() if int((ev["physics_step"] == s).sum()) == n_ep][-last:]
             if not steps:
-                lines.append(f"| {label(a)} | {r.seed} | 0 | " + " | ".join("-" for _ in names) + " | - |")
+                lines.append(f"| {label(a)} | {r.seed} | 0 | - | " + " | ".join("-" for _ in names) + " | - |")
                 continue
             fail = episode_failures(ev, steps, cfg)                 # (evals, episodes)
             which = np.digitize(err, edges[1:-1])
@@ -99,7 +101,8 @@ def failure_table(groups, last: int, bins: list[float]) -> str:
                 cells.setdefault(xy, []).append(k)
             by_cell = ", ".join(f"({gx:+.0f}, {gy:+.0f}) {100 * fail[:, ks].mean():.0f} %"
                                 for (gx, gy), ks in sorted(cells.items()) if fail[:, ks].any())
-            lines.append(f"| {label(a)} | {r.seed} | {len(steps)} | " + " | ".join(per_bin) + f" | {by_cell or 'none'} |")
+            lines.append(f"| {label(a)} | {r.seed} | {len(steps)} | {100 * fail.mean():.0f} % | " + " | ".join(per_bin)
+                         + f" | {by_cell or 'none'} |")
             counts.add(tuple(int(c) for c in np.bincount(which, minlength=len(names))))
     note = ""
     if len(counts) == 1:
