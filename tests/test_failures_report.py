@@ -86,8 +86,8 @@ def test_rows_are_matched_by_cell_not_order(cfg):
     ev = pd.DataFrame({"physics_step": 0, "grid_x_mm": [e[1][0] for e in eps],
                        "grid_y_mm": [e[1][1] for e in eps], "trial": [e[2] for e in eps], "success": ok.astype(int)})
     shuffled = ev.iloc[np.random.default_rng(0).permutation(len(ev))].reset_index(drop=True)
-    np.testing.assert_array_equal(episode_failures(shuffled, [0], cfg)[0], 1.0 - ok)
+    np.testing.assert_array_equal(episode_failures(shuffled, [0], eps)[0], 1.0 - ok)
     bad = ev.copy()
     bad.loc[5, "grid_x_mm"] = 7.0
     with pytest.raises(ReportError, match=r"grid cell \(7.0"):
-        episode_failures(bad, [0], cfg)
+        episode_failures(bad, [0], eps)

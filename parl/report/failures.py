@@ -40,14 +40,12 @@ def estimate_errors_mm(cfg) -> np.ndarray:
     return np.array(out)
 
 
-def episode_failures(ev, steps, cfg) -> np.ndarray:
-    """`ev`: eval.csv's columns (a mapping of name -> array). (len(steps), episodes) 1 where an evaluation episode failed, columns in episode order k
-    (parl.evaluation.grid.grid_episodes): each eval.csv row is matched by its grid cell and trial,
-    so the table does not depend on the order the rows were written in."""
-    from parl.evaluation.grid import grid_episodes
-
-    index = {(float(gx), float(gy), int(t)): k
-             for k, (_, (gx, gy), t) in enumerate(grid_episodes(list(cfg.eval.grid_mm), cfg.eval.trials, cfg.eval.seed))}
+def episode_failures(ev, steps, episodes) -> np.ndarray:
+    """(len(steps), episodes) array, 1 where an evaluation episode failed, columns in episode order
+    k. `ev`: eval.csv's columns (name -> array); `episodes`: the run's
+    parl.evaluation.grid.grid_episodes. Each row is matched by its grid cell and trial, so the
+    result does not depend on the order the rows were written in."""
+    index = {(float(gx), float(gy), int(t)): k for k, (_, (gx, gy), t) in enumerate(episodes)}
     fail = np.full((len(steps), len(index)), np.nan)
     for i, s in enumerate(steps):
         m = np.asarray(ev["physics_step"]) == s
@@ -92,12 +90,13 @@ def failure_table(groups, last: int, bins: list[float]) -> str:
             if not steps:
                 lines.append(f"| {label(a)} | {r.seed} | 0 | - | " + " | ".join("-" for _ in names) + " | - |")
                 continue
-            fail = episode_failures(ev, steps, cfg)                 # (evals, episodes)
+            episodes = grid_episodes(list(cfg.eval.grid_mm), cfg.eval.trials, cfg.eval.seed)
+            fail = episode_failures(ev, steps, episodes)            # (evals, episodes)
             which = np.digitize(err, edges[1:-1])
             per_bin = [f"{100 * fail[:, which == b].mean():.0f} %" if (which == b).any() else "-"
                        for b in range(len(names))]
             cells = {}
-            for k, (_, xy, _) in enumerate(grid_episodes(list(cfg.eval.grid_mm), cfg.eval.trials, cfg.eval.seed)):
+            for k, (_, xy, _) in enumerate(episodes):
                 cells.setdefault(xy, []).append(k)
             by_cell = ", ".join(f"({gx:+.0f}, {gy:+.0f}) {100 * fail[:, ks].mean():.0f} %"
                                 for (gx, gy), ks in sorted(cells.items()) if fail[:, ks].any())
