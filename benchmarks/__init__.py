@@ -25,7 +25,9 @@ from pathlib import Path
 from parl.provenance import versions
 
 SECTIONS = ("physics", "env", "sac", "e2e", "rss", "multirun")
-OPTIONAL = ("e2e_torchrl",)   # with --only: the tcp_vel e2e run on algo=sac_torchrl (the stock SACLoss path)
+# with --only: the tcp_vel e2e run on algo=sac_torchrl (the stock SACLoss path) / on
+# algo.matmul_precision=bf16 (benchmarks.training.E2E_VARIANTS)
+OPTIONAL = ("e2e_torchrl", "e2e_bf16")
 
 
 def paper_protocol() -> dict:
@@ -90,9 +92,10 @@ def run(quick: bool, out: Path, sections=SECTIONS) -> dict:
             f2, c2 = training.e2e("apf", quick)
             return {**f1, **f2}, {"tcp_vel": c1, "apf": c2}
         section("e2e", e2e)
-    if "e2e_torchrl" in sections:
-        section("e2e_torchrl", lambda: (lambda f, c: (f, {"tcp_vel": c}))(
-            *training.e2e_tcp_vel_with_reference(quick, loss="torchrl")))
+    for name in OPTIONAL:
+        if name in sections:
+            section(name, lambda name=name: (lambda f, c: (f, {"tcp_vel": c}))(
+                *training.e2e_tcp_vel_with_reference(quick, name)))
     if "rss" in sections:
         section("rss", lambda: training.rss(quick))
     if "multirun" in sections:
@@ -100,7 +103,7 @@ def run(quick: bool, out: Path, sections=SECTIONS) -> dict:
         section("multirun", lambda: multirun.run(quick))
     from benchmarks import report
     paper = paper_protocol() if "e2e" in sections else None
-    baseline = baseline_protocol() if ("e2e" in sections or "e2e_torchrl" in sections) else None
+    baseline = baseline_protocol() if any(s in sections for s in ("e2e", *OPTIONAL)) else None
     report.add_projections(figs, ctx, paper, baseline)
     targets = report.evaluate_targets(figs)
     meta["loadavg_end"] = list(os.getloadavg())

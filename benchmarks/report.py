@@ -27,6 +27,11 @@ TARGETS = [
      "episodes x 1,250 decisions, scaled to CPU time"),
     ("12-run equal-time comparison, 2 jobs, projected", "projection.comparison_12_runs_2_jobs_s", "<=", 18000.0,
      "3 seeds x (tcp_vel, tcp_pose, vices, apf) runs at the projected free-core costs, over 2 jobs on 2 free cores"),
+    # bf16 (algo.matmul_precision=bf16; n/a unless --only names e2e_bf16)
+    ("baseline full run, one free core, projected, bf16", "projection_bf16.baseline_full_free_core_s", "<=", 3600.0,
+     "as above, from the e2e_bf16 section's tcp_vel run"),
+    ("12-run comparison, 2 jobs, projected, bf16", "projection_bf16.comparison_12_runs_2_jobs_s", "<=", 18000.0,
+     "as above, bf16 baseline runs (PA-RL's from the fp32 e2e section: its runs are collection-bound)"),
     ("2-job multirun vs one job (joblib, 2 cores)", "multirun.two_job_speedup", ">=", 1.6,
      "2 x wall(one tcp_vel smoke job) / wall(two such jobs through hydra/launcher=local2)"),
 ]
@@ -84,9 +89,17 @@ def baseline_projection(figs: dict, ctx: dict, baseline: dict, section: str = "e
 
 def add_projections(figs: dict, ctx: dict, paper: dict | None, baseline: dict | None = None) -> None:
     k = "e2e.apf.physics_steps_per_s"
-    if k not in figs:
-        return
-    figs["projection.apf_5e6_wall_s"] = APF_FULL_BUDGET / figs[k]
+    if k in figs:
+        apf_projection(figs, ctx, paper)
+    from benchmarks.training import E2E_VARIANTS
+    for section, v in E2E_VARIANTS.items():   # the 12-run figure needs the apf projection too
+        baseline_projection(figs, ctx, baseline, section, v["case"], v["prefix"])
+
+
+def apf_projection(figs: dict, ctx: dict, paper: dict | None) -> None:
+    """Wall clock of a 5e6-physics-step APF run from the e2e section's apf run, and with the
+    paper's evaluation protocol at the measured evaluation rate and episode length."""
+    figs["projection.apf_5e6_wall_s"] = APF_FULL_BUDGET / figs["e2e.apf.physics_steps_per_s"]
     a = ctx.get("e2e", {}).get("apf")
     if a and paper and a["evals"] > 0:
         # Training part at the measured rate without evaluations, plus the paper's evaluation
@@ -100,8 +113,6 @@ def add_projections(figs: dict, ctx: dict, paper: dict | None, baseline: dict | 
         ctx["projection"] = {"paper_evals": paper["evals"], "paper_episodes_per_eval": paper["episodes_per_eval"],
                              "eval_episode_physics_steps_measured": ep_len,
                              "paper_eval_physics_steps": eval_steps}
-    baseline_projection(figs, ctx, baseline)
-    baseline_projection(figs, ctx, baseline, "e2e_torchrl", "torchrl", "projection_torchrl.")
 
 
 def evaluate_targets(figs: dict) -> list[dict]:

@@ -86,18 +86,32 @@ def e2e(action: str, quick: bool, extra: tuple[str, ...] = (), section: str = "e
     return figs, ctx
 
 
-def e2e_tcp_vel_with_reference(quick: bool, loss: str = "fast") -> tuple[dict, dict]:
+# The tcp_vel end-to-end variants: bench section -> (extra overrides, the probe's loss and matmul
+# precision, the sac section's case whose 27/9 over 15/3 rate scales VICES in the projection,
+# projection prefix). "e2e" is the training default; the others run only when named in --only.
+E2E_VARIANTS = {
+    "e2e": {"overrides": (), "loss": "fast", "precision": "fp32", "case": "train", "prefix": "projection."},
+    "e2e_torchrl": {"overrides": ("algo=sac_torchrl",), "loss": "torchrl", "precision": "fp32", "case": "torchrl",
+                    "prefix": "projection_torchrl."},
+    "e2e_bf16": {"overrides": ("algo.matmul_precision=bf16",), "loss": "fast", "precision": "bf16",
+                 "case": "train_bf16", "prefix": "projection_bf16."},
+}
+
+
+def e2e_tcp_vel_with_reference(quick: bool, section: str = "e2e") -> tuple[dict, dict]:
     """tcp_vel end-to-end run bracketed by standalone sac_update probes of the same networks (the
-    run's hidden sizes and critic LayerNorm) and batch size, so the e2e/standalone ratio compares rates taken minutes, not sections, apart.
-    loss="torchrl": the same with algo=sac_torchrl (section e2e_torchrl, the stock SACLoss path)."""
+    run's hidden sizes and critic LayerNorm), loss, matmul precision and batch size, so the
+    e2e/standalone ratio compares rates taken minutes, not sections, apart. `section`: a key of
+    E2E_VARIANTS (e2e_torchrl: algo=sac_torchrl, the stock SACLoss path; e2e_bf16:
+    algo.matmul_precision=bf16)."""
     from benchmarks import sac as sac_bench
+    v = E2E_VARIANTS[section]
     secs = 1.0 if quick else 6.0
-    section = "e2e" if loss == "fast" else f"e2e_{loss}"
-    extra = () if loss == "fast" else (f"algo=sac_{loss}",)
+    extra = v["overrides"]
     # The probes' networks as the e2e run's config builds them (LayerNorm critics by default since
     # the second equal-time sweep): a probe without them would flatter the bare update by ~15 %.
     algo = compose(e2e_overrides("tcp_vel", quick)[0] + list(extra)).algo
-    sac = sac_bench.build("tcp_vel", hidden=tuple(algo.hidden_sizes), loss=loss,
+    sac = sac_bench.build("tcp_vel", hidden=tuple(algo.hidden_sizes), loss=v["loss"], matmul_precision=v["precision"],
                           critic_layer_norm=bool(algo.get("critic_layer_norm", False)))
     before, sac, batches = sac_bench.update_rate_probe(secs, sac, sac_bench.random_batches(8))
     figs, ctx = e2e("tcp_vel", quick, extra, section)

@@ -232,9 +232,28 @@ def test_targets_and_projection_from_figures():
     runs = 6 * base + 3 * vices + 3 * 533.5
     assert figs["projection.comparison_12_runs_2_jobs_s"] == pytest.approx(runs * 0.75 / 2.0)
     assert figs["projection.comparison_12_runs_2_jobs_measured_speedup_s"] == pytest.approx(runs * 0.75 / 1.5)
+    assert not any(k.startswith("projection_bf16.") for k in figs)   # no e2e_bf16 section: no bf16 projection
+    # The bf16 variant: the same tcp_vel costs with updates half as dear give its own projection.
+    ctx["e2e_bf16"] = {"tcp_vel": {**tv, "seconds": {**tv["seconds"], "update": 4.5, "rb_sample": 0.5}}}
+    figs.update({"e2e_bf16.tcp_vel.wall_s": 15.0, "sac.tcp_vel.train_bf16_updates_per_s": 200.0,
+                 "sac.vices.train_bf16_updates_per_s": 160.0})
+    report.add_projections(figs, ctx, {"evals": 21, "episodes_per_eval": 27}, baseline)
+    # 10000 x (2 + 1 + (15 - 12)) / 1000 s + 8000 x 10 ms + 1.2 + 3 = 144.2 s; CPU 15 of 15 s
+    assert figs["projection_bf16.baseline_full_wall_s"] == pytest.approx(60.0 + 80.0 + 1.2 + 3.0)
+    assert figs["projection_bf16.baseline_full_free_core_s"] == pytest.approx(144.2)
+    runs_bf16 = 6 * 144.2 + 3 * (144.2 + 80.0 * 0.25) + 3 * 533.5
+    assert figs["projection_bf16.comparison_12_runs_2_jobs_s"] == pytest.approx(runs_bf16 / 2.0)
+    assert figs["projection.baseline_full_wall_s"] == pytest.approx(base)   # the fp32 projection unchanged
+    # --only e2e_bf16 (no apf run): the run projection is made, the 12-run one (needs PA-RL's) is not
+    alone = {k: v for k, v in figs.items() if k.startswith(("e2e_bf16.", "sac."))}
+    report.add_projections(alone, {"e2e_bf16": ctx["e2e_bf16"]}, None, baseline)
+    assert alone["projection_bf16.baseline_full_free_core_s"] == pytest.approx(144.2)
+    assert "projection_bf16.comparison_12_runs_2_jobs_s" not in alone
     passed = {t["figure"]: t["pass"] for t in report.evaluate_targets(figs)}
     assert passed == {"physics.contact.controlled_over_raw": True, "env.tcp_vel.torchrl_over_bare": False,
                       "sac.train_over_plain_min": True, "sac.train_ln_over_plain_ln_min": False,
                       "e2e.tcp_vel.grad_steps_steady_over_reference": True,
                       "projection.apf_5e6_wall_s": True, "projection.baseline_full_free_core_s": True,
-                      "projection.comparison_12_runs_2_jobs_s": True, "multirun.two_job_speedup": False}
+                      "projection.comparison_12_runs_2_jobs_s": True, "multirun.two_job_speedup": False,
+                      "projection_bf16.baseline_full_free_core_s": True,
+                      "projection_bf16.comparison_12_runs_2_jobs_s": True}
