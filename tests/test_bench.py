@@ -46,6 +46,10 @@ def expected_figures() -> list[str]:
                                           "eval_physics_steps_per_s")]
         keys += [f"e2e.{a}.share.{k}" for k in ("collect", "update", "rb_sample", "rb_extend", "eval",
                                                 "checkpoint", "other")]
+    # the optional bf16 variant of the tcp_vel run (the test names it in --only) and its projections
+    keys += [f"e2e_bf16.tcp_vel.{k}" for k in ("wall_s", "grad_steps_per_s_steady", "update_rate_in_loop",
+                                               "grad_steps_steady_over_reference", "share.update", "share.eval")]
+    keys += ["projection_bf16.baseline_full_free_core_s", "projection_bf16.comparison_12_runs_2_jobs_s"]
     keys += ["e2e.tcp_vel.reference_sac_updates_per_s", "e2e.tcp_vel.grad_steps_over_reference",
              "e2e.tcp_vel.grad_steps_steady_over_reference", "rss.smoke_peak_mib",
              "projection.apf_5e6_wall_s", "projection.apf_5e6_wall_s_paper_eval",
@@ -59,7 +63,9 @@ def expected_figures() -> list[str]:
 @pytest.mark.slow
 def test_quick_bench_writes_complete_positive_json(tmp_path):
     out = tmp_path / "bench"
-    proc = subprocess.run([sys.executable, "-m", "benchmarks", "--quick", "--out", str(out)], cwd=ROOT,
+    from benchmarks import SECTIONS
+    only = ",".join((*SECTIONS, "e2e_bf16"))   # every default section and the bf16 end-to-end variant
+    proc = subprocess.run([sys.executable, "-m", "benchmarks", "--quick", "--only", only, "--out", str(out)], cwd=ROOT,
                           capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr[-3000:]
     files = sorted(out.glob("bench_*.json"))
@@ -75,8 +81,8 @@ def test_quick_bench_writes_complete_positive_json(tmp_path):
     bad = {k: v for k, v in figs.items() if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0)}
     assert not bad, bad
     # Shares of the end-to-end wall time add up to the whole run.
-    for a in ("tcp_vel", "apf"):
-        assert sum(v for k, v in figs.items() if k.startswith(f"e2e.{a}.share.")) == pytest.approx(1.0)
+    for p in ("e2e.tcp_vel", "e2e.apf", "e2e_bf16.tcp_vel"):
+        assert sum(v for k, v in figs.items() if k.startswith(f"{p}.share.")) == pytest.approx(1.0)
     # The contact state really is in contact, and the free one is not.
     ctx = doc["context"]["physics"]
     assert min(lo for lo, hi in ctx["contact_ncon_at_block_end"].values()) > 0
