@@ -44,6 +44,18 @@ def test_a_run_unlike_the_reference_seeds_is_outside(tmp_path):
     assert "| TCP-Vel | bf16 | 0 |" in out.read_text() and "**no**" in out.read_text()
 
 
+def test_figure_draws_reference_seeds_mean_and_candidates(tmp_path):
+    png = tmp_path / "curves.png"
+    assert precision.main([str(ET / "first_learner"), str(ET / "terminal_success"), "--out", str(tmp_path / "p.md"),
+                           "--figure", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    fig = precision.figure([ET / "first_learner"], [ET / "terminal_success"], ("fp32", "bf16"))
+    panels = {ax.get_title(): [line.get_label() for line in ax.get_lines()] for ax in fig.axes}
+    assert list(panels) == ["TCP-Vel", "TCP-Pose"]           # both sides have runs of these two
+    tv = panels["TCP-Vel"]   # 2 full-length reference seeds (seed 2 stopped early), their mean, 2 candidates
+    assert len(tv) == 5 and "fp32 mean (2 seeds; thin: each)" in tv and {"bf16 seed 0", "bf16 seed 1"} <= set(tv)
+
+
 def test_bad_input(tmp_path, capsys):
     assert precision.main([str(ET / "first_learner"), str(ET / "first_learner"), "--names", "one"]) == 2
     assert "--names='one'" in capsys.readouterr().err

@@ -1,4 +1,4 @@
-"""`python -m parl.report.precision REFERENCE CANDIDATE [--out FILE.md]`: does a changed learner
+"""`python -m parl.report.precision REFERENCE CANDIDATE [--out FILE.md] [--figure FILE.png]`: does a changed learner
 (issue #16: `algo.matmul_precision=bf16`) learn like the reference one, within the seed spread?
 
 REFERENCE and CANDIDATE are run or sweep dirs (e.g. the fp32 equal-time sweep and a bf16 sweep of
@@ -43,8 +43,9 @@ def success_curves(runs, grid_points: int = DEFAULT_POINTS):
     return grid, curves, ck
 
 
-def compare_method(reference, candidate, grid_points: int = DEFAULT_POINTS) -> pd.DataFrame:
-    """One row per run of one method: its role, deviation, the spread bound and the verdict."""
+def full_length_curves(reference, candidate, grid_points: int = DEFAULT_POINTS):
+    """The runs of one method that reach FULL_LENGTH of its longest run, their roles, success curves
+    on their shared grid and checkpoints; and the (run, role, last physics step) of those left out."""
     runs = list(reference) + list(candidate)
     roles = ["reference"] * len(reference) + ["candidate"] * len(candidate)
     last = [float(np.max(r.eval["physics_step"])) if len(r.eval["physics_step"]) else 0.0 for r in runs]
@@ -52,6 +53,12 @@ def compare_method(reference, candidate, grid_points: int = DEFAULT_POINTS) -> p
     dropped = [(r, role, x) for r, role, x, f in zip(runs, roles, last, full) if not f]
     runs, roles = [r for r, f in zip(runs, full) if f], [x for x, f in zip(roles, full) if f]
     grid, curves, ck = success_curves(runs, grid_points)
+    return runs, roles, grid, curves, ck, dropped
+
+
+def compare_method(reference, candidate, grid_points: int = DEFAULT_POINTS) -> pd.DataFrame:
+    """One row per run of one method: its role, deviation, the spread bound and the verdict."""
+    runs, roles, grid, curves, ck, dropped = full_length_curves(reference, candidate, grid_points)
     ref = [i for i, role in enumerate(roles) if role == "reference" and curves[i] is not None]
     if len(ref) < 2 or not grid.size:
         return pd.DataFrame()
@@ -91,6 +98,40 @@ def compare(reference_paths, candidate_paths, grid_points: int = DEFAULT_POINTS)
     return pd.concat(frames, ignore_index=True)
 
 
+def figure(reference_paths, candidate_paths, names=("reference", "candidate"), grid_points: int = DEFAULT_POINTS):
+    """One panel per method found on both sides: every full-length reference seed's success curve
+    (thin), their mean (dashed) and each candidate run (thick), on the grid the deviations use."""
+    from matplotlib.figure import Figure
+
+    from parl.report.figures import _steps_axis, color
+    from parl.report.load import method_sort_key
+
+    ref, cand = load(reference_paths), load(candidate_paths)
+    methods = sorted((a for a in ref if a in cand), key=method_sort_key)
+    if not methods:
+        raise ReportError("no method has runs on both sides")
+    fig = Figure(figsize=(3.6 * len(methods), 3.2), layout="constrained")
+    axes = fig.subplots(1, len(methods), squeeze=False)[0]
+    for ax, a in zip(axes, methods):
+        runs, roles, grid, curves, _, _ = full_length_curves(ref[a], cand[a], grid_points)
+        c = color(a)
+        refs = [(r, y) for r, role, y in zip(runs, roles, curves) if role == "reference" and y is not None]
+        for r, y in refs:
+            ax.plot(grid, y, color=c, lw=0.8, alpha=0.45)
+        if refs:
+            ax.plot(grid, np.mean([y for _, y in refs], axis=0), color="k", ls="--", lw=1.2,
+                    label=f"{names[0]} mean ({len(refs)} seeds; thin: each)")
+        for r, role, y in zip(runs, roles, curves):
+            if role == "candidate" and y is not None:
+                ax.plot(grid, y, color="tab:red", lw=1.8, label=f"{names[1]} seed {r.seed}")
+        ax.set_title(label(a))
+        ax.set_ylim(-3, 103)
+        ax.set_ylabel("evaluation success (%)")
+        _steps_axis(ax)
+        ax.legend(fontsize=7, loc="lower right")
+    return fig
+
+
 def markdown(table: pd.DataFrame, names=("reference", "candidate")) -> str:
     lines = [f"Success-curve deviation (mean absolute difference in percentage points over the shared "
              f"physics-step grid) of each {names[1]} run from the mean of the {names[0]} seeds, against "
@@ -118,6 +159,8 @@ def main(argv=None) -> int:
     ap.add_argument("--names", default="fp32,bf16", help="labels of the two sides (default fp32,bf16)")
     ap.add_argument("--points", type=int, default=DEFAULT_POINTS, help="grid points (default 41)")
     ap.add_argument("--out", type=Path, default=None, help="write the markdown here (and a .csv beside it)")
+    ap.add_argument("--figure", type=Path, default=None,
+                    help="also draw the curves (reference seeds, their mean, candidate runs) into this image")
     args = ap.parse_args(argv)
     names = tuple(args.names.split(","))
     if len(names) != 2 or not all(names):
@@ -138,6 +181,9 @@ def main(argv=None) -> int:
         table.to_csv(args.out.with_suffix(".csv"), index=False)
     else:
         print(text, end="")
+    if args.figure:
+        from parl.report.figures import save
+        save(figure([args.reference], [args.candidate], names, args.points), args.figure)
     return 0
 
 
