@@ -12,4 +12,4 @@ SEEDS=${SEEDS:-0}
 export OMP_NUM_THREADS=1
 $PY -m parl.main -m experiment=equal_time seed=$SEEDS action=tcp_vel,tcp_pose,vices,apf algo.matmul_precision=bf16 \
     hydra/launcher=local2 logger=csv progress=false hydra.sweep.dir=$SW
-$PY -m parl.report.precision $REF $SW --names fp32,bf16 --out $SW/precision.md
+$PY -m parl.report.precision $REF $SW --names fp32,bf16 --out $SW/precision.md --figure $SW/curves.png
