@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 
 from parl.report import precision
+from parl.report.load import load
 
 ROOT = Path(__file__).resolve().parents[1]
 ET = ROOT / "docs" / "results" / "equal_time"
@@ -49,7 +50,7 @@ def test_figure_draws_reference_seeds_mean_and_candidates(tmp_path):
     assert precision.main([str(ET / "first_learner"), str(ET / "terminal_success"), "--out", str(tmp_path / "p.md"),
                            "--figure", str(png)]) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    fig = precision.figure([ET / "first_learner"], [ET / "terminal_success"], ("fp32", "bf16"))
+    fig = precision.figure(load([ET / "first_learner"]), load([ET / "terminal_success"]), ("fp32", "bf16"))
     panels = {ax.get_title(): [line.get_label() for line in ax.get_lines()] for ax in fig.axes}
     assert list(panels) == ["TCP-Vel", "TCP-Pose"]           # both sides have runs of these two
     tv = panels["TCP-Vel"]   # 2 full-length reference seeds (seed 2 stopped early), their mean, 2 candidates

@@ -90,7 +90,11 @@ def compare_method(reference, candidate, grid_points: int = DEFAULT_POINTS) -> p
 
 
 def compare(reference_paths, candidate_paths, grid_points: int = DEFAULT_POINTS) -> pd.DataFrame:
-    ref, cand = load(reference_paths), load(candidate_paths)
+    return compare_groups(load(reference_paths), load(candidate_paths), grid_points)
+
+
+def compare_groups(ref: dict, cand: dict, grid_points: int = DEFAULT_POINTS) -> pd.DataFrame:
+    """compare() on runs already loaded ({action: [Run, ...]} per side, parl.report.load.load)."""
     frames = [compare_method(ref[a], cand[a], grid_points) for a in ref if a in cand]
     frames = [f for f in frames if len(f)]
     if not frames:
@@ -98,15 +102,15 @@ def compare(reference_paths, candidate_paths, grid_points: int = DEFAULT_POINTS)
     return pd.concat(frames, ignore_index=True)
 
 
-def figure(reference_paths, candidate_paths, names=("reference", "candidate"), grid_points: int = DEFAULT_POINTS):
-    """One panel per method found on both sides: every full-length reference seed's success curve
-    (thin), their mean (dashed) and each candidate run (thick), on the grid the deviations use."""
+def figure(ref: dict, cand: dict, names=("reference", "candidate"), grid_points: int = DEFAULT_POINTS):
+    """One panel per method found on both sides (runs as parl.report.load.load gives them): every
+    full-length reference seed's success curve (thin), their mean (dashed) and each candidate run
+    (thick), on the grid the deviations use."""
     from matplotlib.figure import Figure
 
     from parl.report.figures import _steps_axis, color
     from parl.report.load import method_sort_key
 
-    ref, cand = load(reference_paths), load(candidate_paths)
     methods = sorted((a for a in ref if a in cand), key=method_sort_key)
     if not methods:
         raise ReportError("no method has runs on both sides")
@@ -115,11 +119,11 @@ def figure(reference_paths, candidate_paths, names=("reference", "candidate"), g
     for ax, a in zip(axes, methods):
         runs, roles, grid, curves, _, _ = full_length_curves(ref[a], cand[a], grid_points)
         c = color(a)
-        refs = [(r, y) for r, role, y in zip(runs, roles, curves) if role == "reference" and y is not None]
-        for r, y in refs:
+        refs = [y for role, y in zip(roles, curves) if role == "reference" and y is not None]
+        for y in refs:
             ax.plot(grid, y, color=c, lw=0.8, alpha=0.45)
         if refs:
-            ax.plot(grid, np.mean([y for _, y in refs], axis=0), color="k", ls="--", lw=1.2,
+            ax.plot(grid, np.mean(refs, axis=0), color="k", ls="--", lw=1.2,
                     label=f"{names[0]} mean ({len(refs)} seeds; thin: each)")
         for r, role, y in zip(runs, roles, curves):
             if role == "candidate" and y is not None:
@@ -170,7 +174,8 @@ def main(argv=None) -> int:
         print(f"parl.report.precision: --points={args.points}: allowed: an integer >= 2", file=sys.stderr)
         return 2
     try:
-        table = compare([args.reference], [args.candidate], args.points)
+        ref, cand = load([args.reference]), load([args.candidate])
+        table = compare_groups(ref, cand, args.points)
     except ReportError as e:
         print(f"parl.report.precision: {e}", file=sys.stderr)
         return 2
@@ -183,7 +188,7 @@ def main(argv=None) -> int:
         print(text, end="")
     if args.figure:
         from parl.report.figures import save
-        save(figure([args.reference], [args.candidate], names, args.points), args.figure)
+        save(figure(ref, cand, names, args.points), args.figure)
     return 0
 
 
