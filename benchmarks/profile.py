@@ -137,13 +137,15 @@ def sac_loop(n: int):
 
 
 def collector_loop(n_batches: int):
-    from torchrl.collectors import Collector
-
-    from parl.agents.sac import make_actor_critic
-    from parl.envs.factory import make_env
-    env = make_env(action="tcp_vel", seed=0)
-    actor, _ = make_actor_critic(env, (256, 256))
-    col = Collector(env, actor, frames_per_batch=16, total_frames=-1)
+    """The training Collector as train() builds it (make_collector, the learner's collection policy)."""
+    from parl.agents.learner import build_learner
+    from parl.config import compose, env_kwargs
+    from parl.training.loop import make_collector, make_train_env
+    cfg = compose(["action=tcp_vel"])
+    env = make_train_env(env_kwargs(cfg), 0)
+    learner = build_learner(cfg.algo, env, "cpu")
+    col = make_collector(env, learner.collection_policy, int(cfg.algo.frames_per_batch))
+    col.reset()
     it = iter(col)
     next(it)
 

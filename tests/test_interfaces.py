@@ -293,3 +293,31 @@ def test_action_map_is_bit_identical_to_the_torch_formula(name):
         assert torch.equal(out, torch_formula(a))
     with pytest.raises(ValueError, match="action: non-finite"):
         tf._inv_apply_transform(torch.full((n,), float("nan")))
+
+
+@pytest.mark.parametrize("name", ["tcp_vel", "vices"])
+def test_normalized_numpy_path_is_bit_identical_to_the_torch_formula(name):
+    """`normalized` computes a CPU tensor without grad in numpy for speed (the prev_action
+    observation, once per decision); it must give exactly the float32 torch formula, for random,
+    boundary and batched physical actions, and keep autograd where the input requires grad."""
+    from parl.interfaces.base import normalized
+    iface = interface_transform(make_short(name, seed=0)).interface
+    lo = torch.as_tensor(iface.low, dtype=torch.float32)
+    hi = torch.as_tensor(iface.high, dtype=torch.float32)
+
+    def torch_formula(x):
+        return 2.0 * (x - lo) / (hi - lo) - 1.0
+
+    g = torch.Generator().manual_seed(1)
+    n = lo.numel()
+    u = torch.rand(256, n, generator=g)
+    cases = [lo + (hi - lo) * u[0], lo + (hi - lo) * u, lo.expand(3, n).clone(), hi.expand(3, n).clone(),
+             lo + (hi - lo) * (u * 3 - 1)]
+    for x in cases:
+        out = normalized(x, iface.low, iface.high)
+        assert isinstance(out, torch.Tensor) and out.dtype == torch.float32 and out.shape == x.shape
+        assert torch.equal(out, torch_formula(x))
+        np.testing.assert_array_equal(normalized(x.numpy(), iface.low, iface.high), out.numpy())
+    x = cases[1].clone().requires_grad_()
+    normalized(x, iface.low, iface.high).sum().backward()
+    assert torch.allclose(x.grad, (2.0 / (hi - lo)).expand_as(x))

@@ -272,3 +272,35 @@ def test_sigint_checkpoints_and_says_how_to_resume(tmp_path):
     train = read_csv(run / "train.csv")
     assert len(train) > rows_before and int(train[-1]["physics_step"]) >= 8000 - 16
     assert [int(r["episode"]) for r in train] == list(range(1, len(train) + 1))   # no gap, no duplicate
+
+
+def test_training_collector_keeps_no_trajectory_ids_and_collects_the_same_data():
+    """make_collector turns trajectory ids off (nothing reads them); with the same seeds its batches
+    hold exactly what a Collector with ids collects, across an episode end, minus the id entry."""
+    from torchrl.collectors import Collector
+    from torchrl.envs.utils import RandomPolicy
+
+    from parl.envs.factory import make_env
+    from parl.sim.task import TaskConfig
+    from parl.training.loop import make_collector
+
+    def batches(make):
+        # 0.2 s episodes = 12-13 decisions: the 40 frames cross episode ends
+        env = make_env(action="tcp_vel", seed=5, task=TaskConfig(timeout=0.2, success_hold=0.1))
+        torch.manual_seed(0)
+        col = make(env, RandomPolicy(env.action_spec))
+        col.reset()
+        it = iter(col)
+        out = [next(it) for _ in range(5)]
+        col.shutdown()
+        return torch.cat(out)
+
+    lean = batches(lambda env, pol: make_collector(env, pol, 8))
+    full = batches(lambda env, pol: Collector(env, pol, frames_per_batch=8, total_frames=-1,
+                                              auto_register_policy_transforms=False, device=torch.device("cpu")))
+    assert "collector" not in lean.keys() and ("collector", "traj_ids") in full.keys(True)
+    assert int(lean["next", "done"].sum()) >= 2
+    keys = set(full.exclude("collector").keys(True, True))
+    assert set(lean.keys(True, True)) == keys
+    for k in keys:
+        assert torch.equal(lean[k], full[k]), k

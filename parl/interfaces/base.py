@@ -199,11 +199,20 @@ def period_to_steps(name: str, period: float, dt: float) -> int:
 
 def normalized(x, low: np.ndarray, high: np.ndarray):
     """2 (x - low) / (high - low) - 1 in x's dtype: x a torch tensor (training) or a numpy array
-    (deployment runtime); the same float operations either way."""
+    (deployment runtime); the same float operations either way. A CPU tensor without grad is
+    computed in numpy and returned as a tensor: bit-identical (the same IEEE float32 operations,
+    tests/test_interfaces.py), and ~4x cheaper on the few elements of one decision, where each
+    torch op costs ~5 us (the collector calls this once per decision)."""
     if isinstance(x, np.ndarray):
-        lo = np.asarray(low, dtype=x.dtype)
-        hi = np.asarray(high, dtype=x.dtype)
-    else:
-        lo = torch.as_tensor(low, dtype=x.dtype, device=x.device)
-        hi = torch.as_tensor(high, dtype=x.dtype, device=x.device)
+        return _normalized_np(x, low, high)
+    if x.device.type == "cpu" and not x.requires_grad:
+        return torch.from_numpy(_normalized_np(x.numpy(), low, high))
+    lo = torch.as_tensor(low, dtype=x.dtype, device=x.device)
+    hi = torch.as_tensor(high, dtype=x.dtype, device=x.device)
+    return 2.0 * (x - lo) / (hi - lo) - 1.0
+
+
+def _normalized_np(x: np.ndarray, low, high) -> np.ndarray:
+    lo = np.asarray(low, dtype=x.dtype)
+    hi = np.asarray(high, dtype=x.dtype)
     return 2.0 * (x - lo) / (hi - lo) - 1.0

@@ -83,6 +83,21 @@ def make_train_env(kw: dict, seed: int, num_envs: int = 1, backend: str = "seria
                create_env_kwargs=[{"seed": seed + i} for i in range(num_envs)])
 
 
+def make_collector(env, policy, frames_per_batch: int, random_frames: int = 0) -> Collector:
+    """The training Collector: endless batches of `frames_per_batch` decisions, random actions for
+    the first `random_frames` (whole batches)."""
+    # The MLP policy needs no InitTracker/recurrent-state transforms: opt out of auto-registration.
+    # device: collection runs on the CPU whatever the learner's device (its policy is a CPU copy);
+    # naming it makes env, policy and storing device equal, so the Collector skips a TensorDict
+    # .to() per decision (~11 % of collection; batches identical).
+    # track_traj_ids=False: nothing reads ("collector", "traj_ids") (episodes end at "done", the
+    # replay buffer is uniform), and keeping them costs a copy and an update per decision (~8 % of
+    # collection, docs/performance.md).
+    return Collector(env, policy, frames_per_batch=int(frames_per_batch), total_frames=-1,
+                     init_random_frames=random_frames or None, auto_register_policy_transforms=False,
+                     device=torch.device("cpu"), track_traj_ids=False)
+
+
 def make_replay_buffer(algo, device) -> TensorDictReplayBuffer:
     # One replay draw per update round, split into its gradient steps' batches: uniform with
     # replacement, so the same distribution as one draw per step (the buffer does not change within
@@ -357,13 +372,7 @@ def train(cfg, run_dir: Path, timer=None) -> dict:
     # collector: random actions for the rest of the warm-up (whole batches), then the policy
     F = int(a.frames_per_batch)
     warm_left = -(-max(0, training.warm - st.decisions) // F) * F
-    # The MLP policy needs no InitTracker/recurrent-state transforms: opt out of auto-registration.
-    # device: collection runs on the CPU whatever the learner's device (its policy is a CPU copy);
-    # naming it makes env, policy and storing device equal, so the Collector skips a TensorDict
-    # .to() per decision (~11 % of collection; batches identical).
-    collector = Collector(train_env, learner.collection_policy, frames_per_batch=F, total_frames=-1,
-                          init_random_frames=warm_left or None, auto_register_policy_transforms=False,
-                          device=torch.device("cpu"))
+    collector = make_collector(train_env, learner.collection_policy, F, warm_left)
     if resumed:
         set_rng_state(train_env, ck["rng"])
     collector.reset()
