@@ -18,8 +18,11 @@ TARGETS = [
      "min over the 15/3, 27/9 and 18/14 sizes"),
     ("the same with LayerNorm critics (algo.critic_layer_norm)", "sac.train_ln_over_plain_ln_min", ">=", 0.95,
      "as above, both sides with a LayerNorm after each hidden critic layer"),
-    ("tcp_vel end-to-end grad steps vs bare sac_update", "e2e.tcp_vel.grad_steps_steady_over_reference", ">=", 0.85,
-     "training-loop gradient steps/s after warm-up, evaluations excluded, over standalone sac_update/s"),
+    ("tcp_vel end-to-end grad steps vs bare sac_update", "e2e.tcp_vel.grad_steps_steady_over_interleaved_probe",
+     ">=", 0.85, "training-loop gradient steps/s after warm-up, evaluations excluded, over standalone "
+     "sac_update/s: median over rounds of the stretch between two interleaved probes over those probes"),
+    ("the same, probes bracketing the run", "e2e.tcp_vel.grad_steps_steady_over_reference", ">=", 0.85,
+     "the steady rate over the standalone rate measured before and after the run (moves with the machine's speed)"),
     ("APF full budget (5e6 physics steps) projected wall", "projection.apf_5e6_wall_s", "<=", 300.0,
      "5e6 / measured APF end-to-end physics steps/s"),
     ("baseline full equal-time run, one free core, projected", "projection.baseline_full_free_core_s", "<=", 3600.0,

@@ -8,6 +8,8 @@ counts the evaluation's physics steps; a block costs a perf_counter pair.
 """
 from __future__ import annotations
 
+import contextlib
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -15,6 +17,7 @@ import time
 from pathlib import Path
 
 from parl.config import compose
+from parl.training.timing import LoopTimer
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -42,20 +45,67 @@ def e2e_overrides(action: str, quick: bool) -> tuple[list[str], dict]:
                 "eval_every_physics_steps": every}
 
 
-def e2e(action: str, quick: bool, extra: tuple[str, ...] = (), section: str = "e2e") -> tuple[dict, dict]:
+class ProbingTimer(LoopTimer):
+    """The loop's LoopTimer, plus a probe of the bare update run between two blocks: before every
+    `every`-th collect block once gradient steps have started, `probe()` (a Sample of a few
+    sac_update calls on a separate SAC of the same networks, so the run's own learning is
+    untouched) runs and its span is kept. The loop's rate in each stretch between two probes over
+    the rate of the two probes around it is one round of an interleaved comparison: a change of
+    the machine's speed during the run (this VM's moves by up to 2x within a minute) hits both
+    sides of a round alike. e2e() takes the probes' time out of every figure of the run."""
+
+    def __init__(self, probe, every: int, spans_of=("eval",)):
+        super().__init__(spans_of)
+        self._probe, self._every, self._collects = probe, int(every), 0
+        self.probes: list[tuple[float, float, int, object]] = []   # (start, end, updates before, Sample)
+
+    @contextlib.contextmanager
+    def block(self, name: str):
+        if name == "collect" and self.calls.get("update", 0) > 0:
+            self._collects += 1
+            if self._collects % self._every == 0:
+                t0 = time.perf_counter()
+                sample = self._probe()
+                self.probes.append((t0, time.perf_counter(), self.calls["update"], sample))
+        with super().block(name):
+            yield
+
+    def round_ratios(self) -> list[float]:
+        """Per stretch between consecutive probes: gradient steps/s (evaluation spans out) over the
+        mean update rate of the two probes."""
+        out = []
+        for (_, a1, ua, sa), (b0, _, ub, sb) in zip(self.probes, self.probes[1:]):
+            dt = b0 - a1 - _overlap(self.spans.get("eval", []), a1, b0)
+            if ub > ua and dt > 0:
+                ref = 0.5 * (sa.units["updates"] / sa.wall + sb.units["updates"] / sb.wall)
+                out.append((ub - ua) / dt / ref)
+        return out
+
+
+def _overlap(spans, a: float, b: float) -> float:
+    """Seconds of the (start, end) spans inside [a, b]."""
+    return sum(max(0.0, min(e, b) - max(s, a)) for s, e in spans)
+
+
+def e2e(action: str, quick: bool, extra: tuple[str, ...] = (), section: str = "e2e",
+        timer: LoopTimer | None = None) -> tuple[dict, dict]:
+    """One short training run of `action` timed block by block. timer: a ProbingTimer to interleave
+    bare-update probes (their time is taken out of the run's wall and CPU time)."""
     from parl.training.loop import train
-    from parl.training.timing import LoopTimer
     overrides, info = e2e_overrides(action, quick)
     overrides = overrides + list(extra)
     cfg = compose(overrides)
+    timer = timer or LoopTimer(spans_of=("eval",))
     with tempfile.TemporaryDirectory(prefix=f"parl_bench_{action}_") as tmp:
         t0 = time.perf_counter()
         c0 = time.process_time()
-        timer = LoopTimer(spans_of=("eval",))
         summary = train(cfg, Path(tmp) / "run", timer=timer)
-        wall = time.perf_counter() - t0
+        t_end = time.perf_counter()
         cpu = time.process_time() - c0
-        t_end = t0 + wall
+    probes = getattr(timer, "probes", [])
+    probe_wall = sum(b - a for a, b, _, _ in probes)
+    wall = t_end - t0 - probe_wall
+    cpu -= sum(s.cpu for _, _, _, s in probes)
     if summary["updates"] == 0:
         raise RuntimeError(f"bench: the {action} end-to-end run made no gradient step ({info})")
     t, eval_steps = timer.seconds, int(timer.counts["eval_physics_steps"])
@@ -75,8 +125,8 @@ def e2e(action: str, quick: bool, extra: tuple[str, ...] = (), section: str = "e
     figs[p + "share.other"] = (wall - accounted) / wall
     # Steady state: from the first gradient step to the end, evaluations taken out.
     start = timer.first_start["update"]
-    eval_after = sum(min(b, t_end) - max(a, start) for a, b in timer.spans["eval"] if b > start)
-    steady = t_end - start - eval_after
+    steady = t_end - start - _overlap(timer.spans["eval"], start, t_end) - _overlap(
+        [(a, b) for a, b, _, _ in probes], start, t_end)
     figs[p + "grad_steps_per_s_steady"] = summary["updates"] / steady
     ctx = {**info, "overrides": overrides, "physics_steps": summary["physics_steps"],
            "decisions": summary["decisions"], "updates": summary["updates"], "episodes": summary["episodes"],
@@ -98,10 +148,16 @@ E2E_VARIANTS = {
 }
 
 
+# Interleaved probes of the e2e run (ProbingTimer): updates per probe, batches between probes.
+PROBE_UPDATES, PROBE_EVERY = {True: 3, False: 10}, {True: 2, False: 4}
+
+
 def e2e_tcp_vel_with_reference(quick: bool, section: str = "e2e") -> tuple[dict, dict]:
-    """tcp_vel end-to-end run bracketed by standalone sac_update probes of the same networks (the
-    run's hidden sizes and critic LayerNorm), loss, matmul precision and batch size, so the
-    e2e/standalone ratio compares rates taken minutes, not sections, apart. `section`: a key of
+    """tcp_vel end-to-end run with standalone sac_update probes of the same networks (the run's
+    hidden sizes and critic LayerNorm), loss, matmul precision and batch size: bracketing it
+    (grad_steps_steady_over_reference: the rates taken ~a minute apart) and interleaved with its
+    batches (grad_steps_steady_over_interleaved_probe: median of the per-round ratios, the figure
+    that stays put when the machine's speed moves during the run). `section`: a key of
     E2E_VARIANTS (e2e_torchrl: algo=sac_torchrl, the stock SACLoss path; e2e_bf16:
     algo.matmul_precision=bf16)."""
     from benchmarks import sac as sac_bench
@@ -114,7 +170,8 @@ def e2e_tcp_vel_with_reference(quick: bool, section: str = "e2e") -> tuple[dict,
     sac = sac_bench.build("tcp_vel", hidden=tuple(algo.hidden_sizes), loss=v["loss"], matmul_precision=v["precision"],
                           critic_layer_norm=bool(algo.get("critic_layer_norm", False)))
     before, sac, batches = sac_bench.update_rate_probe(secs, sac, sac_bench.random_batches(8))
-    figs, ctx = e2e("tcp_vel", quick, extra, section)
+    timer = ProbingTimer(lambda: sac_bench.loss_block(sac, batches, PROBE_UPDATES[quick]), PROBE_EVERY[quick])
+    figs, ctx = e2e("tcp_vel", quick, extra, section, timer=timer)
     after, _, _ = sac_bench.update_rate_probe(secs, sac, batches)
     ref = (before.units["updates"] + after.units["updates"]) / (before.wall + after.wall)
     p = f"{section}.tcp_vel."
@@ -123,6 +180,14 @@ def e2e_tcp_vel_with_reference(quick: bool, section: str = "e2e") -> tuple[dict,
     figs[p + "grad_steps_steady_over_reference"] = figs[p + "grad_steps_per_s_steady"] / ref
     ctx["reference_probe_updates_per_s"] = {"before": before.units["updates"] / before.wall,
                                             "after": after.units["updates"] / after.wall}
+    rounds = timer.round_ratios()
+    if rounds:
+        figs[p + "grad_steps_steady_over_interleaved_probe"] = statistics.median(rounds)
+        q = statistics.quantiles(rounds, n=4) if len(rounds) >= 4 else (min(rounds), max(rounds))
+        ctx["interleaved_probe"] = {"rounds": len(rounds), "iqr": [q[0], q[-1]], "min": min(rounds),
+                                    "max": max(rounds), "updates_per_probe": PROBE_UPDATES[quick],
+                                    "batches_between_probes": PROBE_EVERY[quick],
+                                    "probe_updates_per_s": [s.units["updates"] / s.wall for *_, s in timer.probes]}
     return figs, ctx
 
 

@@ -50,8 +50,10 @@ def expected_figures() -> list[str]:
     keys += [f"e2e_bf16.tcp_vel.{k}" for k in ("wall_s", "grad_steps_per_s_steady", "update_rate_in_loop",
                                                "grad_steps_steady_over_reference", "share.update", "share.eval")]
     keys += ["projection_bf16.baseline_full_free_core_s", "projection_bf16.comparison_12_runs_2_jobs_s"]
+    keys += ["e2e_bf16.tcp_vel.grad_steps_steady_over_interleaved_probe"]
     keys += ["e2e.tcp_vel.reference_sac_updates_per_s", "e2e.tcp_vel.grad_steps_over_reference",
-             "e2e.tcp_vel.grad_steps_steady_over_reference", "rss.smoke_peak_mib",
+             "e2e.tcp_vel.grad_steps_steady_over_reference", "e2e.tcp_vel.grad_steps_steady_over_interleaved_probe",
+             "rss.smoke_peak_mib",
              "projection.apf_5e6_wall_s", "projection.apf_5e6_wall_s_paper_eval",
              "projection.baseline_full_wall_s", "projection.baseline_full_free_core_s",
              "projection.comparison_12_runs_2_jobs_s",
@@ -263,3 +265,36 @@ def test_targets_and_projection_from_figures():
                       "projection.comparison_12_runs_2_jobs_s": True, "multirun.two_job_speedup": False,
                       "projection_bf16.baseline_full_free_core_s": True,
                       "projection_bf16.comparison_12_runs_2_jobs_s": True}
+
+
+def test_probing_timer_probes_every_nth_collect_once_updates_run_and_rates_rounds():
+    """ProbingTimer runs the probe before every `every`-th collect block after the first update,
+    outside every block; a round's ratio is the loop's updates/s between two probes (evaluation
+    spans taken out) over the mean rate of those two probes."""
+    from benchmarks.timing import Sample
+    from benchmarks.training import ProbingTimer
+    calls = []
+
+    def probe():
+        calls.append(1)
+        return Sample(0.5, 0.5, {"updates": 5})   # 10 updates/s
+
+    t = ProbingTimer(probe, every=2)
+    for _ in range(3):                   # warm-up: collect blocks before any update never probe
+        with t.block("collect"):
+            pass
+    assert not calls
+    for _ in range(4):
+        with t.block("collect"):
+            pass
+        with t.block("update"):
+            pass
+    assert len(calls) == 1 and len(t.probes) == 1     # collects 5-7 follow updates: the 2nd of them probed
+    assert "probe" not in t.seconds and t.calls["collect"] == 7
+    # Rounds from given spans: probes end at 1 s and start at 3 s with 20 updates in between.
+    s10 = Sample(1.0, 1.0, {"updates": 10})
+    t.probes = [(0.0, 1.0, 0, s10), (3.0, 4.0, 20, Sample(1.0, 1.0, {"updates": 30}))]
+    t.spans["eval"] = []
+    assert t.round_ratios() == pytest.approx([10.0 / 20.0])    # 10 updates/s over the probes' mean 20/s
+    t.spans["eval"] = [(1.5, 2.5)]                              # 1 s of evaluation inside the stretch
+    assert t.round_ratios() == pytest.approx([20.0 / 20.0])
