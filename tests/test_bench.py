@@ -214,6 +214,7 @@ def test_targets_and_projection_from_figures():
     figs = {"physics.contact.controlled_over_raw": 0.9, "env.tcp_vel.torchrl_over_bare": 0.5,
             "sac.train_over_plain_min": 0.96, "sac.train_ln_over_plain_ln_min": 0.9,
             "e2e.tcp_vel.grad_steps_steady_over_reference": 0.9,
+            "e2e.tcp_vel.grad_steps_steady_over_interleaved_probe": 0.8,
             "e2e.apf.physics_steps_per_s": 20000.0, "e2e.apf.wall_s": 10.0, "e2e.apf.share.eval": 0.5,
             "e2e.apf.eval_physics_steps_per_s": 40000.0, "multirun.two_job_speedup": 1.5,
             "e2e.tcp_vel.wall_s": 20.0, "sac.tcp_vel.train_updates_per_s": 100.0,
@@ -260,6 +261,7 @@ def test_targets_and_projection_from_figures():
     passed = {t["figure"]: t["pass"] for t in report.evaluate_targets(figs)}
     assert passed == {"physics.contact.controlled_over_raw": True, "env.tcp_vel.torchrl_over_bare": False,
                       "sac.train_over_plain_min": True, "sac.train_ln_over_plain_ln_min": False,
+                      "e2e.tcp_vel.grad_steps_steady_over_interleaved_probe": False,
                       "e2e.tcp_vel.grad_steps_steady_over_reference": True,
                       "projection.apf_5e6_wall_s": True, "projection.baseline_full_free_core_s": True,
                       "projection.comparison_12_runs_2_jobs_s": True, "multirun.two_job_speedup": False,
