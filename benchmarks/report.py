@@ -44,9 +44,11 @@ def baseline_projection(figs: dict, ctx: dict, baseline: dict, section: str = "e
                         prefix: str = "projection.") -> None:
     """Wall clock of one full equal-time baseline run and of the 12-run comparison, from the
     tcp_vel end-to-end run's measured costs: per decision (collection, replay extension, loop
-    bookkeeping), per gradient step (update, replay sampling), per evaluation decision and per
-    checkpoint, times the counts of the full protocol (`baseline`: decisions, warm-up, evaluations,
-    episodes, the 1,250-decision timeout as episode length: an upper bound). "free core" scales
+    bookkeeping inside the loop), per gradient step (update, replay sampling), per evaluation
+    decision and per checkpoint, times the counts of the full protocol (`baseline`: decisions,
+    warm-up, evaluations, episodes, the 1,250-decision timeout as episode length: an upper bound),
+    plus the run's one-off setup and teardown (before the loop's first block, after its last) once.
+    "free core" scales
     the wall-clock costs by the run's CPU time over its wall time (the time the process really
     had a core). vices's updates are scaled by the sac section's 27/9 over 15/3 update rate."""
     t = ctx.get(section, {}).get("tcp_vel")
@@ -54,7 +56,9 @@ def baseline_projection(figs: dict, ctx: dict, baseline: dict, section: str = "e
         return
     sec, d, u = t["seconds"], t["decisions"], t["updates"]
     wall = figs[f"{section}.tcp_vel.wall_s"]
-    other = wall - sum(sec.get(k, 0.0) for k in ("collect", "update", "rb_sample", "rb_extend", "eval", "checkpoint"))
+    once = t.get("setup_s", 0.0) + t.get("teardown_s", 0.0)
+    other = wall - once - sum(sec.get(k, 0.0) for k in ("collect", "update", "rb_sample", "rb_extend", "eval",
+                                                        "checkpoint"))
     per_decision = (sec.get("collect", 0.0) + sec.get("rb_extend", 0.0) + max(other, 0.0)) / d
     per_update = (sec.get("update", 0.0) + sec.get("rb_sample", 0.0)) / u
     per_eval_decision = sec["eval"] / (t["eval_physics_steps"] / baseline["decision_steps"])
@@ -63,7 +67,7 @@ def baseline_projection(figs: dict, ctx: dict, baseline: dict, section: str = "e
     E = baseline["evals"] * baseline["episodes_per_eval"] * baseline["episode_decisions_max"]
     cpu_frac = min(1.0, t["cpu_s"] / wall)
     parts = {"collect": D * per_decision, "update": (D - W) * per_update, "eval": E * per_eval_decision,
-             "checkpoint": baseline["evals"] * per_checkpoint}
+             "checkpoint": baseline["evals"] * per_checkpoint, "setup": once}
     total = sum(parts.values())
     figs[prefix + "baseline_full_wall_s"] = total
     figs[prefix + "baseline_full_free_core_s"] = total * cpu_frac
@@ -102,16 +106,21 @@ def add_projections(figs: dict, ctx: dict, paper: dict | None, baseline: dict | 
 def apf_projection(figs: dict, ctx: dict, paper: dict | None) -> None:
     """Wall clock of a 5e6-physics-step APF run from the e2e section's apf run, and with the
     paper's evaluation protocol at the measured evaluation rate and episode length."""
-    figs["projection.apf_5e6_wall_s"] = APF_FULL_BUDGET / figs["e2e.apf.physics_steps_per_s"]
-    a = ctx.get("e2e", {}).get("apf")
+    a = ctx.get("e2e", {}).get("apf") or {}
+    # The run's one-off setup and teardown counted once, not spread over the physics steps.
+    once = a.get("setup_s", 0.0) + a.get("teardown_s", 0.0)
+    wall = figs.get("e2e.apf.wall_s", 0.0)
+    figs["projection.apf_5e6_wall_s"] = (APF_FULL_BUDGET * (wall - once) / a["physics_steps"] + once
+                                         if once and a.get("physics_steps") else
+                                         APF_FULL_BUDGET / figs["e2e.apf.physics_steps_per_s"])
     if a and paper and a["evals"] > 0:
         # Training part at the measured rate without evaluations, plus the paper's evaluation
         # protocol at the measured evaluation rate and episode length.
-        wall_noeval = figs["e2e.apf.wall_s"] * (1.0 - figs["e2e.apf.share.eval"])
+        wall_noeval = figs["e2e.apf.wall_s"] * (1.0 - figs["e2e.apf.share.eval"]) - once
         train_rate = a["physics_steps"] / wall_noeval
         ep_len = a["eval_physics_steps"] / a["evals"]   # one episode per bench evaluation
         eval_steps = paper["evals"] * paper["episodes_per_eval"] * ep_len
-        figs["projection.apf_5e6_wall_s_paper_eval"] = (APF_FULL_BUDGET / train_rate
+        figs["projection.apf_5e6_wall_s_paper_eval"] = (APF_FULL_BUDGET / train_rate + once
                                                         + eval_steps / figs["e2e.apf.eval_physics_steps_per_s"])
         ctx["projection"] = {"paper_evals": paper["evals"], "paper_episodes_per_eval": paper["episodes_per_eval"],
                              "eval_episode_physics_steps_measured": ep_len,

@@ -123,6 +123,11 @@ def e2e(action: str, quick: bool, extra: tuple[str, ...] = (), section: str = "e
         figs[p + f"share.{k}"] = t[k] / wall
         accounted += t[k]
     figs[p + "share.other"] = (wall - accounted) / wall
+    # What lies outside the loop (building env, learner and collector before the first block; the
+    # summary and shutdown after the last) a run pays once, whatever its length: the projections
+    # count it once instead of spreading it over the decisions (probes only run between blocks).
+    setup = min(timer.first_start.values()) - t0
+    teardown = t_end - timer.last_end
     # Steady state: from the first gradient step to the end, evaluations taken out.
     start = timer.first_start["update"]
     steady = t_end - start - _overlap(timer.spans["eval"], start, t_end) - _overlap(
@@ -132,7 +137,7 @@ def e2e(action: str, quick: bool, extra: tuple[str, ...] = (), section: str = "e
            "decisions": summary["decisions"], "updates": summary["updates"], "episodes": summary["episodes"],
            "eval_physics_steps": eval_steps, "evals": timer.calls["eval"],
            "seconds": {k: round(v, 3) for k, v in t.items()}, "calls": dict(timer.calls),
-           "warmup_s": start - t0, "steady_s": steady, "cpu_s": cpu}
+           "warmup_s": start - t0, "steady_s": steady, "cpu_s": cpu, "setup_s": setup, "teardown_s": teardown}
     return figs, ctx
 
 

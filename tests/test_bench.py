@@ -203,6 +203,8 @@ def test_loop_timer_times_the_loops_blocks_without_changing_the_run(tmp_path):
     assert all(v > 0 for v in timer.seconds.values())
     assert timer.calls["update"] == s["updates"] and timer.calls["eval"] == len(timer.spans["eval"]) == 2
     assert timer.counts["eval_physics_steps"] > 0 and "update" not in timer.spans
+    # last_end: the end of the loop's last block (what follows it is the run's teardown)
+    assert timer.last_end >= max(b for _, b in timer.spans["eval"]) > min(timer.first_start.values())
     train(cfg, tmp_path / "plain")
     rows = lambda d, f: [{k: v for k, v in r.items() if k != "wall_time"}  # noqa: E731
                          for r in csv.DictReader(open(d / f))]
@@ -258,6 +260,18 @@ def test_targets_and_projection_from_figures():
     report.add_projections(alone, {"e2e_bf16": ctx["e2e_bf16"]}, None, baseline)
     assert alone["projection_bf16.baseline_full_free_core_s"] == pytest.approx(144.2)
     assert "projection_bf16.comparison_12_runs_2_jobs_s" not in alone
+    # A run's one-off setup and teardown (outside the loop's blocks) are counted once, not per
+    # decision: 1.5 s + 0.5 s of the 3 s "other" leave 1 s in the loop -> (2 + 1 + 1) ms per decision.
+    ctx_once = {"e2e": {"apf": {**ctx["e2e"]["apf"], "setup_s": 0.8, "teardown_s": 0.2},
+                        "tcp_vel": {**tv, "setup_s": 1.5, "teardown_s": 0.5}}}
+    once = {k: v for k, v in figs.items() if k.startswith(("e2e.", "sac.", "multirun."))}
+    report.add_projections(once, ctx_once, {"evals": 21, "episodes_per_eval": 27}, baseline)
+    assert once["projection.baseline_full_wall_s"] == pytest.approx(40.0 + 160.0 + 1.2 + 3.0 + 2.0)
+    assert once["projection.baseline_full.share.setup"] == pytest.approx(2.0 / 206.2)
+    # apf: 5e6 steps at 100000 per (10 - 1) s -> 450 s, plus the 1 s once; with the paper's
+    # evaluations: the training rate without them, 100000 per (5 - 1) s -> 200 s, + 1 s + 283.5 s.
+    assert once["projection.apf_5e6_wall_s"] == pytest.approx(451.0)
+    assert once["projection.apf_5e6_wall_s_paper_eval"] == pytest.approx(200.0 + 1.0 + 283.5)
     passed = {t["figure"]: t["pass"] for t in report.evaluate_targets(figs)}
     assert passed == {"physics.contact.controlled_over_raw": True, "env.tcp_vel.torchrl_over_bare": False,
                       "sac.train_over_plain_min": True, "sac.train_ln_over_plain_ln_min": False,

@@ -24,8 +24,10 @@ from collections import defaultdict
 # perf_counter. The bench's other timer, benchmarks.timing.Clock, also needs thread CPU time and
 # one sample per interleaved round, which a per-name mean/total cannot give.
 class LoopTimer:
-    """Seconds and calls per block, the start of each block's first call, and the (start, end)
-    spans of the blocks named in `spans_of` (evaluations by default: few and long)."""
+    """Seconds and calls per block, the start of each block's first call, the end of the latest
+    block (`last_end`: with first_start, what lies before and after the loop, i.e. a run's one-off
+    setup and teardown), and the (start, end) spans of the blocks named in `spans_of` (evaluations
+    by default: few and long)."""
 
     def __init__(self, spans_of=("eval",)):
         self.seconds: dict[str, float] = defaultdict(float)
@@ -33,6 +35,7 @@ class LoopTimer:
         self.counts: dict[str, float] = defaultdict(float)
         self.first_start: dict[str, float] = {}
         self.spans: dict[str, list[tuple[float, float]]] = defaultdict(list)
+        self.last_end: float | None = None
         self._spans_of = frozenset(spans_of)
 
     @contextlib.contextmanager
@@ -45,6 +48,7 @@ class LoopTimer:
             t1 = time.perf_counter()
             self.seconds[name] += t1 - t0
             self.calls[name] += 1
+            self.last_end = t1
             if name in self._spans_of:
                 self.spans[name].append((t0, t1))
 
