@@ -13,11 +13,14 @@ TARGETS = [
      "PegInHoleSim.advance steps/s over raw mj_step/s, same state"),
     ("TorchRL env vs bare sim, tcp_vel (62.5 Hz)", "env.tcp_vel.torchrl_over_bare", ">=", 0.85,
      "TransformedEnv.step decisions/s over begin_decision+advance (= bare time / TorchRL time)"),
-    ("training SAC update vs plain PyTorch, worst size", "sac.train_over_plain_min", ">=", 0.95,
-     "make_sac+sac_update (FastSACLoss) updates/s over benchmarks/plain_sac.py, batch 256, 2x256, 1 thread, "
-     "min over the 15/3, 27/9 and 18/14 sizes"),
-    ("the same with LayerNorm critics (algo.critic_layer_norm)", "sac.train_ln_over_plain_ln_min", ">=", 0.95,
-     "as above, both sides with a LayerNorm after each hidden critic layer"),
+    # LayerNorm critics first: they are what training runs (conf/algo/sac.yaml critic_layer_norm: true)
+    ("training SAC update vs plain PyTorch, worst size (LayerNorm critics, the default)",
+     "sac.train_ln_over_plain_ln_min", ">=", 0.95,
+     "make_sac+sac_update (FastSACLoss) updates/s over benchmarks/plain_sac.py, both with a LayerNorm after "
+     "each hidden critic layer (algo.critic_layer_norm), batch 256, 2x256, 1 thread, min over the 15/3, 27/9 "
+     "and 18/14 sizes"),
+    ("the same without LayerNorm (algo.critic_layer_norm=false)", "sac.train_over_plain_min", ">=", 0.95,
+     "as above, plain MLP critics on both sides"),
     ("tcp_vel end-to-end grad steps vs bare sac_update", "e2e.tcp_vel.grad_steps_steady_over_interleaved_probe",
      ">=", 0.85, "training-loop gradient steps/s after warm-up, evaluations excluded, over standalone "
      "sac_update/s: median over rounds of the stretch between two interleaved probes over those probes"),
