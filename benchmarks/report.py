@@ -50,16 +50,15 @@ def baseline_projection(figs: dict, ctx: dict, baseline: dict, section: str = "e
     bookkeeping inside the loop), per gradient step (update, replay sampling), per evaluation
     decision and per checkpoint, times the counts of the full protocol (`baseline`: decisions,
     warm-up, evaluations, episodes, the 1,250-decision timeout as episode length: an upper bound),
-    plus the run's one-off setup and teardown (before the loop's first block, after its last) once.
-    "free core" scales
-    the wall-clock costs by the run's CPU time over its wall time (the time the process really
-    had a core). vices's updates are scaled by the sac section's 27/9 over 15/3 update rate."""
+    plus the run's one-off setup and teardown once (one_off_s). "free core" scales the wall-clock
+    costs by the run's CPU time over its wall time (the time the process really had a core).
+    vices's updates are scaled by the sac section's 27/9 over 15/3 update rate."""
     t = ctx.get(section, {}).get("tcp_vel")
     if not t or not baseline or t.get("updates", 0) == 0 or t.get("eval_physics_steps", 0) == 0:
         return
     sec, d, u = t["seconds"], t["decisions"], t["updates"]
     wall = figs[f"{section}.tcp_vel.wall_s"]
-    once = t.get("setup_s", 0.0) + t.get("teardown_s", 0.0)
+    once = one_off_s(t)
     other = wall - once - sum(sec.get(k, 0.0) for k in ("collect", "update", "rb_sample", "rb_extend", "eval",
                                                         "checkpoint"))
     per_decision = (sec.get("collect", 0.0) + sec.get("rb_extend", 0.0) + max(other, 0.0)) / d
@@ -97,6 +96,13 @@ def baseline_projection(figs: dict, ctx: dict, baseline: dict, section: str = "e
         ctx[prefix + "baseline"]["comparison_two_job_speedup_measured"] = speedup
 
 
+def one_off_s(run: dict) -> float:
+    """Seconds of an e2e run outside the loop's blocks (building env, learner and collector before
+    the first; summary and shutdown after the last): paid once per run whatever its length, so the
+    projections add them once instead of spreading them over decisions or physics steps."""
+    return run.get("setup_s", 0.0) + run.get("teardown_s", 0.0)
+
+
 def add_projections(figs: dict, ctx: dict, paper: dict | None, baseline: dict | None = None) -> None:
     k = "e2e.apf.physics_steps_per_s"
     if k in figs:
@@ -108,18 +114,17 @@ def add_projections(figs: dict, ctx: dict, paper: dict | None, baseline: dict | 
 
 def apf_projection(figs: dict, ctx: dict, paper: dict | None) -> None:
     """Wall clock of a 5e6-physics-step APF run from the e2e section's apf run, and with the
-    paper's evaluation protocol at the measured evaluation rate and episode length."""
+    paper's evaluation protocol at the measured evaluation rate and episode length; the run's
+    one-off setup and teardown (one_off_s) counted once."""
     a = ctx.get("e2e", {}).get("apf") or {}
-    # The run's one-off setup and teardown counted once, not spread over the physics steps.
-    once = a.get("setup_s", 0.0) + a.get("teardown_s", 0.0)
-    wall = figs.get("e2e.apf.wall_s", 0.0)
-    figs["projection.apf_5e6_wall_s"] = (APF_FULL_BUDGET * (wall - once) / a["physics_steps"] + once
-                                         if once and a.get("physics_steps") else
-                                         APF_FULL_BUDGET / figs["e2e.apf.physics_steps_per_s"])
+    once = one_off_s(a)
+    wall = figs["e2e.apf.wall_s"]
+    steps_s = APF_FULL_BUDGET / figs["e2e.apf.physics_steps_per_s"]   # the bench run's rate, one-off time in
+    figs["projection.apf_5e6_wall_s"] = steps_s * (wall - once) / wall + once
     if a and paper and a["evals"] > 0:
         # Training part at the measured rate without evaluations, plus the paper's evaluation
         # protocol at the measured evaluation rate and episode length.
-        wall_noeval = figs["e2e.apf.wall_s"] * (1.0 - figs["e2e.apf.share.eval"]) - once
+        wall_noeval = wall * (1.0 - figs["e2e.apf.share.eval"]) - once
         train_rate = a["physics_steps"] / wall_noeval
         ep_len = a["eval_physics_steps"] / a["evals"]   # one episode per bench evaluation
         eval_steps = paper["evals"] * paper["episodes_per_eval"] * ep_len

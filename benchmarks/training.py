@@ -123,9 +123,7 @@ def e2e(action: str, quick: bool, extra: tuple[str, ...] = (), section: str = "e
         figs[p + f"share.{k}"] = t[k] / wall
         accounted += t[k]
     figs[p + "share.other"] = (wall - accounted) / wall
-    # What lies outside the loop (building env, learner and collector before the first block; the
-    # summary and shutdown after the last) a run pays once, whatever its length: the projections
-    # count it once instead of spreading it over the decisions (probes only run between blocks).
+    # Outside the loop's blocks: paid once per run (report.one_off_s); probes only run between blocks.
     setup = min(timer.first_start.values()) - t0
     teardown = t_end - timer.last_end
     # Steady state: from the first gradient step to the end, evaluations taken out.

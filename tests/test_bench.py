@@ -268,9 +268,10 @@ def test_targets_and_projection_from_figures():
     report.add_projections(once, ctx_once, {"evals": 21, "episodes_per_eval": 27}, baseline)
     assert once["projection.baseline_full_wall_s"] == pytest.approx(40.0 + 160.0 + 1.2 + 3.0 + 2.0)
     assert once["projection.baseline_full.share.setup"] == pytest.approx(2.0 / 206.2)
-    # apf: 5e6 steps at 100000 per (10 - 1) s -> 450 s, plus the 1 s once; with the paper's
-    # evaluations: the training rate without them, 100000 per (5 - 1) s -> 200 s, + 1 s + 283.5 s.
-    assert once["projection.apf_5e6_wall_s"] == pytest.approx(451.0)
+    # apf: 5e6 steps at 20000/s over the 10 s wall -> 250 s, of which 9/10 scale with the steps,
+    # plus the 1 s once; with the paper's evaluations: the training rate without them, 100000 steps
+    # per (5 - 1) s -> 200 s, + 1 s + 283.5 s.
+    assert once["projection.apf_5e6_wall_s"] == pytest.approx(250.0 * 0.9 + 1.0)
     assert once["projection.apf_5e6_wall_s_paper_eval"] == pytest.approx(200.0 + 1.0 + 283.5)
     passed = {t["figure"]: t["pass"] for t in report.evaluate_targets(figs)}
     assert passed == {"physics.contact.controlled_over_raw": True, "env.tcp_vel.torchrl_over_bare": False,
