@@ -57,17 +57,25 @@ def rate(samples: list[Sample], unit: str, clock: str = "wall") -> float:
     return sum(s.units[unit] for s in samples) / t
 
 
+def round_ratios(num: list[Sample], den: list[Sample], unit: str, clock: str = "wall") -> list[float]:
+    """rate(num) / rate(den) of each round's back-to-back pair."""
+    return [(a.units[unit] / getattr(a, clock)) / (b.units[unit] / getattr(b, clock)) for a, b in zip(num, den)]
+
+
 def ratio(num: list[Sample], den: list[Sample], unit: str, clock: str = "wall") -> float:
     """Median over rounds of rate(num) / rate(den): each round's pair ran back to back, so a load
     change between rounds cancels; the median drops rounds where it changed inside a pair."""
-    rs = [(a.units[unit] / getattr(a, clock)) / (b.units[unit] / getattr(b, clock)) for a, b in zip(num, den)]
-    return statistics.median(rs)
+    return statistics.median(round_ratios(num, den, unit, clock))
+
+
+def iqr(values: list[float]) -> tuple[float, float]:
+    """Interquartile range (min and max below 4 values)."""
+    if len(values) < 4:
+        return min(values), max(values)
+    q = statistics.quantiles(values, n=4)
+    return q[0], q[2]
 
 
 def spread(num: list[Sample], den: list[Sample], unit: str, clock: str = "wall") -> tuple[float, float]:
     """Interquartile range of the per-round ratios (how much the load moved them)."""
-    rs = sorted((a.units[unit] / getattr(a, clock)) / (b.units[unit] / getattr(b, clock)) for a, b in zip(num, den))
-    if len(rs) < 4:
-        return rs[0], rs[-1]
-    q = statistics.quantiles(rs, n=4)
-    return q[0], q[2]
+    return iqr(round_ratios(num, den, unit, clock))

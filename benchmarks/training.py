@@ -16,6 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from benchmarks.timing import iqr
 from parl.config import compose
 from parl.training.timing import LoopTimer
 
@@ -186,8 +187,7 @@ def e2e_tcp_vel_with_reference(quick: bool, section: str = "e2e") -> tuple[dict,
     rounds = timer.round_ratios()
     if rounds:
         figs[p + "grad_steps_steady_over_interleaved_probe"] = statistics.median(rounds)
-        q = statistics.quantiles(rounds, n=4) if len(rounds) >= 4 else (min(rounds), max(rounds))
-        ctx["interleaved_probe"] = {"rounds": len(rounds), "iqr": [q[0], q[-1]], "min": min(rounds),
+        ctx["interleaved_probe"] = {"rounds": len(rounds), "iqr": list(iqr(rounds)), "min": min(rounds),
                                     "max": max(rounds), "updates_per_probe": PROBE_UPDATES[quick],
                                     "batches_between_probes": PROBE_EVERY[quick],
                                     "probe_updates_per_s": [s.units["updates"] / s.wall for *_, s in timer.probes]}

@@ -207,12 +207,14 @@ def normalized(x, low: np.ndarray, high: np.ndarray):
         return _normalized_np(x, low, high)
     if x.device.type == "cpu" and not x.requires_grad:
         return torch.from_numpy(_normalized_np(x.numpy(), low, high))
-    lo = torch.as_tensor(low, dtype=x.dtype, device=x.device)
-    hi = torch.as_tensor(high, dtype=x.dtype, device=x.device)
-    return 2.0 * (x - lo) / (hi - lo) - 1.0
+    return _unit_interval(x, torch.as_tensor(low, dtype=x.dtype, device=x.device),
+                          torch.as_tensor(high, dtype=x.dtype, device=x.device))
 
 
 def _normalized_np(x: np.ndarray, low, high) -> np.ndarray:
-    lo = np.asarray(low, dtype=x.dtype)
-    hi = np.asarray(high, dtype=x.dtype)
+    return _unit_interval(x, np.asarray(low, dtype=x.dtype), np.asarray(high, dtype=x.dtype))
+
+
+def _unit_interval(x, lo, hi):
+    # one formula for numpy and torch operands: the numpy path's bit-identity rests on it
     return 2.0 * (x - lo) / (hi - lo) - 1.0
