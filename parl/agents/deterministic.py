@@ -14,7 +14,12 @@ from __future__ import annotations
 import copy
 
 import torch
+import torch.nn.functional as F
 from torch import nn
+
+_LINEAR = object()
+# Layer type -> the function its forward computes; any other layer (nn.ELU, with its alpha) is called.
+_FUNCTIONAL = {nn.Linear: _LINEAR, nn.ReLU: torch.relu, nn.Tanh: torch.tanh}
 
 # What policy.json says the exported module computes (parl.export).
 OUTPUT_DEFINITION = ("deterministic normalized action in [-1, 1]: clamp(tanh(loc), -(1 - 1e-6), 1 - 1e-6), "
@@ -38,7 +43,14 @@ class DeterministicPolicy(nn.Module):
         self.lim = 1.0 - float(torch.finfo(torch.float32).resolution)
 
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
-        loc = self.layers(observation)[..., : self.action_dim]
+        # The layers as their functions (the same ops as calling the modules, bit-identical): the
+        # evaluation calls this once per decision on one observation, where nn.Module call
+        # overhead (~10 us a layer) is most of the cost.
+        x = observation
+        for m in self.layers:
+            fn = _FUNCTIONAL.get(type(m))
+            x = F.linear(x, m.weight, m.bias) if fn is _LINEAR else fn(x) if fn is not None else m(x)
+        loc = x[..., : self.action_dim]
         a = torch.tanh(loc)
         if self.safe_tanh:
             a = a.clamp(-self.lim, self.lim)

@@ -187,8 +187,7 @@ class PolicyRuntime:
         last = np.asarray(self.interface.action, dtype=np.float32)
         parts = state_observation(self.goal_hat - s.tip_pos, s.wrench, s.tip_vel, self._scale, self._v_scale)
         parts["last_action"] = last
-        parts.update(self.interface.extra_observations(last))
-        out = np.concatenate([np.asarray(parts[k], dtype=np.float32).reshape(-1) for k in self.obs_keys])
+        out = self.interface.flat_observation(parts)
         if out.shape != (self.obs_dim,):
             raise RuntimeError(f"observation has {out.shape[0]} entries, {SPEC_FILE} says {self.obs_dim}")
         return out

@@ -31,7 +31,7 @@ from parl.interfaces.base import ActionInterface
 from parl.interfaces.context import LawContext
 from parl.sim.impedance import ImpedanceGains
 from parl.sim.task import PegInHoleSim, TaskConfig
-from parl.tasks.peg_in_hole import STATE_DIM, ObsScale, write_state_observation
+from parl.tasks.peg_in_hole import STATE_OBSERVATIONS, ObsScale, write_state_observation
 
 
 INTEGRATION_MODES = ("tick", "update")
@@ -63,6 +63,24 @@ def _xy(name: str, v) -> np.ndarray | None:
     if a.shape != (2,) or not np.all(np.isfinite(a)):
         raise ValueError(f"reset {name}={np.asarray(v).tolist()}: allowed: 2 finite values (x, y) in metres")
     return a
+
+
+@dataclass(slots=True)
+class Decision:
+    """One decision's outcome (PegInHoleEnv.decide). buffer: the float32 observation buffer
+    (PegInHoleEnv.buffer_layout names its entries); reward as the env reports it (float32 in
+    the TensorDict)."""
+
+    buffer: np.ndarray
+    reward: float
+    terminated: bool
+    truncated: bool
+    sim_error: bool
+    physics_steps: int
+
+    @property
+    def done(self) -> bool:
+        return self.terminated or self.truncated
 
 
 class _Counters:
@@ -97,6 +115,12 @@ class PegInHoleEnv(EnvBase):
         # Per-step scalars live in a plain object: EnvBase is an nn.Module, whose __setattr__
         # costs ~12 us per assignment, every decision.
         self.counters = _Counters()
+        sizes = {**{e.key: e.dim for e in STATE_OBSERVATIONS}, "last_action": interface.action_dim,
+                 "distance": 1, "goal_err_xy": 2, "episode_reward": 1}
+        stops = np.cumsum(list(sizes.values()))
+        self._layout = {k: slice(int(b - n), int(b)) for (k, n), b in zip(sizes.items(), stops)}
+        self._split = list(sizes.values())
+        self._buffer_size = int(stops[-1])
         self._make_specs()
         self._ref_fn = self._desired_velocity if self.tick_integration else self._reference_update
         if seed is not None:
@@ -135,31 +159,39 @@ class PegInHoleEnv(EnvBase):
     def _desired_velocity(self, p_c: np.ndarray, v_c: np.ndarray):
         return self.interface.desired_velocity(p_c, v_c, self.law)
 
-    def _observation(self, physics_steps: int, sim_error: bool) -> dict:
-        # One float32 buffer, one tensor, then views: building a dozen small tensors per
-        # decision costs more than the 16 physics steps of a baseline decision.
+    def buffer_layout(self) -> dict[str, slice]:
+        """The observation buffer's entries (float32), in order: the task's robot state
+        (STATE_OBSERVATIONS), the physical action now applied, then the info entries.
+        `_observation` splits it into the TensorDict's views; the evaluation reads it directly
+        (parl.evaluation.grid)."""
+        return dict(self._layout)
+
+    def _observation_buffer(self, sim_error: bool) -> tuple[np.ndarray, bool]:
+        """(the float32 observation buffer, sim_error): one buffer, filled in place of a dozen
+        small arrays, whose building costs more than the 16 physics steps of a baseline decision.
+        A non-finite entry is zeroed and makes the step a simulation error."""
         s = self.sim
         w = s.observe_wrench()          # before the goal: the order the noise is drawn in
-        A = self.interface.action_dim
-        buf = np.empty(STATE_DIM + A + 1 + 2 + 1, dtype=np.float32)
+        at = self._layout
+        buf = np.empty(self._buffer_size, dtype=np.float32)
         write_state_observation(buf, s.observe_goal_rel(), w, s.tip_vel, self.obs_scale, self.bounds.v_max)
-        buf[STATE_DIM:STATE_DIM + A] = self.interface.action
-        k = STATE_DIM + A
-        buf[k] = s.distance()
-        buf[k + 1:k + 3] = s.tip_pos[:2] - s.goal[:2]
-        buf[k + 3] = self.counters.episode_return
+        buf[at["last_action"]] = self.interface.action
+        buf[at["distance"]] = s.distance()
+        buf[at["goal_err_xy"]] = s.tip_pos[:2] - s.goal[:2]
+        buf[at["episode_reward"]] = self.counters.episode_return
         if not np.isfinite(buf).all():
             # A diverged state must not reach the replay buffer: zero the bad entries and flag
             # the step as a simulation error (the episode then ends as truncated).
             np.nan_to_num(buf, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
             sim_error = True
         self.counters.last_obs_bad = sim_error
-        t = torch.from_numpy(buf)
-        flags = torch.from_numpy(np.array([s.success, sim_error]))
-        g, w, v, la, dist, err, ret = t.split([3, 6, 3, A, 1, 2, 1])
+        return buf, sim_error
+
+    def _observation(self, buf: np.ndarray, physics_steps: int, sim_error: bool) -> dict:
+        flags = torch.from_numpy(np.array([self.sim.success, sim_error]))
         return {
-            "goal_rel": g, "wrench": w, "tcp_vel": v, "last_action": la, "distance": dist, "goal_err_xy": err,
-            "episode_reward": ret, "success": flags[0:1], "sim_error": flags[1:2],
+            **dict(zip(self._layout, torch.from_numpy(buf).split(self._split))),
+            "success": flags[0:1], "sim_error": flags[1:2],
             "physics_steps": torch.from_numpy(np.array([physics_steps], dtype=np.int64)),
         }
 
@@ -179,17 +211,21 @@ class PegInHoleEnv(EnvBase):
         x0 = self.reference.reset(s.tip_pos, s.tip_pos)
         s.controller.set_target(x0, np.zeros(3))
         self.counters.episode_return = 0.0
-        out = self._observation(0, False)
+        out = self._observation(self._observation_buffer(False)[0], 0, False)
         f = torch.zeros(1, dtype=torch.bool)
         out.update(done=f, terminated=f.clone(), truncated=f.clone())
         return TensorDict._new_unsafe(out, batch_size=torch.Size([]), device=self.device)
 
-    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        action = tensordict.get("action").detach().cpu().numpy().astype(np.float64)
+    def decide(self, action: np.ndarray) -> "Decision":
+        """One decision in numpy: the physical action (validated, clipped to the interface's
+        bounds) is applied for the decision period. What `_step` wraps into a TensorDict, and what
+        the evaluation calls directly (a TensorDict per decision costs more than the physics of
+        a 62.5 Hz decision)."""
+        action = np.asarray(action, dtype=np.float64)
         if action.shape != (self.interface.action_dim,) or not np.all(np.isfinite(action)):
             raise ValueError(f"action: {action.tolist()} is not a finite vector of size {self.interface.action_dim}; "
                              "nothing was sent to the simulator")
-        action = np.clip(action, self.interface.low, self.interface.high)
+        action = np.minimum(np.maximum(action, self.interface.low), self.interface.high)
         self.interface.begin_decision(action, self.law)
         res = self.sim.advance(self.interface.decision_steps, self._ref_fn, self.interface.ref_every, self._integrator)
         sim_error = bool(res.sim_error)
@@ -197,15 +233,19 @@ class PegInHoleEnv(EnvBase):
         if not np.isfinite(reward):
             reward, sim_error = 0.0, True
         self.counters.episode_return += reward
-        out = self._observation(res.steps, sim_error)
-        sim_error = self.counters.last_obs_bad
+        buf, sim_error = self._observation_buffer(sim_error)
         if sim_error:
             self.counters.sim_errors += 1
         terminated = bool(res.success) and not sim_error
         truncated = (bool(res.timeout) or sim_error) and not terminated
-        out["reward"] = torch.from_numpy(np.array([reward], dtype=np.float32))
-        d = torch.from_numpy(np.array([terminated, truncated, terminated or truncated]))
-        out["terminated"], out["truncated"], out["done"] = d[0:1], d[1:2], d[2:3]
+        return Decision(buf, float(reward), terminated, truncated, sim_error, res.steps)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        d = self.decide(tensordict.get("action").detach().cpu().numpy())
+        out = self._observation(d.buffer, d.physics_steps, d.sim_error)
+        out["reward"] = torch.from_numpy(np.array([d.reward], dtype=np.float32))
+        flags = torch.from_numpy(np.array([d.terminated, d.truncated, d.done]))
+        out["terminated"], out["truncated"], out["done"] = flags[0:1], flags[1:2], flags[2:3]
         return TensorDict._new_unsafe(out, batch_size=torch.Size([]), device=self.device)
 
     def _set_seed(self, seed: int | None) -> None:

@@ -70,32 +70,39 @@ def check_bypassable(env) -> InterfaceTransform:
 
 
 def grid_episode_steps(env, policy, seed: int, hole_offset_m: np.ndarray, hook=None):
-    """The transitions of one deterministic episode, one TensorDict per decision (its "reward",
-    "done", "terminated", "sim_error", ...), ending with the done one.
+    """The decisions of one deterministic episode, one `parl.envs.peg_in_hole.Decision` each (its
+    reward, terminated, truncated, sim_error and observation buffer), ending with the done one.
 
-    `hook(k, observation, action)`, if given, is called before decision k is sent and may return
-    another action to execute instead (None keeps the policy's): for diagnostics that perturb or
-    inspect a trained policy (parl.report.probe). Raises ValueError for an env with transforms
-    beyond the interface (check_bypassable). Runs under torch.no_grad(), which (thread-local) also
-    holds for the caller while it has a step in hand: meant for inference only."""
+    `hook(k, observation, action)`, if given, is called before decision k is sent with the
+    policy's input and output (torch tensors) and may return another action to execute instead
+    (None keeps the policy's): for diagnostics that perturb or inspect a trained policy
+    (parl.report.probe). Raises ValueError for an env with transforms beyond the interface
+    (check_bypassable). Runs under torch.no_grad(), which (thread-local) also holds for the caller
+    while it has a step in hand: meant for inference only.
+
+    Per decision it runs what env.step would, in numpy where TorchRL would build TensorDicts:
+    the interface's map to physical units (InterfaceTransform.physical_action), the env's decision
+    (PegInHoleEnv.decide) and the policy's flat input (ActionInterface.flat_observation)."""
     tf = check_bypassable(env)
     act = observation_policy(policy)
     base = env.base_env
+    iface = base.interface
+    layout = base.buffer_layout()
     env.set_seed(seed)
     max_steps = base.sim.max_ticks // base.interface.decision_steps + 2
     with torch.no_grad():
-        obs = tf._call(base._reset(hole_offset=hole_offset_m))
+        o = tf._call(base._reset(hole_offset=hole_offset_m)).get("observation")
         for k in range(max_steps):
-            o = obs.get("observation")
             action = act(o)
             if hook is not None:
                 replaced = hook(k, o, action)
                 action = action if replaced is None else replaced
-            nxt = base._step(TensorDict({"action": tf._inv_apply_transform(action)}, batch_size=[]))
-            yield nxt
-            if bool(nxt.get("done")):
+            a = action.detach().cpu().numpy().astype(np.float32, copy=False)
+            d = base.decide(tf.physical_action(a))
+            yield d
+            if d.done:
                 return
-            obs = tf._call(nxt)
+            o = torch.from_numpy(iface.flat_observation({name: d.buffer[sl] for name, sl in layout.items()}))
 
 
 def run_grid_episode(env, policy, seed: int, hole_offset_m: np.ndarray) -> tuple[dict, float]:
@@ -105,17 +112,17 @@ def run_grid_episode(env, policy, seed: int, hole_offset_m: np.ndarray) -> tuple
 
     The same transitions as `env.rollout(..., break_when_any_done=True)` with the actor under
     DETERMINISTIC exploration (test_evaluation checks the rows are identical), driven through the
-    base env's `_reset`/`_step` and the interface transform directly (grid_episode_steps):
-    EnvBase.step's spec checks and key shuffling plus the distribution module cost ~2.3 ms per
-    decision, four times the physics of a 62.5 Hz decision, and an evaluation runs 27 episodes of
-    up to 1250 decisions. Raises ValueError for an env with transforms beyond the interface.
+    env's and the interface's numpy halves directly (grid_episode_steps): EnvBase.step's spec
+    checks and key shuffling plus the distribution module cost ~2.3 ms per decision, four times
+    the physics of a 62.5 Hz decision, and an evaluation runs 27 episodes of up to 1250 decisions.
+    Raises ValueError for an env with transforms beyond the interface.
     """
-    rewards, nxt = [], None
-    for nxt in grid_episode_steps(env, policy, seed, hole_offset_m):
-        rewards.append(nxt.get("reward"))
-    ret = float(torch.stack(rewards).sum())
+    rewards, d = [], None
+    for d in grid_episode_steps(env, policy, seed, hole_offset_m):
+        rewards.append(d.reward)
+    ret = float(torch.tensor(rewards, dtype=torch.float32).sum())
     traj = env.base_env.episode_trajectory()
-    traj["sim_error"] = bool(nxt.get("sim_error"))
+    traj["sim_error"] = d.sim_error
     return traj, ret
 
 

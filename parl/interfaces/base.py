@@ -174,6 +174,15 @@ class ActionInterface(abc.ABC):
     def extra_observation_dims(self) -> dict[str, int]:
         return {}
 
+    def flat_observation(self, parts) -> np.ndarray:
+        """The policy's flat float32 input in numpy (InterfaceTransform's `observation`): the
+        entries of `obs_keys` in order, this interface's own derived from parts["last_action"]
+        (the float32 physical action now applied), the others read from `parts` (float32 arrays
+        keyed by observation name). What the evaluation and the deployment runtime feed the policy."""
+        extra = self.extra_observations(parts["last_action"])
+        return np.concatenate([extra[k] if k in extra else parts[k] for k in self.obs_keys], axis=-1,
+                              dtype=np.float32)
+
     def describe_observation(self, key: str) -> dict:
         """policy.json's entry for one of the extra observations (`definition`, and `scale` where
         one applies): what a reader of the artifact needs to rebuild it."""

@@ -28,20 +28,24 @@ class InterfaceTransform(Transform):
         self._low_np, self._high_np = self._low.numpy(), self._high.numpy()   # views of the buffers
 
     # policy -> env
+    def physical_action(self, a: np.ndarray) -> np.ndarray:
+        """Normalized float32 action (clipped to [-1, 1]) -> physical float32 action: the map of
+        `_inv_apply_transform`, on numpy (what the evaluation calls per decision)."""
+        if not np.isfinite(a).all():
+            raise ValueError(f"action: non-finite values {a.tolist()} from the policy; "
+                             "allowed: finite values in [-1, 1] (nothing was sent to the simulator)")
+        lo, hi = self._low_np, self._high_np
+        t = np.float32(0.5) * (np.minimum(np.maximum(a, np.float32(-1.0)), np.float32(1.0)) + np.float32(1.0))
+        # Convex combination (as APFDecoder.decode): -1 -> low and +1 -> high exactly in float32
+        # (low + t * (high - low) misses high by an ulp); the clamp removes rounding overshoot.
+        x = lo * (np.float32(1.0) - t) + hi * t
+        return np.minimum(np.maximum(x, lo), hi)
+
     def _inv_apply_transform(self, action: torch.Tensor) -> torch.Tensor:
         # In float32 numpy: on a few-element action the eight torch ops of this map cost ~60 us per
         # decision, numpy's ~10 us; the same IEEE float32 operations, so the result is bit-identical
         # (tests/test_interfaces.py checks it against the torch formula).
-        a = action.detach().cpu().numpy().astype(np.float32, copy=False)
-        if not np.isfinite(a).all():
-            raise ValueError(f"action: non-finite values {action.tolist()} from the policy; "
-                             "allowed: finite values in [-1, 1] (nothing was sent to the simulator)")
-        lo, hi = self._low_np, self._high_np
-        t = np.float32(0.5) * (np.clip(a, np.float32(-1.0), np.float32(1.0)) + np.float32(1.0))
-        # Convex combination (as APFDecoder.decode): -1 -> low and +1 -> high exactly in float32
-        # (low + t * (high - low) misses high by an ulp); the clamp removes rounding overshoot.
-        x = lo * (np.float32(1.0) - t) + hi * t
-        out = torch.from_numpy(np.minimum(np.maximum(x, lo), hi))
+        out = torch.from_numpy(self.physical_action(action.detach().cpu().numpy().astype(np.float32, copy=False)))
         return out if action.device == out.device else out.to(action.device)
 
     # env -> policy

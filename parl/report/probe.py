@@ -13,8 +13,8 @@ def probe_rollout(rp, seed: int, offset_mm, hook=None) -> tuple[np.ndarray, bool
     """Run one episode of the run policy `rp` (parl.training.checkpoint.load_run_policy) with the
     hole at `offset_mm` (x, y, mm) and `hook(k, observation, action) -> action or None`; returns the
     per-decision rewards and whether the episode ended in success."""
-    rewards, nxt = [], None
-    for nxt in grid_episode_steps(rp.env, rp.learner.deterministic_policy(), seed,
-                                  np.asarray(offset_mm, float) / 1000.0, hook):
-        rewards.append(float(nxt.get("reward")))
-    return np.array(rewards), bool(nxt.get("terminated"))
+    rewards, d = [], None
+    for d in grid_episode_steps(rp.env, rp.learner.deterministic_policy(), seed,
+                                np.asarray(offset_mm, float) / 1000.0, hook):
+        rewards.append(float(np.float32(d.reward)))   # float32, as the env's reward entry
+    return np.array(rewards), d.terminated
