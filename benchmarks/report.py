@@ -31,11 +31,17 @@ TARGETS = [
     ("baseline full equal-time run, one free core, projected", "projection.baseline_full_free_core_s", "<=", 3600.0,
      "tcp_vel e2e per-decision/per-update/per-eval-decision costs x 312,500 decisions, 21 evaluations of 27 "
      "episodes x 1,250 decisions, scaled to CPU time"),
+    ("the same, every evaluation decision in contact (upper bound)",
+     "projection.baseline_full_free_core_s_eval_in_contact", "<=", 3600.0,
+     "as above with each evaluation decision at the cost measured in an episode pressing on the block "
+     "(benchmarks.training.eval_in_contact), as for policies that fail resting on it until the timeout"),
     ("12-run equal-time comparison, 2 jobs, projected", "projection.comparison_12_runs_2_jobs_s", "<=", 18000.0,
      "3 seeds x (tcp_vel, tcp_pose, vices, apf) runs at the projected free-core costs, over 2 jobs on 2 free cores"),
     # bf16 (algo.matmul_precision=bf16; n/a unless --only names e2e_bf16)
     ("baseline full run, one free core, projected, bf16", "projection_bf16.baseline_full_free_core_s", "<=", 3600.0,
      "as above, from the e2e_bf16 section's tcp_vel run"),
+    ("the same, every evaluation decision in contact, bf16", "projection_bf16.baseline_full_free_core_s_eval_in_contact",
+     "<=", 3600.0, "as above, bf16"),
     ("12-run comparison, 2 jobs, projected, bf16", "projection_bf16.comparison_12_runs_2_jobs_s", "<=", 18000.0,
      "as above, bf16 baseline runs (PA-RL's from the fp32 e2e section: its runs are collection-bound)"),
     ("2-job multirun vs one job (joblib, 2 cores)", "multirun.two_job_speedup", ">=", 1.6,
@@ -73,6 +79,9 @@ def baseline_projection(figs: dict, ctx: dict, baseline: dict, section: str = "e
     total = sum(parts.values())
     figs[prefix + "baseline_full_wall_s"] = total
     figs[prefix + "baseline_full_free_core_s"] = total * cpu_frac
+    contact = figs.get(f"{section}.tcp_vel.eval_decision_in_contact_s")
+    if contact is not None:   # every evaluation decision pressing on the block: the upper bound
+        figs[prefix + "baseline_full_free_core_s_eval_in_contact"] = (total - parts["eval"] + E * contact) * cpu_frac
     for k, v in parts.items():
         figs[prefix + f"baseline_full.share.{k}"] = v / total
     rate_ratio = 1.0
@@ -81,6 +90,7 @@ def baseline_projection(figs: dict, ctx: dict, baseline: dict, section: str = "e
     vices = total + parts["update"] * (rate_ratio - 1.0)
     ctx[prefix + "baseline"] = {**baseline, "per_decision_s": per_decision, "per_update_s": per_update,
                                   "per_eval_decision_s": per_eval_decision, "per_checkpoint_s": per_checkpoint,
+                                  "per_eval_decision_in_contact_s": contact,
                                   "cpu_over_wall": cpu_frac, "vices_update_cost_ratio": rate_ratio}
     apf = figs.get("projection.apf_5e6_wall_s_paper_eval", figs.get("projection.apf_5e6_wall_s"))
     if apf is None:

@@ -140,6 +140,47 @@ def e2e(action: str, quick: bool, extra: tuple[str, ...] = (), section: str = "e
     return figs, ctx
 
 
+# Where the pressing episode's peg lands: 20 mm beside the hole, on the block's top face.
+PRESS_HOLE_OFFSET_M = (0.02, 0.0)
+
+
+def eval_in_contact(quick: bool, extra=()) -> tuple[float, dict]:
+    """Seconds per decision of an evaluation episode spent pressing on the block, the costly case
+    of the projection's evaluation term: the e2e run's one evaluation episode comes from a barely
+    trained policy that mostly moves in free space, while failing baseline policies rest on the
+    block until the timeout (docs/results/bench_2026-12-20), where a decision's physics costs ~3x.
+    The policy is the e2e run's actor (its config: sizes, activation) with its output layer set to
+    command the full downward speed; the hole is offset so the peg lands beside it. Also returns
+    the fraction of ticks with > 1 N contact force, to show the episode was in contact."""
+    import numpy as np
+    import torch
+
+    from parl.agents.deterministic import plain_policy
+    from parl.agents.sac import make_actor_critic
+    from parl.config import env_kwargs
+    from parl.evaluation.grid import run_grid_episode
+    from parl.envs.factory import make_env
+
+    cfg = compose(e2e_overrides("tcp_vel", quick)[0] + list(extra))
+    env = make_env(**env_kwargs(cfg), seed=0)
+    actor, _ = make_actor_critic(env, tuple(cfg.algo.hidden_sizes), cfg.algo.activation)
+    policy = plain_policy(actor)
+    last = [m for m in policy.layers if isinstance(m, torch.nn.Linear)][-1]
+    with torch.no_grad():   # tanh(-3) = -0.995 of the downward speed bound, whatever the observation
+        last.weight.zero_()
+        last.bias.zero_()
+        last.bias[2] = -3.0
+    hole = np.array(PRESS_HOLE_OFFSET_M)
+    run_grid_episode(env, policy, 0, hole)   # warm-up (numba dispatch, allocator)
+    t0 = time.perf_counter()
+    traj, _ = run_grid_episode(env, policy, 0, hole)
+    dt = time.perf_counter() - t0
+    decisions = len(traj["t"]) / env.base_env.interface.decision_steps
+    force = np.linalg.norm(traj["force"][:, :3], axis=1)
+    return dt / decisions, {"decisions": decisions, "hole_offset_m": list(PRESS_HOLE_OFFSET_M),
+                            "ticks_over_1n": float((force > 1.0).mean()), "median_force_n": float(np.median(force))}
+
+
 # The tcp_vel end-to-end variants: bench section -> (extra overrides, the probe's loss and matmul
 # precision, the sac section's case whose 27/9 over 15/3 rate scales VICES in the projection,
 # projection prefix). "e2e" is the training default; the others run only when named in --only.
@@ -179,6 +220,7 @@ def e2e_tcp_vel_with_reference(quick: bool, section: str = "e2e") -> tuple[dict,
     after, _, _ = sac_bench.update_rate_probe(secs, sac, batches)
     ref = (before.units["updates"] + after.units["updates"]) / (before.wall + after.wall)
     p = f"{section}.tcp_vel."
+    figs[p + "eval_decision_in_contact_s"], ctx["eval_in_contact"] = eval_in_contact(quick, extra)
     figs[p + "reference_sac_updates_per_s"] = ref
     figs[p + "grad_steps_over_reference"] = figs[p + "grad_steps_per_s"] / ref
     figs[p + "grad_steps_steady_over_reference"] = figs[p + "grad_steps_per_s_steady"] / ref

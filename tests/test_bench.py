@@ -51,6 +51,8 @@ def expected_figures() -> list[str]:
                                                "grad_steps_steady_over_reference", "share.update", "share.eval")]
     keys += ["projection_bf16.baseline_full_free_core_s", "projection_bf16.comparison_12_runs_2_jobs_s"]
     keys += ["e2e_bf16.tcp_vel.grad_steps_steady_over_interleaved_probe"]
+    keys += ["e2e.tcp_vel.eval_decision_in_contact_s", "projection.baseline_full_free_core_s_eval_in_contact",
+             "e2e_bf16.tcp_vel.eval_decision_in_contact_s", "projection_bf16.baseline_full_free_core_s_eval_in_contact"]
     keys += ["e2e.tcp_vel.reference_sac_updates_per_s", "e2e.tcp_vel.grad_steps_over_reference",
              "e2e.tcp_vel.grad_steps_steady_over_reference", "e2e.tcp_vel.grad_steps_steady_over_interleaved_probe",
              "rss.smoke_peak_mib",
@@ -220,7 +222,7 @@ def test_targets_and_projection_from_figures():
             "e2e.apf.physics_steps_per_s": 20000.0, "e2e.apf.wall_s": 10.0, "e2e.apf.share.eval": 0.5,
             "e2e.apf.eval_physics_steps_per_s": 40000.0, "multirun.two_job_speedup": 1.5,
             "e2e.tcp_vel.wall_s": 20.0, "sac.tcp_vel.train_updates_per_s": 100.0,
-            "sac.vices.train_updates_per_s": 80.0}
+            "sac.vices.train_updates_per_s": 80.0, "e2e.tcp_vel.eval_decision_in_contact_s": 0.005}
     # tcp_vel run: 1000 decisions, 500 updates; collect 2 s + extend 1 s + other (20 - 17) 3 s = 6 ms per
     # decision; update 9 s + sample 1 s = 20 ms per update; 2 s of evaluation over 1000 decisions
     # (16000 physics steps) = 2 ms per decision; 2 checkpoints of 2 s in all; CPU time 15 of 20 s.
@@ -239,6 +241,8 @@ def test_targets_and_projection_from_figures():
     assert figs["projection.baseline_full_wall_s"] == pytest.approx(base)
     assert figs["projection.baseline_full_free_core_s"] == pytest.approx(base * 0.75)
     assert figs["projection.baseline_full.share.update"] == pytest.approx(160.0 / base)
+    # every evaluation decision in contact: 600 x 5 ms in place of 600 x 2 ms
+    assert figs["projection.baseline_full_free_core_s_eval_in_contact"] == pytest.approx((base - 1.2 + 3.0) * 0.75)
     vices = base + 160.0 * (100.0 / 80.0 - 1.0)
     runs = 6 * base + 3 * vices + 3 * 533.5
     assert figs["projection.comparison_12_runs_2_jobs_s"] == pytest.approx(runs * 0.75 / 2.0)
@@ -252,6 +256,7 @@ def test_targets_and_projection_from_figures():
     # 10000 x (2 + 1 + (15 - 12)) / 1000 s + 8000 x 10 ms + 1.2 + 3 = 144.2 s; CPU 15 of 15 s
     assert figs["projection_bf16.baseline_full_wall_s"] == pytest.approx(60.0 + 80.0 + 1.2 + 3.0)
     assert figs["projection_bf16.baseline_full_free_core_s"] == pytest.approx(144.2)
+    assert "projection_bf16.baseline_full_free_core_s_eval_in_contact" not in figs   # no bf16 contact figure
     runs_bf16 = 6 * 144.2 + 3 * (144.2 + 80.0 * 0.25) + 3 * 533.5
     assert figs["projection_bf16.comparison_12_runs_2_jobs_s"] == pytest.approx(runs_bf16 / 2.0)
     assert figs["projection.baseline_full_wall_s"] == pytest.approx(base)   # the fp32 projection unchanged
@@ -279,6 +284,8 @@ def test_targets_and_projection_from_figures():
                       "e2e.tcp_vel.grad_steps_steady_over_interleaved_probe": False,
                       "e2e.tcp_vel.grad_steps_steady_over_reference": True,
                       "projection.apf_5e6_wall_s": True, "projection.baseline_full_free_core_s": True,
+                      "projection.baseline_full_free_core_s_eval_in_contact": True,
+                      "projection_bf16.baseline_full_free_core_s_eval_in_contact": None,
                       "projection.comparison_12_runs_2_jobs_s": True, "multirun.two_job_speedup": False,
                       "projection_bf16.baseline_full_free_core_s": True,
                       "projection_bf16.comparison_12_runs_2_jobs_s": True}
