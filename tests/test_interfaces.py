@@ -321,3 +321,28 @@ def test_normalized_numpy_path_is_bit_identical_to_the_torch_formula(name):
     x = cases[1].clone().requires_grad_()
     normalized(x, iface.low, iface.high).sum().backward()
     assert torch.allclose(x.grad, (2.0 / (hi - lo)).expand_as(x))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_numpy_halves_give_the_transformed_envs_observation(name):
+    """The evaluation's numpy path (PegInHoleEnv.decide, buffer_layout, ActionInterface.flat_observation)
+    must give exactly the `observation` the TorchRL path (env.step through InterfaceTransform) gives
+    from the same state and seed, step after step, and `decide` must refuse a bad action by name."""
+    torch.manual_seed(0)
+    env_t, env_n = make_short(name, seed=3), make_short(name, seed=3)
+    tf, base = _transform(env_n), env_n.base_env
+    td = env_t.reset(hole_offset=np.array([0.01, 0.0]))
+    env_n.reset(hole_offset=np.array([0.01, 0.0]))
+    layout = base.buffer_layout()
+    for _ in range(4):
+        a = torch.rand(env_t.action_spec.shape) * 2 - 1
+        out = env_t.step(td.set("action", a))
+        td = step_mdp(out)
+        d = base.decide(tf.physical_action(a.numpy()))
+        obs = base.interface.flat_observation({k: d.buffer[sl] for k, sl in layout.items()})
+        assert obs.dtype == np.float32
+        np.testing.assert_array_equal(obs, td["observation"].numpy())
+        assert np.float32(d.reward) == out["next", "reward"].item()
+        assert (d.terminated, d.truncated, d.done) == tuple(bool(out["next", k]) for k in ("terminated", "truncated", "done"))
+    with pytest.raises(ValueError, match="action: .* not a finite vector"):
+        base.decide(np.full(base.interface.action_dim, np.nan))
