@@ -84,11 +84,10 @@ class Decision:
 
 
 class _Counters:
-    __slots__ = ("episode_return", "last_obs_bad", "sim_errors")
+    __slots__ = ("episode_return", "sim_errors")
 
     def __init__(self):
         self.episode_return = 0.0
-        self.last_obs_bad = False
         self.sim_errors = 0
 
 
@@ -184,10 +183,9 @@ class PegInHoleEnv(EnvBase):
             # the step as a simulation error (the episode then ends as truncated).
             np.nan_to_num(buf, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
             sim_error = True
-        self.counters.last_obs_bad = sim_error
         return buf, sim_error
 
-    def _observation(self, buf: np.ndarray, physics_steps: int, sim_error: bool) -> dict:
+    def _observation(self, buf: np.ndarray, sim_error: bool, physics_steps: int) -> dict:
         flags = torch.from_numpy(np.array([self.sim.success, sim_error]))
         return {
             **dict(zip(self._layout, torch.from_numpy(buf).split(self._split))),
@@ -211,7 +209,7 @@ class PegInHoleEnv(EnvBase):
         x0 = self.reference.reset(s.tip_pos, s.tip_pos)
         s.controller.set_target(x0, np.zeros(3))
         self.counters.episode_return = 0.0
-        out = self._observation(self._observation_buffer(False)[0], 0, False)
+        out = self._observation(*self._observation_buffer(False), physics_steps=0)
         f = torch.zeros(1, dtype=torch.bool)
         out.update(done=f, terminated=f.clone(), truncated=f.clone())
         return TensorDict._new_unsafe(out, batch_size=torch.Size([]), device=self.device)
@@ -242,7 +240,7 @@ class PegInHoleEnv(EnvBase):
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         d = self.decide(tensordict.get("action").detach().cpu().numpy())
-        out = self._observation(d.buffer, d.physics_steps, d.sim_error)
+        out = self._observation(d.buffer, d.sim_error, d.physics_steps)
         out["reward"] = torch.from_numpy(np.array([d.reward], dtype=np.float32))
         flags = torch.from_numpy(np.array([d.terminated, d.truncated, d.done]))
         out["terminated"], out["truncated"], out["done"] = flags[0:1], flags[1:2], flags[2:3]
