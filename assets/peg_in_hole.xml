@@ -175,5 +175,7 @@
   <sensor>
     <force name="ft_force" site="ft_site"/>
     <torque name="ft_torque" site="ft_site"/>
+    <!-- the net force of every contact on the tool: no physics, only the record's touch channel -->
+    <contact name="tool_contact" subtree1="peg" data="force" reduce="netforce"/>
   </sensor>
 </mujoco>

@@ -33,7 +33,7 @@ def tick_breakdown(n: int, rounds: int) -> list[tuple[str, float, float]]:
     m, d, ctrl, tr, sensor = sim.m, sim.d, sim.controller, sim.traj, sim.sensor
     site, R_site = sim.scene.ids.peg_tip, d.site_xmat[sim.scene.ids.ft_site].reshape(3, 3)
     s1, s2 = mujoco.mj_step1, mujoco.mj_step2
-    lat, dep = sim.cfg.success_lateral_tol, sim.cfg.success_depth_tol
+    ca = sim.scene.ids.tool_contact_adr
 
     def layer(k):
         def run():
@@ -50,8 +50,8 @@ def tick_breakdown(n: int, rounds: int) -> list[tuple[str, float, float]]:
                         s2(m, d)
                         if k >= 3:
                             record_tick(i0 + i, 0.0, d.site_xpos[site], ctrl.twist, d.sensordata, sensor.fa,
-                                        sensor.ta, R_site, sensor.hold_world, sensor.com, ctrl.tau, ctrl.x_d, d.qacc,
-                                        tr.t, tr.pos, tr.vel, tr.wrench, tr.tau, tr.x_d, sim.goal, lat, dep)
+                                        sensor.ta, ca, R_site, sensor.hold_world, sensor.com, ctrl.tau, ctrl.x_d,
+                                        d.qacc, tr.t, tr.pos, tr.vel, tr.wrench, tr.tau, tr.x_d, tr.contact)
             return c.sample(steps=n)
         return run
 
@@ -75,8 +75,8 @@ def tick_breakdown(n: int, rounds: int) -> list[tuple[str, float, float]]:
                     i0 = tr.n
                     for i in range(n):
                         record_tick(i0 + i, 0.0, d.site_xpos[site], ctrl.twist, d.sensordata, sensor.fa, sensor.ta,
-                                    R_site, sensor.hold_world, sensor.com, ctrl.tau, ctrl.x_d, d.qacc, tr.t, tr.pos,
-                                    tr.vel, tr.wrench, tr.tau, tr.x_d, sim.goal, lat, dep)
+                                    ca, R_site, sensor.hold_world, sensor.com, ctrl.tau, ctrl.x_d, d.qacc, tr.t,
+                                    tr.pos, tr.vel, tr.wrench, tr.tau, tr.x_d, tr.contact)
                 elif which == "mjdata_attr_access":
                     for _ in range(n):
                         d.qpos, d.qvel, d.site_xpos[site], d.site_xmat[site].reshape(3, 3), d.qfrc_bias

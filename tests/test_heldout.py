@@ -97,9 +97,12 @@ def scripted_trajectory():
     force_true = np.zeros((n, 3))
     force_true[1000:, 2] = 5.0
     force_true[1020, 2], force_true[1100, 2] = 12.0, 30.0
+    contact_force = np.linalg.norm(force_true, axis=1)
+    force_true[:20, 0] = 3.0   # the tool's inertia as the descent starts: the F/T reads it, no contact
     force = force_true + 0.1   # the noisy reading (below the touch threshold in free space)
     tau = np.zeros((n, 7))
-    return {"t": t, "pos": pos, "vel": vel, "force": force, "force_true": force_true, "tau": tau}, hole_top
+    return {"t": t, "pos": pos, "vel": vel, "force": force, "force_true": force_true, "tau": tau,
+            "contact_force": contact_force}, hole_top
 
 
 def test_phases_of_a_scripted_trajectory_with_known_contact_times():
@@ -113,7 +116,7 @@ def test_phases_of_a_scripted_trajectory_with_known_contact_times():
     # peak force: the norm of the measured 3-vector; the 30 N spike lies past the 50 ms window
     assert m["first_contact_peak_force"] == pytest.approx(np.linalg.norm([0.1, 0.1, 12.1]))
     assert m["contact_peak_force"] == pytest.approx(np.linalg.norm([0.1, 0.1, 30.1]))
-    assert m["approach_peak_force"] == pytest.approx(np.linalg.norm([0.1, 0.1, 0.1]))
+    assert m["approach_peak_force"] == pytest.approx(np.linalg.norm([3.1, 0.1, 0.1]))   # the inertial reading
     assert m["approach_path_length"] == pytest.approx(0.020 * 0.999, rel=1e-6)
     # heldout.csv's columns, in the order the committed held-out runs have them
     assert list(m) == [f"{p}_{k}" for p in ("approach", "contact", "insertion") for k in PHASE_METRICS] + [
@@ -136,6 +139,7 @@ def test_the_task_places_its_phases_around_the_episode_goal():
 def test_an_episode_that_never_touches_is_all_approach():
     traj, hole_top = scripted_trajectory()
     traj["force_true"][:] = 0.0
+    traj["contact_force"][:] = 0.0
     traj["pos"][:, 2] = hole_top[2] + 0.01
     m = phase_metrics(traj, phase_bounds(traj, hole_top, lateral_tol=0.0028))
     assert m["approach_duration"] == pytest.approx(3.0)
@@ -160,6 +164,7 @@ def test_heldout_cli_on_a_smoke_run(tmp_path):
     assert r.returncode == 0, r.stderr
     out = json.loads((run / "heldout.json").read_text())
     assert out["protocol"]["seed_first"] == H.HELDOUT_SEED and out["protocol"]["trials"] == 2
+    assert out["protocol"]["touch"] == H.TOUCH_SOURCE
     assert set(out["picks"]) == set(H.PICKS)
     lines = (run / "heldout.csv").read_text().splitlines()
     assert len(lines) == 1 + 3 * 2   # header + 3 picks x 2 episodes (1 grid cell x 2 trials)
@@ -169,3 +174,15 @@ def test_heldout_cli_on_a_smoke_run(tmp_path):
     again = subprocess.run([sys.executable, "-m", "parl.replay.heldout", str(run)],
                            capture_output=True, text=True, timeout=120)
     assert again.returncode == 0 and "skipped" in again.stdout
+
+
+def test_an_evaluation_older_than_the_contact_channel_is_stale(tmp_path):
+    """heldout.json without the touch source (F/T touches) or unreadable: the CLI evaluates again."""
+    assert H.stale(tmp_path) == ""   # none yet: nothing to redo
+    f = tmp_path / "heldout.json"
+    f.write_text(json.dumps({"protocol": {"grid_mm": [0], "trials": 5}}))
+    assert "F/T" in H.stale(tmp_path)
+    f.write_text(json.dumps({"protocol": {"grid_mm": [0], "trials": 5, "touch": H.TOUCH_SOURCE}}))
+    assert H.stale(tmp_path) == ""
+    f.write_text("{not json")
+    assert H.stale(tmp_path).startswith("unreadable")

@@ -96,7 +96,7 @@ def test_page_refuses_runs_without_heldout(tmp_path):
 
 
 def test_a_touch_on_the_first_tick_is_flagged_as_no_contact(tmp_path):
-    # PA-RL without its speed bound: the F/T reading passes 1 N on the first tick, in free space
+    # a held-out evaluation older than the contact channel: its F/T touch passes 1 N on the first tick
     for sd in range(2):
         write_run(tmp_path, cfg("apf", sd), 1.0, 10.0)
         write_run(tmp_path, cfg("apf", sd, bounds=[]), 0.9, 100.0, touch_time=0.0)

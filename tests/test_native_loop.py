@@ -36,9 +36,9 @@ def advance_python(sim, n_steps, reference, ref_every, integrator=None) -> Advan
         ctrl.apply()
         mujoco.mj_step2(m, d)
         i = traj.n
-        finite = record_tick(i, sim.tick * sim.dt, p, ctrl.twist, d.sensordata, sensor.fa, sensor.ta, R_site,
-                             sensor.hold_world, sensor.com, ctrl.tau, ctrl.x_d, d.qacc, traj.t, traj.pos, traj.vel,
-                             traj.wrench, traj.tau, traj.x_d)
+        finite = record_tick(i, sim.tick * sim.dt, p, ctrl.twist, d.sensordata, sensor.fa, sensor.ta,
+                             sim.scene.ids.tool_contact_adr, R_site, sensor.hold_world, sensor.com, ctrl.tau, ctrl.x_d,
+                             d.qacc, traj.t, traj.pos, traj.vel, traj.wrench, traj.tau, traj.x_d, traj.contact)
         traj.n = i + 1
         sim.tick += 1
         res.steps += 1

@@ -4,15 +4,18 @@ in an episode's figures can be traced to landing speed, to contact handling or t
 The task says where its phases lie (parl.tasks.base.Task.phase_bounds: a PhaseBounds of named
 [start, stop) tick slices, in order, and the ticks of named events; None for a task without
 phases). This module measures them, from the 1 kHz trajectory (time since start ``t``, tip
-position ``pos``, tip velocity ``vel``, measured and noise-free contact force ``force`` /
-``force_true``, commanded torques ``tau``):
+position ``pos``, tip velocity ``vel``, measured and noise-free F/T force ``force`` /
+``force_true``, commanded torques ``tau``, the magnitude of the net contact force on the tool
+``contact_force``):
 
 * per phase: ``<phase>_<metric>`` for each of PHASE_METRICS (an empty phase: duration 0, the
   others NaN, so a mean over episodes skips it only where the caller asks, nanmean);
 * per event: ``<event>_time`` (s, NaN if it never happens);
 * the first contact, an event every contact task shares: ``touch``, the first tick whose
-  noise-free contact force exceeds ``TOUCH_FORCE_N`` (the sensor's noise never triggers it: the
-  simulator's contact force is exact; :func:`touch_index`). Where the task's bounds name it:
+  contact force (MuJoCo's, on the tool) exceeds ``TOUCH_FORCE_N`` (:func:`touch_index`). Not the
+  F/T reading: the sensor carries the tool, so accelerating it reads as force (a 0.2 kg peg
+  accelerated at 15 m/s^2 reads 3 N with nothing touching), and an unbounded reference's first
+  tick would count as a touch. Where the task's bounds name it:
   ``touch_speed`` (the tip speed just before it) and ``first_contact_peak_force`` (noisy measured
   force, the paper's reading of peak force, in the ``FIRST_CONTACT_WINDOW_S`` after it).
 """
@@ -25,7 +28,7 @@ import numpy as np
 
 from parl.evaluation.metrics import CONTROL_DT, path_length, peak_force, rms_acceleration, torque_variation
 
-TOUCH_FORCE_N = 1.0            # N, noise-free contact force that counts as touching the world
+TOUCH_FORCE_N = 1.0            # N, contact force on the tool that counts as touching the world
 FIRST_CONTACT_WINDOW_S = 0.05  # s after the touch in which the landing's peak force is taken
 PHASE_METRICS = ("duration", "path_length", "peak_force", "torque_variation", "rms_acceleration")
 CHANNELS = ("t", "pos", "vel", "force", "force_true", "tau")
@@ -50,8 +53,13 @@ def trajectory_arrays(traj: dict[str, Any]) -> dict[str, np.ndarray]:
 
 
 def touch_index(traj: dict, touch_force: float = TOUCH_FORCE_N) -> int | None:
-    """The first tick whose noise-free contact force exceeds touch_force (N), None if none does."""
-    return first_index(np.linalg.norm(np.asarray(traj["force_true"], dtype=float), axis=1) > touch_force)
+    """The first tick whose contact force on the tool (``contact_force``, N) exceeds touch_force,
+    None if none does. A trajectory without that channel (recorded before it existed) is refused:
+    its F/T channel cannot tell a touch from an acceleration (module docstring)."""
+    if "contact_force" not in traj:
+        raise KeyError("trajectory has no 'contact_force' channel (recorded before parl kept it): re-evaluate "
+                       "the policy to get one; the F/T reading cannot tell a touch from an acceleration")
+    return first_index(np.asarray(traj["contact_force"], dtype=float) > touch_force)
 
 
 def _metrics_of(traj: dict, sl: slice, dt: float) -> dict[str, float]:

@@ -9,7 +9,8 @@ before the report): it is computed for every evaluation episode, written to eval
 built-in columns, averaged by :func:`aggregate` and listed in the report's motion tables.
 
 Trajectory channels (1 kHz, ``T`` samples; parl.evaluation.metrics): ``t`` (T,), ``pos``, ``vel``,
-``force``, ``force_true`` (T, 3), ``tau`` (T, J); ``goal`` (3,) the task's true goal; a task's
+``force``, ``force_true`` (T, 3), ``tau`` (T, J), ``contact_force`` (T,) the net contact force on
+the tool (N); ``goal`` (3,) the task's true goal; a task's
 own channels (parl.tasks.base.Task.episode_record: per-tick arrays or one value per episode).
 """
 from __future__ import annotations
@@ -58,7 +59,7 @@ _BUILTIN = (
            ("pos", "goal"), lambda c, dt: M.final_distance(c["pos"], c["goal"]), motion=False, logged=True, family="core"),
     Metric("peak_force", "Peak force", "N", "lower", "max_t ||f_t|| of the measured (noisy) force",
            ("force",), lambda c, dt: M.peak_force(c["force"]), logged=True, paper_rank=0, family="core"),
-    Metric("peak_force_true", "Peak force, noise-free", "N", "lower", "max_t ||f_t|| of the simulator's contact force",
+    Metric("peak_force_true", "Peak force, noise-free", "N", "lower", "max_t ||f_t|| of the F/T force without the sensor's noise",
            ("force_true",), lambda c, dt: M.peak_force(M._as_traj(c["force_true"], "force_true")), motion=False,
            family="core", when_present=True),
     Metric("peak_force_filtered", "Peak force, 100 Hz sensor low-pass", "N", "lower",

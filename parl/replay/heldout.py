@@ -42,6 +42,10 @@ HELDOUT_TRIALS = 5         # episodes per grid cell (45 on the 3x3 grid)
 LAST_N = 8                 # the selection-free mean over the last evaluations
 TIME_LIMITS_S = (5.0, 7.5, 10.0, 12.5, 15.0, 17.5, 20.0)   # success as a function of the time limit
 PICKS = ("selected", "earliest", "last")
+# Where the phase metrics' touch comes from (heldout.json's protocol): a held-out evaluation that
+# lacks it took the touch from the F/T reading, which also reads the tool's inertia
+# (parl.evaluation.phases); the CLI evaluates such runs again instead of skipping them.
+TOUCH_SOURCE = "contact_force"
 
 
 class HeldoutError(ValueError):
@@ -186,7 +190,8 @@ def heldout_run(run_dir, trials: int = HELDOUT_TRIALS, seed: int = HELDOUT_SEED,
                          "training_time_success": next(ev["success_rate"] for ev in evals if ev["physics_step"] == step),
                          "success_by_time_limit": {str(k): v for k, v in success_by_time_limit(ok, ct, TIME_LIMITS_S).items()}}
     write_csv(run_dir / "heldout.csv", rows)
-    out = {"protocol": {"grid_mm": grid, "trials": int(trials), "seed_first": held.start, "seed_stop": held.stop},
+    out = {"protocol": {"grid_mm": grid, "trials": int(trials), "seed_first": held.start, "seed_stop": held.stop,
+                        "touch": TOUCH_SOURCE},
            "picks": figures, "selection_free": selection_free(evals),
            "files": {p: str(f.relative_to(run_dir)) for p, f in files.items()}}
     if export:
@@ -213,6 +218,20 @@ def export_picks(run_dir: Path, files: dict[str, Path], only_stale: bool = False
         export_policy(run_dir, "last" if f.name == "checkpoint.pt" else str(f), out)
         done.append(pick)
     return done
+
+
+def stale(run_dir: Path) -> str:
+    """Why the run's existing held-out evaluation must be redone ("" if it stands or there is none)."""
+    f = run_dir / "heldout.json"
+    if not f.is_file():
+        return ""
+    try:
+        heldout_json = json.loads(f.read_text())
+    except (ValueError, OSError) as e:
+        return f"unreadable: {e}"
+    if not isinstance(heldout_json, dict) or heldout_json.get("protocol", {}).get("touch") != TOUCH_SOURCE:
+        return "its phase metrics took the touch from the F/T reading (an acceleration read as a touch)"
+    return ""
 
 
 def finished_runs(paths) -> list[Path]:
@@ -249,7 +268,10 @@ def main(argv=None) -> int:
         return 2
     failed = 0
     for i, run in enumerate(runs, 1):
-        if (run / "heldout.json").is_file() and not args.redo:
+        why = stale(run)
+        if why:
+            print(f"[{i}/{len(runs)}] {run}: heldout.json is out of date ({why}): evaluating again")
+        elif (run / "heldout.json").is_file() and not args.redo:
             print(f"[{i}/{len(runs)}] {run}: heldout.json exists, skipped (--redo to evaluate again)")
             if not args.no_export:   # exports written by an older parl are brought up to date
                 try:
@@ -262,7 +284,8 @@ def main(argv=None) -> int:
                 if redone:
                     print(f"  exports refreshed: {', '.join(redone)}")
             continue
-        print(f"[{i}/{len(runs)}] {run}")
+        if not why:
+            print(f"[{i}/{len(runs)}] {run}")
         try:
             out = heldout_run(run, args.trials, args.seed, export=not args.no_export)
         except (HeldoutError, FileNotFoundError, ValueError) as e:

@@ -88,8 +88,9 @@ def run_row(run_dir: Path) -> dict:
     for col, _, scale in PHASE_COLUMNS:
         row[col] = _mean(sel[col]) * scale
     row["completion_time"] = _mean(sel["completion_time"])
-    # a touch on the first tick is no contact (the tool starts in free space): the F/T reading that
-    # defines it also carries the tool's own inertial load when the policy accelerates hard from rest
+    # the tool starts in free space, so a touch on the first tick is a fault of the record (held-out
+    # evaluations before the contact channel took the touch from the F/T reading, which reads the
+    # tool's inertia under a hard start; parl.replay.heldout evaluates those again)
     row["touch_at_start"] = int((sel["touch_time"] == 0).sum()) if "touch_time" in sel else 0
     row["selected_episodes"] = len(sel)
     return row
@@ -185,10 +186,10 @@ def phase_section(df: pd.DataFrame) -> str:
         k, n = int(g.get("touch_at_start", pd.Series(0)).sum()), int(g.get("selected_episodes", pd.Series(0)).sum())
         if k:
             out += (f"\n\n**{label(c)}: the touch falls on the first tick in {k} of {n} episodes**, where the tool "
-                    "starts in free space: the noise-free F/T force that defines it exceeds 1 N before any contact can "
-                    "exist (most likely the tool's inertial load on the sensor under a hard start from rest; not yet "
-                    "checked against the per-tick contacts). Its touch speed, first-contact peak and approach figures, and the attribution's "
-                    "touch-speed cell built on them, are not contact figures.")
+                    "starts in free space, so no contact can exist: its held-out evaluation is older than the contact "
+                    "channel and took the touch from the F/T reading, which also reads the tool's inertia under a hard "
+                    "start (rerun `python -m parl.replay.heldout` on it). Its touch speed, first-contact peak and "
+                    "approach figures, and the attribution cells built on them, are not contact figures.")
     return out
 
 

@@ -20,7 +20,8 @@ class Scene:
     """The compiled model plus one MjData; everything addressed by name once, here.
 
     ids: tip (the tool-tip site the controller drives), ft_site, ft_force_adr, ft_torque_adr,
-    sensor_subtree_body, tool_body, plus whatever the task's bind() adds."""
+    tool_contact_adr (the net contact force on the tool, parl.sim.robot_scene), sensor_subtree_body,
+    tool_body, plus whatever the task's bind() adds."""
 
     def __init__(self, xml: str, tip_site: str, tool_body: str, timestep: float | None = None):
         self.model = mujoco.MjModel.from_xml_string(xml)
@@ -33,6 +34,7 @@ class Scene:
             ft_site=m.site("ft_site").id,
             ft_force_adr=int(m.sensor_adr[m.sensor("ft_force").id]),
             ft_torque_adr=int(m.sensor_adr[m.sensor("ft_torque").id]),
+            tool_contact_adr=int(m.sensor_adr[m.sensor("tool_contact").id]),
             sensor_subtree_body=m.body("ft_sensor").id,
             tool_body=m.body(tool_body).id,
         )

@@ -70,9 +70,10 @@ KERNEL_RUN, KERNEL_SUCCESS, KERNEL_END = 0, 1, 2
 
 
 @numba.njit(cache=True)
-def record_tick(i, t, p, twist, sd, fa, ta, R_site, hold_world, com, tau, x_d, qacc,
-                T_t, T_pos, T_vel, T_wr, T_tau, T_xd):
-    """Writes tick i of the trajectory; returns False if the state is non-finite."""
+def record_tick(i, t, p, twist, sd, fa, ta, ca, R_site, hold_world, com, tau, x_d, qacc,
+                T_t, T_pos, T_vel, T_wr, T_tau, T_xd, T_cf):
+    """Writes tick i of the trajectory; returns False if the state is non-finite. ca: sensordata
+    address of the tool's net contact force (3,), whose norm goes to T_cf[i]."""
     T_t[i] = t
     for k in range(3):
         T_pos[i, k] = p[k]
@@ -81,6 +82,7 @@ def record_tick(i, t, p, twist, sd, fa, ta, R_site, hold_world, com, tau, x_d, q
     for k in range(tau.shape[0]):
         T_tau[i, k] = tau[k]
     tare_wrench(sd, fa, ta, R_site, hold_world, com, T_wr[i])
+    T_cf[i] = np.sqrt(sd[ca] * sd[ca] + sd[ca + 1] * sd[ca + 1] + sd[ca + 2] * sd[ca + 2])
     for k in range(qacc.shape[0]):
         if not np.isfinite(qacc[k]):
             return False
@@ -90,8 +92,8 @@ def record_tick(i, t, p, twist, sd, fa, ta, R_site, hold_world, com, tau, x_d, q
 @numba.njit(cache=True)
 def run_ticks(m_ptr, d_ptr, jacp_ptr, jacr_ptr, site, n, step1_done, state, max_ticks, sat_limit, dt,
               jacp, jacr, qpos, qvel, p, R, x_d, xdot_d, R_d, K, D, gains, q_null, bias, tau_max, tau, twist,
-              ctrl, sd, fa, ta, R_site, hold_world, com, qacc,
-              T_t, T_pos, T_vel, T_wr, T_tau, T_xd, kernel, task_params, task_state,
+              ctrl, sd, fa, ta, ca, R_site, hold_world, com, qacc,
+              T_t, T_pos, T_vel, T_wr, T_tau, T_xd, T_cf, kernel, task_params, task_state,
               integrate, ref_x, v_cmd, v_max, l_max, ws_low, ws_high, ref_dt, ref_xnew, ref_xdot, ref_xeff):
     """Up to n ticks; returns (ticks run, code). `step1_done`: the first tick's mj_step1 already
     ran (the caller queried the reference from its kinematics). gains = (kr, dr, kn, dn).
@@ -118,8 +120,8 @@ def run_ticks(m_ptr, d_ptr, jacp_ptr, jacr_ptr, site, n, step1_done, state, max_
         mj_step2(m_ptr, d_ptr)
         # Record the state this tick's torque was computed from (time t = tick * dt).
         i = state[TRAJ_N]
-        finite = record_tick(i, state[TICK] * dt, p, twist, sd, fa, ta, R_site, hold_world, com, tau, x_d, qacc,
-                             T_t, T_pos, T_vel, T_wr, T_tau, T_xd)
+        finite = record_tick(i, state[TICK] * dt, p, twist, sd, fa, ta, ca, R_site, hold_world, com, tau, x_d,
+                             qacc, T_t, T_pos, T_vel, T_wr, T_tau, T_xd, T_cf)
         state[TRAJ_N] = i + 1
         state[TICK] += 1
         # Faults: a diverging simulation ends the episode instead of poisoning the data.

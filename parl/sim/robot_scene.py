@@ -1,5 +1,7 @@
 """The task-agnostic half of every scene: the Franka Panda (7 torque-controlled joints), the
-flange-mounted F/T sensor and its site on the tool, the physics options, the floor and the table.
+flange-mounted F/T sensor and its site on the tool, a contact sensor on the tool (the net force
+of its contacts with the world: the F/T sensor also reads the tool's inertia, so it cannot tell
+a touch from an acceleration), the physics options, the floor and the table.
 A task fills the rest (parl.tasks.base.Task.scene_xml): its mesh assets, its contact classes, its
 bodies in the world and the tool the sensor carries (a body named by the task, whose first child
 is the sensor site `ft_site`).
@@ -109,6 +111,8 @@ def robot_scene_xml(model_name: str, generator: str, assets: str, defaults: str,
   <sensor>
     <force name="ft_force" site="ft_site"/>
     <torque name="ft_torque" site="ft_site"/>
+    <!-- the net force of every contact on the tool: no physics, only the record's touch channel -->
+    <contact name="tool_contact" subtree1="{tool_body}" data="force" reduce="netforce"/>
   </sensor>
 </mujoco>
 """

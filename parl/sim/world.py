@@ -34,13 +34,15 @@ class Trajectory:
         self.wrench = np.zeros((capacity, 6))     # tared, noise-free, sensor frame
         self.tau = np.zeros((capacity, NJ))
         self.x_d = np.zeros((capacity, 3))
+        self.contact = np.zeros(capacity)       # |net contact force on the tool|, N (MuJoCo's solver)
         self.n = 0
 
     def as_dict(self, rng: np.random.Generator | None = None, sensor: FTSensor | None = None) -> dict:
         """Copies of the filled part; with rng and sensor, also the noisy measured wrench."""
         n = self.n
         out = {"t": self.t[:n].copy(), "pos": self.pos[:n].copy(), "vel": self.vel[:n].copy(),
-               "wrench_true": self.wrench[:n].copy(), "tau": self.tau[:n].copy(), "x_d": self.x_d[:n].copy()}
+               "wrench_true": self.wrench[:n].copy(), "tau": self.tau[:n].copy(), "x_d": self.x_d[:n].copy(),
+               "contact_force": self.contact[:n].copy()}
         noisy = out["wrench_true"] + (sensor.noise(rng, n) if (rng is not None and sensor is not None) else 0.0)
         out["wrench"] = noisy
         out["force"] = noisy[:, :3]
@@ -169,8 +171,9 @@ class ImpedanceSim:
                 d.qvel, tip, d.site_xmat[site].reshape(3, 3), ctrl.x_d, ctrl.xdot_d, ctrl.R_d, ctrl.K,
                 ctrl.D, np.array([g.rot_stiffness, g.rot_damping, g.null_stiffness, g.null_damping]), ctrl.q_null,
                 d.qfrc_bias, ctrl.tau_max, ctrl.tau, ctrl.twist, d.ctrl, d.sensordata, sensor.fa, sensor.ta,
-                d.site_xmat[self.scene.ids.ft_site].reshape(3, 3), sensor.hold_world, sensor.com, d.qacc,
-                traj.t, traj.pos, traj.vel, traj.wrench, traj.tau, traj.x_d, task.kernel,
+                self.scene.ids.tool_contact_adr, d.site_xmat[self.scene.ids.ft_site].reshape(3, 3),
+                sensor.hold_world, sensor.com, d.qacc,
+                traj.t, traj.pos, traj.vel, traj.wrench, traj.tau, traj.x_d, traj.contact, task.kernel,
                 task.kernel_params, task.kernel_state)
         return pre, post, tip
 

@@ -1,8 +1,8 @@
 """Peg-in-hole's phases of an episode (PegInHoleTask.phase_bounds; measured by
 parl.evaluation.phases), from the 1 kHz trajectory:
 
-* touch: the first contact of any kind (parl.evaluation.phases.touch_index: noise-free contact
-  force above 1 N);
+* touch: the first contact of any kind (parl.evaluation.phases.touch_index: the contact force
+  on the peg above 1 N);
 * entry: the first tick whose tip is more than ``ENTRY_DEPTH_M`` below the block's top surface
   and within ``lateral_tol`` of the hole axis: in the hole (the depth margin keeps the contact's
   sub-millimetre penetration of the surface from counting);
