@@ -306,7 +306,7 @@ def page(df: pd.DataFrame, bs: Bootstrap, cpu: str | None = None) -> str:
         "## Probability of improvement", "", improvement_section(df, bs), "",
         "## Motion per phase (held-out episodes of the selected checkpoint)",
         "",
-        "Phases (parl.evaluation.phases): approach until the first contact (noise-free force > 1 N), on the "
+        "Phases (parl.evaluation.phases): approach until the first contact (MuJoCo's contact force on the tool > 1 N; not the F/T reading, which also reads the tool's inertia), on the "
         "surface until the tip is 1 mm inside the hole, then in the hole. Means over episodes, then over seeds.",
         "", phase_section(df), "",
         "## Attribution",
