@@ -8,7 +8,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test install bench clean
+.PHONY: run test test-long install bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -24,8 +24,15 @@ run: $(STAMP)
 	$(BIN)/python -m parl.report $$run --out $${run}report && \
 	echo "outputs: $$run  figures and table: $${run}report/results.md"
 
+# `make test`: everything but the tests marked long (pyproject.toml), under 10 minutes on 2 cores;
+# `make test-long`: those (interruption and recovery of real sweeps, the quick bench). CI runs both.
+# pytest's exit code 5 (nothing collected) is no failure.
+PYTEST = $(BIN)/python -m pytest -q -n $(TEST_JOBS) --dist loadfile --durations=30
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n $(TEST_JOBS) --dist loadfile --durations=30 tests; rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected"; exit 0; fi; exit $$rc
+	$(PYTEST) -m "not long" tests; rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected"; exit 0; fi; exit $$rc
+
+test-long: $(STAMP)
+	$(PYTEST) -m long tests; rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected"; exit 0; fi; exit $$rc
 
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks

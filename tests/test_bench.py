@@ -71,6 +71,7 @@ def expected_figures(bf16_e2e: bool = True) -> list[str]:
 MULTIRUN_FIGURES = ["multirun.one_job_wall_s", "multirun.two_jobs_wall_s", "multirun.two_job_speedup"]
 
 
+@pytest.mark.long
 @pytest.mark.slow
 def test_quick_bench_writes_complete_positive_json(tmp_path):
     out = tmp_path / "bench"

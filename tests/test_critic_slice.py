@@ -41,6 +41,7 @@ def test_probe_without_hook_replays_the_evaluation_episode_and_a_hook_steers_it(
     assert forced.sum() < rewards.sum()       # moving away from the goal pays less
 
 
+@pytest.mark.long
 def test_critic_slice_prints_one_row_per_decision_and_axis(real_sweep):
     run = first_run(real_sweep)
     p = subprocess.run([sys.executable, str(SCRIPT), str(run), "--episodes", "0", "--at", "0,10,100000",
@@ -61,6 +62,7 @@ def test_critic_slice_prints_one_row_per_decision_and_axis(real_sweep):
         assert b.returncode == 2 and field in b.stderr, (bad, b.stderr[-500:])
 
 
+@pytest.mark.long
 def test_peak_force_events_reports_the_trajectory_peak(real_sweep):
     """scripts/peak_force_events.py: the reported peak is the trajectory's largest |F|, located
     where the trajectory has it; bad --episodes exits 2."""

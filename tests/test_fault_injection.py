@@ -79,6 +79,7 @@ def test_a_full_disk_during_a_csv_row_loses_nothing(cfg, uninterrupted, tmp_path
     assert outputs(run) == uninterrupted
 
 
+@pytest.mark.long
 def test_random_sigkills_and_torn_files_then_rerun_give_the_uninterrupted_rows(tmp_path, capsys):
     assert fi.main(["--trials", "1", "--seed", "3", "--out", str(tmp_path)]) == 0
     import json

@@ -110,6 +110,7 @@ def reference(tmp_path_factory):
     return ref
 
 
+@pytest.mark.long
 def test_resume_through_the_cli_never_rewrites_history(reference, tmp_path):
     torn, edited, short, garbled, lr = (tmp_path / n for n in ("torn", "edited", "short", "garbled", "lr"))
     for d in (torn, edited, short, garbled, lr):

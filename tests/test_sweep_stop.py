@@ -34,6 +34,7 @@ def training(j: Path) -> bool:
     return (j / "train.csv").is_file() and len(rows(j / "train.csv")) >= 1 and not (j / "summary.json").exists()
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("launcher,seeds,running", [("basic", "0,1", [0]), ("local2", "0,1,2", [0, 1])])
 def test_sigterm_to_a_sweep_checkpoints_the_running_jobs_and_starts_no_new_one(tmp_path, launcher, seeds, running):
     extra = ["hydra/launcher=local2"] if launcher == "local2" else []

@@ -65,6 +65,7 @@ def test_lr_sweep_gets_one_run_dir_per_job_and_a_rerun_skips_finished_jobs(tmp_p
         assert (rows(j / "train.csv"), rows(j / "eval.csv")) == before[j]
 
 
+@pytest.mark.long
 def test_run_dir_of_another_config_is_refused_naming_the_fields(tmp_path):
     run = tmp_path / "run"
     sh(["action=tcp_vel", "experiment=smoke", "budget.amount=1000", f"hydra.run.dir={run}"])
@@ -89,6 +90,7 @@ def _sweep_cmd(sweep: Path) -> list[str]:
             "budget.amount=6000", "eval.every=1500", "eval.at_start=true", f"hydra.sweep.dir={sweep}"]
 
 
+@pytest.mark.long
 def test_joblib_sweep_killed_with_sigkill_and_rerun_ends_with_the_uninterrupted_rows(tmp_path):
     ref, sweep = tmp_path / "ref", tmp_path / "killed"
     subprocess.run(_sweep_cmd(ref), cwd=ROOT, capture_output=True, timeout=300, check=True)
@@ -152,6 +154,7 @@ runpy.run_module("parl.main", run_name="__main__")
 """
 
 
+@pytest.mark.long
 def test_sigusr2_checkpoints_exits_cleanly_and_a_rerun_continues(tmp_path):
     run, marker = tmp_path / "usr2", tmp_path / "requeued"
     args = ["action=tcp_vel", "experiment=smoke", "budget.amount=8000", f"hydra.run.dir={run}"]

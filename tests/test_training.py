@@ -212,6 +212,7 @@ def _kill_when(proc, run: Path, predicate, timeout=120):
     raise AssertionError("kill condition never met")
 
 
+@pytest.mark.long
 def test_sigkill_and_resume_loses_and_duplicates_no_rows(tmp_path):
     # 0.5 s episodes (31 decisions) end between the evaluations (every 94 decisions), so train.csv
     # has rows to compare
@@ -260,6 +261,7 @@ def test_diverging_simulation_is_truncated_counted_and_training_continues(tmp_pa
     assert json.loads((run / "summary.json").read_text())["sim_errors"] >= len(train)
 
 
+@pytest.mark.long
 def test_sigint_checkpoints_and_says_how_to_resume(tmp_path):
     run = tmp_path / "int"
     args = ["action=tcp_vel", "experiment=smoke", "budget.amount=8000", f"hydra.run.dir={run}"]
