@@ -25,15 +25,17 @@ class Registry:
     accepts      obj -> bool: what `<group>.cls` may name
     requirement  the same in words, for the message when it fails ("a subclass of ...")
     entries      the dict to keep the entries in (a module's public name for it: INTERFACES, TASKS)
-    builtin      imports parl's own plugins of the kind (they register on import); called before a
-                 name is looked up, once it is needed
+    builtin      builtin(name) imports parl's own plugin of that name, if it ships one (plugins
+                 register on import); called before a name is looked up, once it is needed
+    shipped      the names builtin can import, listed with the registered ones when a name is unknown
     """
 
     def __init__(self, group: str, kind: str, accepts: Callable[[Any], bool], requirement: str,
-                 entries: dict | None = None, builtin: Callable[[], None] | None = None):
+                 entries: dict | None = None, builtin: Callable[[str | None], None] | None = None,
+                 shipped: tuple[str, ...] = ()):
         self.group, self.kind, self.accepts, self.requirement = group, kind, accepts, requirement
         self.entries: dict[str, Any] = {} if entries is None else entries
-        self._builtin = builtin
+        self._builtin, self.shipped = builtin, tuple(shipped)
 
     def add(self, name: str, obj):
         """Register obj under name (again: no-op); ValueError when name is another's."""
@@ -43,11 +45,12 @@ class Registry:
         self.entries[name] = obj
         return obj
 
-    def load(self, path: str):
-        """The object `<group>.cls` names: imported through parl.code_trust, checked to be of the kind."""
+    def load(self, path: str, field: str | None = None):
+        """The object `<group>.cls` names: imported through parl.code_trust, checked to be of the
+        kind. field: the name messages give the path (default `<group>.cls`)."""
         from parl.code_trust import import_object
 
-        field = f"{self.group}.cls"
+        field = field or f"{self.group}.cls"
         obj = import_object(field, str(path))
         if not self.accepts(obj):
             raise ValueError(f"{field}={path!r}: {obj!r} is not {self.requirement}")
@@ -76,8 +79,9 @@ class Registry:
         if path:
             return self.include(name, path, self.load(path), register)
         if self._builtin is not None:
-            self._builtin()
+            self._builtin(name)
         if name not in self.entries:
-            raise ValueError(f"{self.group}.name={name!r}: unknown {self.kind}; allowed: {', '.join(sorted(self.entries))}, "
+            known = sorted(set(self.entries) | set(self.shipped))
+            raise ValueError(f"{self.group}.name={name!r}: unknown {self.kind}; allowed: {', '.join(known)}, "
                              f"or any name with {self.group}.cls naming the {self.kind}'s code (package.module.Name)")
         return self.entries[name]

@@ -50,3 +50,14 @@ def test_a_name_is_one_entry_and_an_entry_has_one_name():
     with pytest.raises(ValueError, match=r"algo.cls='m.f' registers itself as 'a', not algo.name='b'"):
         reg.include("b", "m.f", f)
     assert reg.include("b", "m.g", g) is g and reg.get("b") is g
+
+
+def test_a_shipped_plugin_is_imported_when_named_and_listed_before():
+    """Registry(builtin=, shipped=): parl's own plugins register on import, so a shipped name not
+    imported yet is still listed as allowed, and naming it imports it (builtin(name))."""
+    reg = Registry("env.task", "task", callable, "a task", shipped=("lazy",),
+                   builtin=lambda name: reg.add(name, f) if name == "lazy" else None)
+    f = (lambda: 1)
+    with pytest.raises(ValueError, match=r"^env.task.name='nope': unknown task; allowed: lazy, or any name"):
+        reg.get("nope")
+    assert "lazy" not in reg.entries and reg.get("lazy") is f

@@ -13,7 +13,7 @@ position ``pos``, tip velocity ``vel``, measured and noise-free F/T force ``forc
 * per event: ``<event>_time`` (s, NaN if it never happens);
 * the first contact, an event every contact task shares: ``touch``, the first tick whose
   contact force (MuJoCo's, on the tool) exceeds ``TOUCH_FORCE_N`` (:func:`touch_index`). Not the
-  F/T reading: the sensor carries the tool, so accelerating it reads as force (a 0.2 kg peg
+  F/T reading: the sensor carries the tool, so accelerating it reads as force (a 0.2 kg tool
   accelerated at 15 m/s^2 reads 3 N with nothing touching), and an unbounded reference's first
   tick would count as a touch. Where the task's bounds name it:
   ``touch_speed`` (the tip speed just before it) and ``first_contact_peak_force`` (noisy measured

@@ -10,10 +10,17 @@ from parl.tasks.base import OBSERVERS, TASKS, StateObserver, Task, register
 
 DEFAULT_TASK = "peg_in_hole"   # the task of a config, or of a policy file, that names none
 
+# The tasks parl ships: name -> the module that registers it. Imported when named (task_class)
+# and peg-in-hole always: a task's metrics join eval.csv's columns once its class is registered,
+# so a process imports only the task it runs (peg-in-hole's eval.csv stays as it was).
+BUILTIN = {"peg_in_hole": "parl.tasks.peg_in_hole.task",
+           "surface_following": "parl.tasks.surface_following.task"}
+
 
 # `env.task.name` / `env.task.cls`, the plugin mechanism shared with interfaces and learners (parl.plugins)
 _PLUGINS = Registry("env.task", "task", lambda obj: isinstance(obj, type) and issubclass(obj, Task),
-                    "a subclass of parl.tasks.base.Task", TASKS, builtin=lambda: _builtin())
+                    "a subclass of parl.tasks.base.Task", TASKS, builtin=lambda name: _builtin(name),
+                    shipped=tuple(BUILTIN))
 
 
 def task_class(name: str | None, cls_path: str | None = None) -> type[Task]:
@@ -25,12 +32,7 @@ def task_class(name: str | None, cls_path: str | None = None) -> type[Task]:
         if cls.name != name and name not in TASKS:   # (a name that is another's: include says so)
             raise ValueError(f"env.task.cls={cls_path!r}: the class is the task {cls.name!r}, env.task.name={name!r}")
         return _PLUGINS.include(name, cls_path, cls, register=lambda _, c: register(c))
-    name = name or DEFAULT_TASK
-    _builtin(name)
-    if name not in TASKS:   # the Registry's message, with the shipped tasks not imported yet
-        raise ValueError(f"env.task.name={name!r}: unknown task; allowed: {', '.join(sorted(set(TASKS) | set(BUILTIN)))}, "
-                         "or any name with env.task.cls naming the task's code (package.module.Name)")
-    return _PLUGINS.get(name)
+    return _PLUGINS.get(name or DEFAULT_TASK)
 
 
 def task_for_config(cfg) -> type[Task]:
@@ -69,10 +71,9 @@ def task_observer(name, cls_path=None, field: str = "policy.json task") -> type[
         raise ValueError(f"{field}.name={name!r}: allowed: a task name")
     _builtin_observers()
     if name not in OBSERVERS and cls_path:
-        from parl.code_trust import import_object
-        cls = import_object(f"{field}.cls", str(cls_path))   # UntrustedCode (a ValueError) unless allowed
-        if not (isinstance(cls, type) and issubclass(cls, Task)) or cls.name != name:
-            raise ValueError(f"{field}.cls={cls_path!r}: not the parl.tasks.base.Task named {name!r}")
+        cls = _PLUGINS.load(cls_path, field=f"{field}.cls")   # UntrustedCode (a ValueError) unless allowed
+        if cls.name != name:
+            raise ValueError(f"{field}.cls={cls_path!r}: the class is the task {cls.name!r}, not {name!r}")
         register(cls)
     if name not in OBSERVERS:
         known = sorted(OBSERVERS)
@@ -81,12 +82,6 @@ def task_observer(name, cls_path=None, field: str = "policy.json task") -> type[
                          f"{field}.cls, imported once allowed with --allow-code MODULE)")
     return OBSERVERS[name]
 
-
-# The tasks parl ships: name -> the module that registers it. Imported when named (task_class)
-# and peg-in-hole always: a task's metrics join eval.csv's columns once its class is registered,
-# so a process imports only the task it runs (peg-in-hole's eval.csv stays as it was).
-BUILTIN = {"peg_in_hole": "parl.tasks.peg_in_hole.task",
-           "surface_following": "parl.tasks.surface_following.task"}
 
 
 def _builtin_of(module: str) -> str | None:
