@@ -79,6 +79,9 @@ def test_page_from_run_dirs(tmp_path):
     assert "| VICES (bounded reference) - VICES | held-out, selected | +25.0% [+25.0%, +25.0%] | -18.00" in text
     assert "not run yet: PA-RL (workspace only)" in text
     assert "P(PA-RL > other)" in text and "| VICES | 1.00 [1.00, 1.00] | 3 / 3 |" in text
+    # the landing check: peak / touch speed per episode (10 N at 20 mm/s: 500 N s/m) beside the analytic band
+    assert "Landing check" in text and "PA-RL 500, VICES 1500, VICES (bounded reference) 600 N s/m" in text
+    assert f"predicts {R.LANDING_BAND[0]:.0f}-{R.LANDING_BAND[1]:.0f} N s/m" in text
 
 
 def test_unfinished_runs_are_left_out(tmp_path):

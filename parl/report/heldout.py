@@ -49,6 +49,10 @@ ATTRIBUTION = (("apf", "vices+bounded reference", "the field, both under PA-RL's
                ("apf", "apf+terminal success", "the success reading (absorbing - terminal), on PA-RL"),
                ("vices", "vices+terminal success", "the success reading (absorbing - terminal), on VICES"),
                ("apf", "apf+lr 0.0015", "the learner values (paper's lr 5e-4 - the search's 1.5e-3), on PA-RL"))
+# The first-contact peak per unit touch speed that a landing on the contact's critically damped
+# spring predicts, 2 m_c d / (tc dmax) for the frictionless and the sticking effective mass m_c:
+# 13.8-22.7 N at 30 mm/s (docs/design.md, "Physical check"), linear in the speed.
+LANDING_BAND = (13.8 / 0.03, 22.7 / 0.03)
 ATTRIBUTION_FIGURES = (("success", "success", "{:+.1%}"), ("peak_force", "peak force (N)", "{:+.2f}"),
                        ("rms_acceleration", "A_RMS (m/s²)", "{:+.3f}"), ("touch_speed", "touch speed (mm/s)", "{:+.1f}"))
 
@@ -88,6 +92,9 @@ def run_row(run_dir: Path) -> dict:
     for col, _, scale in PHASE_COLUMNS:
         row[col] = _mean(sel[col]) * scale
     row["completion_time"] = _mean(sel["completion_time"])
+    # the landing's peak per unit landing speed (N s/m), per episode with a touch (LANDING_BAND)
+    moving = sel["touch_speed"] > 0
+    row["landing_ratio"] = _mean(sel["first_contact_peak_force"][moving] / sel["touch_speed"][moving])
     # the tool starts in free space, so a touch on the first tick is a fault of the record (held-out
     # evaluations before the contact channel took the touch from the F/T reading, which reads the
     # tool's inertia under a hard start; parl.replay.heldout evaluates those again)
@@ -181,6 +188,12 @@ def phase_section(df: pd.DataFrame) -> str:
         g = h[h["condition"] == c]
         rows.append([label(c)] + [f"{_mean(g[col]):.3g}" for col, _, _ in PHASE_COLUMNS] + [f"{_mean(g['completion_time']):.3g}"])
     out = md_table(["condition"] + [lab for _, lab, _ in PHASE_COLUMNS] + ["completion time (s, successes)"], rows)
+    if "landing_ratio" in h:
+        ratios = [f"{label(c)} {_mean(h[h['condition'] == c]['landing_ratio']):.0f}" for c in ordered(h["condition"])]
+        out += ("\n\nLanding check: the peak force in the 50 ms after touch per unit touch speed, per episode, is "
+                f"{', '.join(ratios)} N s/m; a landing on the contact's spring-damper predicts {LANDING_BAND[0]:.0f}-"
+                f"{LANDING_BAND[1]:.0f} N s/m on the flat top (docs/design.md, \"Physical check\"; edges and the "
+                "chamfer differ).")
     for c in ordered(h["condition"]):
         g = h[h["condition"] == c]
         k, n = int(g.get("touch_at_start", pd.Series(0)).sum()), int(g.get("selected_episodes", pd.Series(0)).sum())
