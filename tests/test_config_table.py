@@ -71,7 +71,7 @@ TABLE = [
     (["resume_allow=5"], ["resume_allow=5", "expected List[str]"]),
 ]
 # rows that also run through the real CLI (single runs, and one multirun whose second job is bad)
-CLI_ROWS = [0, 3, 4, 20, 22, 27]
+CLI_ROWS = [0, 4, 22]   # a hang, a type error, an unknown key (every row runs in-process above)
 MULTIRUN = (["-m", "seed=0,1.5"], ["seed=1.5", "expected int", "(job"])
 
 

@@ -110,6 +110,7 @@ def test_runtime_reproduces_training_env(trained, registered):
     assert K is None and D is None                                            # gains are the robot's
 
 
+@pytest.mark.long
 def test_contract_tests_take_it_from_the_command_line():
     """The registry-iterating contract tests run on it with `--interface NAME=package.module.Class`."""
     p = run("-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/test_interfaces.py", "tests/test_gym.py",

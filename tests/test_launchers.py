@@ -48,6 +48,7 @@ def _rows(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("launcher", list(LAUNCHERS))
 def test_two_job_multirun(sweeps, launcher):
     sweep, rc, log, wall = sweeps[launcher]

@@ -35,6 +35,7 @@ def test_learner_return_under_both_readings():
         assert m.learner_return(r2, False, 0, g, bonus, mode) == pytest.approx(1.0 + g * 2.0 + g ** 2 * 2.0 / (1 - g))
 
 
+@pytest.mark.long
 def test_runs_on_a_real_run_and_accounts_for_every_episode(real_sweep):
     run = next(p for p in sorted(real_sweep.iterdir()) if (p / "checkpoint.pt").is_file())
     p = subprocess.run([sys.executable, str(SCRIPT), str(run)], capture_output=True, text=True, timeout=300, cwd=ROOT)

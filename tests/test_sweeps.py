@@ -42,6 +42,7 @@ def job_dirs(sweep: Path) -> list[Path]:
     return sorted(p for p in sweep.iterdir() if p.is_dir() and not p.name.startswith("."))
 
 
+@pytest.mark.long
 def test_lr_sweep_gets_one_run_dir_per_job_and_a_rerun_skips_finished_jobs(tmp_path):
     sweep = tmp_path / "lr"
     args = ["-m", "action=apf", "experiment=smoke", "algo.lr=1e-4,3e-4", f"hydra.sweep.dir={sweep}"]
