@@ -1,0 +1,94 @@
+"""scripts/confirmatory.sh's queue, with a stand-in for python that records each run instead of
+training: every run of the chosen stages once, in list order, on LANES lanes at once; a failed or
+stopped run ends the queue without starting another, and the script exits with its status."""
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+# Records "<start|end> <args>" per run; a run whose args contain $FAIL exits 3 at once, the others
+# take $RUN_S seconds (SIGTERM: exit 143, as parl.main's stopped multirun does).
+FAKE_PY = """#!/usr/bin/env bash
+case "$*" in *parl.main*) ;; *) exit 0 ;; esac
+echo "start $*" >> "$LOG"
+if [ -n "${FAIL:-}" ] && [[ "$*" == *"$FAIL"* ]]; then echo "end $*" >> "$LOG"; exit 3; fi
+sleep "$RUN_S" & nap=$!
+trap 'kill $nap; echo "stopped $*" >> "$LOG"; exit 143' TERM
+wait $nap
+echo "end $*" >> "$LOG"
+"""
+
+
+def queue(tmp_path, stages, wait=True, **env):
+    py = tmp_path / "fakepy"
+    py.write_text(FAKE_PY)
+    py.chmod(0o755)
+    log = tmp_path / "log"
+    e = {**os.environ, "PY": str(py), "SW": str(tmp_path / "sweep"), "STAGES": stages, "LOG": str(log),
+         "RUN_S": "0.3", **env}
+    p = subprocess.Popen(["bash", str(ROOT / "scripts" / "confirmatory.sh")], cwd=tmp_path, env=e, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    if not wait:
+        return p, log
+    out, err = p.communicate(timeout=120)
+    lines = log.read_text().splitlines() if log.exists() else []
+    return p.returncode, out + err, lines
+
+
+def test_every_run_once_in_order_on_two_lanes(tmp_path):
+    rc, out, lines = queue(tmp_path, "vices_more apf_terminal")
+    assert rc == 0, out
+    started = [ln for ln in lines if ln.startswith("start ")]
+    seeds = [ln.rsplit("seed=", 1)[1] for ln in started]
+    assert len(started) == 5 and "=== queue done" in out
+    # the stages' runs, in list order: VICES seeds 3-4, then PA-RL with terminal success 0-2
+    assert [("vices" in ln, "terminal" in ln) for ln in started] == [(True, False)] * 2 + [(False, True)] * 3
+    assert seeds == ["3", "4", "0", "1", "2"]
+    # each run is a one-job multirun of the confirmatory preset into the sweep dir
+    assert all(f"-m parl.main -m experiment=confirmatory logger=csv progress=false hydra.sweep.dir={tmp_path / 'sweep'}"
+               in ln for ln in started)
+    # two at a time: the first two start before either ends
+    assert lines[0].startswith("start ") and lines[1].startswith("start ")
+    assert max(_concurrency(lines)) == 2
+
+
+def _concurrency(lines):
+    n, out = 0, []
+    for ln in lines:
+        n += 1 if ln.startswith("start ") else -1
+        out.append(n)
+    return out
+
+
+def test_bounds_reach_the_run_as_one_word(tmp_path):
+    (tmp_path / "action.reference_bounds=v").write_text("")   # what [v_max,l_max] would match as a glob
+    rc, out, lines = queue(tmp_path, "vices_bounded", LANES="1")
+    assert rc == 0, out
+    assert sum("action=vices action.reference_bounds=[v_max,l_max] seed=" in ln for ln in lines if ln.startswith("start")) == 3
+
+
+def test_a_failed_run_ends_the_queue_with_its_status(tmp_path):
+    rc, out, lines = queue(tmp_path, "apf_terminal", FAIL="seed=1", RUN_S="1")
+    assert rc == 3 and "ended with status 3: the queue stops" in out and "=== queue stopped" in out
+    started = [ln.rsplit("seed=", 1)[1] for ln in lines if ln.startswith("start ")]
+    assert started == ["0", "1"]   # seed 0 finishes; seed 2 never starts
+
+
+def test_sigterm_stops_the_running_runs_and_starts_no_other(tmp_path):
+    p, log = queue(tmp_path, "apf_terminal", wait=False, RUN_S="30")
+    t0 = time.time()
+    while not (log.exists() and log.read_text().count("start ") == 2):
+        assert time.time() - t0 < 60 and p.poll() is None
+        time.sleep(0.05)
+    p.send_signal(signal.SIGTERM)
+    out, err = p.communicate(timeout=60)
+    lines = log.read_text().splitlines()
+    assert p.returncode == 143, out + err
+    assert sum(ln.startswith("stopped ") for ln in lines) == 2 and sum(ln.startswith("start ") for ln in lines) == 2
+
+
+def test_an_unknown_stage_is_refused(tmp_path):
+    rc, out, lines = queue(tmp_path, "apf nope")
+    assert rc == 2 and "unknown stage 'nope'; allowed: apf apf_workspace_only" in out and lines == []
