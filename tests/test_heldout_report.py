@@ -108,3 +108,24 @@ def test_a_touch_on_the_first_tick_is_flagged_as_no_contact(tmp_path):
     text = (out / "README.md").read_text()
     assert "**PA-RL (workspace only): the touch falls on the first tick in 8 of 8 episodes**" in text
     assert "**PA-RL: the touch" not in text
+
+
+def test_the_paper_claims_are_answered_with_held_out_figures(tmp_path):
+    for sd in range(2):
+        write_run(tmp_path, cfg("apf", sd), 1.0, 10.0)
+    out = tmp_path / "page"
+    assert R.main([str(tmp_path), "--out", str(out), "--reps", "100"]) == 0
+    text = (out / "README.md").read_text()
+    assert "*PA-RL reaches 100 % success*: held-out success of its selected checkpoints 100.0% [100.0%, 100.0%]; " \
+           "2 of 2 seeds at 100 %" in text
+    assert "peak force 10 [10, 10] (paper 9.1 ± 0.45 N)" in text and "(paper 0.0599 ± 0.0016 m/s²)" in text
+    assert "no baseline has a held-out evaluation yet" in text
+    for sd in range(2):
+        write_run(tmp_path, cfg("vices", sd), 0.5, 30.0)
+        write_run(tmp_path, cfg("tcp_pose", sd), 0.25, 30.0)
+    assert R.main([str(tmp_path), "--out", str(out), "--reps", "100"]) == 0
+    text = (out / "README.md").read_text()
+    assert "the best here by held-out selected success is VICES, 50.0% [50.0%, 50.0%]" in text
+    # the same motion on both sides: a relative difference of 0, beside the paper's reduction
+    assert "D_tau (N m): +0.0000 [+0.0000, +0.0000]; relative +0.0% (paper, against the best baseline: -55.4%)" in text
+    assert "*PA-RL beats TCP-Pose (lr 0.0003) on success*" in text or "*PA-RL beats TCP-Pose on success*" in text

@@ -243,6 +243,16 @@ def attribution_section(df: pd.DataFrame, bs: Bootstrap) -> str:
     return md_table(["isolates", "difference", "success figure"] + [lab for _, lab, _ in ATTRIBUTION_FIGURES], rows)
 
 
+# The paper's figures its claims rest on (Sec. Experiments; the abstract for the reductions, which
+# are against the best-performing baseline): PA-RL's means +- std, the best baseline's success.
+PAPER_PA_RL = {"peak_force": (9.10, 0.45, "N"), "torque_variation": (0.00226, 0.00016, "N m"),
+               "rms_acceleration": (0.0599, 0.0016, "m/s²")}
+PAPER_BEST_BASELINE_SUCCESS = 0.926
+PAPER_REDUCTION = {"torque_variation": 0.554, "rms_acceleration": 0.708}
+CLAIM_FIGURES = (("peak_force", "peak force (N)", "{:+.2f}"), ("torque_variation", "D_tau (N m)", "{:+.4f}"),
+                 ("rms_acceleration", "A_RMS (m/s²)", "{:+.3f}"), ("path_length", "path length (m)", "{:+.4f}"))
+
+
 def claims_section(df: pd.DataFrame, bs: Bootstrap) -> str:
     """The paper's claims (Sec. Experiments) against the held-out figures, one line each."""
     h = df[df["heldout"]]
@@ -255,17 +265,29 @@ def claims_section(df: pd.DataFrame, bs: Bootstrap) -> str:
     full = int((pa["heldout_selected"] >= 1.0).sum())
     lines.append(f"- *PA-RL reaches 100 % success*: held-out success of its selected checkpoints {fmt_ci(s)}; "
                  f"{full} of {len(pa)} seeds at 100 % on their {int(pa['heldout_episodes'].min())} held-out episodes.")
+    mine = "; ".join(f"{k.replace('_', ' ')} {fmt_ci(mean_ci(pa[k], bs), '{:.3g}')} (paper {m:g} ± {sd:g} {u})"
+                     for k, (m, sd, u) in PAPER_PA_RL.items())
+    lines.append(f"- *PA-RL's motion figures*, held-out here against the paper's: {mine}.")
     if not base:
-        lines.append("- *The baselines do not reach it / do not sustain it*: no baseline has a held-out evaluation yet.")
+        lines.append(f"- *The best baseline reaches {PAPER_BEST_BASELINE_SUCCESS:.1%}; the baselines do not sustain "
+                     "their best checkpoints*: no baseline has a held-out evaluation yet.")
+    else:
+        best = max(base, key=lambda b: _mean(h[h["condition"] == b]["heldout_selected"]))
+        g = h[h["condition"] == best]
+        lines.append(f"- *The best baseline reaches {PAPER_BEST_BASELINE_SUCCESS:.1%}*: the best here by held-out "
+                     f"selected success is {label(best)}, {fmt_ci(mean_ci(g['heldout_selected'], bs))}.")
     for b in base:
         g = h[h["condition"] == b]
         d = diff_ci(pa["heldout_selected"], g["heldout_selected"], bs)
         sus = diff_ci(pa["heldout_last"], g["heldout_last"], bs)
         lines.append(f"- *PA-RL beats {label(b)} on success*: held-out selected {fmt_ci(d, '{:+.1%}')}, "
                      f"last checkpoint {fmt_ci(sus, '{:+.1%}')} (PA-RL - {label(b)}).")
-        for fig, lab, f in (("peak_force", "peak force (N)", "{:+.2f}"), ("torque_variation", "D_tau (N m)", "{:+.4f}"),
-                            ("rms_acceleration", "A_RMS (m/s²)", "{:+.3f}"), ("path_length", "path length (m)", "{:+.4f}")):
-            lines.append(f"  - {lab}: {fmt_ci(diff_ci(pa[fig], g[fig], bs), f)}")
+        for fig, lab, f in CLAIM_FIGURES:
+            rel = ""
+            if fig in PAPER_REDUCTION and _mean(g[fig]) > 0:
+                rel = (f"; relative {_mean(pa[fig]) / _mean(g[fig]) - 1:+.1%} "
+                       f"(paper, against the best baseline: {-PAPER_REDUCTION[fig]:+.1%})")
+            lines.append(f"  - {lab}: {fmt_ci(diff_ci(pa[fig], g[fig], bs), f)}{rel}")
     return "\n".join(lines)
 
 
