@@ -82,6 +82,7 @@ def test_page_from_run_dirs(tmp_path):
     # the landing check: peak / touch speed per episode (10 N at 20 mm/s: 500 N s/m) beside the analytic band
     assert "Landing check" in text and "PA-RL 500, VICES 1500, VICES (bounded reference) 600 N s/m" in text
     assert f"predicts {R.LANDING_BAND[0]:.0f}-{R.LANDING_BAND[1]:.0f} N s/m" in text
+    assert (out / "landing.png").is_file() and "![landing](landing.png)" in text
 
 
 def test_unfinished_runs_are_left_out(tmp_path):

@@ -116,6 +116,46 @@ def load_rows(paths) -> pd.DataFrame:
     return pd.DataFrame([run_row(d) for d in dirs])
 
 
+def load_episodes(paths) -> pd.DataFrame:
+    """The selected pick's held-out episode rows (heldout.csv) of every finished run under paths,
+    with the run's condition and seed; empty where no run has them."""
+    import yaml
+
+    out = []
+    for d in find_run_dirs(paths):
+        if finished(d) and (d / "heldout.csv").is_file():
+            config = yaml.safe_load((d / "config.yaml").read_text())
+            ep = pd.read_csv(d / "heldout.csv")
+            out.append(ep[ep["pick"] == "selected"].assign(condition=condition(config), seed=int(config["seed"])))
+    return pd.concat(out, ignore_index=True) if out else pd.DataFrame()
+
+
+def landing_figure(ep: pd.DataFrame) -> Figure | None:
+    """First-contact peak force against touch speed, one point per held-out episode, over the
+    contact model's band (LANDING_BAND); None where no episode has a touch."""
+    if ep.empty or "touch_speed" not in ep:
+        return None
+    ep = ep[(ep["touch_speed"] > 0) & np.isfinite(ep["first_contact_peak_force"])]
+    if ep.empty:
+        return None
+    fig = Figure(figsize=(6.5, 4.2))
+    ax = fig.subplots()
+    v = np.geomspace(ep["touch_speed"].min() * 0.8, ep["touch_speed"].max() * 1.25, 50)
+    ax.fill_between(v * 1000, LANDING_BAND[0] * v, LANDING_BAND[1] * v, color="0.6", alpha=0.3,
+                    label="contact model, flat top (design.md)")
+    for i, c in enumerate(ordered(ep["condition"])):
+        g = ep[ep["condition"] == c]
+        ax.scatter(g["touch_speed"] * 1000, g["first_contact_peak_force"], s=9, alpha=0.6, color=f"C{i}", label=label(c))
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("touch speed (mm/s)")
+    ax.set_ylabel("peak force in 50 ms after touch (N)")
+    ax.set_title("Landing: one point per held-out episode (selected checkpoints)", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
 def ordered(conditions) -> list[str]:
     return sorted(set(conditions), key=method_sort_key)
 
@@ -320,7 +360,7 @@ def figure(df: pd.DataFrame, bs: Bootstrap) -> Figure:
     return fig
 
 
-def page(df: pd.DataFrame, bs: Bootstrap, cpu: str | None = None) -> str:
+def page(df: pd.DataFrame, bs: Bootstrap, cpu: str | None = None, landing: bool = False) -> str:
     n = df.groupby("condition").size()
     runs = ", ".join(f"{label(c)} {n[c]}" for c in ordered(df["condition"]))
     eps = sorted({int(e) for e in df.loc[df["heldout"], "heldout_episodes"]})
@@ -344,6 +384,7 @@ def page(df: pd.DataFrame, bs: Bootstrap, cpu: str | None = None) -> str:
         "Phases (parl.evaluation.phases): approach until the first contact (MuJoCo's contact force on the tool > 1 N; not the F/T reading, which also reads the tool's inertia), on the "
         "surface until the tip is 1 mm inside the hole, then in the hole. Means over episodes, then over seeds.",
         "", phase_section(df), "",
+        *(["![landing](landing.png)", ""] if landing else []),
         "## Attribution",
         "",
         "Each cell is the difference A - B of the means over seeds with its 95 % CI; a row whose two sides both "
@@ -387,7 +428,10 @@ def main(argv=None) -> int:
     bs = Bootstrap(reps=args.reps)
     df.sort_values(["condition", "seed"]).to_csv(out / "runs.csv", index=False)
     figure(df, bs).savefig(out / "heldout.png", dpi=110)
-    (out / "README.md").write_text(page(df, bs, args.cpu))
+    landing = landing_figure(load_episodes(args.paths))
+    if landing is not None:
+        landing.savefig(out / "landing.png", dpi=110)
+    (out / "README.md").write_text(page(df, bs, args.cpu, landing=landing is not None))
     print(f"parl.report.heldout: {len(df)} runs, {df['condition'].nunique()} conditions -> {out / 'README.md'}")
     return 0
 
