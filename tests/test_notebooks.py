@@ -11,7 +11,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 NOTEBOOKS = sorted((REPO / "notebooks").glob("*.ipynb"))
-EXPECTED = {"learning_efficiency.ipynb", "task_performance.ipynb", "motion_quality.ipynb"}
+EXPECTED = {"learning_efficiency.ipynb", "task_performance.ipynb", "motion_quality.ipynb", "heldout.ipynb"}
 
 nbformat = pytest.importorskip("nbformat", reason="pip install -e '.[test]' (nbformat, nbclient, ipykernel)")
 nbclient = pytest.importorskip("nbclient")
@@ -32,7 +32,7 @@ def kernel_dir(tmp_path_factory):
     return d
 
 
-def test_the_three_notebooks_exist_and_use_parl_report():
+def test_the_notebooks_exist_and_use_parl_report():
     assert {p.name for p in NOTEBOOKS} == EXPECTED
     for p in NOTEBOOKS:
         nb = nbformat.read(p, as_version=4)
@@ -56,6 +56,9 @@ def test_notebook_executes_on_real_sweep(path, real_sweep, kernel_dir, monkeypat
     outs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
     assert not [o for o in outs if o.output_type == "error"]
     text = "".join(o.get("text", "") for o in outs if o.output_type == "stream")
+    if path.stem == "heldout":   # smoke runs have no held-out evaluation: it says so and shows nothing
+        assert "TCP-Vel" in text and "seeds [1, 2]" in text and "no run has a held-out evaluation" in text, text
+        return
     assert "TCP-Vel" in text and "seeds [1, 2]" in text, text    # it read the sweep, not outputs/
     pngs = [o for o in outs if o.output_type in ("display_data", "execute_result") and "image/png" in o.data]
     n_fig = {"learning_efficiency": 2, "task_performance": 2, "motion_quality": 1}[path.stem]
@@ -83,6 +86,11 @@ def test_notebook_executes_on_committed_results_when_outputs_is_empty(path, kern
     outs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
     assert not [o for o in outs if o.output_type == "error"]
     text = "".join(o.get("text", "") for o in outs if o.output_type == "stream")
+    if path.stem == "heldout":   # the committed confirmatory comparison, with its held-out evaluations
+        assert "docs/results/confirmatory/runs" in text and "seeds [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]  held out: 10" in text, text
+        pngs = [o for o in outs if "image/png" in o.get("data", {})]
+        assert len(pngs) >= 2   # success and landing
+        return
     assert "docs/results/equal_time/runs" in text, text
     for label in ("PA-RL", "TCP-Vel", "TCP-Pose", "VICES"):
         assert f"{label}".ljust(9) + " seeds [0, 1, 2]" in text, (label, text)
