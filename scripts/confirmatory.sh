@@ -22,8 +22,9 @@ export OMP_NUM_THREADS=1
 common=(-m experiment=confirmatory logger=csv progress=false hydra.sweep.dir=$SW)
 # Checkpoints this queue wrote before parl stored data only (its first sitting) are converted once:
 # they are this machine's own files. Files that already load as data are left alone.
-convert_old() { for d in "$SW"/*/; do [ -f "$d/checkpoint.pt" ] && $PY -m parl.training.convert_checkpoint "$d" --yes >/dev/null; done; return 0; }
-[ -d "$SW" ] && convert_old
+# One process for all run dirs (each file is read once; one torch import).
+convert_old() { $PY -m parl.training.convert_checkpoint "$SW"/*/ --yes >/dev/null 2>&1 || true; }
+compgen -G "$SW/*/checkpoint.pt" >/dev/null && convert_old
 
 seeds() { local n=$1; shift; for s in $(seq 0 $((n - 1))); do echo "$* seed=$s"; done; }
 stage_apf()                { seeds 10 action=apf; }

@@ -11,8 +11,6 @@ PY=${PY:-.venv/bin/python}
 SW=${SW:-outputs/multirun/confirmatory}
 DEST=${DEST:-docs/results/confirmatory}
 export OMP_NUM_THREADS=1
-# checkpoints of the queue's first sitting, written before parl stored data only (own files)
-for d in "$SW"/*/; do [ -f "$d/checkpoint.pt" ] && $PY -m parl.training.convert_checkpoint "$d" --yes >/dev/null; done
 $PY -m parl.replay.heldout "$SW"
 finished=$(for d in "$SW"/*/; do if grep -qs '"finished": true' "$d/summary.json"; then echo "${d%/}"; fi; done)
 $PY -m parl.report.snapshot $finished --out "$DEST/runs" --by-condition   # finished runs only

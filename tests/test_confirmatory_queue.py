@@ -2,6 +2,7 @@
 training: every run of the chosen stages once, in list order, on LANES lanes at once; a failed or
 stopped run ends the queue without starting another, and the script exits with its status."""
 import os
+import re
 import signal
 import subprocess
 import time
@@ -38,14 +39,16 @@ def queue(tmp_path, stages, wait=True, **env):
 
 
 def test_every_run_once_in_order_on_two_lanes(tmp_path):
-    rc, out, lines = queue(tmp_path, "vices_more apf_terminal")
+    rc, out, lines = queue(tmp_path, "vices_more apf_terminal", RUN_S="1.5")   # long enough to overlap on a loaded machine
     assert rc == 0, out
     started = [ln for ln in lines if ln.startswith("start ")]
-    seeds = [ln.rsplit("seed=", 1)[1] for ln in started]
     assert len(started) == 5 and "=== queue done" in out
-    # the stages' runs, in list order: VICES seeds 3-4, then PA-RL with terminal success 0-2
-    assert [("vices" in ln, "terminal" in ln) for ln in started] == [(True, False)] * 2 + [(False, True)] * 3
-    assert seeds == ["3", "4", "0", "1", "2"]
+    # the stages' runs, taken in list order (run k by whichever lane is free): VICES seeds 3-4,
+    # then PA-RL with terminal success 0-2
+    taken = dict(re.findall(r"=== lane \d, run (\d+): (.*) \(", out))
+    assert [taken[str(k)] for k in range(1, 6)] == ["action=vices seed=3", "action=vices seed=4"] + [
+        f"action=apf algo.success_value=terminal seed={s}" for s in range(3)]
+    assert sorted(ln.split(f"hydra.sweep.dir={tmp_path / 'sweep'} ")[1] for ln in started) == sorted(taken.values())
     # each run is a one-job multirun of the confirmatory preset into the sweep dir
     assert all(f"-m parl.main -m experiment=confirmatory logger=csv progress=false hydra.sweep.dir={tmp_path / 'sweep'}"
                in ln for ln in started)
