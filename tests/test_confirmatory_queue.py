@@ -13,10 +13,11 @@ ROOT = Path(__file__).resolve().parents[1]
 # take $RUN_S seconds (SIGTERM: exit 143, as parl.main's stopped multirun does).
 FAKE_PY = """#!/usr/bin/env bash
 case "$*" in *parl.main*) ;; *) exit 0 ;; esac
+nap=
+trap '[ -n "$nap" ] && kill $nap 2>/dev/null; echo "stopped $*" >> "$LOG"; exit 143' TERM
 echo "start $*" >> "$LOG"
 if [ -n "${FAIL:-}" ] && [[ "$*" == *"$FAIL"* ]]; then echo "end $*" >> "$LOG"; exit 3; fi
 sleep "$RUN_S" & nap=$!
-trap 'kill $nap; echo "stopped $*" >> "$LOG"; exit 143' TERM
 wait $nap
 echo "end $*" >> "$LOG"
 """
@@ -76,7 +77,7 @@ def test_a_failed_run_ends_the_queue_with_its_status(tmp_path):
     rc, out, lines = queue(tmp_path, "apf_terminal", FAIL="seed=1", RUN_S="1")
     assert rc == 3 and "ended with status 3: the queue stops" in out and "=== queue stopped" in out
     started = [ln.rsplit("seed=", 1)[1] for ln in lines if ln.startswith("start ")]
-    assert started == ["0", "1"]   # seed 0 finishes; seed 2 never starts
+    assert sorted(started) == ["0", "1"]   # seed 0 finishes; seed 2 never starts (the two start in either order)
 
 
 def test_sigterm_stops_the_running_runs_and_starts_no_other(tmp_path):
