@@ -284,7 +284,7 @@ def main(argv=None) -> int:
                 if redone:
                     print(f"  exports refreshed: {', '.join(redone)}")
             continue
-        if not why:
+        else:
             print(f"[{i}/{len(runs)}] {run}")
         try:
             out = heldout_run(run, args.trials, args.seed, export=not args.no_export)

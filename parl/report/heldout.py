@@ -63,13 +63,24 @@ def _mean(x) -> float:
     return float(x.mean()) if x.size else math.nan
 
 
-def run_row(run_dir: Path) -> dict:
-    """One run's figures: held-out (selected, earliest, last picks), training-time selection-free,
-    per-phase means of the selected pick's held-out episodes."""
+def identity(run_dir: Path) -> dict:
+    """The run's name, condition and seed (from its config.yaml)."""
     import yaml
 
     config = yaml.safe_load((run_dir / "config.yaml").read_text())
-    row = {"run": run_dir.name, "condition": condition(config), "seed": int(config["seed"])}
+    return {"run": run_dir.name, "condition": condition(config), "seed": int(config["seed"])}
+
+
+def selected_episodes(run_dir: Path) -> pd.DataFrame:
+    """The held-out episode rows (heldout.csv) of the run's selected pick."""
+    rows = pd.read_csv(run_dir / "heldout.csv")
+    return rows[rows["pick"] == "selected"]
+
+
+def run_row(run_dir: Path) -> dict:
+    """One run's figures: held-out (selected, earliest, last picks), training-time selection-free,
+    per-phase means of the selected pick's held-out episodes."""
+    row = identity(run_dir)
     ev = pd.read_csv(run_dir / "eval.csv")
     per_eval = ev.groupby("physics_step")["success"].mean().sort_index()
     row.update(train_best=float(per_eval.max()), train_last=float(per_eval.iloc[-1]),
@@ -79,7 +90,6 @@ def run_row(run_dir: Path) -> dict:
         row["heldout"] = False
         return row
     h = json.loads(hj.read_text())
-    rows = pd.read_csv(run_dir / "heldout.csv")
     row["heldout"] = True
     row["heldout_episodes"] = h["protocol"]["seed_stop"] - h["protocol"]["seed_first"]
     for pick, fig in h["picks"].items():
@@ -88,7 +98,7 @@ def run_row(run_dir: Path) -> dict:
     row["train_selected"] = h["picks"]["selected"]["training_time_success"]
     for limit, v in h["picks"]["selected"]["success_by_time_limit"].items():
         row[f"success_within_{float(limit):g}s"] = v
-    sel = rows[rows["pick"] == "selected"]
+    sel = selected_episodes(run_dir)
     for col, _, scale in PHASE_COLUMNS:
         row[col] = _mean(sel[col]) * scale
     row["completion_time"] = _mean(sel["completion_time"])
@@ -108,25 +118,27 @@ def finished(run_dir: Path) -> bool:
     return s.is_file() and bool(json.loads(s.read_text()).get("finished"))
 
 
+def finished_dirs(paths) -> list[Path]:
+    """Every finished run dir under paths (an unfinished run's figures are not its result)."""
+    return [d for d in find_run_dirs(paths) if finished(d)]
+
+
 def load_rows(paths) -> pd.DataFrame:
-    """run_row of every finished run under paths (an unfinished run's figures are not its result)."""
-    dirs = [d for d in find_run_dirs(paths) if finished(d)]
+    """run_row of every finished run under paths."""
+    dirs = finished_dirs(paths)
     if not dirs:
         raise ReportError("no finished run dir under " + " ".join(map(str, paths)))
     return pd.DataFrame([run_row(d) for d in dirs])
 
 
 def load_episodes(paths) -> pd.DataFrame:
-    """The selected pick's held-out episode rows (heldout.csv) of every finished run under paths,
-    with the run's condition and seed; empty where no run has them."""
-    import yaml
-
+    """The selected pick's held-out episode rows of every finished run under paths, with the
+    run's condition and seed; empty where no run has them."""
     out = []
-    for d in find_run_dirs(paths):
-        if finished(d) and (d / "heldout.csv").is_file():
-            config = yaml.safe_load((d / "config.yaml").read_text())
-            ep = pd.read_csv(d / "heldout.csv")
-            out.append(ep[ep["pick"] == "selected"].assign(condition=condition(config), seed=int(config["seed"])))
+    for d in finished_dirs(paths):
+        if (d / "heldout.csv").is_file():
+            who = identity(d)
+            out.append(selected_episodes(d).assign(condition=who["condition"], seed=who["seed"]))
     return pd.concat(out, ignore_index=True) if out else pd.DataFrame()
 
 
