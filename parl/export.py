@@ -57,6 +57,10 @@ _EXPORT_ATOL = 1e-6
 
 
 # -- the source run -----------------------------------------------------------------------------
+class NotExportable(ValueError):
+    """The run's task has no policy a robot could run (no robot-state observer); nothing exported."""
+
+
 def checkpoint_source(run_dir, checkpoint: str, ck: dict) -> dict:
     """policy.json "source": the run dir, the checkpoint (best | last) and its file, and where in
     training it was taken."""
@@ -134,7 +138,7 @@ def policy_spec(cfg, env, description: dict, source: dict) -> dict:
     # the action now applied.
     observer = base.task.state_observer
     if observer is None:
-        raise ValueError(f"task {base.task.name!r} has no robot-state observer (Task.observer): the robot "
+        raise NotExportable(f"task {base.task.name!r} has no robot-state observer (Task.observer): the robot "
                          "runtime could not build its observation; nothing exported")
     scales = observer.scales(sc, bounds.v_max)
     state_keys = {e.key: (e.dim, e.definition, scales[e.key], e.unit) for e in base.task.state_observations}

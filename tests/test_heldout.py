@@ -132,7 +132,7 @@ def test_the_task_places_its_phases_around_the_episode_goal():
     traj, hole_top = scripted_trajectory()
     task = PegInHoleTask()
     b = task.phase_bounds({**traj, "goal": hole_top - np.array([0.0, 0.0, task.cfg.goal_depth])})
-    assert b == phase_bounds(traj, hole_top, task.cfg.success_lateral_tol) and tuple(b.phases) == task.phases
+    assert b == phase_bounds(traj, hole_top, task.cfg.success_lateral_tol) and tuple(b.phases) == tuple(task.phases)
     assert Task.phase_bounds(task, traj) is None
 
 
@@ -165,6 +165,9 @@ def test_heldout_cli_on_a_smoke_run(tmp_path):
     out = json.loads((run / "heldout.json").read_text())
     assert out["protocol"]["seed_first"] == H.HELDOUT_SEED and out["protocol"]["trials"] == 2
     assert out["protocol"]["touch"] == H.TOUCH_SOURCE
+    from parl.tasks.peg_in_hole.task import PegInHoleTask
+    assert out["protocol"]["task"] == "peg_in_hole" and out["protocol"]["phases"] == PegInHoleTask.phases
+    assert "not_exported" not in out
     assert set(out["picks"]) == set(H.PICKS)
     lines = (run / "heldout.csv").read_text().splitlines()
     assert len(lines) == 1 + 3 * 2   # header + 3 picks x 2 episodes (1 grid cell x 2 trials)
@@ -174,6 +177,39 @@ def test_heldout_cli_on_a_smoke_run(tmp_path):
     again = subprocess.run([sys.executable, "-m", "parl.replay.heldout", str(run)],
                            capture_output=True, text=True, timeout=120)
     assert again.returncode == 0 and "skipped" in again.stdout
+
+
+def test_a_heldout_json_without_the_task_gets_it_from_the_config(tmp_path):
+    """refresh_protocol: the task and its phases follow from config.yaml, not from the episodes, so
+    an evaluation written before parl recorded them is completed in place, once, the rest kept."""
+    from parl.tasks.surface_following.task import SurfaceFollowingTask
+
+    (tmp_path / "config.yaml").write_text("seed: 0\nenv:\n  task:\n    name: surface_following\n")
+    f = tmp_path / "heldout.json"
+    f.write_text(json.dumps({"protocol": {"trials": 5, "touch": H.TOUCH_SOURCE}, "picks": {"selected": {}}}))
+    assert H.refresh_protocol(tmp_path) is True
+    h = json.loads(f.read_text())
+    assert h["protocol"] == {"trials": 5, "touch": H.TOUCH_SOURCE, "task": "surface_following",
+                             "phases": SurfaceFollowingTask.phases}
+    assert h["picks"] == {"selected": {}}
+    assert H.refresh_protocol(tmp_path) is False and json.loads(f.read_text()) == h
+
+
+def test_surface_following_phases_around_its_touch():
+    """SurfaceFollowingTask.phase_bounds: approach until the touch, following after it; a probe that
+    never touches is all approach."""
+    from parl.tasks.surface_following.task import SurfaceFollowingTask
+
+    traj, _ = scripted_trajectory()
+    b = SurfaceFollowingTask().phase_bounds(traj)
+    assert b.events == {"touch": 1000} and tuple(b.phases) == tuple(SurfaceFollowingTask.phases)
+    assert b.phases == {"approach": slice(0, 1000), "following": slice(1000, 3000)}
+    m = phase_metrics(traj, b)
+    assert (m["approach_duration"], m["following_duration"]) == pytest.approx((1.0, 2.0))
+    assert m["touch_speed"] == pytest.approx(0.020)
+    never = SurfaceFollowingTask().phase_bounds({**traj, "contact_force": np.zeros(3000)})
+    assert never.events == {"touch": None} and never.phases["approach"] == slice(0, 3000)
+    assert never.phases["following"] == slice(3000, 3000)
 
 
 def test_an_evaluation_older_than_the_contact_channel_is_stale(tmp_path):

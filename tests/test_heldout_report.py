@@ -36,8 +36,13 @@ def test_condition_names_come_from_the_config(config, name):
     assert condition(config) == name
 
 
-def write_run(root, config, heldout_success, peak, evals=(0.0, 0.5, 1.0, 1.0), touch_time=0.5):
-    d = root / f"{condition(config)}_s{config['seed']}".replace(" ", "_")
+def write_run(root, config, heldout_success, peak, evals=(0.0, 0.5, 1.0, 1.0), touch_time=0.5, task=None,
+              phases=tuple(PHASES)):
+    """A finished run dir with eval.csv and a held-out evaluation; with `task`, a run of that task
+    whose heldout.json records `phases` (a dict: name -> description), as parl.replay.heldout does."""
+    if task is not None:
+        config = {**config, "env": {"task": {"name": task}}}
+    d = root / f"{task or ''}{condition(config)}_s{config['seed']}".replace(" ", "_")
     d.mkdir(parents=True)
     (d / "config.yaml").write_text(yaml.safe_dump(config))
     (d / "train.csv").write_text("physics_step,decision_step,gradient_step,episode,return,success\n")
@@ -51,12 +56,13 @@ def write_run(root, config, heldout_success, peak, evals=(0.0, 0.5, 1.0, 1.0), t
             r = {"pick": pick, "success": int(k < round(heldout_success * 4)), "completion_time": 6.0,
                  "touch_speed": 0.02, "touch_time": touch_time, "first_contact_peak_force": peak, "peak_force": peak,
                  "torque_variation": 0.001, "rms_acceleration": 0.1, "path_length": 0.05}
-            r.update({f"{p}_{m}": 1.0 for p in PHASES for m in PHASE_METRICS})
+            r.update({f"{p}_{m}": 1.0 for p in phases for m in PHASE_METRICS})
             ep.append(r)
     pd.DataFrame(ep).to_csv(d / "heldout.csv", index=False)
     picks = {p: {"physics_step": 300, "success_rate": heldout_success, "training_time_success": 1.0,
                  "success_by_time_limit": {"5.0": 0.0, "20.0": heldout_success}} for p in PICKS}
-    (d / "heldout.json").write_text(json.dumps({"protocol": {"seed_first": 7, "seed_stop": 11}, "picks": picks}))
+    protocol = {"seed_first": 7, "seed_stop": 11, **({"task": task, "phases": phases} if task else {})}
+    (d / "heldout.json").write_text(json.dumps({"protocol": protocol, "picks": picks}))
     return d
 
 
@@ -130,3 +136,33 @@ def test_the_paper_claims_are_answered_with_held_out_figures(tmp_path):
     # the same motion on both sides: a relative difference of 0, beside the paper's reduction
     assert "D_tau (N m): +0.0000 [+0.0000, +0.0000]; relative +0.0% (paper, against the best baseline: -55.4%)" in text
     assert "*PA-RL beats TCP-Pose (lr 0.0003) on success*" in text or "*PA-RL beats TCP-Pose on success*" in text
+
+
+def test_the_phase_columns_are_the_tasks(tmp_path):
+    """A task's page names its own phases (the descriptions heldout.json records), leaves out the
+    paper's claims and the landing band of the paper's block, and a page of one task refuses
+    runs of another."""
+    phases = {"approach": "until the first contact", "following": "from the first contact on"}
+    for sd in range(2):
+        write_run(tmp_path / "sf", cfg("vices", sd), 0.5, 12.0, task="surface_following", phases=phases)
+    out = tmp_path / "page"
+    assert R.main([str(tmp_path / "sf"), "--out", str(out), "--reps", "100"]) == 0
+    text = (out / "README.md").read_text()
+    assert text.startswith("# Held-out comparison: surface_following")
+    assert "approach: until the first contact; following: from the first contact on." in text
+    head = next(line for line in text.splitlines() if line.startswith("| condition | touch speed"))
+    assert "| approach (s) | following (s) | peak force, following (N) | peak force, episode (N) |" in head
+    assert "insertion" not in head and "contact (s)" not in head
+    assert "The paper's claims" not in text and "predicts" not in text
+    assert "VICES 600 N s/m." in text
+    # peg-in-hole runs whose heldout.json predates the recorded phases: read off heldout.csv
+    for sd in range(2):
+        write_run(tmp_path / "peg", cfg("apf", sd), 1.0, 10.0)
+    assert R.main([str(tmp_path / "peg"), "--out", str(out), "--reps", "100"]) == 0
+    text = (out / "README.md").read_text()
+    assert "Phases (the task's, parl.evaluation.phases): approach; contact; insertion." in text
+    assert "| contact (s) | insertion (s) | peak force, contact (N) | peak force, insertion (N) |" in text
+    assert "The paper's claims" in text
+    with pytest.raises(R.ReportError, match=r"the runs are of 2 tasks \(peg_in_hole: .*; surface_following: "):
+        R.load_rows([tmp_path / "sf", tmp_path / "peg"])
+    assert R.main([str(tmp_path / "sf"), "--reference", str(tmp_path / "peg"), "--out", str(out)]) == 2

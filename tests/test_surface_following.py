@@ -4,6 +4,7 @@ path, the kernel's rules, and the scripted sanity policies (parl.replay.scripted
 The env contract of every interface on it is tests/test_interfaces.py's (parametrised by task)."""
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -235,3 +236,12 @@ def test_trains_and_logs_its_columns(tmp_path):
                        cwd=ROOT, env=env, timeout=300)
     assert e.returncode == 2 and "Traceback" not in e.stderr, e.stderr[-3000:]
     assert "'surface_following' has no robot-state observer" in e.stderr and not (tmp_path / "export_best").exists()
+    # its held-out evaluation stands without the exports, and says why they are missing
+    h = subprocess.run([sys.executable, "-m", "parl.replay.heldout", str(tmp_path), "--trials", "1"],
+                       capture_output=True, text=True, cwd=ROOT, env=env, timeout=300)
+    assert h.returncode == 0, h.stderr[-3000:]
+    assert "not exported: task 'surface_following' has no robot-state observer" in h.stdout
+    out = json.loads((tmp_path / "heldout.json").read_text())
+    assert out["protocol"]["task"] == "surface_following" and "robot-state observer" in out["not_exported"]
+    assert "following_duration" in (tmp_path / "heldout.csv").read_text().splitlines()[0].split(",")
+    assert not list(tmp_path.glob("export_*"))

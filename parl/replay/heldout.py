@@ -191,13 +191,52 @@ def heldout_run(run_dir, trials: int = HELDOUT_TRIALS, seed: int = HELDOUT_SEED,
                          "success_by_time_limit": {str(k): v for k, v in success_by_time_limit(ok, ct, TIME_LIMITS_S).items()}}
     write_csv(run_dir / "heldout.csv", rows)
     out = {"protocol": {"grid_mm": grid, "trials": int(trials), "seed_first": held.start, "seed_stop": held.stop,
-                        "touch": TOUCH_SOURCE},
+                        "touch": TOUCH_SOURCE, **task_protocol(cfg)},
            "picks": figures, "selection_free": selection_free(evals),
            "files": {p: str(f.relative_to(run_dir)) for p, f in files.items()}}
     if export:
-        export_picks(run_dir, files)
+        why = exports_or_why_not(run_dir, files)
+        if why:
+            out["not_exported"] = why
+            log(f"  not exported: {why}")
     (run_dir / "heldout.json").write_text(json.dumps(out, indent=2) + "\n")
     return out
+
+
+def task_protocol(cfg) -> dict:
+    """The run's task and its phases (name -> what it is), so the page can name its phase columns
+    from the files alone."""
+    from parl.tasks.registry import task_class
+
+    t = cfg.env.task
+    cls = task_class(t.get("name"), t.get("cls"))
+    return {"task": cls.name, "phases": dict(cls.phases)}
+
+
+def refresh_protocol(run_dir: Path) -> bool:
+    """Add the task fields (task_protocol) to a heldout.json written before parl recorded them;
+    they follow from the run's config, not from its episodes. True if the file changed."""
+    from omegaconf import OmegaConf
+
+    f = run_dir / "heldout.json"
+    h = json.loads(f.read_text())
+    if all(k in h["protocol"] for k in ("task", "phases")):
+        return False
+    h["protocol"].update(task_protocol(OmegaConf.load(run_dir / "config.yaml")))
+    f.write_text(json.dumps(h, indent=2) + "\n")
+    return True
+
+
+def exports_or_why_not(run_dir: Path, files: dict[str, Path], only_stale: bool = False) -> str:
+    """export_picks; "" if it exported (or had nothing stale), else why the run's task cannot be
+    exported (a task without a robot-state observer has no policy a robot could run)."""
+    from parl.export import NotExportable
+
+    try:
+        export_picks(run_dir, files, only_stale)
+    except NotExportable as e:
+        return str(e)
+    return ""
 
 
 EXPORTED_PICKS = ("selected", "last")
@@ -207,17 +246,23 @@ def export_picks(run_dir: Path, files: dict[str, Path], only_stale: bool = False
     """Export the selected and last policies to <run>/export_<pick>/ (parl.export); with
     only_stale, only those whose dir lacks a file today's export writes (an artifact of an older
     parl). Returns the picks exported."""
-    from parl.deploy.runtime import POLICY_FILE, SPEC_FILE, WEIGHTS_FILE
     from parl.export import export as export_policy
+
     done = []
     for pick in EXPORTED_PICKS:
-        out = run_dir / f"export_{pick}"
-        if only_stale and all((out / f).is_file() for f in (SPEC_FILE, WEIGHTS_FILE, POLICY_FILE)):
+        if only_stale and exported(run_dir, pick):
             continue
         f = files[pick]
-        export_policy(run_dir, "last" if f.name == "checkpoint.pt" else str(f), out)
+        export_policy(run_dir, "last" if f.name == "checkpoint.pt" else str(f), run_dir / f"export_{pick}")
         done.append(pick)
     return done
+
+
+def exported(run_dir: Path, pick: str) -> bool:
+    """Whether <run>/export_<pick>/ holds every file today's export writes."""
+    from parl.deploy.runtime import POLICY_FILE, SPEC_FILE, WEIGHTS_FILE
+
+    return all((run_dir / f"export_{pick}" / f).is_file() for f in (SPEC_FILE, WEIGHTS_FILE, POLICY_FILE))
 
 
 def stale(run_dir: Path) -> str:
@@ -273,16 +318,21 @@ def main(argv=None) -> int:
             print(f"[{i}/{len(runs)}] {run}: heldout.json is out of date ({why}): evaluating again")
         elif (run / "heldout.json").is_file() and not args.redo:
             print(f"[{i}/{len(runs)}] {run}: heldout.json exists, skipped (--redo to evaluate again)")
-            if not args.no_export:   # exports written by an older parl are brought up to date
-                try:
-                    files = {p: run / f for p, f in json.loads((run / "heldout.json").read_text())["files"].items()}
-                    redone = export_picks(run, files, only_stale=True)
-                except (KeyError, ValueError, OSError) as e:
-                    print(f"parl.replay.heldout: {run}: cannot refresh its exports: {e}", file=sys.stderr)
-                    failed += 1
-                    continue
-                if redone:
-                    print(f"  exports refreshed: {', '.join(redone)}")
+            try:   # what an older parl wrote is brought up to date: the task fields, the exports
+                if refresh_protocol(run):
+                    print("  heldout.json: the task and its phases added")
+                h = json.loads((run / "heldout.json").read_text())
+                if not args.no_export and "not_exported" not in h:
+                    files = {p: run / f for p, f in h["files"].items()}
+                    stale_exports = [p for p in EXPORTED_PICKS if not exported(run, p)]
+                    why = exports_or_why_not(run, files, only_stale=True)
+                    if stale_exports and not why:
+                        print(f"  exports refreshed: {', '.join(stale_exports)}")
+                    elif why:
+                        print(f"  not exported: {why}")
+            except (KeyError, ValueError, OSError) as e:
+                print(f"parl.replay.heldout: {run}: cannot bring it up to date: {e}", file=sys.stderr)
+                failed += 1
             continue
         else:
             print(f"[{i}/{len(runs)}] {run}")

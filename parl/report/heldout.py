@@ -30,17 +30,17 @@ from parl.report.conditions import condition
 from parl.report.load import ReportError, find_run_dirs, label, method_sort_key
 from parl.report.statistics import PA_RL, Bootstrap
 
-# Held-out episode columns of the selected pick, averaged per run (NaN phases skipped): column, label.
-PHASE_COLUMNS = (("touch_speed", "touch speed (mm/s)", 1000.0),
-                 ("first_contact_peak_force", "peak force in 50 ms after touch (N)", 1.0),
-                 ("approach_duration", "approach (s)", 1.0),
-                 ("contact_duration", "on the surface (s)", 1.0),
-                 ("insertion_duration", "in the hole (s)", 1.0),
-                 ("contact_peak_force", "peak force on the surface (N)", 1.0),
-                 ("peak_force", "peak force, episode (N)", 1.0),
-                 ("torque_variation", "D_tau (N m)", 1.0),
-                 ("rms_acceleration", "A_RMS (m/s²)", 1.0),
-                 ("path_length", "path length (m)", 1.0))
+# Held-out episode columns of the selected pick, averaged per run (NaN phases skipped): column,
+# label, scale. The landing's (where the task's phases have a touch), each phase's (phase_columns),
+# then the episode's.
+TOUCH_COLUMNS = (("touch_speed", "touch speed (mm/s)", 1000.0),
+                 ("first_contact_peak_force", "peak force in 50 ms after touch (N)", 1.0))
+EPISODE_COLUMNS = (("peak_force", "peak force, episode (N)", 1.0),
+                   ("torque_variation", "D_tau (N m)", 1.0),
+                   ("rms_acceleration", "A_RMS (m/s²)", 1.0),
+                   ("path_length", "path length (m)", 1.0))
+# The paper's task: its claims and the contact model's landing band (LANDING_BAND) are about it.
+PAPER_TASK = "peg_in_hole"
 # (A, B, what the difference A - B isolates); a condition not run yet leaves its row "not run".
 ATTRIBUTION = (("apf", "vices+bounded reference", "the field, both under PA-RL's bounded reference"),
                ("vices+bounded reference", "vices", "the bounded reference, on VICES"),
@@ -64,11 +64,33 @@ def _mean(x) -> float:
 
 
 def identity(run_dir: Path) -> dict:
-    """The run's name, condition and seed (from its config.yaml)."""
+    """The run's name, condition, seed and task (from its config.yaml)."""
     import yaml
 
     config = yaml.safe_load((run_dir / "config.yaml").read_text())
-    return {"run": run_dir.name, "condition": condition(config), "seed": int(config["seed"])}
+    task = ((config.get("env") or {}).get("task") or {}).get("name") or PAPER_TASK
+    return {"run": run_dir.name, "condition": condition(config), "seed": int(config["seed"]), "task": task}
+
+
+def phase_columns(phases) -> list[tuple[str, str, float]]:
+    """Each phase's duration, and the peak force of each phase after the first (a task's first
+    phase runs until its first contact)."""
+    phases = list(phases)
+    return ([(f"{p}_duration", f"{p} (s)", 1.0) for p in phases]
+            + [(f"{p}_peak_force", f"peak force, {p} (N)", 1.0) for p in phases[1:]])
+
+
+def episode_columns(phases) -> list[tuple[str, str, float]]:
+    return [*TOUCH_COLUMNS, *phase_columns(phases), *EPISODE_COLUMNS]
+
+
+def run_phases(heldout_json: dict, episodes: pd.DataFrame) -> dict[str, str]:
+    """The run's phases, name -> what it is: heldout.json's (parl.replay.heldout records the
+    task's), else read off heldout.csv's <phase>_duration columns (no description)."""
+    recorded = heldout_json.get("protocol", {}).get("phases")
+    if recorded is not None:
+        return dict(recorded)
+    return {c[:-len("_duration")]: "" for c in episodes.columns if c.endswith("_duration")}
 
 
 def selected_episodes(run_dir: Path) -> pd.DataFrame:
@@ -99,12 +121,15 @@ def run_row(run_dir: Path) -> dict:
     for limit, v in h["picks"]["selected"]["success_by_time_limit"].items():
         row[f"success_within_{float(limit):g}s"] = v
     sel = selected_episodes(run_dir)
-    for col, _, scale in PHASE_COLUMNS:
-        row[col] = _mean(sel[col]) * scale
+    phases = run_phases(h, sel)
+    row["phases"] = json.dumps(phases)
+    for col, _, scale in episode_columns(phases):
+        row[col] = _mean(sel[col]) * scale if col in sel else math.nan
     row["completion_time"] = _mean(sel["completion_time"])
     # the landing's peak per unit landing speed (N s/m), per episode with a touch (LANDING_BAND)
-    moving = sel["touch_speed"] > 0
-    row["landing_ratio"] = _mean(sel["first_contact_peak_force"][moving] / sel["touch_speed"][moving])
+    if "touch_speed" in sel:
+        moving = sel["touch_speed"] > 0
+        row["landing_ratio"] = _mean(sel["first_contact_peak_force"][moving] / sel["touch_speed"][moving])
     # the tool starts in free space, so a touch on the first tick is a fault of the record (held-out
     # evaluations before the contact channel took the touch from the F/T reading, which reads the
     # tool's inertia under a hard start; parl.replay.heldout evaluates those again)
@@ -128,7 +153,26 @@ def load_rows(paths) -> pd.DataFrame:
     dirs = finished_dirs(paths)
     if not dirs:
         raise ReportError("no finished run dir under " + " ".join(map(str, paths)))
-    return pd.DataFrame([run_row(d) for d in dirs])
+    return one_task(pd.DataFrame([run_row(d) for d in dirs]))
+
+
+def one_task(df: pd.DataFrame) -> pd.DataFrame:
+    """df, if its runs are all of one task (a page compares methods on one task); ReportError else."""
+    tasks = sorted(set(df["task"]))
+    if len(tasks) > 1:
+        runs = "; ".join(f"{t}: {', '.join(df.loc[df['task'] == t, 'run'].head(3))}" for t in tasks)
+        raise ReportError(f"the runs are of {len(tasks)} tasks ({runs}): a page compares methods on one task, "
+                          "give the runs of one")
+    return df
+
+
+def page_phases(df: pd.DataFrame) -> dict[str, str]:
+    """The phases of the page's held-out runs, with the first description any run records."""
+    out: dict[str, str] = {}
+    for text in df.loc[df["heldout"], "phases"].dropna():
+        for name, what in json.loads(text).items():
+            out[name] = out.get(name) or what
+    return out
 
 
 def load_episodes(paths) -> pd.DataFrame:
@@ -142,9 +186,10 @@ def load_episodes(paths) -> pd.DataFrame:
     return pd.concat(out, ignore_index=True) if out else pd.DataFrame()
 
 
-def landing_figure(ep: pd.DataFrame) -> Figure | None:
+def landing_figure(ep: pd.DataFrame, band: bool = True) -> Figure | None:
     """First-contact peak force against touch speed, one point per held-out episode, over the
-    contact model's band (LANDING_BAND); None where no episode has a touch."""
+    contact model's band (LANDING_BAND, where `band`: the paper's task); None where no episode
+    has a touch."""
     if ep.empty or "touch_speed" not in ep:
         return None
     ep = ep[(ep["touch_speed"] > 0) & np.isfinite(ep["first_contact_peak_force"])]
@@ -153,8 +198,9 @@ def landing_figure(ep: pd.DataFrame) -> Figure | None:
     fig = Figure(figsize=(6.5, 4.2))
     ax = fig.subplots()
     v = np.geomspace(ep["touch_speed"].min() * 0.8, ep["touch_speed"].max() * 1.25, 50)
-    ax.fill_between(v * 1000, LANDING_BAND[0] * v, LANDING_BAND[1] * v, color="0.6", alpha=0.3,
-                    label="contact model, flat top (design.md)")
+    if band:
+        ax.fill_between(v * 1000, LANDING_BAND[0] * v, LANDING_BAND[1] * v, color="0.6", alpha=0.3,
+                        label="contact model, flat top (design.md)")
     for i, c in enumerate(ordered(ep["condition"])):
         g = ep[ep["condition"] == c]
         ax.scatter(g["touch_speed"] * 1000, g["first_contact_peak_force"], s=9, alpha=0.6, color=f"C{i}", label=label(c))
@@ -235,17 +281,19 @@ def improvement_section(df: pd.DataFrame, bs: Bootstrap) -> str:
 
 def phase_section(df: pd.DataFrame) -> str:
     h = df[df["heldout"]]
+    cols = [c for c in episode_columns(page_phases(df)) if c[0] in h and h[c[0]].notna().any()]
     rows = []
     for c in ordered(h["condition"]):
         g = h[h["condition"] == c]
-        rows.append([label(c)] + [f"{_mean(g[col]):.3g}" for col, _, _ in PHASE_COLUMNS] + [f"{_mean(g['completion_time']):.3g}"])
-    out = md_table(["condition"] + [lab for _, lab, _ in PHASE_COLUMNS] + ["completion time (s, successes)"], rows)
-    if "landing_ratio" in h:
+        rows.append([label(c)] + [f"{_mean(g[col]):.3g}" for col, _, _ in cols] + [f"{_mean(g['completion_time']):.3g}"])
+    out = md_table(["condition"] + [lab for _, lab, _ in cols] + ["completion time (s, successes)"], rows)
+    if "landing_ratio" in h and h["landing_ratio"].notna().any():
         ratios = [f"{label(c)} {_mean(h[h['condition'] == c]['landing_ratio']):.0f}" for c in ordered(h["condition"])]
         out += ("\n\nLanding check: the peak force in the 50 ms after touch per unit touch speed, per episode, is "
-                f"{', '.join(ratios)} N s/m; a landing on the contact's spring-damper predicts {LANDING_BAND[0]:.0f}-"
-                f"{LANDING_BAND[1]:.0f} N s/m on the flat top (docs/design.md, \"Physical check\"; edges and the "
-                "chamfer differ).")
+                f"{', '.join(ratios)} N s/m")
+        out += (f"; a landing on the contact's spring-damper predicts {LANDING_BAND[0]:.0f}-{LANDING_BAND[1]:.0f} "
+                "N s/m on the flat top (docs/design.md, \"Physical check\"; edges and the chamfer differ)."
+                if paper_task(df) else ".")
     for c in ordered(h["condition"]):
         g = h[h["condition"] == c]
         k, n = int(g.get("touch_at_start", pd.Series(0)).sum()), int(g.get("selected_episodes", pd.Series(0)).sum())
@@ -372,6 +420,20 @@ def figure(df: pd.DataFrame, bs: Bootstrap) -> Figure:
     return fig
 
 
+def paper_task(df: pd.DataFrame) -> bool:
+    return set(df["task"]) == {PAPER_TASK}
+
+
+def phases_sentence(df: pd.DataFrame) -> str:
+    phases = page_phases(df)
+    if not phases:
+        return "The task defines no phases (parl.tasks.base.Task.phases): the figures are the episode's."
+    listed = "; ".join(f"{name}{': ' + what if what else ''}" for name, what in phases.items())
+    return (f"Phases (the task's, parl.evaluation.phases): {listed}. The first contact is MuJoCo's contact force on "
+            "the tool above 1 N, not the F/T reading, which also reads the tool's inertia. Means over episodes, "
+            "then over seeds.")
+
+
 def page(df: pd.DataFrame, bs: Bootstrap, cpu: str | None = None, landing: bool = False) -> str:
     n = df.groupby("condition").size()
     runs = ", ".join(f"{label(c)} {n[c]}" for c in ordered(df["condition"]))
@@ -393,8 +455,7 @@ def page(df: pd.DataFrame, bs: Bootstrap, cpu: str | None = None, landing: bool 
         "## Probability of improvement", "", improvement_section(df, bs), "",
         "## Motion per phase (held-out episodes of the selected checkpoint)",
         "",
-        "Phases (parl.evaluation.phases): approach until the first contact (MuJoCo's contact force on the tool > 1 N; not the F/T reading, which also reads the tool's inertia), on the "
-        "surface until the tip is 1 mm inside the hole, then in the hole. Means over episodes, then over seeds.",
+        phases_sentence(df),
         "", phase_section(df), "",
         *(["![landing](landing.png)", ""] if landing else []),
         "## Attribution",
@@ -408,8 +469,11 @@ def page(df: pd.DataFrame, bs: Bootstrap, cpu: str | None = None, landing: bool 
         "The 20 s timeout is this project's reading; an episode ends at its success, so the success within a "
         "shorter limit is read off the same episodes.",
         "", time_limit_section(df), "",
-        "## The paper's claims", "", claims_section(df, bs), "",
     ]
+    if paper_task(df):
+        parts += ["## The paper's claims", "", claims_section(df, bs), ""]
+    else:
+        parts[0] = f"# Held-out comparison: {sorted(set(df['task']))[0]}"
     if cpu:
         parts += [f"Runs trained on: {cpu}.", ""]
     return "\n".join(parts)
@@ -428,7 +492,7 @@ def main(argv=None) -> int:
         if args.reference:
             ref = load_rows(args.reference)
             ref = ref[~ref["condition"].isin(set(df["condition"]))].assign(reference=True)
-            df = pd.concat([df.assign(reference=False), ref], ignore_index=True)
+            df = one_task(pd.concat([df.assign(reference=False), ref], ignore_index=True))
     except (ReportError, FileNotFoundError, KeyError, ValueError) as e:
         print(f"parl.report.heldout: {e}", file=sys.stderr)
         return 2
@@ -440,7 +504,7 @@ def main(argv=None) -> int:
     bs = Bootstrap(reps=args.reps)
     df.sort_values(["condition", "seed"]).to_csv(out / "runs.csv", index=False)
     figure(df, bs).savefig(out / "heldout.png", dpi=110)
-    landing = landing_figure(load_episodes(args.paths))
+    landing = landing_figure(load_episodes(args.paths), band=paper_task(df))
     if landing is not None:
         landing.savefig(out / "landing.png", dpi=110)
     (out / "README.md").write_text(page(df, bs, args.cpu, landing=landing is not None))

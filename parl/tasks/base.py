@@ -273,7 +273,9 @@ class Task(ABC):
     def check_eval_grid(cls, cfg, grid_mm) -> None:
         """ValueError if the evaluation grid (mm) lies outside what the task trains on."""
 
-    phases: ClassVar[tuple[str, ...]] = ()   # the names phase_bounds gives, in order (none by default)
+    # The phases phase_bounds gives, in order: name -> what the phase is, in a phrase (the held-out
+    # page's reading of its phase columns); none by default.
+    phases: ClassVar[dict[str, str]] = {}
 
     def phase_bounds(self, traj: dict):
         """Where this task's phases lie in one evaluated episode (its 1 kHz trajectory, with

@@ -20,7 +20,9 @@ import numpy as np
 from parl.evaluation.phases import TOUCH_FORCE_N, PhaseBounds, first_index, touch_index
 
 ENTRY_DEPTH_M = 0.001          # m below the block's top surface that counts as in the hole
-PHASES = ("approach", "contact", "insertion")
+PHASES = {"approach": "free-space motion until the first contact of any kind",
+          "contact": f"on the block's surface until the tip is {1000 * ENTRY_DEPTH_M:g} mm inside the hole",
+          "insertion": "in the hole"}
 EVENTS = ("touch", "entry")
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from parl.evaluation.phases import PhaseBounds, touch_index
 from parl.evaluation.registry import Metric
 from parl.tasks.base import Task, register
 from parl.tasks.peg_in_hole.rules import STATE_OBSERVATIONS, write_state_observation
@@ -204,6 +205,16 @@ class SurfaceFollowingTask(Task):
     # -- evaluation protocol -----------------------------------------------------------------------
     def grid_episode(self, offset_m: np.ndarray) -> dict:
         return {"path_offset": offset_m}
+
+    phases = {"approach": "free-space motion until the first contact", "following": "from the first contact on"}
+
+    def phase_bounds(self, traj: dict) -> PhaseBounds:
+        """Approach until the touch (parl.evaluation.phases.touch_index), then following: the
+        landing on the plate and the slide along the path are the episode after it."""
+        n = len(traj["t"])
+        touch = touch_index(traj)
+        start = n if touch is None else touch
+        return PhaseBounds(events={"touch": touch}, phases={"approach": slice(0, start), "following": slice(start, n)})
 
     @classmethod
     def check_eval_grid(cls, cfg: SurfaceFollowingConfig, grid_mm) -> None:
