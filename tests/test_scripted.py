@@ -17,7 +17,8 @@ from parl.replay.scripted import GRID_MM, EpisodeResult, format_table, main, mak
 def test_scripted_apf_grid_via_cli(capsys):
     assert main(["--policy", "apf", "--estimate-error-std", "0", "--trials", "1"]) == 0
     out = capsys.readouterr().out
-    assert "policy=apf" in out and "noise=on" in out
+    assert "task=peg_in_hole policy=apf" in out and "noise=on" in out
+    assert "expected: about 9/9, the episodes whose goal-estimate error is within the 1.8 mm radial clearance" in out
     rows = [ln for ln in out.splitlines() if re.match(r"^\s+-?\d+\s+\d+/\d+", ln)]
     assert len(rows) == 3 and all(ln.split()[1:] == ["1/1"] * 3 for ln in rows), out
     assert "success rate: 9/9 = 1.000" in out
@@ -113,3 +114,33 @@ def test_scripted_tcp_pose_increments_and_episode():
     assert "means: final distance" in t and "D_tau" in t and "A_RMS" in t
     with pytest.raises(ValueError, match="reference_bounds"):
         run_grid("tcp_pose", reference_bounds="apf")
+
+
+def test_the_cli_takes_a_task_from_conf():
+    """--task: conf/task/<name>.yaml with the CLI's noise; the clearance line follows the task's
+    geometry (none for a task without one), and the task's own metrics are averaged."""
+    from parl.replay.scripted import task_for_cli, task_names
+    from parl.tasks.peg_in_hole import TaskConfig
+    from parl.tasks.surface_following.rules import SurfaceFollowingConfig
+
+    assert {"peg_in_hole", "peg_in_hole_tight", "surface_following"} <= set(task_names())
+    assert task_for_cli("peg_in_hole", 0.0015, False) == (None, pytest.approx(1.8), ())
+    tight, clearance, _ = task_for_cli("peg_in_hole_tight", 0.0, True)
+    assert isinstance(tight, TaskConfig) and clearance == pytest.approx(0.25) and tight.frozen_noise
+    sf, clearance, metrics = task_for_cli("surface_following", 0.0, True)
+    assert sf == SurfaceFollowingConfig(goal_estimate_std=0.0, frozen_noise=True) and clearance is None
+    assert metrics == ("path_progress", "band_path_fraction", "band_time_fraction")
+    mk = lambda ok, prog: EpisodeResult((0.0, 0.0), 0, (0.0, 0.0), ok, 5.0 if ok else None, 20.0, 1.0, 3, False,
+                                        metrics={"path_progress": prog})
+    t = format_table([mk(True, 1.0), mk(False, 0.5)], grid_mm=(0.0,), task_metrics=("path_progress",))
+    assert "task metrics (means): path_progress 0.750" in t and "expected" not in t
+    assert "cell (0,0) err (+0.00,+0.00) mm" in t
+
+
+def test_the_cli_refuses_bad_input_in_one_line(capsys):
+    assert main(["--task", "surface_following", "--estimate-error-std", "0.001", "--frozen-noise"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("parl.replay.scripted: frozen_noise") and "Traceback" not in err
+    with pytest.raises(SystemExit) as e:
+        main(["--task", "nope"])
+    assert e.value.code == 2 and "invalid choice: 'nope'" in capsys.readouterr().err

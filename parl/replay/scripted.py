@@ -1,5 +1,5 @@
-"""Scripted sanity policies for the peg-in-hole env (and any task, `run_grid(task=)`), and a 3x3
-grid evaluation of hole offsets (a task's grid positions: its grid_episode).
+"""Scripted sanity policies for the peg-in-hole env (and any task: `run_grid(task=)`, `--task`), and a
+3x3 grid evaluation of hole offsets (a task's grid positions: its grid_episode).
 
 Hand-written controllers, each driving the real TorchRL env through its normalized action
 (the same path a learned policy takes):
@@ -41,14 +41,16 @@ CLI::
 
     python -m parl.replay.scripted --policy apf|tcp_vel|tcp_pose|tcp_pose_full|apf_direct|tcp_vel_direct|... \
         --estimate-error-std 0.0015 --trials 3 [--seed 0] [--frozen-noise] \
-        [--reference-bounds paper|shared] [--integration tick|update]
+        [--reference-bounds paper|shared] [--integration tick|update] [--task peg_in_hole|surface_following|...]
 """
 from __future__ import annotations
 
 import abc
 import argparse
+import sys
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -325,8 +327,12 @@ def run_grid(policy_name: str, estimate_error_std: float = 0.0, trials: int = 1,
     return out
 
 
-def format_table(results: list[EpisodeResult], grid_mm=GRID_MM) -> str:
-    """Success count per grid cell (rows: y from +50 to -50 mm; columns: x) and the overall rate."""
+def format_table(results: list[EpisodeResult], grid_mm=GRID_MM, clearance_mm: float | None = None,
+                 task_metrics=()) -> str:
+    """Success count per grid cell (rows: y from +50 to -50 mm; columns: x) and the overall rate;
+    with clearance_mm (a task whose goal is reached through an opening that wide, radially), the
+    success to expect of a controller that aims at the goal estimate; task_metrics: names of the
+    task's own metrics (Task.metrics) whose means are added."""
     cell: dict[tuple[float, float], list[bool]] = {}
     for r in results:
         cell.setdefault(r.hole_offset_mm, []).append(r.success)
@@ -340,10 +346,11 @@ def format_table(results: list[EpisodeResult], grid_mm=GRID_MM) -> str:
         lines.append(f"{y:>10.0f} " + "".join(row))
     n_ok = sum(r.success for r in results)
     lines.append(f"success rate: {n_ok}/{len(results)} = {n_ok / max(1, len(results)):.3f}")
-    within = sum(float(np.hypot(*r.estimate_error_mm)) < RADIAL_CLEARANCE_MM for r in results)
-    lines.append(f"expected: about {within}/{len(results)}, the episodes whose goal-estimate error is within the "
-                 f"{RADIAL_CLEARANCE_MM} mm radial clearance (a scripted controller aims at the estimate, "
-                 "so it misses the hole by that error)")
+    if clearance_mm is not None:
+        within = sum(float(np.hypot(*r.estimate_error_mm)) < clearance_mm for r in results)
+        lines.append(f"expected: about {within}/{len(results)}, the episodes whose goal-estimate error is within the "
+                     f"{clearance_mm:g} mm radial clearance (a scripted controller aims at the estimate, "
+                     "so it misses the opening by that error)")
     means = {k: np.mean([getattr(r, k) for r in results]) for k in
              ("final_distance_mm", "peak_force", "torque_variation", "rms_acceleration")}
     if np.isfinite(means["peak_force"]):
@@ -351,20 +358,44 @@ def format_table(results: list[EpisodeResult], grid_mm=GRID_MM) -> str:
                      f"{means['peak_force']:.2f} N, D_tau {means['torque_variation']:.5f} N m, "
                      f"A_RMS {means['rms_acceleration']:.4f} m/s^2; largest target step per tick "
                      f"{max(r.max_target_step_mm for r in results):.4f} mm")
+    if task_metrics:
+        lines.append("task metrics (means): " + ", ".join(
+            f"{k} {np.mean([r.metrics[k] for r in results]):.3f}" for k in task_metrics))
     ok_t = [r.success_time for r in results if r.success]
     if ok_t:
         lines.append(f"mean success time: {np.mean(ok_t):.2f} s (simulated, incl. the hold)")
     fails = [r for r in results if not r.success]
     if fails:
         lines.append("failures: " + "; ".join(
-            f"hole ({r.hole_offset_mm[0]:.0f},{r.hole_offset_mm[1]:.0f}) err ({r.estimate_error_mm[0]:+.2f},"
+            f"cell ({r.hole_offset_mm[0]:.0f},{r.hole_offset_mm[1]:.0f}) err ({r.estimate_error_mm[0]:+.2f},"
             f"{r.estimate_error_mm[1]:+.2f}) mm -> {r.final_distance_mm:.1f} mm from goal"
             + (" [sim error]" if r.sim_error else "") for r in fails))
     return "\n".join(lines)
 
 
-# hole 23.6 mm, peg 20 mm in diameter (assets/make_scene.py)
-RADIAL_CLEARANCE_MM = 1.8
+def task_for_cli(name: str, estimate_error_std: float, frozen_noise: bool):
+    """The config dataclass of conf/task/<name>.yaml with the CLI's noise (None for peg_in_hole,
+    which run_grid builds itself), its radial clearance in mm (None if it has none) and its own
+    metrics' names."""
+    import dataclasses
+
+    from parl.config import compose, task_config, task_type
+
+    cfg = compose([f"task={name}"], check=False)
+    task = dataclasses.replace(task_config(cfg), goal_estimate_std=float(estimate_error_std),
+                               frozen_noise=bool(frozen_noise))
+    clearance = getattr(task, "radial_clearance", None)
+    metrics = tuple(m.name for m in task_type(cfg).metrics)
+    return (None if name == DEFAULT_TASK else task), (None if clearance is None else clearance * 1e3), metrics
+
+
+DEFAULT_TASK = "peg_in_hole"
+
+
+def task_names() -> list[str]:
+    from parl.paths import CONF_DIR
+
+    return sorted(f.stem for f in Path(CONF_DIR, "task").glob("*.yaml"))
 
 
 def main(argv=None) -> int:
@@ -378,14 +409,21 @@ def main(argv=None) -> int:
                    help="paper: each interface its own bounds; shared: PA-RL's bounded reference for all")
     p.add_argument("--integration", choices=("tick", "update"), default="tick",
                    help="target integrated at every 1 ms tick, or one jump per reference update")
+    p.add_argument("--task", choices=task_names(), default=DEFAULT_TASK,
+                   help="the task (conf/task/<name>.yaml, its defaults; the noise flags above still apply)")
     args = p.parse_args(argv)
     t0 = time.perf_counter()
-    res = run_grid(args.policy, args.estimate_error_std, args.trials, args.seed, args.frozen_noise,
-                   reference_bounds=args.reference_bounds, integration=args.integration)
-    print(f"policy={args.policy} estimate_error_std={args.estimate_error_std * 1e3:.2f} mm "
+    try:
+        task, clearance_mm, task_metrics = task_for_cli(args.task, args.estimate_error_std, args.frozen_noise)
+        res = run_grid(args.policy, args.estimate_error_std, args.trials, args.seed, args.frozen_noise,
+                       reference_bounds=args.reference_bounds, integration=args.integration, task=task)
+    except ValueError as e:   # a field out of range, a grid outside the task's draws
+        print(f"parl.replay.scripted: {e}", file=sys.stderr)
+        return 2
+    print(f"task={args.task} policy={args.policy} estimate_error_std={args.estimate_error_std * 1e3:.2f} mm "
           f"trials/cell={args.trials} seed={args.seed} noise={'off' if args.frozen_noise else 'on'} "
           f"reference_bounds={args.reference_bounds} integration={args.integration}")
-    print(format_table(res))
+    print(format_table(res, clearance_mm=clearance_mm, task_metrics=task_metrics))
     print(f"wall time: {time.perf_counter() - t0:.1f} s")
     return 0
 
