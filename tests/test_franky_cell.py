@@ -328,3 +328,57 @@ def test_transfer_condition_on_the_fr3(cells, scripted, smoke_artifact):
     assert sim["success"] == 1 and fr3["success"] == 1, rows
     assert fr3["final_distance"] < 0.003 and 0.5 <= fr3["completion_time"] < 5.0
     assert summarize(rows, ["nominal", "franky_fr3"])[1]["success_rate"] == 1.0
+
+
+def _fake_franky_scene():
+    """The parts of a franky-sim MujocoSimulator scene add_peg_and_hole edits (no server)."""
+    import types
+    import xml.etree.ElementTree as ET
+
+    scene = ET.fromstring("<mujoco><asset/><worldbody><body name='robot0_hand'/></worldbody></mujoco>")
+    return types.SimpleNamespace(scene=scene, worldbody=scene.find("worldbody"))
+
+
+def test_the_cell_builds_the_block_of_the_policys_task():
+    """cell_task reads policy.json's task block (fields checked, another task refused); the cell's
+    block is the one training builds for that config: the tight clearance's opening, not the paper's."""
+    import dataclasses
+    import xml.etree.ElementTree as ET
+
+    from parl.config_fields import ConfigError
+    from parl.deploy.franky_cell import add_peg_and_hole, cell_task
+    from parl.tasks.peg_in_hole.rules import TaskConfig
+    from parl.tasks.peg_in_hole.scene import PAPER, scene_xml
+    from parl.tasks.peg_in_hole.task import geometry
+
+    paper = {"task": {"name": "peg_in_hole", **dataclasses.asdict(TaskConfig())}}
+    assert cell_task(paper) == TaskConfig() and geometry(cell_task(paper)) == PAPER
+    tight = {"task": {**paper["task"], "radial_clearance": 0.00025, "chamfer": 0.0005, "hole_depth": 0.023}}
+    cfg = cell_task(tight)
+    assert (cfg.radial_clearance, cfg.chamfer, cfg.hole_depth) == (0.00025, 0.0005, 0.023)
+    with pytest.raises(ValueError, match="franky-sim cell builds peg-in-hole's block only"):
+        cell_task({"task": {"name": "surface_following"}})
+    with pytest.raises(ConfigError, match=r"policy\.json task: task\.radial_clearance=0\.5: allowed range"):
+        cell_task({"task": {**paper["task"], "radial_clearance": 0.5}})
+
+    def block(root, prefix=""):
+        body = next(b for b in root.iter("body") if b.get("name") == prefix + "hole")
+        return {g.get("name")[len(prefix):]: (g.get("size"), g.get("pos"), g.get("mesh")) for g in body.iter("geom")}
+
+    for g in (PAPER, geometry(cfg)):
+        sim = _fake_franky_scene()
+        add_peg_and_hole(sim, np.zeros(3), g)
+        assert block(sim.scene, "cell_") == block(ET.fromstring(scene_xml(g)))
+        meshes = {m.get("name"): m.get("vertex") for m in sim.scene.find("asset")}
+        want = {m.get("name"): m.get("vertex") for m in ET.fromstring(scene_xml(g)).find("asset").iter("mesh")}
+        assert meshes == want
+    assert block(ET.fromstring(scene_xml(geometry(cfg)))) != block(ET.fromstring(scene_xml(PAPER)))
+
+
+def test_cell_cli_refuses_a_policy_of_another_task(tmp_path, capsys):
+    from parl.deploy.franky_cell import main
+
+    (tmp_path / "policy.json").write_text("{}")
+    assert main(["--policy", str(tmp_path), "--seconds", "0"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("parl.deploy.franky_cell: ") and "format" in err and "Traceback" not in err

@@ -1,12 +1,14 @@
 """A simulated Franka cell behind the real robot protocol: franky-sim (a libfranka-protocol server
 over a MuJoCo FR3) with parl's peg, wrist F/T sensor and hole block added to its scene.
 
-    with FrankySimCell() as cell:                   # server on 127.0.0.1 (loopback only), 1 kHz
+    with FrankySimCell(task=cfg) as cell:           # server on 127.0.0.1 (loopback only), 1 kHz
         robot = cell.connect(runtime)               # a FrankyRobot over the protocol
         cell.reset(hole_offset=(0.005, 0.0))        # moves the block; robot.move_to(cell.start_tip)
 
 Scene. franky-sim's FR3 (its own MJCF and the pinocchio model its server compensates gravity
-with) plus, from parl's scene (assets/peg_in_hole.xml, the training geometry): the peg mesh and
+with) plus, from parl's scene (the block of the task config's radial clearance, chamfer and hole
+depth, as training builds it: assets/peg_in_hole.xml for the paper's; `python -m
+parl.deploy.franky_cell --policy ART` takes the config from the policy's policy.json): the peg mesh and
 the 32-piece hole block with their contact classes and the contact options (elliptic cones,
 impratio 5, multiccd off), an F/T body (0.3 kg) at franky's EE frame (the hand's TCP, F_T_EE
 0.1034 m) with the peg (0.2 kg) below it, force and torque sensors on its site, and the peg tip
@@ -29,6 +31,7 @@ Network: the server binds 127.0.0.1 only.
 from __future__ import annotations
 
 import copy
+import sys
 import threading
 import time
 import xml.etree.ElementTree as ET
@@ -36,23 +39,37 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from parl.sim.ft_sensor import FTSensor
-from parl.tasks.peg_in_hole.scene import ASSET_PATH
+from parl.tasks.peg_in_hole.rules import TaskConfig
+from parl.tasks.peg_in_hole.scene import ASSET_PATH, PAPER, BlockGeometry, scene_xml
 
 HOST = "127.0.0.1"
 TOOL = (0.0, 0.0, 0.135)          # peg tip in franky's EE frame: F/T body 0.035 m + peg 0.1 m
 FT_MASS, PEG_MASS = 0.30, 0.20    # kg, as parl's scene
 HOLE_XY = (0.55, 0.0)             # m, base frame: below the FR3's default pose's tip
-START_HEIGHT_ABOVE_TOP = 0.03     # m, tip above the hole top at an episode's start (parl's task default)
 
 
-def _parl_scene():
-    return ET.parse(ASSET_PATH).getroot()
+def _parl_scene(g: BlockGeometry = PAPER):
+    """parl's MJCF with the block `g` (the committed asset for the paper's)."""
+    return ET.parse(ASSET_PATH).getroot() if g == PAPER else ET.fromstring(scene_xml(g))
 
 
-def add_peg_and_hole(sim, hole_top) -> None:
-    """Add parl's peg (on franky's EE frame), F/T sensor and hole block to a franky-sim
+def cell_task(spec: dict) -> TaskConfig:
+    """The peg-in-hole config of a policy.json (parl.deploy.runtime.load_spec): the cell builds
+    the block and the start of the task the policy was trained on. ValueError for another task."""
+    from parl.config_fields import build_dataclass
+
+    t = dict(spec.get("task") or {})
+    name = t.pop("name", "peg_in_hole")
+    if name != "peg_in_hole" or "cls" in t:
+        raise ValueError(f"policy.json task={name!r}: the franky-sim cell builds peg-in-hole's block only")
+    known = {f for f in TaskConfig.__dataclass_fields__}
+    return build_dataclass("policy.json task", TaskConfig, {k: v for k, v in t.items() if k in known})
+
+
+def add_peg_and_hole(sim, hole_top, g: BlockGeometry = PAPER) -> None:
+    """Add parl's peg (on franky's EE frame), F/T sensor and hole block `g` to a franky-sim
     MujocoSimulator scene before it starts (robot 0)."""
-    src = _parl_scene()
+    src = _parl_scene(g)
     scene = sim.scene
     asset = scene.find("asset")
     for mesh in src.find("asset"):
@@ -96,12 +113,16 @@ def add_peg_and_hole(sim, hole_top) -> None:
 
 
 class FrankySimCell:
-    """franky-sim with parl's peg and hole, served on loopback (module docstring)."""
+    """franky-sim with parl's peg and hole, served on loopback (module docstring). task: the
+    peg-in-hole TaskConfig whose block and start height the cell has (the paper's by default)."""
 
-    def __init__(self, hole_top=None, realtime: bool | float = True):
+    def __init__(self, hole_top=None, realtime: bool | float = True, task: TaskConfig | None = None):
         import franky_sim
         from franky_sim.mujoco_simulator import MujocoSimulator
+        from parl.tasks.peg_in_hole.task import geometry
 
+        self.task = task or TaskConfig()
+        self.geometry = geometry(self.task)
         self._fs = franky_sim
         self.realtime = realtime
         self.nominal_hole_top = None
@@ -132,8 +153,8 @@ class FrankySimCell:
 
         if self._hole_top0 is None:
             # the tip of the FR3's default pose (EE 0.554 m, 0.521 m) minus the start height
-            self._hole_top0 = np.array([*HOLE_XY, 0.521 - TOOL[2] - START_HEIGHT_ABOVE_TOP])
-        add_peg_and_hole(self._sim, self._hole_top0)
+            self._hole_top0 = np.array([*HOLE_XY, 0.521 - TOOL[2] - self.task.start_height])
+        add_peg_and_hole(self._sim, self._hole_top0, self.geometry)
         self._server = self._fs.SimulationServer(self._sim, hostname_candidates=[HOST])
         self._server.init()          # builds and starts the MuJoCo model
         m, d = self._sim.model, self._sim.data
@@ -231,8 +252,10 @@ class FrankySimCell:
     def set_hole(self, top) -> None:
         self.d.mocap_pos[self._hole_mocap] = np.asarray(top, float)
 
-    def start_tip(self, height: float = START_HEIGHT_ABOVE_TOP) -> np.ndarray:
-        return self.nominal_hole_top + np.array([0.0, 0.0, height])
+    def start_tip(self, height: float | None = None) -> np.ndarray:
+        """Where an episode starts: `height` above the nominal hole top (the task's start height)."""
+        h = self.task.start_height if height is None else height
+        return self.nominal_hole_top + np.array([0.0, 0.0, h])
 
     def safety(self):
         """The owner's bounds of this cell (parl.deploy.safety): a box of +-75 mm around the nominal
@@ -307,16 +330,27 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m parl.deploy.franky_cell", description=main.__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=None, help="stop after this long (default: until Ctrl-C)")
     ap.add_argument("--safety-out", default=None, help="write this cell's safety config (JSON) here")
+    ap.add_argument("--policy", default=None, metavar="ART",
+                    help="an exported policy dir: the cell gets the block and start of its task (default: the paper's)")
     a = ap.parse_args(argv)
+    task = None
+    if a.policy:
+        from parl.deploy.runtime import load_spec
+        try:
+            task = cell_task(load_spec(a.policy))
+        except (OSError, ValueError) as e:   # no policy.json, not one, another task, a field out of range
+            print(f"parl.deploy.franky_cell: {e}", file=sys.stderr)
+            return 2
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    with FrankySimCell() as cell:
+    with FrankySimCell(task=task) as cell:
         if a.safety_out:
             with open(a.safety_out, "w") as f:
                 json.dump(cell.safety().to_dict(), f, indent=2)
-        top = cell.nominal_hole_top
-        print(f"franky-sim cell on {HOST}: hole top {np.round(top, 4).tolist()} m, tool {list(TOOL)} m; "
-              f"goal for a 20 mm deep insertion: {np.round(top - [0, 0, 0.02], 4).tolist()}", flush=True)
+        top, t = cell.nominal_hole_top, cell.task
+        print(f"franky-sim cell on {HOST}: hole top {np.round(top, 4).tolist()} m (radial clearance "
+              f"{t.radial_clearance * 1000:g} mm, chamfer {t.chamfer * 1000:g} mm), tool {list(TOOL)} m; goal for a "
+              f"{t.goal_depth * 1000:g} mm deep insertion: {np.round(top - [0, 0, t.goal_depth], 4).tolist()}", flush=True)
         try:
             stop.wait(a.seconds)
         except KeyboardInterrupt:

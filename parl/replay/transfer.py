@@ -185,7 +185,7 @@ def run_franky_trial(art, task, gains, start_mm, seed: int, sorted_obs: bool = F
     ref = SimRobot(task, gains, seed=seed)                 # the paired trial's goal-estimate error
     ref.reset(hole_offset=-np.asarray(start_mm, float) / 1000.0)
     est_err = ref.goal_hat - ref.sim.goal
-    with FrankySimCell() as cell:
+    with FrankySimCell(task=task) as cell:   # the block and start of the policy's task
         top = cell.nominal_hole_top - np.r_[np.asarray(start_mm, float) / 1000.0, 0.0]
         cell.set_hole(top)
         goal = top - np.array([0.0, 0.0, task.goal_depth])
