@@ -48,7 +48,9 @@ ATTRIBUTION = (("apf", "vices+bounded reference", "the field, both under PA-RL's
                ("tcp_pose+bounded reference", "tcp_pose", "the bounded reference, on TCP-Pose"),
                ("apf", "apf+terminal success", "the success reading (absorbing - terminal), on PA-RL"),
                ("vices", "vices+terminal success", "the success reading (absorbing - terminal), on VICES"),
-               ("apf", "apf+lr 0.0015", "the learner values (paper's lr 5e-4 - the search's 1.5e-3), on PA-RL"))
+               ("apf", "apf+lr 0.0015", "the learner values (paper's lr 5e-4 - the search's 1.5e-3), on PA-RL"),
+               ("tcp_vel", "tcp_vel+lr 0.0001", "the learner values (paper's lr 3e-4 - the search's 1e-4), on TCP-Vel"),
+               ("tcp_pose", "tcp_pose+lr 0.0001", "the learner values (paper's lr 3e-4 - the search's 1e-4), on TCP-Pose"))
 # The first-contact peak per unit touch speed that a landing on the contact's critically damped
 # spring predicts, 2 m_c d / (tc dmax) for the frictionless and the sticking effective mass m_c:
 # 13.8-22.7 N at 30 mm/s (docs/design.md, "Physical check"), linear in the speed.
