@@ -177,6 +177,19 @@ def test_heldout_cli_on_a_smoke_run(tmp_path):
     again = subprocess.run([sys.executable, "-m", "parl.replay.heldout", str(run)],
                            capture_output=True, text=True, timeout=120)
     assert again.returncode == 0 and "skipped" in again.stdout
+    assert "exports refreshed" not in again.stdout and "phases added" not in again.stdout
+    # what an older parl wrote (no task fields, an export without today's files) is brought up to date
+    (run / "export_last" / "policy.json").unlink()
+    h = json.loads((run / "heldout.json").read_text())
+    for k in ("task", "phases"):
+        del h["protocol"][k]
+    (run / "heldout.json").write_text(json.dumps(h))
+    old = subprocess.run([sys.executable, "-m", "parl.replay.heldout", str(run)],
+                         capture_output=True, text=True, timeout=300)
+    assert old.returncode == 0, old.stderr
+    assert "heldout.json: the task and its phases added" in old.stdout and "exports refreshed: last\n" in old.stdout
+    assert json.loads((run / "heldout.json").read_text()) == out
+    assert (run / "export_last" / "policy.json").is_file()
 
 
 def test_a_heldout_json_without_the_task_gets_it_from_the_config(tmp_path):

@@ -195,7 +195,7 @@ def heldout_run(run_dir, trials: int = HELDOUT_TRIALS, seed: int = HELDOUT_SEED,
            "picks": figures, "selection_free": selection_free(evals),
            "files": {p: str(f.relative_to(run_dir)) for p, f in files.items()}}
     if export:
-        why = exports_or_why_not(run_dir, files)
+        _, why = exports_or_why_not(run_dir, files)
         if why:
             out["not_exported"] = why
             log(f"  not exported: {why}")
@@ -227,16 +227,15 @@ def refresh_protocol(run_dir: Path) -> bool:
     return True
 
 
-def exports_or_why_not(run_dir: Path, files: dict[str, Path], only_stale: bool = False) -> str:
-    """export_picks; "" if it exported (or had nothing stale), else why the run's task cannot be
-    exported (a task without a robot-state observer has no policy a robot could run)."""
+def exports_or_why_not(run_dir: Path, files: dict[str, Path], only_stale: bool = False) -> tuple[list[str], str]:
+    """export_picks: (the picks exported, ""), or ([], why the run's task cannot be exported: a
+    task without a robot-state observer has no policy a robot could run)."""
     from parl.export import NotExportable
 
     try:
-        export_picks(run_dir, files, only_stale)
+        return export_picks(run_dir, files, only_stale), ""
     except NotExportable as e:
-        return str(e)
-    return ""
+        return [], str(e)
 
 
 EXPORTED_PICKS = ("selected", "last")
@@ -323,12 +322,10 @@ def main(argv=None) -> int:
                     print("  heldout.json: the task and its phases added")
                 h = json.loads((run / "heldout.json").read_text())
                 if not args.no_export and "not_exported" not in h:
-                    files = {p: run / f for p, f in h["files"].items()}
-                    stale_exports = [p for p in EXPORTED_PICKS if not exported(run, p)]
-                    why = exports_or_why_not(run, files, only_stale=True)
-                    if stale_exports and not why:
-                        print(f"  exports refreshed: {', '.join(stale_exports)}")
-                    elif why:
+                    done, why = exports_or_why_not(run, {p: run / f for p, f in h["files"].items()}, only_stale=True)
+                    if done:
+                        print(f"  exports refreshed: {', '.join(done)}")
+                    if why:
                         print(f"  not exported: {why}")
             except (KeyError, ValueError, OSError) as e:
                 print(f"parl.replay.heldout: {run}: cannot bring it up to date: {e}", file=sys.stderr)
