@@ -476,6 +476,26 @@ def test_landing_peak_matches_contact_spring_estimate():
     assert r["landing_penetration_mm"] <= 0.3                      # well under the 1.8 mm clearance
 
 
+@pytest.mark.parametrize("v, v_slide", [(0.03, 0.06), (0.1, 0.15)])
+def test_a_sliding_landing_lands_on_its_normal_speed_plus_mu_times_sliding(v, v_slide):
+    """Landing while sliding along the flat top: MuJoCo's convex friction turns sliding into normal
+    force, so the peak per unit normal speed is well above the vertical landing's (by ~45 % at
+    twice the normal speed); per unit v_n + mu v_t it is the vertical landing's per v_n (+-10 %),
+    at the speed bound and at VICES-like speeds. The held-out page's landing check reads a
+    landing's peak against the vertical flat-top band, so it holds only for such landings."""
+    from parl.replay.validation import landing
+
+    sim = frozen_sim()
+    vert, slid = landing(sim, v=v), landing(sim, v=v, v_slide=v_slide)
+    assert slid["landing_slide_speed_mm_s"] == pytest.approx(1000 * v_slide, rel=0.1)
+    assert vert["landing_slide_speed_mm_s"] < 0.06 * vert["landing_speed_mm_s"]   # (the arm drifts 5 mm/s at 0.1 m/s)
+    assert slid["landing_friction"] == pytest.approx(0.3)
+    per_vn = vert["landing_peak_N"] / vert["landing_speed_mm_s"]
+    assert slid["landing_peak_N"] / slid["landing_speed_mm_s"] > 1.15 * per_vn   # sliding adds normal force
+    v_eff = slid["landing_speed_mm_s"] + slid["landing_friction"] * slid["landing_slide_speed_mm_s"]
+    assert slid["landing_peak_N"] / v_eff == pytest.approx(per_vn, rel=0.1)
+
+
 def test_static_penetration_under_10N_press():
     from parl.replay.validation import static_penetration
 

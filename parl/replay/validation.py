@@ -21,6 +21,12 @@ and so do the contact-fidelity checks (issue #13); the exit status is 1 if any f
   sliding peg out of contact every ~12 ms -- a normal velocity of the order of mu |v_t| -- and it
   fell back under the full press: an 80 Hz bounce with one-tick 10 N force drops, A_RMS
   0.4-0.7 m/s^2; docs/design.md "First-touch impedance".)
+* a landing that slides (x_d at 0.06 m/s along the top while descending at 0.03 m/s): MuJoCo's
+  convex friction model turns sliding into normal force, so its peak per unit normal speed is
+  higher (measured: 1,100 N s/m sliding at twice the normal speed against 720 vertical); per
+  unit v_n + mu v_t (mu the contact's friction) it is the vertical landing's per v_n, within 10 %
+  (0.68-0.76 N per mm/s from 0.03 to 0.12 m/s normal and 0 to 0.16 m/s sliding). A landing's
+  ratio to its speed is only the contact model's where it lands vertically on the flat top;
 * landing at the 0.03 m/s speed bound on the flat top: the peak force against the analytic
   estimate of a mass m_c hitting the contact's critically damped spring, F = 2 v sqrt(k m_c)
   (d/dmax) with k = m_c / tc^2 (MuJoCo's soft contact: natural frequency 1/tc, damping ratio 1,
@@ -43,6 +49,7 @@ from parl.tasks.peg_in_hole.task import PegInHoleSim
 LEAD = 0.010
 V_BOUND = 0.03                 # m/s, the reference speed bound (env.bounds.v_max)
 SLIDE_SPEED = 0.004            # m/s, press-and-slide tests
+SLIDING_LANDING = 0.06         # m/s along x while descending at V_BOUND: a landing sliding at twice its normal speed
 TOP_FACE_MARGIN = 0.001        # contacts farther than this outside the opening count as top face
 MAX_TILT_TOP_NORMAL = np.cos(np.radians(25.0))     # |n_z| below this on the top face: a fault
 LIMITS = {
@@ -54,6 +61,7 @@ LIMITS = {
     "landing_ratio_high": 1.1,           # measured landing peak / sticking estimate <= this
     "static_penetration_mm": 0.1,        # under a steady 10 N press
     "landing_penetration_mm": 0.3,       # transient, landing at the speed bound
+    "sliding_landing_ratio": 0.1,        # |sliding peak / (v_n + mu v_t) over vertical peak / v_n - 1|
     "block_min_pair_distance_m": -1e-6,  # signed distance between any two block geoms
 }
 
@@ -213,31 +221,36 @@ def contact_impedance(solimp, penetration: float) -> float:
     return d0 + y * (dmax - d0)
 
 
-def landing(sim: PegInHoleSim, v: float = V_BOUND) -> dict:
+def landing(sim: PegInHoleSim, v: float = V_BOUND, v_slide: float = 0.0) -> dict:
     """Descent at the speed bound onto the flat top 40 mm from the hole (x_d moves down at v,
     at most l_max ahead of the tip): peak force (noise-free sensor) against the analytic
-    estimate (module docstring), with the contact's effective masses at first touch."""
-    sim.reset(hole_offset=np.array([0.04, 0.0]), estimate_error=np.zeros(2))
+    estimate (module docstring), with the contact's effective masses at first touch. With
+    v_slide, x_d also moves along +x at that speed, and the hole is placed so that the tip lands
+    45 mm past it, sliding; the normal speed at touch (v_n), the sliding speed (v_t) and the
+    contact's friction coefficient are returned with it (SLIDING_LANDING)."""
+    travel = v_slide * sim.task.cfg.start_height / v   # how far x_d moves along x during the descent
+    sim.reset(hole_offset=np.array([0.04 if v_slide == 0 else travel - 0.045, 0.0]), estimate_error=np.zeros(2))
     st = {"x": None}
-    vel = np.array([0.0, 0.0, -v])
+    vel = np.array([v_slide, 0.0, -v])
 
     def ref(p, _v):
         if st["x"] is None:
             st["x"] = p.copy()
-        st["x"][2] -= v * 0.01
+        st["x"] += vel * 0.01
         st["x"][:] = _lead_clamped(st["x"], p)
         return st["x"].copy(), vel
 
     d = sim.d
-    touch, masses, v_touch = None, None, None
+    touch, masses, v_touch, v_tan, mu = None, None, None, None, None
     pens = np.zeros(3000)      # deepest penetration per tick, m
     for k in range(3000):
-        vz = float(sim.tip_vel[2])
+        tip_v = sim.tip_vel.copy()
         sim.advance(1, ref, 10)
         if d.ncon:
             pens[k] = max(-d.contact[i].dist for i in range(d.ncon))
             if touch is None:
-                touch, masses, v_touch = k, contact_masses(sim), -vz
+                touch, masses, v_touch = k, contact_masses(sim), -float(tip_v[2])
+                v_tan, mu = float(np.linalg.norm(tip_v[:2])), float(d.contact[0].friction[0])
     tr = sim.episode_trajectory()
     f = np.linalg.norm(tr["wrench_true"][:, :3], axis=1)
     peg = sim.scene.ids.peg_geom
@@ -246,14 +259,15 @@ def landing(sim: PegInHoleSim, v: float = V_BOUND) -> dict:
     # The peak is damping-dominated: the force of the impedance at the penetration it happens at
     # (solimp ramps from d0 at first touch to dmax at solimp[2] deep; the ramp is shallower than
     # this landing's penetration, so the peak sees d ~ dmax).
-    k_peak = int(np.argmax(f))
+    k_peak = touch + int(np.argmax(f[touch:touch + int(round(0.05 / sim.dt))]))   # within 50 ms of the touch
     d_peak = contact_impedance(solimp, pens[k_peak])
     est = [2.0 * v_touch * mc / tc * d_peak / float(solimp[1]) for mc in masses]   # 2 v sqrt(k m_c), k = m_c / tc^2
     pen = float(pens.max())
     return {"landing_speed_mm_s": 1e3 * v_touch, "contact_time_constant_s": tc,
             "m_contact_frictionless_kg": masses[0], "m_contact_sticking_kg": masses[1],
             "k_contact_frictionless_N_m": masses[0] / tc ** 2, "k_contact_sticking_N_m": masses[1] / tc ** 2,
-            "landing_peak_N": float(f.max()), "landing_estimate_frictionless_N": est[0],
+            "landing_slide_speed_mm_s": 1e3 * v_tan, "landing_friction": mu,
+            "landing_peak_N": float(f[k_peak]), "landing_estimate_frictionless_N": est[0],
             "landing_estimate_sticking_N": est[1], "landing_penetration_mm": 1e3 * pen,
             "landing_impedance_at_peak": d_peak, "landing_peak_ms_after_touch": float(k_peak - touch)}
 
@@ -315,6 +329,15 @@ def contact_checks(sim: PegInHoleSim | None = None) -> tuple[dict, list[tuple[st
                      lo >= LIMITS["landing_ratio_low"] and hi <= LIMITS["landing_ratio_high"],
                      f"{ld['landing_peak_N']:.2f} N in [{ld['landing_estimate_frictionless_N']:.2f}, "
                      f"{ld['landing_estimate_sticking_N']:.2f}] N (ratios {lo:.2f}, {hi:.2f})"))
+    sl = landing(sim, v_slide=SLIDING_LANDING)
+    out.update({f"sliding_{k}": v for k, v in sl.items()})
+    per_v = sl["landing_peak_N"] / (sl["landing_speed_mm_s"] + sl["landing_friction"] * sl["landing_slide_speed_mm_s"])
+    rel = per_v / (ld["landing_peak_N"] / ld["landing_speed_mm_s"]) - 1.0
+    verdicts.append(("sliding landing: peak per (v_n + mu v_t) as the vertical landing's per v_n (+-10 %)",
+                     abs(rel) <= LIMITS["sliding_landing_ratio"],
+                     f"{1e3 * per_v:.0f} N s/m at v_n {sl['landing_speed_mm_s']:.1f}, v_t {sl['landing_slide_speed_mm_s']:.1f} "
+                     f"mm/s, mu {sl['landing_friction']:.2f} ({rel:+.1%}; peak {sl['landing_peak_N']:.2f} N, "
+                     f"{1e3 * sl['landing_peak_N'] / sl['landing_speed_mm_s']:.0f} N s/m per v_n alone)"))
     verdicts.append(("landing penetration", ld["landing_penetration_mm"] <= LIMITS["landing_penetration_mm"],
                      f"{ld['landing_penetration_mm']:.3f} mm <= {LIMITS['landing_penetration_mm']} mm"))
     sp = static_penetration(sim)

@@ -293,9 +293,13 @@ def phase_section(df: pd.DataFrame) -> str:
         ratios = [f"{label(c)} {_mean(h[h['condition'] == c]['landing_ratio']):.0f}" for c in ordered(h["condition"])]
         out += ("\n\nLanding check: the peak force in the 50 ms after touch per unit touch speed, per episode, is "
                 f"{', '.join(ratios)} N s/m")
-        out += (f"; a landing on the contact's spring-damper predicts {LANDING_BAND[0]:.0f}-{LANDING_BAND[1]:.0f} "
-                "N s/m on the flat top (docs/design.md, \"Physical check\"; edges and the chamfer differ)."
-                if paper_task(df) else ".")
+        out += (f"; a vertical landing on the contact's spring-damper predicts {LANDING_BAND[0]:.0f}-"
+                f"{LANDING_BAND[1]:.0f} N s/m on the flat top (docs/design.md, \"Physical check\"). The ratio is "
+                "the contact model's only for such landings. In one that slides, MuJoCo's convex friction turns "
+                "sliding into normal force: the peak follows v_n + mu v_t (mu = 0.3; parl.replay.validation's "
+                "sliding landing), above the normal speed v_n and below the speed's magnitude, which is what the "
+                "touch speed here is; a landing on the rim or into the hole reads lower. A method that lands "
+                "sliding or at the hole falls below the band without a contact fault." if paper_task(df) else ".")
     for c in ordered(h["condition"]):
         g = h[h["condition"] == c]
         k, n = int(g.get("touch_at_start", pd.Series(0)).sum()), int(g.get("selected_episodes", pd.Series(0)).sum())
