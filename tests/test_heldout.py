@@ -120,7 +120,9 @@ def test_phases_of_a_scripted_trajectory_with_known_contact_times():
     assert m["approach_path_length"] == pytest.approx(0.020 * 0.999, rel=1e-6)
     # heldout.csv's columns, in the order the committed held-out runs have them
     assert list(m) == [f"{p}_{k}" for p in ("approach", "contact", "insertion") for k in PHASE_METRICS] + [
-        "touch_time", "entry_time", "touch_speed", "first_contact_peak_force"]
+        "touch_time", "entry_time", "touch_speed", "first_contact_peak_force", "touch_vertical_speed",
+        "touch_horizontal_speed"]
+    assert (m["touch_vertical_speed"], m["touch_horizontal_speed"]) == pytest.approx((0.020, 0.0))
 
 
 def test_the_task_places_its_phases_around_the_episode_goal():
@@ -164,7 +166,7 @@ def test_heldout_cli_on_a_smoke_run(tmp_path):
     assert r.returncode == 0, r.stderr
     out = json.loads((run / "heldout.json").read_text())
     assert out["protocol"]["seed_first"] == H.HELDOUT_SEED and out["protocol"]["trials"] == 2
-    assert out["protocol"]["touch"] == H.TOUCH_SOURCE
+    assert out["protocol"]["touch"] == H.TOUCH_SOURCE and out["protocol"]["phase_columns"] == H.PHASE_COLUMNS_VERSION
     from parl.tasks.peg_in_hole.task import PegInHoleTask
     assert out["protocol"]["task"] == "peg_in_hole" and out["protocol"]["phases"] == PegInHoleTask.phases
     assert "not_exported" not in out
@@ -232,6 +234,9 @@ def test_an_evaluation_older_than_the_contact_channel_is_stale(tmp_path):
     f.write_text(json.dumps({"protocol": {"grid_mm": [0], "trials": 5}}))
     assert "F/T" in H.stale(tmp_path)
     f.write_text(json.dumps({"protocol": {"grid_mm": [0], "trials": 5, "touch": H.TOUCH_SOURCE}}))
+    assert "touch velocity's vertical and horizontal parts" in H.stale(tmp_path)
+    f.write_text(json.dumps({"protocol": {"grid_mm": [0], "trials": 5, "touch": H.TOUCH_SOURCE,
+                                          "phase_columns": H.PHASE_COLUMNS_VERSION}}))
     assert H.stale(tmp_path) == ""
     f.write_text("{not json")
     assert H.stale(tmp_path).startswith("unreadable")

@@ -16,8 +16,11 @@ position ``pos``, tip velocity ``vel``, measured and noise-free F/T force ``forc
   F/T reading: the sensor carries the tool, so accelerating it reads as force (a 0.2 kg tool
   accelerated at 15 m/s^2 reads 3 N with nothing touching), and an unbounded reference's first
   tick would count as a touch. Where the task's bounds name it:
-  ``touch_speed`` (the tip speed just before it) and ``first_contact_peak_force`` (noisy measured
-  force, the paper's reading of peak force, in the ``FIRST_CONTACT_WINDOW_S`` after it).
+  ``touch_speed`` (the tip speed just before it), ``first_contact_peak_force`` (noisy measured
+  force, the paper's reading of peak force, in the ``FIRST_CONTACT_WINDOW_S`` after it), and the
+  touch velocity's vertical and horizontal parts (``touch_vertical_speed``,
+  ``touch_horizontal_speed``: on a horizontal surface its normal and sliding speeds, which set
+  the landing's peak -- parl.replay.validation's sliding landing).
 """
 from __future__ import annotations
 
@@ -31,6 +34,8 @@ from parl.evaluation.metrics import CONTROL_DT, path_length, peak_force, rms_acc
 TOUCH_FORCE_N = 1.0            # N, contact force on the tool that counts as touching the world
 FIRST_CONTACT_WINDOW_S = 0.05  # s after the touch in which the landing's peak force is taken
 PHASE_METRICS = ("duration", "path_length", "peak_force", "torque_variation", "rms_acceleration")
+# The landing's columns where the events include a touch, in this order (module docstring).
+TOUCH_COLUMNS = ("touch_speed", "first_contact_peak_force", "touch_vertical_speed", "touch_horizontal_speed")
 CHANNELS = ("t", "pos", "vel", "force", "force_true", "tau")
 
 
@@ -74,8 +79,8 @@ def _metrics_of(traj: dict, sl: slice, dt: float) -> dict[str, float]:
 def phase_metrics(traj: dict[str, Any], bounds: PhaseBounds, dt: float = CONTROL_DT,
                   window_s: float = FIRST_CONTACT_WINDOW_S) -> dict[str, float]:
     """One flat row (module docstring): ``<phase>_<metric>`` for each phase and metric, then
-    ``<event>_time`` for each event, then, where the events include ``touch``, ``touch_speed``
-    (m/s) and ``first_contact_peak_force`` (N), NaN if there was no touch."""
+    ``<event>_time`` for each event, then, where the events include ``touch``, TOUCH_COLUMNS
+    (m/s, N, m/s, m/s), NaN if there was no touch."""
     traj = trajectory_arrays(traj)
     row: dict[str, float] = {}
     for phase, sl in bounds.phases.items():
@@ -86,13 +91,15 @@ def phase_metrics(traj: dict[str, Any], bounds: PhaseBounds, dt: float = CONTROL
     if "touch" in bounds.events:
         touch = bounds.events["touch"]
         if touch is None:
-            row["touch_speed"] = row["first_contact_peak_force"] = float("nan")
+            for k in TOUCH_COLUMNS:
+                row[k] = float("nan")
         else:
-            # the speed of the tick before the force rises: the touch tick's own velocity is
+            # the velocity of the tick before the force rises: the touch tick's own velocity is
             # already cut by the contact impulse
-            row["touch_speed"] = float(np.linalg.norm(traj["vel"][max(touch - 1, 0)]))
+            v = traj["vel"][max(touch - 1, 0)]
             stop = min(len(traj["t"]), touch + max(1, int(round(window_s / dt))))
-            row["first_contact_peak_force"] = peak_force(traj["force"][touch:stop])
+            row.update(touch_speed=float(np.linalg.norm(v)), first_contact_peak_force=peak_force(traj["force"][touch:stop]),
+                       touch_vertical_speed=float(abs(v[2])), touch_horizontal_speed=float(np.linalg.norm(v[:2])))
     return row
 
 

@@ -46,6 +46,10 @@ PICKS = ("selected", "earliest", "last")
 # lacks it took the touch from the F/T reading, which also reads the tool's inertia
 # (parl.evaluation.phases); the CLI evaluates such runs again instead of skipping them.
 TOUCH_SOURCE = "contact_force"
+# The version of heldout.csv's phase columns (heldout.json's protocol; none: 1): 2 adds the touch
+# velocity's vertical and horizontal parts (parl.evaluation.phases.TOUCH_COLUMNS). The CLI
+# evaluates an older evaluation again; every other column comes out the same.
+PHASE_COLUMNS_VERSION = 2
 
 
 class HeldoutError(ValueError):
@@ -191,11 +195,11 @@ def heldout_run(run_dir, trials: int = HELDOUT_TRIALS, seed: int = HELDOUT_SEED,
                          "success_by_time_limit": {str(k): v for k, v in success_by_time_limit(ok, ct, TIME_LIMITS_S).items()}}
     write_csv(run_dir / "heldout.csv", rows)
     out = {"protocol": {"grid_mm": grid, "trials": int(trials), "seed_first": held.start, "seed_stop": held.stop,
-                        "touch": TOUCH_SOURCE, **task_protocol(cfg)},
+                        "touch": TOUCH_SOURCE, "phase_columns": PHASE_COLUMNS_VERSION, **task_protocol(cfg)},
            "picks": figures, "selection_free": selection_free(evals),
            "files": {p: str(f.relative_to(run_dir)) for p, f in files.items()}}
     if export:
-        _, why = exports_or_why_not(run_dir, files)
+        _, why = exports_or_why_not(run_dir, files, only_stale=True)   # the picks' weights do not change
         if why:
             out["not_exported"] = why
             log(f"  not exported: {why}")
@@ -273,8 +277,11 @@ def stale(run_dir: Path) -> str:
         heldout_json = json.loads(f.read_text())
     except (ValueError, OSError) as e:
         return f"unreadable: {e}"
-    if not isinstance(heldout_json, dict) or heldout_json.get("protocol", {}).get("touch") != TOUCH_SOURCE:
+    protocol = heldout_json.get("protocol", {}) if isinstance(heldout_json, dict) else {}
+    if protocol.get("touch") != TOUCH_SOURCE:
         return "its phase metrics took the touch from the F/T reading (an acceleration read as a touch)"
+    if protocol.get("phase_columns", 1) < PHASE_COLUMNS_VERSION:
+        return "its phase columns lack the touch velocity's vertical and horizontal parts"
     return ""
 
 
