@@ -37,7 +37,7 @@ def test_condition_names_come_from_the_config(config, name):
 
 
 def write_run(root, config, heldout_success, peak, evals=(0.0, 0.5, 1.0, 1.0), touch_time=0.5, task=None,
-              phases=tuple(PHASES)):
+              phases=tuple(PHASES), touch_velocity=None):
     """A finished run dir with eval.csv and a held-out evaluation; with `task`, a run of that task
     whose heldout.json records `phases` (a dict: name -> description), as parl.replay.heldout does."""
     if task is not None:
@@ -57,6 +57,8 @@ def write_run(root, config, heldout_success, peak, evals=(0.0, 0.5, 1.0, 1.0), t
                  "touch_speed": 0.02, "touch_time": touch_time, "first_contact_peak_force": peak, "peak_force": peak,
                  "torque_variation": 0.001, "rms_acceleration": 0.1, "path_length": 0.05}
             r.update({f"{p}_{m}": 1.0 for p in phases for m in PHASE_METRICS})
+            if touch_velocity is not None:   # (vertical, horizontal), m/s: phase columns version 2
+                r.update(touch_vertical_speed=touch_velocity[0], touch_horizontal_speed=touch_velocity[1])
             ep.append(r)
     pd.DataFrame(ep).to_csv(d / "heldout.csv", index=False)
     picks = {p: {"physics_step": 300, "success_rate": heldout_success, "training_time_success": 1.0,
@@ -166,3 +168,22 @@ def test_the_phase_columns_are_the_tasks(tmp_path):
     with pytest.raises(R.ReportError, match=r"the runs are of 2 tasks \(peg_in_hole: .*; surface_following: "):
         R.load_rows([tmp_path / "sf", tmp_path / "peg"])
     assert R.main([str(tmp_path / "sf"), "--reference", str(tmp_path / "peg"), "--out", str(out)]) == 2
+
+
+def test_the_landing_check_reads_normal_plus_mu_sliding_speed(tmp_path):
+    """With the touch velocity's parts, a landing's peak is read per v_n + mu v_t (the sliding
+    landing of parl.replay.validation), its figure's axis too; the friction is the scene's."""
+    import re
+
+    from parl.tasks.peg_in_hole.scene import contact_classes
+
+    assert {float(f.split()[0]) for f in re.findall(r'friction="([^"]+)"', contact_classes())} == {R.PEG_BLOCK_FRICTION}
+    for sd in range(2):   # 10 N at 10 mm/s down, sliding at 20 mm/s: 10 / (0.010 + 0.3 x 0.020) = 625 N s/m
+        write_run(tmp_path, cfg("vices", sd), 1.0, 10.0, touch_velocity=(0.010, 0.020))
+    out = tmp_path / "page"
+    assert R.main([str(tmp_path), "--out", str(out), "--reps", "100"]) == 0
+    text = (out / "README.md").read_text()
+    assert "per unit v_n + mu v_t (the touch velocity's vertical and horizontal parts, mu = 0.3), per episode, " \
+           "is VICES 625 N s/m" in text
+    assert "| touch, vertical (mm/s) | touch, horizontal (mm/s) |" in text and "| 20 | 10 | 20 | 10 |" in text
+    assert "record the touch speed's magnitude only" not in text and (out / "landing.png").is_file()

@@ -34,6 +34,8 @@ from parl.report.statistics import PA_RL, Bootstrap
 # label, scale. The landing's (where the task's phases have a touch), each phase's (phase_columns),
 # then the episode's.
 TOUCH_COLUMNS = (("touch_speed", "touch speed (mm/s)", 1000.0),
+                 ("touch_vertical_speed", "touch, vertical (mm/s)", 1000.0),
+                 ("touch_horizontal_speed", "touch, horizontal (mm/s)", 1000.0),
                  ("first_contact_peak_force", "peak force in 50 ms after touch (N)", 1.0))
 EPISODE_COLUMNS = (("peak_force", "peak force, episode (N)", 1.0),
                    ("torque_variation", "D_tau (N m)", 1.0),
@@ -41,6 +43,9 @@ EPISODE_COLUMNS = (("peak_force", "peak force, episode (N)", 1.0),
                    ("path_length", "path length (m)", 1.0))
 # The paper's task: its claims and the contact model's landing band (LANDING_BAND) are about it.
 PAPER_TASK = "peg_in_hole"
+# Friction of the peg on the block (both contact classes, parl.tasks.peg_in_hole.scene): a
+# landing's peak follows v_n + mu v_t (parl.replay.validation's sliding landing).
+PEG_BLOCK_FRICTION = 0.3
 # (A, B, what the difference A - B isolates); a condition not run yet leaves its row "not run".
 ATTRIBUTION = (("apf", "vices+bounded reference", "the field, both under PA-RL's bounded reference"),
                ("vices+bounded reference", "vices", "the bounded reference, on VICES"),
@@ -95,6 +100,16 @@ def run_phases(heldout_json: dict, episodes: pd.DataFrame) -> dict[str, str]:
     return {c[:-len("_duration")]: "" for c in episodes.columns if c.endswith("_duration")}
 
 
+def landing_speed(episodes: pd.DataFrame) -> tuple[pd.Series, str]:
+    """The speed a landing's peak follows, per episode, and what it is: v_n + mu v_t where the
+    episodes have the touch velocity's parts (on the flat top: vertical and horizontal), else the
+    touch speed's magnitude (older evaluations)."""
+    if "touch_vertical_speed" in episodes and episodes["touch_vertical_speed"].notna().any():
+        return (episodes["touch_vertical_speed"] + PEG_BLOCK_FRICTION * episodes["touch_horizontal_speed"],
+                "v_n + mu v_t")
+    return episodes["touch_speed"], "|v|"
+
+
 def selected_episodes(run_dir: Path) -> pd.DataFrame:
     """The held-out episode rows (heldout.csv) of the run's selected pick."""
     rows = pd.read_csv(run_dir / "heldout.csv")
@@ -130,8 +145,9 @@ def run_row(run_dir: Path) -> dict:
     row["completion_time"] = _mean(sel["completion_time"])
     # the landing's peak per unit landing speed (N s/m), per episode with a touch (LANDING_BAND)
     if "touch_speed" in sel:
-        moving = sel["touch_speed"] > 0
-        row["landing_ratio"] = _mean(sel["first_contact_peak_force"][moving] / sel["touch_speed"][moving])
+        v, row["landing_speed"] = landing_speed(sel)
+        moving = v > 0
+        row["landing_ratio"] = _mean(sel["first_contact_peak_force"][moving] / v[moving])
     # the tool starts in free space, so a touch on the first tick is a fault of the record (held-out
     # evaluations before the contact channel took the touch from the F/T reading, which reads the
     # tool's inertia under a hard start; parl.replay.heldout evaluates those again)
@@ -194,21 +210,24 @@ def landing_figure(ep: pd.DataFrame, band: bool = True) -> Figure | None:
     has a touch."""
     if ep.empty or "touch_speed" not in ep:
         return None
-    ep = ep[(ep["touch_speed"] > 0) & np.isfinite(ep["first_contact_peak_force"])]
+    speed, basis = landing_speed(ep)
+    ep = ep.assign(_v=speed)
+    ep = ep[(ep["_v"] > 0) & np.isfinite(ep["first_contact_peak_force"])]
     if ep.empty:
         return None
     fig = Figure(figsize=(6.5, 4.2))
     ax = fig.subplots()
-    v = np.geomspace(ep["touch_speed"].min() * 0.8, ep["touch_speed"].max() * 1.25, 50)
+    v = np.geomspace(ep["_v"].min() * 0.8, ep["_v"].max() * 1.25, 50)
     if band:
         ax.fill_between(v * 1000, LANDING_BAND[0] * v, LANDING_BAND[1] * v, color="0.6", alpha=0.3,
                         label="contact model, flat top (design.md)")
     for i, c in enumerate(ordered(ep["condition"])):
         g = ep[ep["condition"] == c]
-        ax.scatter(g["touch_speed"] * 1000, g["first_contact_peak_force"], s=9, alpha=0.6, color=f"C{i}", label=label(c))
+        ax.scatter(g["_v"] * 1000, g["first_contact_peak_force"], s=9, alpha=0.6, color=f"C{i}", label=label(c))
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("touch speed (mm/s)")
+    ax.set_xlabel("touch speed (mm/s)" if basis == "|v|" else
+                  f"touch: vertical + {PEG_BLOCK_FRICTION:g} x horizontal speed (mm/s)")
     ax.set_ylabel("peak force in 50 ms after touch (N)")
     ax.set_title("Landing: one point per held-out episode (selected checkpoints)", fontsize=9)
     ax.legend(fontsize=7)
@@ -291,15 +310,23 @@ def phase_section(df: pd.DataFrame) -> str:
     out = md_table(["condition"] + [lab for _, lab, _ in cols] + ["completion time (s, successes)"], rows)
     if "landing_ratio" in h and h["landing_ratio"].notna().any():
         ratios = [f"{label(c)} {_mean(h[h['condition'] == c]['landing_ratio']):.0f}" for c in ordered(h["condition"])]
-        out += ("\n\nLanding check: the peak force in the 50 ms after touch per unit touch speed, per episode, is "
+        sliding = set(h["landing_speed"].dropna()) == {"v_n + mu v_t"}
+        per = ("unit v_n + mu v_t (the touch velocity's vertical and horizontal parts, "
+               f"mu = {PEG_BLOCK_FRICTION:g})" if sliding else "unit touch speed")
+        out += (f"\n\nLanding check: the peak force in the 50 ms after touch per {per}, per episode, is "
                 f"{', '.join(ratios)} N s/m")
-        out += (f"; a vertical landing on the contact's spring-damper predicts {LANDING_BAND[0]:.0f}-"
-                f"{LANDING_BAND[1]:.0f} N s/m on the flat top (docs/design.md, \"Physical check\"). The ratio is "
-                "the contact model's only for such landings. In one that slides, MuJoCo's convex friction turns "
-                "sliding into normal force: the peak follows v_n + mu v_t (mu = 0.3; parl.replay.validation's "
-                "sliding landing), above the normal speed v_n and below the speed's magnitude, which is what the "
-                "touch speed here is; a landing on the rim or into the hole reads lower. A method that lands "
-                "sliding or at the hole falls below the band without a contact fault." if paper_task(df) else ".")
+        if paper_task(df):
+            out += (f"; a vertical landing on the contact's spring-damper predicts {LANDING_BAND[0]:.0f}-"
+                    f"{LANDING_BAND[1]:.0f} N s/m on the flat top (docs/design.md, \"Physical check\"). A landing "
+                    "that slides lands on v_n + mu v_t: MuJoCo's convex friction turns sliding into normal force "
+                    "(parl.replay.validation's sliding landing), so per its normal speed alone it reads above the "
+                    "band and per the speed's magnitude below it. A landing on the rim or into the hole reads "
+                    "lower, and so does a method that lands there, without a contact fault.")
+            if not sliding:
+                out += (" These evaluations record the touch speed's magnitude only (rerun `python -m "
+                        "parl.replay.heldout` for its parts).")
+        else:
+            out += "."
     for c in ordered(h["condition"]):
         g = h[h["condition"] == c]
         k, n = int(g.get("touch_at_start", pd.Series(0)).sum()), int(g.get("selected_episodes", pd.Series(0)).sum())
