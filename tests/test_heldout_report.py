@@ -2,6 +2,7 @@
 named from the config alone, every figure comes from the files, and the attribution rows name the
 conditions that have not run."""
 import json
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -68,14 +69,19 @@ def write_run(root, config, heldout_success, peak, evals=(0.0, 0.5, 1.0, 1.0), t
     return d
 
 
+def build_page(runs: Path) -> tuple[str, Path]:
+    """The page of the runs under `runs` (built into runs/page) and its folder."""
+    out = runs / "page"
+    assert R.main([str(runs), "--out", str(out), "--reps", "100"]) == 0
+    return (out / "README.md").read_text(), out
+
+
 def test_page_from_run_dirs(tmp_path):
     for s in range(3):
         write_run(tmp_path, cfg("apf", s), 1.0, 10.0)
         write_run(tmp_path, cfg("vices", s), 0.5, 30.0)
         write_run(tmp_path, cfg("vices", s, bounds=["v_max", "l_max"]), 0.75, 12.0)
-    out = tmp_path / "page"
-    assert R.main([str(tmp_path), "--out", str(out), "--reps", "100"]) == 0
-    text = (out / "README.md").read_text()
+    text, out = build_page(tmp_path)
     assert (out / "heldout.png").is_file()
     runs = pd.read_csv(out / "runs.csv")
     assert len(runs) == 9 and set(runs["condition"]) == {"apf", "vices", "vices+bounded reference"}
@@ -112,9 +118,7 @@ def test_a_touch_on_the_first_tick_is_flagged_as_no_contact(tmp_path):
     for sd in range(2):
         write_run(tmp_path, cfg("apf", sd), 1.0, 10.0)
         write_run(tmp_path, cfg("apf", sd, bounds=[]), 0.9, 100.0, touch_time=0.0)
-    out = tmp_path / "page"
-    assert R.main([str(tmp_path), "--out", str(out), "--reps", "100"]) == 0
-    text = (out / "README.md").read_text()
+    text, out = build_page(tmp_path)
     assert "**PA-RL (workspace only): the touch falls on the first tick in 8 of 8 episodes**" in text
     assert "**PA-RL: the touch" not in text
 
@@ -122,9 +126,7 @@ def test_a_touch_on_the_first_tick_is_flagged_as_no_contact(tmp_path):
 def test_the_paper_claims_are_answered_with_held_out_figures(tmp_path):
     for sd in range(2):
         write_run(tmp_path, cfg("apf", sd), 1.0, 10.0)
-    out = tmp_path / "page"
-    assert R.main([str(tmp_path), "--out", str(out), "--reps", "100"]) == 0
-    text = (out / "README.md").read_text()
+    text, out = build_page(tmp_path)
     assert "*PA-RL reaches 100 % success*: held-out success of its selected checkpoints 100.0% [100.0%, 100.0%]; " \
            "2 of 2 seeds at 100 %" in text
     assert "peak force 10 [10, 10] (paper 9.1 ± 0.45 N)" in text and "(paper 0.0599 ± 0.0016 m/s²)" in text
@@ -132,8 +134,7 @@ def test_the_paper_claims_are_answered_with_held_out_figures(tmp_path):
     for sd in range(2):
         write_run(tmp_path, cfg("vices", sd), 0.5, 30.0)
         write_run(tmp_path, cfg("tcp_pose", sd), 0.25, 30.0)
-    assert R.main([str(tmp_path), "--out", str(out), "--reps", "100"]) == 0
-    text = (out / "README.md").read_text()
+    text, out = build_page(tmp_path)
     assert "the best here by held-out selected success is VICES, 50.0% [50.0%, 50.0%]" in text
     # the same motion on both sides: a relative difference of 0, beside the paper's reduction
     assert "D_tau (N m): +0.0000 [+0.0000, +0.0000]; relative +0.0% (paper, against the best baseline: -55.4%)" in text
@@ -147,9 +148,7 @@ def test_the_phase_columns_are_the_tasks(tmp_path):
     phases = {"approach": "until the first contact", "following": "from the first contact on"}
     for sd in range(2):
         write_run(tmp_path / "sf", cfg("vices", sd), 0.5, 12.0, task="surface_following", phases=phases)
-    out = tmp_path / "page"
-    assert R.main([str(tmp_path / "sf"), "--out", str(out), "--reps", "100"]) == 0
-    text = (out / "README.md").read_text()
+    text, out = build_page(tmp_path / "sf")
     assert text.startswith("# Held-out comparison: surface_following")
     assert "approach: until the first contact; following: from the first contact on." in text
     head = next(line for line in text.splitlines() if line.startswith("| condition | touch speed"))
@@ -160,8 +159,7 @@ def test_the_phase_columns_are_the_tasks(tmp_path):
     # peg-in-hole runs whose heldout.json predates the recorded phases: read off heldout.csv
     for sd in range(2):
         write_run(tmp_path / "peg", cfg("apf", sd), 1.0, 10.0)
-    assert R.main([str(tmp_path / "peg"), "--out", str(out), "--reps", "100"]) == 0
-    text = (out / "README.md").read_text()
+    text, _ = build_page(tmp_path / "peg")
     assert "Phases (the task's, parl.evaluation.phases): approach; contact; insertion." in text
     assert "| contact (s) | insertion (s) | peak force, contact (N) | peak force, insertion (N) |" in text
     assert "The paper's claims" in text
@@ -180,9 +178,7 @@ def test_the_landing_check_reads_normal_plus_mu_sliding_speed(tmp_path):
     assert {float(f.split()[0]) for f in re.findall(r'friction="([^"]+)"', contact_classes())} == {R.PEG_BLOCK_FRICTION}
     for sd in range(2):   # 10 N at 10 mm/s down, sliding at 20 mm/s: 10 / (0.010 + 0.3 x 0.020) = 625 N s/m
         write_run(tmp_path, cfg("vices", sd), 1.0, 10.0, touch_velocity=(0.010, 0.020))
-    out = tmp_path / "page"
-    assert R.main([str(tmp_path), "--out", str(out), "--reps", "100"]) == 0
-    text = (out / "README.md").read_text()
+    text, out = build_page(tmp_path)
     assert "per unit v_n + mu v_t (the touch velocity's vertical and horizontal parts, mu = 0.3), per episode, " \
            "is VICES 625 N s/m" in text
     assert "| touch, vertical (mm/s) | touch, horizontal (mm/s) |" in text and "| 20 | 10 | 20 | 10 |" in text
