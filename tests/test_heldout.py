@@ -155,7 +155,7 @@ def test_success_by_time_limit():
     assert success_by_time_limit(ok, ct, (5.0, 12.0, 20.0)) == {5.0: 0.25, 12.0: 0.5, 20.0: 0.75}
 
 
-@pytest.mark.slow
+@pytest.mark.long   # ~36 s: the CLI end to end (make test-long, CI); the seed, pick and phase rules are unit-tested above
 def test_heldout_cli_on_a_smoke_run(tmp_path):
     run = tmp_path / "run"
     train = [sys.executable, "-m", "parl.main", "experiment=smoke", "action=apf", f"hydra.run.dir={run}"]
