@@ -124,7 +124,8 @@ def test_the_cli_takes_a_task_from_conf():
     from parl.tasks.surface_following.rules import SurfaceFollowingConfig
 
     assert {"peg_in_hole", "peg_in_hole_tight", "surface_following"} <= set(task_names())
-    assert task_for_cli("peg_in_hole", 0.0015, False) == (None, pytest.approx(1.8), ())
+    # peg_in_hole's preset is the config run_grid builds without a task
+    assert task_for_cli("peg_in_hole", 0.0015, False) == (TaskConfig(goal_estimate_std=0.0015), pytest.approx(1.8), ())
     tight, clearance, _ = task_for_cli("peg_in_hole_tight", 0.0, True)
     assert isinstance(tight, TaskConfig) and clearance == pytest.approx(0.25) and tight.frozen_noise
     sf, clearance, metrics = task_for_cli("surface_following", 0.0, True)

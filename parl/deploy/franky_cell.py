@@ -57,13 +57,12 @@ def cell_task(spec: dict) -> TaskConfig:
     """The peg-in-hole config of a policy.json (parl.deploy.runtime.load_spec): the cell builds
     the block and the start of the task the policy was trained on. ValueError for another task."""
     from parl.config_fields import build_dataclass
+    from parl.deploy.runtime import _task_of
 
-    t = dict(spec.get("task") or {})
-    name = t.pop("name", "peg_in_hole")
-    if name != "peg_in_hole" or "cls" in t:
+    name, cls_path, params, _ = _task_of(spec)
+    if name != "peg_in_hole" or cls_path is not None:
         raise ValueError(f"policy.json task={name!r}: the franky-sim cell builds peg-in-hole's block only")
-    known = {f for f in TaskConfig.__dataclass_fields__}
-    return build_dataclass("policy.json task", TaskConfig, {k: v for k, v in t.items() if k in known})
+    return build_dataclass("policy.json task", TaskConfig, params)
 
 
 def add_peg_and_hole(sim, hole_top, g: BlockGeometry = PAPER) -> None:

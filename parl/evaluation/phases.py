@@ -47,6 +47,13 @@ class PhaseBounds:
     phases: dict[str, slice]        # phase name -> its [start, stop) ticks, in order
 
 
+def sliding_landing_speed(vertical, horizontal, mu):
+    """The speed a landing's peak force follows on a horizontal surface: v_n + mu v_t (MuJoCo's
+    convex friction turns sliding into normal force; parl.replay.validation's sliding landing).
+    Scalars or arrays alike."""
+    return vertical + mu * horizontal
+
+
 def first_index(mask: np.ndarray) -> int | None:
     idx = np.flatnonzero(mask)
     return int(idx[0]) if idx.size else None

@@ -374,9 +374,9 @@ def format_table(results: list[EpisodeResult], grid_mm=GRID_MM, clearance_mm: fl
 
 
 def task_for_cli(name: str, estimate_error_std: float, frozen_noise: bool):
-    """The config dataclass of conf/task/<name>.yaml with the CLI's noise (None for peg_in_hole,
-    which run_grid builds itself), its radial clearance in mm (None if it has none) and its own
-    metrics' names."""
+    """The config dataclass of conf/task/<name>.yaml with the CLI's noise (for peg_in_hole the
+    config run_grid builds without one), its radial clearance in mm (None if it has none) and its
+    own metrics' names."""
     import dataclasses
 
     from parl.config import compose, task_config, task_type
@@ -386,13 +386,11 @@ def task_for_cli(name: str, estimate_error_std: float, frozen_noise: bool):
                                frozen_noise=bool(frozen_noise))
     clearance = getattr(task, "radial_clearance", None)
     metrics = tuple(m.name for m in task_type(cfg).metrics)
-    return (None if name == DEFAULT_TASK else task), (None if clearance is None else clearance * 1e3), metrics
-
-
-DEFAULT_TASK = "peg_in_hole"
+    return task, (None if clearance is None else clearance * 1e3), metrics
 
 
 def task_names() -> list[str]:
+    """The task presets the CLI offers: the files of conf/task."""
     from parl.paths import CONF_DIR
 
     return sorted(f.stem for f in Path(CONF_DIR, "task").glob("*.yaml"))
@@ -409,6 +407,8 @@ def main(argv=None) -> int:
                    help="paper: each interface its own bounds; shared: PA-RL's bounded reference for all")
     p.add_argument("--integration", choices=("tick", "update"), default="tick",
                    help="target integrated at every 1 ms tick, or one jump per reference update")
+    from parl.tasks.registry import DEFAULT_TASK
+
     p.add_argument("--task", choices=task_names(), default=DEFAULT_TASK,
                    help="the task (conf/task/<name>.yaml, its defaults; the noise flags above still apply)")
     args = p.parse_args(argv)

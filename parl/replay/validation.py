@@ -43,6 +43,7 @@ import time
 import mujoco
 import numpy as np
 
+from parl.evaluation.phases import FIRST_CONTACT_WINDOW_S, sliding_landing_speed
 from parl.tasks.peg_in_hole.rules import TaskConfig
 from parl.tasks.peg_in_hole.task import PegInHoleSim
 
@@ -259,7 +260,7 @@ def landing(sim: PegInHoleSim, v: float = V_BOUND, v_slide: float = 0.0) -> dict
     # The peak is damping-dominated: the force of the impedance at the penetration it happens at
     # (solimp ramps from d0 at first touch to dmax at solimp[2] deep; the ramp is shallower than
     # this landing's penetration, so the peak sees d ~ dmax).
-    k_peak = touch + int(np.argmax(f[touch:touch + int(round(0.05 / sim.dt))]))   # within 50 ms of the touch
+    k_peak = touch + int(np.argmax(f[touch:touch + int(round(FIRST_CONTACT_WINDOW_S / sim.dt))]))   # as the phase metrics
     d_peak = contact_impedance(solimp, pens[k_peak])
     est = [2.0 * v_touch * mc / tc * d_peak / float(solimp[1]) for mc in masses]   # 2 v sqrt(k m_c), k = m_c / tc^2
     pen = float(pens.max())
@@ -331,7 +332,8 @@ def contact_checks(sim: PegInHoleSim | None = None) -> tuple[dict, list[tuple[st
                      f"{ld['landing_estimate_sticking_N']:.2f}] N (ratios {lo:.2f}, {hi:.2f})"))
     sl = landing(sim, v_slide=SLIDING_LANDING)
     out.update({f"sliding_{k}": v for k, v in sl.items()})
-    per_v = sl["landing_peak_N"] / (sl["landing_speed_mm_s"] + sl["landing_friction"] * sl["landing_slide_speed_mm_s"])
+    per_v = sl["landing_peak_N"] / sliding_landing_speed(sl["landing_speed_mm_s"], sl["landing_slide_speed_mm_s"],
+                                                          sl["landing_friction"])
     rel = per_v / (ld["landing_peak_N"] / ld["landing_speed_mm_s"]) - 1.0
     verdicts.append(("sliding landing: peak per (v_n + mu v_t) as the vertical landing's per v_n (+-10 %)",
                      abs(rel) <= LIMITS["sliding_landing_ratio"],

@@ -26,6 +26,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 from rliable import metrics as rlm
 
+from parl.evaluation.phases import sliding_landing_speed
 from parl.report.conditions import condition
 from parl.report.load import ReportError, find_run_dirs, label, method_sort_key
 from parl.report.statistics import PA_RL, Bootstrap
@@ -75,6 +76,7 @@ def identity(run_dir: Path) -> dict:
     import yaml
 
     config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    # a config naming no task is peg-in-hole's (parl.tasks.registry.DEFAULT_TASK, a layer above)
     task = ((config.get("env") or {}).get("task") or {}).get("name") or PAPER_TASK
     return {"run": run_dir.name, "condition": condition(config), "seed": int(config["seed"]), "task": task}
 
@@ -105,8 +107,8 @@ def landing_speed(episodes: pd.DataFrame) -> tuple[pd.Series, str]:
     episodes have the touch velocity's parts (on the flat top: vertical and horizontal), else the
     touch speed's magnitude (older evaluations)."""
     if "touch_vertical_speed" in episodes and episodes["touch_vertical_speed"].notna().any():
-        return (episodes["touch_vertical_speed"] + PEG_BLOCK_FRICTION * episodes["touch_horizontal_speed"],
-                "v_n + mu v_t")
+        return (sliding_landing_speed(episodes["touch_vertical_speed"], episodes["touch_horizontal_speed"],
+                                      PEG_BLOCK_FRICTION), "v_n + mu v_t")
     return episodes["touch_speed"], "|v|"
 
 
