@@ -99,6 +99,21 @@ def test_page_from_run_dirs(tmp_path):
     assert (out / "landing.png").is_file() and "![landing](landing.png)" in text
 
 
+def test_a_side_of_one_seed_is_named_beside_its_ci(tmp_path):
+    # a condition whose first seed has landed: its CI can only carry the other side's spread
+    for s in range(3):
+        write_run(tmp_path, cfg("apf", s), [1.0, 0.75, 0.5][s], 10.0)
+        write_run(tmp_path, cfg("vices", s), 0.5, 30.0)
+    write_run(tmp_path, cfg("vices", 0, bounds=["v_max", "l_max"]), 0.75, 12.0)
+    text, _ = build_page(tmp_path)
+    line = next(l for l in text.splitlines() if "| PA-RL - VICES (bounded reference) |" in l)
+    assert "1 seed of VICES (bounded reference): the CI spans the other side's seeds only" in line
+    assert "1 seed of" in next(l for l in text.splitlines() if "| VICES (bounded reference) - VICES |" in l)
+    assert "1 seed of" not in next(l for l in text.splitlines() if "| PA-RL - PA-RL (workspace only) |" in l)
+    assert "| VICES (bounded reference) |" in text and "| 3 / 1 |" in text
+    assert "A condition of 1 seed so far: its CI spans PA-RL's seeds only." in text
+
+
 def test_unfinished_runs_are_left_out(tmp_path):
     write_run(tmp_path, cfg("apf", 0), 1.0, 10.0)
     d = write_run(tmp_path, cfg("apf", 1), 0.0, 10.0)

@@ -299,7 +299,10 @@ def improvement_section(df: pd.DataFrame, bs: Bootstrap) -> str:
                      f"{len(x)} / {len(y)}"])
     if not rows:
         return "_No pair with held-out evaluations on both sides yet._"
-    return md_table(["PA-RL against", "P(PA-RL > other), held-out selected success", "seeds"], rows)
+    table = md_table(["PA-RL against", "P(PA-RL > other), held-out selected success", "seeds"], rows)
+    if any(r[2].endswith(" / 1") for r in rows):
+        table += "\n\nA condition of 1 seed so far: its CI spans PA-RL's seeds only."
+    return table
 
 
 def phase_section(df: pd.DataFrame) -> str:
@@ -374,6 +377,9 @@ def attribution_section(df: pd.DataFrame, bs: Bootstrap) -> str:
                 continue
             cells.append(fmt_ci(diff_ci(side(df, a, fig, both_held), side(df, b, fig, both_held), bs), f))
         figure = "held-out, selected" if both_held else "training-time, mean of last 8 evaluations"
+        single = [label(c) for c in (a, b) if side(df, c, "success", both_held).size == 1]
+        if single:   # the bootstrap resamples seeds: a side of one seed adds no spread to the CI
+            figure += f"; 1 seed of {' and '.join(single)}: the CI spans the other side's seeds only"
         rows.append([what, f"{label(a)} - {label(b)}", figure] + cells)
     return md_table(["isolates", "difference", "success figure"] + [lab for _, lab, _ in ATTRIBUTION_FIGURES], rows)
 
