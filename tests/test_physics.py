@@ -478,11 +478,11 @@ def test_landing_peak_matches_contact_spring_estimate():
 
 @pytest.mark.parametrize("v, v_slide", [(0.03, 0.06), (0.1, 0.15)])
 def test_a_sliding_landing_lands_on_its_normal_speed_plus_mu_times_sliding(v, v_slide):
-    """Landing while sliding along the flat top: MuJoCo's convex friction turns sliding into normal
-    force, so the peak per unit normal speed is well above the vertical landing's (by ~45 % at
-    twice the normal speed); per unit v_n + mu v_t it is the vertical landing's per v_n (+-10 %),
-    at the speed bound and at VICES-like speeds. The held-out page's landing check reads a
-    landing's peak against the vertical flat-top band, so it holds only for such landings."""
+    """Landing while sliding along +x (away from the robot) over the flat top: friction at the
+    landing edge adds effective mass, so the peak per unit normal speed is well above the vertical
+    landing's (by ~45 % at twice the normal speed); per unit v_n + mu v_t it is the vertical
+    landing's per v_n (+-10 %), at the speed bound and at VICES-like speeds. The held-out page's
+    landing check reads a landing's peak against the vertical flat-top band on that axis."""
     from parl.replay.validation import landing
 
     sim = frozen_sim()
@@ -494,6 +494,25 @@ def test_a_sliding_landing_lands_on_its_normal_speed_plus_mu_times_sliding(v, v_
     assert slid["landing_peak_N"] / slid["landing_speed_mm_s"] > 1.15 * per_vn   # sliding adds normal force
     v_eff = slid["landing_speed_mm_s"] + slid["landing_friction"] * slid["landing_slide_speed_mm_s"]
     assert slid["landing_peak_N"] / v_eff == pytest.approx(per_vn, rel=0.1)
+
+
+def test_a_sliding_landings_peak_follows_the_arms_friction_coupling_by_direction():
+    """Sliding landings in 8 directions at a bounded policy's touch velocity: the friction at the
+    peg's landing edge turns the arm, so the peak over the vertical landing's follows the coupling
+    (A_nn + R) / (n^T A (n + mu t_f) + R) of the arm's mobility at the contact: within 10 % where
+    friction adds effective mass, in the same rank order everywhere, and well under the vertical
+    landing sliding toward the robot (-x), the cluster under the held-out page's band."""
+    from parl.replay.validation import LIMITS, rank_correlation, sliding_directions
+
+    dirs = {int(r["slide_deg"]): r for r in sliding_directions(frozen_sim())}
+    assert all(r["v_t_mm_s"] == pytest.approx(24.6, rel=0.05) for r in dirs.values())
+    for r in dirs.values():
+        if r["coupling"] >= 1.0:
+            assert r["over_vertical"] == pytest.approx(r["coupling"], rel=LIMITS["direction_coupling_rel"])
+    over, coupling = ([r[k] for r in dirs.values()] for k in ("over_vertical", "coupling"))
+    assert rank_correlation(over, coupling) >= LIMITS["direction_rank_correlation"]
+    assert dirs[0]["over_vertical"] > 1.15 and dirs[180]["over_vertical"] < 0.7 and dirs[180]["coupling"] < 0.85
+    assert abs(dirs[90]["over_vertical"] - 1.0) < 0.1                   # sliding across the arm's plane
 
 
 def test_static_penetration_under_10N_press():

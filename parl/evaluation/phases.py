@@ -48,9 +48,9 @@ class PhaseBounds:
 
 
 def sliding_landing_speed(vertical, horizontal, mu):
-    """The speed a landing's peak force follows on a horizontal surface: v_n + mu v_t (MuJoCo's
-    convex friction turns sliding into normal force; parl.replay.validation's sliding landing).
-    Scalars or arrays alike."""
+    """The speed a landing's peak force follows on a horizontal surface when friction adds
+    effective mass, v_n + mu v_t (sliding away from the robot; in other directions the arm's
+    friction coupling lowers it, parl.replay.validation's sliding landings). Scalars or arrays."""
     return vertical + mu * horizontal
 
 

@@ -21,12 +21,18 @@ and so do the contact-fidelity checks (issue #13); the exit status is 1 if any f
   sliding peg out of contact every ~12 ms -- a normal velocity of the order of mu |v_t| -- and it
   fell back under the full press: an 80 Hz bounce with one-tick 10 N force drops, A_RMS
   0.4-0.7 m/s^2; docs/design.md "First-touch impedance".)
-* a landing that slides (x_d at 0.06 m/s along the top while descending at 0.03 m/s): MuJoCo's
-  convex friction model turns sliding into normal force, so its peak per unit normal speed is
-  higher (measured: 1,100 N s/m sliding at twice the normal speed against 720 vertical); per
-  unit v_n + mu v_t (mu the contact's friction) it is the vertical landing's per v_n, within 10 %
-  (0.68-0.76 N per mm/s from 0.03 to 0.12 m/s normal and 0 to 0.16 m/s sliding). A landing's
-  ratio to its speed is only the contact model's where it lands vertically on the flat top;
+* a landing that slides: the peg's bottom edge lands first (the tool tilts 0.1-0.3 deg), and the
+  friction force at that edge turns the arm about its wrist, which moves the edge along the
+  normal. How much normal force stops the landing thus depends on the slide's direction: by the
+  friction coupling (A_nn + R) / (n^T A (n + mu t_f) + R) of the arm's mobility A = J M^-1 J^T at
+  the contact (friction_coupled_mobility; R MuJoCo's regularization). Sliding along +x (away from
+  the robot) at 0.06 m/s while descending at 0.03 m/s the peak per unit v_n + mu v_t is the
+  vertical landing's per v_n within 10 %. In 8 directions at 17 mm/s down and 25 mm/s across
+  (a bounded policy's landing) the peak is 0.52-1.32 x the vertical landing's: within 10 % of the
+  coupling where friction adds effective mass (sliding away from the robot or sideways, 1.0-1.34),
+  and in the same rank order where it removes some (toward the robot: 0.52 measured, 0.78
+  predicted; the friction keeps turning the arm after the first tick). A landing's ratio to its
+  speed is only the contact model's where it lands vertically on the flat top;
 * landing at the 0.03 m/s speed bound on the flat top: the peak force against the analytic
   estimate of a mass m_c hitting the contact's critically damped spring, F = 2 v sqrt(k m_c)
   (d/dmax) with k = m_c / tc^2 (MuJoCo's soft contact: natural frequency 1/tc, damping ratio 1,
@@ -51,6 +57,10 @@ LEAD = 0.010
 V_BOUND = 0.03                 # m/s, the reference speed bound (env.bounds.v_max)
 SLIDE_SPEED = 0.004            # m/s, press-and-slide tests
 SLIDING_LANDING = 0.06         # m/s along x while descending at V_BOUND: a landing sliding at twice its normal speed
+# Landings sliding in 8 directions at a bounded policy's touch velocity (PA-RL's held-out landings:
+# ~20 mm/s down, ~20 mm/s across): the slide's direction decides how friction couples into the normal.
+DIRECTION_LANDING = (0.0172, 0.0246)          # (descent, slide) m/s
+SLIDE_DIRECTIONS_DEG = tuple(range(0, 360, 45))
 TOP_FACE_MARGIN = 0.001        # contacts farther than this outside the opening count as top face
 MAX_TILT_TOP_NORMAL = np.cos(np.radians(25.0))     # |n_z| below this on the top face: a fault
 LIMITS = {
@@ -64,6 +74,8 @@ LIMITS = {
     "landing_penetration_mm": 0.3,       # transient, landing at the speed bound
     "sliding_landing_ratio": 0.1,        # |sliding peak / (v_n + mu v_t) over vertical peak / v_n - 1|
     "block_min_pair_distance_m": -1e-6,  # signed distance between any two block geoms
+    "direction_coupling_rel": 0.1,       # |peak / vertical peak / friction coupling - 1| where the coupling >= 1
+    "direction_rank_correlation": 0.9,   # Spearman correlation of the 8 directions' peaks with their coupling
 }
 
 
@@ -222,17 +234,40 @@ def contact_impedance(solimp, penetration: float) -> float:
     return d0 + y * (dmax - d0)
 
 
-def landing(sim: PegInHoleSim, v: float = V_BOUND, v_slide: float = 0.0) -> dict:
+def friction_coupled_mobility(sim: PegInHoleSim, i: int, slide_velocity) -> tuple[float, float]:
+    """Normal mobility (1/kg) of contact i, n^T A n, and with sliding friction mu opposing
+    `slide_velocity` (the tip's, m/s), n^T A (n + mu t_f), where A = J M^-1 J^T is the arm's
+    translational mobility at the contact point (J its point Jacobian) and t_f the unit friction
+    direction. A friction force at the peg's bottom edge turns the arm about its wrist, which
+    moves that edge along the normal: depending on the sliding direction it adds normal mobility
+    (less force to stop the landing) or takes some away (module docstring)."""
+    m, d = sim.m, sim.d
+    c = d.contact[i]
+    jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    mujoco.mj_jac(m, d, jp, jr, c.pos, int(m.geom_bodyid[sim.scene.ids.peg_geom]))
+    X = np.zeros_like(jp)
+    mujoco.mj_solveM(m, d, X, jp)
+    A = jp @ X.T
+    n = np.array(c.frame[:3])
+    vt = np.asarray(slide_velocity, float) - n * float(n @ slide_velocity)
+    speed = float(np.linalg.norm(vt))
+    t_f = -vt / speed if speed > 1e-6 else np.zeros(3)
+    return float(n @ A @ n), float(n @ A @ (n + float(c.friction[0]) * t_f))
+
+
+def landing(sim: PegInHoleSim, v: float = V_BOUND, v_slide: float = 0.0, slide_deg: float = 0.0) -> dict:
     """Descent at the speed bound onto the flat top 40 mm from the hole (x_d moves down at v,
     at most l_max ahead of the tip): peak force (noise-free sensor) against the analytic
     estimate (module docstring), with the contact's effective masses at first touch. With
-    v_slide, x_d also moves along +x at that speed, and the hole is placed so that the tip lands
-    45 mm past it, sliding; the normal speed at touch (v_n), the sliding speed (v_t) and the
-    contact's friction coefficient are returned with it (SLIDING_LANDING)."""
-    travel = v_slide * sim.task.cfg.start_height / v   # how far x_d moves along x during the descent
-    sim.reset(hole_offset=np.array([0.04 if v_slide == 0 else travel - 0.045, 0.0]), estimate_error=np.zeros(2))
+    v_slide, x_d also moves at that speed along the horizontal direction slide_deg (0: +x, 90: +y),
+    and the hole is placed so that the tip lands 45 mm past it, sliding; the normal speed at touch
+    (v_n), the sliding speed (v_t), the contact's friction coefficient and its normal mobility
+    without and with the sliding friction (friction_coupled_mobility) are returned with it."""
+    travel = v_slide * sim.task.cfg.start_height / v   # how far x_d moves along the slide during the descent
+    u = np.array([np.cos(np.radians(slide_deg)), np.sin(np.radians(slide_deg))])
+    sim.reset(hole_offset=np.array([0.04, 0.0]) if v_slide == 0 else (travel - 0.045) * u, estimate_error=np.zeros(2))
     st = {"x": None}
-    vel = np.array([v_slide, 0.0, -v])
+    vel = np.array([v_slide * u[0], v_slide * u[1], -v])
 
     def ref(p, _v):
         if st["x"] is None:
@@ -252,6 +287,7 @@ def landing(sim: PegInHoleSim, v: float = V_BOUND, v_slide: float = 0.0) -> dict
             if touch is None:
                 touch, masses, v_touch = k, contact_masses(sim), -float(tip_v[2])
                 v_tan, mu = float(np.linalg.norm(tip_v[:2])), float(d.contact[0].friction[0])
+                mobility = friction_coupled_mobility(sim, 0, tip_v)
     tr = sim.episode_trajectory()
     f = np.linalg.norm(tr["wrench_true"][:, :3], axis=1)
     peg = sim.scene.ids.peg_geom
@@ -264,13 +300,40 @@ def landing(sim: PegInHoleSim, v: float = V_BOUND, v_slide: float = 0.0) -> dict
     d_peak = contact_impedance(solimp, pens[k_peak])
     est = [2.0 * v_touch * mc / tc * d_peak / float(solimp[1]) for mc in masses]   # 2 v sqrt(k m_c), k = m_c / tc^2
     pen = float(pens.max())
+    # MuJoCo's constraint force ~ (reference - free acceleration) / (mobility + R), R = (1 - d) / d
+    # times the normal mobility: sliding friction scales the landing's force by this factor
+    reg = (1.0 - d_peak) / d_peak * mobility[0]
+    coupling = float((mobility[0] + reg) / (mobility[1] + reg))
     return {"landing_speed_mm_s": 1e3 * v_touch, "contact_time_constant_s": tc,
             "m_contact_frictionless_kg": masses[0], "m_contact_sticking_kg": masses[1],
             "k_contact_frictionless_N_m": masses[0] / tc ** 2, "k_contact_sticking_N_m": masses[1] / tc ** 2,
             "landing_slide_speed_mm_s": 1e3 * v_tan, "landing_friction": mu,
             "landing_peak_N": float(f[k_peak]), "landing_estimate_frictionless_N": est[0],
             "landing_estimate_sticking_N": est[1], "landing_penetration_mm": 1e3 * pen,
-            "landing_impedance_at_peak": d_peak, "landing_peak_ms_after_touch": float(k_peak - touch)}
+            "landing_impedance_at_peak": d_peak, "landing_peak_ms_after_touch": float(k_peak - touch),
+            "landing_mobility_normal_per_kg": mobility[0], "landing_mobility_sliding_per_kg": mobility[1],
+            "landing_friction_coupling": coupling}
+
+
+def sliding_directions(sim: PegInHoleSim, descent: float = DIRECTION_LANDING[0], slide: float = DIRECTION_LANDING[1],
+                       angles=SLIDE_DIRECTIONS_DEG) -> list[dict]:
+    """Landings at one touch velocity sliding in each direction of `angles` (degrees from +x): per
+    direction, the peak over the vertical landing's at the same descent and the friction coupling
+    the arm's mobility predicts for it (landing's landing_friction_coupling)."""
+    vertical = landing(sim, v=descent)["landing_peak_N"]
+    out = []
+    for a in angles:
+        r = landing(sim, v=descent, v_slide=slide, slide_deg=float(a))
+        out.append({"slide_deg": float(a), "peak_N": r["landing_peak_N"], "over_vertical": r["landing_peak_N"] / vertical,
+                    "coupling": r["landing_friction_coupling"], "v_n_mm_s": r["landing_speed_mm_s"],
+                    "v_t_mm_s": r["landing_slide_speed_mm_s"], "friction": r["landing_friction"]})
+    return out
+
+
+def rank_correlation(a, b) -> float:
+    """Spearman's rank correlation of two equally long sequences (no ties expected)."""
+    ra, rb = (np.argsort(np.argsort(np.asarray(x, float))) for x in (a, b))
+    return float(np.corrcoef(ra, rb)[0, 1])
 
 
 def static_penetration(sim: PegInHoleSim) -> dict:
@@ -340,6 +403,21 @@ def contact_checks(sim: PegInHoleSim | None = None) -> tuple[dict, list[tuple[st
                      f"{1e3 * per_v:.0f} N s/m at v_n {sl['landing_speed_mm_s']:.1f}, v_t {sl['landing_slide_speed_mm_s']:.1f} "
                      f"mm/s, mu {sl['landing_friction']:.2f} ({rel:+.1%}; peak {sl['landing_peak_N']:.2f} N, "
                      f"{1e3 * sl['landing_peak_N'] / sl['landing_speed_mm_s']:.0f} N s/m per v_n alone)"))
+    dirs = sliding_directions(sim)
+    out.update({f"direction_{int(r['slide_deg'])}.{k}": v for r in dirs for k, v in r.items() if k != "slide_deg"})
+    adds_mass = [r for r in dirs if r["coupling"] >= 1.0]
+    worst = max(abs(r["over_vertical"] / r["coupling"] - 1.0) for r in adds_mass)
+    rho = rank_correlation([r["over_vertical"] for r in dirs], [r["coupling"] for r in dirs])
+    lo = min(dirs, key=lambda r: r["over_vertical"])
+    verdicts.append(("sliding landings in 8 directions: where friction adds effective mass the peak over the "
+                     "vertical's is the arm's friction coupling (+-10 %)", worst <= LIMITS["direction_coupling_rel"],
+                     f"{len(adds_mass)} directions, worst {worst:.1%} (v_n {1e3 * DIRECTION_LANDING[0]:.1f}, "
+                     f"v_t {1e3 * DIRECTION_LANDING[1]:.1f} mm/s; x vertical "
+                     + ", ".join(f"{int(r['slide_deg'])} deg {r['over_vertical']:.2f}/{r['coupling']:.2f}" for r in dirs) + ")"))
+    verdicts.append(("sliding landings in 8 directions: the peaks rank with the coupling",
+                     rho >= LIMITS["direction_rank_correlation"],
+                     f"Spearman {rho:.2f} >= {LIMITS['direction_rank_correlation']}; lowest {lo['over_vertical']:.2f} x "
+                     f"vertical sliding at {int(lo['slide_deg'])} deg (coupling {lo['coupling']:.2f})"))
     verdicts.append(("landing penetration", ld["landing_penetration_mm"] <= LIMITS["landing_penetration_mm"],
                      f"{ld['landing_penetration_mm']:.3f} mm <= {LIMITS['landing_penetration_mm']} mm"))
     sp = static_penetration(sim)

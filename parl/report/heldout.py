@@ -323,10 +323,13 @@ def phase_section(df: pd.DataFrame) -> str:
         if paper_task(df):
             out += (f"; a vertical landing on the contact's spring-damper predicts {LANDING_BAND[0]:.0f}-"
                     f"{LANDING_BAND[1]:.0f} N s/m on the flat top (docs/design.md, \"Physical check\"). A landing "
-                    "that slides lands on v_n + mu v_t: MuJoCo's convex friction turns sliding into normal force "
-                    "(parl.replay.validation's sliding landing), so per its normal speed alone it reads above the "
-                    "band and per the speed's magnitude below it. A landing on the rim or into the hole reads "
-                    "lower, and so does a method that lands there, without a contact fault.")
+                    "that slides lands on the peg's bottom edge, and the friction there turns the arm about its "
+                    "wrist (parl.replay.validation's sliding landings in 8 directions, predicted from the arm's "
+                    "mobility J M^-1 J^T): sliding away from the robot (+x) the peak follows v_n + mu v_t, so per "
+                    "its normal speed alone it reads above the band; sliding toward the robot (-x) it falls to "
+                    "0.52 x the vertical landing's at the same normal speed, under the band without a contact "
+                    "fault. A first touch on the hole's wall (the tip entered within the clearance) has a "
+                    "horizontal normal and reads lower still.")
             if not sliding:
                 out += (" These evaluations record the touch speed's magnitude only (rerun `python -m "
                         "parl.replay.heldout` for its parts).")
