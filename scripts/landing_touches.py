@@ -1,0 +1,99 @@
+"""Where and how does a held-out episode first touch the block?
+
+  python scripts/landing_touches.py RUN_DIR [RUN_DIR ...] [--pick selected|last|earliest] [--csv out.csv]
+
+Replays the held-out episodes of a run's pick (the seeds and hole offsets of its heldout.json,
+parl.evaluation.grid) with the policy's deterministic actions and classifies each first touch
+(parl.evaluation.phases.touch_index): on the top face (the tip at the top's height) or inside the
+hole (below it, on the wall or the bottom), the tip's distance from the hole axis, and the slide's
+direction (degrees from +x, away from the robot). With the peak in the 50 ms after touch per
+v_n + mu v_t (the held-out page's landing check) it says which landings read under the contact
+model's band and why: parl.replay.validation measures a sliding landing's dependence on its
+direction. Needs the run dir's candidates/ (the committed exports are not enough).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+IN_HOLE_M = 0.0005     # a touch this far below the top face is inside the hole
+
+
+def touches(run_dir: Path, pick: str = "selected") -> pd.DataFrame:
+    from parl.evaluation.grid import grid_episode_steps, grid_episodes, observation_policy
+    from parl.evaluation.phases import sliding_landing_speed, touch_index
+    from parl.replay.heldout import pick_files
+    from parl.training.checkpoint import load_run_policy
+
+    h = json.loads((run_dir / "heldout.json").read_text())
+    proto = h["protocol"]
+    file = pick_files(run_dir, {pick: int(h["picks"][pick]["physics_step"])})[pick]
+    rp = load_run_policy(run_dir, str(file), seed=proto["seed_first"])
+    rows = []
+    try:
+        base, act = rp.env.base_env, observation_policy(rp.learner.deterministic_policy())
+        for seed, xy, trial in grid_episodes(proto["grid_mm"], proto["trials"], proto["seed_first"]):
+            for _ in grid_episode_steps(rp.env, act, seed, np.asarray(xy, float) / 1000.0):
+                pass
+            tr = base.episode_trajectory()
+            k = touch_index(tr)
+            if k is None:
+                continue
+            pos, vel = np.asarray(tr["pos"][k]), np.asarray(tr["vel"][max(k - 1, 0)])
+            hole = np.asarray(base.sim.hole_top)
+            stop = k + int(round(0.05 / base.sim.dt))
+            peak = float(np.max(np.linalg.norm(np.asarray(tr["force"])[k:stop, :3], axis=1)))
+            v_n, v_t = abs(float(vel[2])), float(np.linalg.norm(vel[:2]))
+            rows.append({"run": run_dir.name, "episode_seed": seed, "where": "in hole" if pos[2] < hole[2] - IN_HOLE_M else "top face",
+                         "axis_distance_mm": 1e3 * float(np.linalg.norm(pos[:2] - hole[:2])),
+                         "slide_deg": float(np.degrees(np.arctan2(vel[1], vel[0])) % 360.0),
+                         "v_n_mm_s": 1e3 * v_n, "v_t_mm_s": 1e3 * v_t, "peak_N": peak,
+                         "per_vn_mu_vt": peak / sliding_landing_speed(v_n, v_t, 0.3)})
+    finally:
+        rp.env.close()
+    return pd.DataFrame(rows)
+
+
+def direction_class(deg: float) -> str:
+    """Toward the robot (-x, 135-225 deg), away from it (+x, 315-45) or sideways."""
+    if 135.0 <= deg <= 225.0:
+        return "toward the robot"
+    if deg >= 315.0 or deg <= 45.0:
+        return "away from the robot"
+    return "sideways"
+
+
+def summary(df: pd.DataFrame) -> pd.DataFrame:
+    d = df.assign(slide=[direction_class(a) if w == "top face" else "-" for a, w in zip(df["slide_deg"], df["where"])])
+    return (d.groupby(["run", "where", "slide"])
+            .agg(episodes=("peak_N", "size"), per_vn_mu_vt=("per_vn_mu_vt", "median"),
+                 axis_distance_mm=("axis_distance_mm", "median"), v_n_mm_s=("v_n_mm_s", "median"),
+                 v_t_mm_s=("v_t_mm_s", "median"))
+            .reset_index())
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("runs", nargs="+", type=Path)
+    ap.add_argument("--pick", default="selected", choices=("selected", "last", "earliest"))
+    ap.add_argument("--csv", type=Path, default=None, help="write the per-episode rows here")
+    a = ap.parse_args(argv)
+    for r in a.runs:
+        if not (r / "heldout.json").is_file():
+            print(f"landing_touches: {r}: no heldout.json (run `python -m parl.replay.heldout {r}` first)", file=sys.stderr)
+            return 2
+    df = pd.concat([touches(r, a.pick) for r in a.runs], ignore_index=True)
+    if a.csv:
+        df.to_csv(a.csv, index=False)
+    with pd.option_context("display.width", 200, "display.max_columns", 20):
+        print(summary(df).round(1).to_string(index=False))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
