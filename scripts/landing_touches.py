@@ -26,8 +26,9 @@ IN_HOLE_M = 0.0005     # a touch this far below the top face is inside the hole
 
 def touches(run_dir: Path, pick: str = "selected") -> pd.DataFrame:
     from parl.evaluation.grid import grid_episode_steps, grid_episodes, observation_policy
-    from parl.evaluation.phases import sliding_landing_speed, touch_index
+    from parl.evaluation.phases import FIRST_CONTACT_WINDOW_S, sliding_landing_speed, touch_index
     from parl.replay.heldout import pick_files
+    from parl.report.heldout import PEG_BLOCK_FRICTION
     from parl.training.checkpoint import load_run_policy
 
     h = json.loads((run_dir / "heldout.json").read_text())
@@ -46,14 +47,14 @@ def touches(run_dir: Path, pick: str = "selected") -> pd.DataFrame:
                 continue
             pos, vel = np.asarray(tr["pos"][k]), np.asarray(tr["vel"][max(k - 1, 0)])
             hole = np.asarray(base.sim.hole_top)
-            stop = k + int(round(0.05 / base.sim.dt))
+            stop = k + int(round(FIRST_CONTACT_WINDOW_S / base.sim.dt))
             peak = float(np.max(np.linalg.norm(np.asarray(tr["force"])[k:stop, :3], axis=1)))
             v_n, v_t = abs(float(vel[2])), float(np.linalg.norm(vel[:2]))
             rows.append({"run": run_dir.name, "episode_seed": seed, "where": "in hole" if pos[2] < hole[2] - IN_HOLE_M else "top face",
                          "axis_distance_mm": 1e3 * float(np.linalg.norm(pos[:2] - hole[:2])),
                          "slide_deg": float(np.degrees(np.arctan2(vel[1], vel[0])) % 360.0),
                          "v_n_mm_s": 1e3 * v_n, "v_t_mm_s": 1e3 * v_t, "peak_N": peak,
-                         "per_vn_mu_vt": peak / sliding_landing_speed(v_n, v_t, 0.3)})
+                         "per_vn_mu_vt": peak / sliding_landing_speed(v_n, v_t, PEG_BLOCK_FRICTION)})
     finally:
         rp.env.close()
     return pd.DataFrame(rows)

@@ -201,14 +201,21 @@ def opening_radius(sim: PegInHoleSim) -> float:
     return hole_vertex_radius(g) + g.chamfer
 
 
+def peg_point_jacobians(sim: PegInHoleSim, point) -> tuple[np.ndarray, np.ndarray]:
+    """Translational and rotational Jacobians (3 x nv) of the peg's body at a world point."""
+    m, d = sim.m, sim.d
+    jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    mujoco.mj_jac(m, d, jp, jr, point, int(m.geom_bodyid[sim.scene.ids.peg_geom]))
+    return jp, jr
+
+
 def contact_masses(sim: PegInHoleSim, i: int = 0) -> tuple[float, float]:
     """Effective mass (kg) of contact i along its normal: frictionless (1 / A_nn) and with the
     tangential and torsional directions held (sticking friction: (A^-1)_nn), where
     A = J M^-1 J^T over the contact frame's normal, two tangents and the normal rotation."""
     m, d = sim.m, sim.d
     c = d.contact[i]
-    jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
-    mujoco.mj_jac(m, d, jp, jr, c.pos, int(m.geom_bodyid[sim.scene.ids.peg_geom]))
+    jp, jr = peg_point_jacobians(sim, c.pos)
     fr = c.frame.reshape(3, 3)
     J = np.vstack([fr[0] @ jp, fr[1] @ jp, fr[2] @ jp, fr[0] @ jr])
     X = np.zeros_like(J)
@@ -243,8 +250,7 @@ def friction_coupled_mobility(sim: PegInHoleSim, i: int, slide_velocity) -> tupl
     (less force to stop the landing) or takes some away (module docstring)."""
     m, d = sim.m, sim.d
     c = d.contact[i]
-    jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
-    mujoco.mj_jac(m, d, jp, jr, c.pos, int(m.geom_bodyid[sim.scene.ids.peg_geom]))
+    jp, _ = peg_point_jacobians(sim, c.pos)
     X = np.zeros_like(jp)
     mujoco.mj_solveM(m, d, X, jp)
     A = jp @ X.T
