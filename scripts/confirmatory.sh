@@ -48,16 +48,24 @@ mkdir "$queue/taken"
 echo "=== queue: $(wc -l < "$queue/runs") runs on $LANES lanes ($(date -u +%FT%TZ))"
 
 # One lane: claims the next untaken run (mkdir is atomic), runs it, until the list ends or a run
-# has failed or been stopped anywhere (the file $queue/stop holds its status).
+# has failed or been stopped anywhere (the file $queue/stop holds its status). A SIGTERM/SIGINT to
+# the lane itself (e.g. `pkill -f confirmatory.sh`, which reaches the lanes too) stops the queue
+# and is passed on to its run, which checkpoints: the run waits in the background because bash
+# defers a trap until a foreground command ends, and a lane killed outright would orphan its run.
 lane() {
-    local k=0 line rc words
+    local k=0 line rc words child=
+    trap '[ -e "$queue/stop" ] || echo 143 > "$queue/stop"; [ -z "$child" ] || kill -TERM "$child" 2>/dev/null' TERM INT
     while IFS= read -r line; do
         k=$((k + 1))
         [ -e "$queue/stop" ] && return 0
         mkdir "$queue/taken/$k" 2>/dev/null || continue
         echo "=== lane $1, run $k: $line ($(date -u +%FT%TZ))"
         read -ra words <<< "$line"   # plain words, no globbing ([v_max,l_max] is no pattern here)
-        rc=0; $PY -m parl.main "${common[@]}" "${words[@]}" || rc=$?
+        $PY -m parl.main "${common[@]}" "${words[@]}" & child=$!
+        rc=0; wait "$child" || rc=$?
+        # a trapped signal ends `wait` early (status 128+n) while the run checkpoints: wait again
+        while kill -0 "$child" 2>/dev/null; do rc=0; wait "$child" || rc=$?; done
+        child=
         if [ "$rc" -ne 0 ]; then
             echo "=== lane $1, run $k ended with status $rc: the queue stops ($(date -u +%FT%TZ))"
             [ -e "$queue/stop" ] || echo "$rc" > "$queue/stop"

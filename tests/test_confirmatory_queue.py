@@ -96,3 +96,22 @@ def test_sigterm_stops_the_running_runs_and_starts_no_other(tmp_path):
 def test_an_unknown_stage_is_refused(tmp_path):
     rc, out, lines = queue(tmp_path, "apf nope")
     assert rc == 2 and "unknown stage 'nope'; allowed: apf apf_workspace_only" in out and lines == []
+
+
+def test_sigterm_to_the_lanes_reaches_their_runs(tmp_path):
+    """`pkill -f confirmatory.sh` signals the lane subshells too: each passes it on to its run
+    (which checkpoints) instead of dying and leaving the run to train on unattended."""
+    p, log = queue(tmp_path, "apf_terminal", wait=False, RUN_S="30")
+    t0 = time.time()
+    while not (log.exists() and log.read_text().count("start ") == 2):
+        assert time.time() - t0 < 60 and p.poll() is None
+        time.sleep(0.05)
+    lanes = [int(x) for x in subprocess.run(["pgrep", "-P", str(p.pid), "-x", "bash"], capture_output=True,
+                                            text=True).stdout.split()]
+    assert len(lanes) == 2
+    for pid in lanes:
+        os.kill(pid, signal.SIGTERM)
+    out, err = p.communicate(timeout=60)
+    lines = log.read_text().splitlines()
+    assert p.returncode == 143 and "=== queue stopped" in out, out + err
+    assert sum(ln.startswith("stopped ") for ln in lines) == 2 and sum(ln.startswith("start ") for ln in lines) == 2
