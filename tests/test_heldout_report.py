@@ -38,9 +38,10 @@ def test_condition_names_come_from_the_config(config, name):
 
 
 def write_run(root, config, heldout_success, peak, evals=(0.0, 0.5, 1.0, 1.0), touch_time=0.5, task=None,
-              phases=tuple(PHASES), touch_velocity=None):
+              phases=tuple(PHASES), touch_velocity=None, last_success=None):
     """A finished run dir with eval.csv and a held-out evaluation; with `task`, a run of that task
-    whose heldout.json records `phases` (a dict: name -> description), as parl.replay.heldout does."""
+    whose heldout.json records `phases` (a dict: name -> description), as parl.replay.heldout does.
+    `last_success`: the last checkpoint's held-out success where it differs from the others'."""
     if task is not None:
         config = {**config, "env": {"task": {"name": task}}}
     d = root / f"{task or ''}{condition(config)}_s{config['seed']}".replace(" ", "_")
@@ -62,7 +63,8 @@ def write_run(root, config, heldout_success, peak, evals=(0.0, 0.5, 1.0, 1.0), t
                 r.update(touch_vertical_speed=touch_velocity[0], touch_horizontal_speed=touch_velocity[1])
             ep.append(r)
     pd.DataFrame(ep).to_csv(d / "heldout.csv", index=False)
-    picks = {p: {"physics_step": 300, "success_rate": heldout_success, "training_time_success": 1.0,
+    rate = {p: heldout_success for p in PICKS} | ({"last": last_success} if last_success is not None else {})
+    picks = {p: {"physics_step": 300, "success_rate": rate[p], "training_time_success": 1.0,
                  "success_by_time_limit": {"5.0": 0.0, "20.0": heldout_success}} for p in PICKS}
     protocol = {"seed_first": 7, "seed_stop": 11, **({"task": task, "phases": phases} if task else {})}
     (d / "heldout.json").write_text(json.dumps({"protocol": protocol, "picks": picks}))
@@ -198,3 +200,18 @@ def test_the_landing_check_reads_normal_plus_mu_sliding_speed(tmp_path):
            "is VICES 625 N s/m" in text
     assert "| touch, vertical (mm/s) | touch, horizontal (mm/s) |" in text and "| 20 | 10 | 20 | 10 |" in text
     assert "record the touch speed's magnitude only" not in text and (out / "landing.png").is_file()
+
+
+def test_the_sustain_claim_and_the_both_terminal_row(tmp_path):
+    # VICES with terminal success keeps its selected checkpoints' success (0.75) at the last only on
+    # seed 0 (0.75 -> 0.75, 0.25, 0.0: a paired drop of 0 / 0.5 / 0.75, mean 0.4167)
+    for s in range(3):
+        write_run(tmp_path, cfg("apf", s, success_value="terminal"), 1.0, 10.0)
+        write_run(tmp_path, cfg("vices", s, success_value="terminal"), 0.75, 30.0, last_success=[0.75, 0.25, 0.0][s])
+        write_run(tmp_path, cfg("apf", s), 1.0, 10.0, last_success=0.75)
+    text, _ = build_page(tmp_path)
+    line = next(l for l in text.splitlines() if "do not sustain it" in l)
+    assert "PA-RL +25.0% [+25.0%, +25.0%]" in line and "PA-RL (terminal success) +0.0% [+0.0%, +0.0%]" in line
+    assert "VICES (terminal success) +41.7% [" in line
+    row = next(l for l in text.splitlines() if "both with terminal success" in l)
+    assert "| PA-RL (terminal success) - VICES (terminal success) | held-out, selected | +25.0% [+25.0%, +25.0%] | -20.00" in row

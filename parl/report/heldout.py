@@ -54,6 +54,8 @@ ATTRIBUTION = (("apf", "vices+bounded reference", "the field, both under PA-RL's
                ("tcp_pose+bounded reference", "tcp_pose", "the bounded reference, on TCP-Pose"),
                ("apf", "apf+terminal success", "the success reading (absorbing - terminal), on PA-RL"),
                ("vices", "vices+terminal success", "the success reading (absorbing - terminal), on VICES"),
+               ("apf+terminal success", "vices+terminal success",
+                "the field against VICES, both with terminal success (the paper's reading)"),
                ("apf", "apf+lr 0.0015", "the learner values (paper's lr 5e-4 - the search's 1.5e-3), on PA-RL"),
                ("tcp_vel", "tcp_vel+lr 0.0001", "the learner values (paper's lr 3e-4 - the search's 1e-4), on TCP-Vel"),
                ("tcp_pose", "tcp_pose+lr 0.0001", "the learner values (paper's lr 3e-4 - the search's 1e-4), on TCP-Pose"))
@@ -397,6 +399,17 @@ CLAIM_FIGURES = (("peak_force", "peak force (N)", "{:+.2f}"), ("torque_variation
                  ("rms_acceleration", "A_RMS (m/s²)", "{:+.3f}"), ("path_length", "path length (m)", "{:+.4f}"))
 
 
+def sustain_claim(h: pd.DataFrame, bs: Bootstrap) -> str:
+    """The paper's "baselines reach high success at individual checkpoints but do not sustain it",
+    read as the held-out success lost from the selected to the last checkpoint, per condition (a
+    paired difference: both picks of a seed are evaluated on the same held-out episodes)."""
+    drop = (h["heldout_selected"] - h["heldout_last"]) if "heldout_last" in h else pd.Series(math.nan, h.index)
+    drops = "; ".join(f"{label(c)} {fmt_ci(mean_ci(drop[h['condition'] == c], bs), '{:+.1%}')}"
+                      for c in ordered(h["condition"]))
+    return ("- *The baselines reach high success at individual checkpoints but do not sustain it*: held-out "
+            f"success of the selected minus the last checkpoint, per condition: {drops}.")
+
+
 def claims_section(df: pd.DataFrame, bs: Bootstrap) -> str:
     """The paper's claims (Sec. Experiments) against the held-out figures, one line each."""
     h = df[df["heldout"]]
@@ -420,6 +433,7 @@ def claims_section(df: pd.DataFrame, bs: Bootstrap) -> str:
         g = h[h["condition"] == best]
         lines.append(f"- *The best baseline reaches {PAPER_BEST_BASELINE_SUCCESS:.1%}*: the best here by held-out "
                      f"selected success is {label(best)}, {fmt_ci(mean_ci(g['heldout_selected'], bs))}.")
+    lines.append(sustain_claim(h, bs))
     for b in base:
         g = h[h["condition"] == b]
         d = diff_ci(pa["heldout_selected"], g["heldout_selected"], bs)
