@@ -75,9 +75,8 @@ lane() {
 }
 
 pids=()
-stop_all() {
-    [ -e "$queue/stop" ] || echo 143 > "$queue/stop"
-    for p in "${pids[@]}"; do pkill -TERM -P "$p" 2>/dev/null || true; done
+stop_all() {   # each lane's trap marks the queue stopped and passes the signal on to its run
+    for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
 }
 trap stop_all TERM INT
 for i in $(seq 1 "$LANES"); do lane "$i" & pids+=($!); done

@@ -80,17 +80,28 @@ def test_a_failed_run_ends_the_queue_with_its_status(tmp_path):
     assert sorted(started) == ["0", "1"]   # seed 0 finishes; seed 2 never starts (the two start in either order)
 
 
-def test_sigterm_stops_the_running_runs_and_starts_no_other(tmp_path):
+def two_runs_running(tmp_path):
+    """A queue of PA-RL's 3 terminal-success runs, returned once its two lanes have each started one."""
     p, log = queue(tmp_path, "apf_terminal", wait=False, RUN_S="30")
     t0 = time.time()
     while not (log.exists() and log.read_text().count("start ") == 2):
         assert time.time() - t0 < 60 and p.poll() is None
         time.sleep(0.05)
-    p.send_signal(signal.SIGTERM)
+    return p, log
+
+
+def assert_both_stopped(p, log):
+    """The queue exits 143 having stopped both running runs and started no third."""
     out, err = p.communicate(timeout=60)
     lines = log.read_text().splitlines()
-    assert p.returncode == 143, out + err
+    assert p.returncode == 143 and "=== queue stopped" in out, out + err
     assert sum(ln.startswith("stopped ") for ln in lines) == 2 and sum(ln.startswith("start ") for ln in lines) == 2
+
+
+def test_sigterm_stops_the_running_runs_and_starts_no_other(tmp_path):
+    p, log = two_runs_running(tmp_path)
+    p.send_signal(signal.SIGTERM)
+    assert_both_stopped(p, log)
 
 
 def test_an_unknown_stage_is_refused(tmp_path):
@@ -101,17 +112,10 @@ def test_an_unknown_stage_is_refused(tmp_path):
 def test_sigterm_to_the_lanes_reaches_their_runs(tmp_path):
     """`pkill -f confirmatory.sh` signals the lane subshells too: each passes it on to its run
     (which checkpoints) instead of dying and leaving the run to train on unattended."""
-    p, log = queue(tmp_path, "apf_terminal", wait=False, RUN_S="30")
-    t0 = time.time()
-    while not (log.exists() and log.read_text().count("start ") == 2):
-        assert time.time() - t0 < 60 and p.poll() is None
-        time.sleep(0.05)
+    p, log = two_runs_running(tmp_path)
     lanes = [int(x) for x in subprocess.run(["pgrep", "-P", str(p.pid), "-x", "bash"], capture_output=True,
                                             text=True).stdout.split()]
     assert len(lanes) == 2
     for pid in lanes:
         os.kill(pid, signal.SIGTERM)
-    out, err = p.communicate(timeout=60)
-    lines = log.read_text().splitlines()
-    assert p.returncode == 143 and "=== queue stopped" in out, out + err
-    assert sum(ln.startswith("stopped ") for ln in lines) == 2 and sum(ln.startswith("start ") for ln in lines) == 2
+    assert_both_stopped(p, log)

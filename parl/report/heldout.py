@@ -403,7 +403,7 @@ def sustain_claim(h: pd.DataFrame, bs: Bootstrap) -> str:
     """The paper's "baselines reach high success at individual checkpoints but do not sustain it",
     read as the held-out success lost from the selected to the last checkpoint, per condition (a
     paired difference: both picks of a seed are evaluated on the same held-out episodes)."""
-    drop = (h["heldout_selected"] - h["heldout_last"]) if "heldout_last" in h else pd.Series(math.nan, h.index)
+    drop = h["heldout_selected"] - h["heldout_last"]
     drops = "; ".join(f"{label(c)} {fmt_ci(mean_ci(drop[h['condition'] == c], bs), '{:+.1%}')}"
                       for c in ordered(h["condition"]))
     return ("- *The baselines reach high success at individual checkpoints but do not sustain it*: held-out "
