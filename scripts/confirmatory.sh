@@ -4,7 +4,7 @@
 # their checkpoint (README, "Sweeps"). Ordered by information per CPU-hour (PA-RL runs take
 # minutes, a baseline run ~1.5-2 h on this machine). Run from the repository root:
 #   nohup bash scripts/confirmatory.sh > outputs/confirmatory.log 2>&1 &
-# STAGES (default: all, in order) picks stages by name, e.g. STAGES="apf apf_workspace_only".
+# STAGES (default: $TODO below, in order) picks stages by name, e.g. STAGES="apf apf_workspace_only".
 # Every run is experiment=confirmatory (equal simulated time, the paper's learning rates) in fp32;
 # the held-out evaluation runs afterwards on the runs' candidates/ (parl.replay.heldout).
 #
@@ -26,21 +26,41 @@ common=(-m experiment=confirmatory logger=csv progress=false hydra.sweep.dir=$SW
 convert_old() { $PY -m parl.training.convert_checkpoint "$SW"/*/ --yes >/dev/null 2>&1 || true; }
 compgen -G "$SW/*/checkpoint.pt" >/dev/null && convert_old
 
-seeds() { local n=$1; shift; for s in $(seq 0 $((n - 1))); do echo "$* seed=$s"; done; }
-stage_apf()                { seeds 10 action=apf; }
-stage_apf_workspace_only() { seeds 3 action=apf 'action.reference_bounds=[]'; }
-stage_apf_terminal()       { seeds 3 action=apf algo.success_value=terminal; }
-stage_vices()              { seeds 3 action=vices; }
-stage_vices_bounded()      { seeds 3 action=vices 'action.reference_bounds=[v_max,l_max]'; }
-stage_vices_terminal()     { seeds 3 action=vices algo.success_value=terminal; }
-stage_baselines()          { seeds 3 action=tcp_vel; seeds 3 action=tcp_pose; }
-stage_tcp_pose_bounded()   { seeds 3 action=tcp_pose 'action.reference_bounds=[v_max,l_max]'; }
-stage_vices_more()         { echo "action=vices seed=3"; echo "action=vices seed=4"; }
+seeds() { local a=$1 b=$2; shift 2; for s in $(seq "$a" "$b"); do echo "$* seed=$s"; done; }
+# issue #33 (finished, committed under docs/results/confirmatory/runs)
+stage_apf()                { seeds 0 9 action=apf; }
+stage_apf_workspace_only() { seeds 0 2 action=apf 'action.reference_bounds=[]'; }
+stage_apf_terminal()       { seeds 0 2 action=apf algo.success_value=terminal; }
+stage_vices()              { seeds 0 2 action=vices; }
+stage_vices_bounded()      { seeds 0 2 action=vices 'action.reference_bounds=[v_max,l_max]'; }
+stage_vices_terminal()     { seeds 0 2 action=vices algo.success_value=terminal; }
+# issue #45, stages a-e (the seeds each claim needs), with issue #46's learning curves (seed 0 at
+# the full 5x10^6 physics steps, evaluated every 2.5x10^5) where that issue places them
+stage_apf_terminal_more()  { seeds 3 9 action=apf algo.success_value=terminal; }                  # a
+stage_apf_workspace_only_more() { seeds 3 4 action=apf 'action.reference_bounds=[]'; }            # a
+stage_apf_recheck()        { echo "action=apf seed=0"; }   # a: PA-RL seed 0 again on this commit, against its committed eval.csv
+stage_curves_apf()         { for t in surface_following peg_in_hole_tight; do echo "task=$t action=apf seed=0"; done; }
+stage_vices_terminal_more() { seeds 3 5 action=vices algo.success_value=terminal; }               # b
+stage_baselines()          { seeds 0 2 action=tcp_vel; seeds 0 2 action=tcp_pose; }               # c (paper lr 3e-4)
+stage_curves_vices()       { for t in surface_following peg_in_hole_tight; do echo "task=$t action=vices seed=0"; done; }
+# d: PA-RL's field decided every 16 ms. The learner values that count decisions are the 62.5 Hz
+# methods' (a discount of 0.6 per 16 ms would look 40 ms ahead; the buffer, warm-up and batch are
+# counted in decisions); the field, its bounds, observation and PA-RL's learning rate stay PA-RL's.
+stage_apf_decided_62hz()   { seeds 0 2 action=apf action.decision_period=0.016 algo.gamma=0.995 algo.buffer_size=200000 \
+                                 algo.warmup_decisions=30000 algo.frames_per_batch=16; }
+stage_vices_more()         { seeds 3 4 action=vices; }                                             # e
+stage_vices_bounded_more() { seeds 3 4 action=vices 'action.reference_bounds=[v_max,l_max]'; }    # e
+stage_tcp_pose_bounded()   { seeds 0 2 action=tcp_pose 'action.reference_bounds=[v_max,l_max]'; } # e
 
-ALL="apf apf_workspace_only apf_terminal vices vices_bounded vices_terminal baselines tcp_pose_bounded vices_more"
+ALL="apf apf_workspace_only apf_terminal vices vices_bounded vices_terminal apf_terminal_more apf_workspace_only_more
+apf_recheck curves_apf vices_terminal_more baselines curves_vices apf_decided_62hz vices_more vices_bounded_more tcp_pose_bounded"
+ALL=$(echo $ALL)
+# the default: what is still to run, in the order of most information per CPU-hour
+TODO="apf_terminal_more apf_workspace_only_more apf_recheck curves_apf vices_terminal_more baselines curves_vices
+apf_decided_62hz vices_more vices_bounded_more tcp_pose_bounded"
 queue=$(mktemp -d "${TMPDIR:-/tmp}/parl-queue.XXXXXX")
 trap 'rm -rf "$queue"' EXIT
-for s in ${STAGES:-$ALL}; do
+for s in ${STAGES:-$TODO}; do
     declare -F "stage_$s" >/dev/null || { echo "confirmatory.sh: unknown stage '$s'; allowed: $ALL" >&2; exit 2; }
     "stage_$s"
 done > "$queue/runs"
