@@ -240,3 +240,69 @@ def test_an_evaluation_older_than_the_contact_channel_is_stale(tmp_path):
     assert H.stale(tmp_path) == ""
     f.write_text("{not json")
     assert H.stale(tmp_path).startswith("unreadable")
+
+
+# -- re-evaluation from a committed run record (no checkpoint) -----------------------------------
+CONFIRMATORY = H.Path(__file__).resolve().parents[1] / "docs" / "results" / "confirmatory" / "runs"
+
+
+def same_value(a: str, b: str) -> bool:
+    """CSV cells equal as text, or as numbers to 1e-12 (NaN equals NaN)."""
+    if a == b:
+        return True
+    try:
+        x, y = float(a), float(b)
+    except ValueError:
+        return False
+    return (np.isnan(x) and np.isnan(y)) or abs(x - y) <= 1e-12 * max(1.0, abs(x), abs(y))
+
+
+def test_a_committed_export_reproduces_its_heldout_rows(tmp_path):
+    """apf_s8's selected, earliest and last picks are one step (one export, cheap): three of its
+    45 held-out episodes, run out of order (a failure among them: its NaN columns) from the
+    committed export_selected/ and export_last/ alone, give the committed heldout.csv rows, every
+    column -- and so the checkpoint path's numbers, and rows that do not depend on the episodes
+    run before them."""
+    run = CONFIRMATORY / "apf_s8"
+    episodes = [24, 23, 20]
+    out = H.heldout_run(run, from_exports=True, out_dir=tmp_path, episodes=episodes, log=lambda *_: None)
+    assert out["files"] == {"selected": "export_selected", "earliest": "export_selected", "last": "export_last"}
+    assert out["protocol"]["weights"] == "exports" and out["protocol"]["episodes"] == episodes
+    committed = {(r["pick"], r["episode_seed"]): r for r in H.read_rows(run / "heldout.csv")}
+    got = H.read_rows(tmp_path / "heldout.csv")
+    assert [(r["pick"], int(r["episode_seed"])) for r in got] == [(p, H.HELDOUT_SEED + k) for p in H.PICKS for k in episodes]
+    assert list(got[0]) == list(next(iter(committed.values())))                      # the same columns, in order
+    assert any(r["success"] == "0" for r in got) and any(r["success"] == "1" for r in got)
+    for r in got:
+        want = committed[(r["pick"], r["episode_seed"])]
+        bad = {c: (r[c], want[c]) for c in want if not same_value(r[c], want[c])}
+        assert not bad, f"{r['pick']} episode {r['episode_seed']}: {bad}"
+    assert not any(tmp_path.glob("export_*"))   # an evaluation only: nothing exported
+
+
+def test_an_export_of_another_step_is_refused(tmp_path):
+    """export_sources checks each export's source.physics_step against its pick in eval.csv."""
+    import shutil
+
+    run = tmp_path / "apf_s8"
+    shutil.copytree(CONFIRMATORY / "apf_s8", run, ignore=shutil.ignore_patterns("trajectories"))
+    steps = H.picks(H.evaluations(H.read_rows(run / "eval.csv")))
+    with pytest.raises(H.HeldoutError, match=r"source.physics_step=5000116, the last pick .* is step 1"):
+        H.export_sources(run, {**steps, "last": 1})
+    shutil.rmtree(run / "export_last")
+    with pytest.raises(H.HeldoutError, match="export_last: no policy.json"):
+        H.export_sources(run, steps)
+
+
+def test_an_export_from_another_run_is_refused(tmp_path):
+    """open_policy refuses an export whose run config is not the run dir's config.yaml."""
+    from parl.replay.policies import PolicySourceError, open_policy
+
+    with pytest.raises(PolicySourceError, match=r"run_config\.\S+ differs from .*apf_s8/config.yaml"):
+        open_policy(CONFIRMATORY / "vices_s0" / "export_selected", CONFIRMATORY / "apf_s8", seed=0)
+
+
+def test_from_exports_needs_out(capsys):
+    with pytest.raises(SystemExit):
+        H.main([str(CONFIRMATORY / "apf_s8"), "--from-exports"])
+    assert "--from-exports needs --out" in capsys.readouterr().err

@@ -127,11 +127,14 @@ def run_grid_episode(env, policy, seed: int, offset_m: np.ndarray) -> tuple[dict
     return traj, ret
 
 
-def evaluate(env, policy, grid_mm, trials: int, seed: int, dt: float) -> tuple[list[dict], list[dict]]:
-    """Rows (one per episode: grid x/y in mm, trial, metrics, return) and their trajectories."""
+def evaluate(env, policy, grid_mm, trials: int, seed: int, dt: float, episodes=None) -> tuple[list[dict], list[dict]]:
+    """Rows (one per episode: grid x/y in mm, trial, metrics, return) and their trajectories.
+    `episodes`: indices k into grid_episodes to run, in that order (default: all); each episode
+    is seeded and reset on its own, so a subset gives the same rows as the whole evaluation."""
     rows, trajs = [], []
     act = observation_policy(policy)
-    for ep_seed, (gx, gy), trial in grid_episodes(grid_mm, trials, seed):
+    every = grid_episodes(grid_mm, trials, seed)
+    for ep_seed, (gx, gy), trial in (every if episodes is None else [every[k] for k in episodes]):
         traj, ret = run_grid_episode(env, act, ep_seed, np.array([gx, gy]) / 1000.0)
         m = episode_metrics(traj, traj["goal"], traj["success"], dt=dt, success_time=traj["success_time"])
         m["success"] = int(m["success"])   # 0/1 in the CSV, like train.csv

@@ -2,6 +2,12 @@
 evaluation saw, so the reported success is not the maximum over the episodes it was picked on.
 
     python -m parl.replay.heldout <run dir or sweep dir> ... [--trials 5] [--seed 7000000]
+    python -m parl.replay.heldout docs/results/confirmatory/runs --from-exports --out DIR
+
+The second form re-evaluates committed run records (config.yaml, eval.csv, summary.json and the
+exports below; no checkpoint) and writes DIR/<run name>/heldout.csv and heldout.json: the same
+rows as the first form gave, from export_selected/ and export_last/ read as data only
+(parl.replay.policies); the earliest pick only where its step is one of those.
 
 For every finished run under the paths it writes, into the run dir:
 
@@ -131,23 +137,28 @@ def read_rows(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
-def evaluate_pick(run_dir: Path, file: Path, grid_mm, trials: int, seed: int) -> list[dict]:
-    """Episode rows of one checkpoint on the held-out episodes, with their phase metrics."""
-    from parl.evaluation.grid import evaluate
+def evaluate_pick(run_dir: Path, weights, grid_mm, trials: int, seed: int, episodes=None) -> list[dict]:
+    """Episode rows of one policy on the held-out episodes, with their phase metrics. `weights`: a
+    checkpoint file of the run or an exported policy dir (parl.replay.policies.open_policy: the
+    same env and deterministic module either way); `episodes`: indices k of the held-out
+    episodes to run, in that order (default: all; parl.evaluation.grid.evaluate)."""
+    from parl.evaluation.grid import evaluate, grid_episodes
     from parl.evaluation.phases import phase_metrics
-    from parl.training.checkpoint import load_run_policy
+    from parl.replay.policies import open_policy
 
-    rp = load_run_policy(run_dir, str(file), seed=seed)
+    ks = range(len(grid_mm) ** 2 * int(trials)) if episodes is None else list(episodes)
+    seeds = [s for s, _, _ in grid_episodes(grid_mm, trials, seed)]
+    rp = open_policy(weights, run_dir, seed=seed)
     try:
         base = rp.env.base_env
-        rows, trajs = evaluate(rp.env, rp.learner.deterministic_policy(), list(grid_mm), trials, seed, base.sim.dt)
-        for k, (r, tr) in enumerate(zip(rows, trajs)):
-            r["episode_seed"] = seed + k
+        rows, trajs = evaluate(rp.env, rp.policy, list(grid_mm), trials, seed, base.sim.dt, episodes=episodes)
+        for k, r, tr in zip(ks, rows, trajs):
+            r["episode_seed"] = seeds[k]
             bounds = base.task.phase_bounds(tr)   # None: the task has no phases
             if bounds is not None:
                 r.update(phase_metrics(tr, bounds, base.sim.dt))
     finally:
-        rp.env.close()
+        rp.close()
     return rows
 
 
@@ -161,14 +172,49 @@ def write_csv(path: Path, rows: list[dict]) -> None:
     tmp.replace(path)
 
 
+def export_sources(run_dir: Path, steps: dict[str, int]) -> tuple[dict[str, Path], dict[str, str]]:
+    """(pick -> its exported policy dir, pick -> why it has none) of a run record: export_selected/
+    and export_last/ (EXPORTED_PICKS), each checked to hold the weights of its pick's step
+    (policy.json source.physics_step); any other pick (earliest) takes the export of its step
+    where one exists (its weights are the same)."""
+    from parl.deploy.runtime import load_spec
+
+    dirs, at = {}, {}
+    for pick in EXPORTED_PICKS:
+        d = run_dir / f"export_{pick}"
+        if not (d / "policy.json").is_file():
+            raise HeldoutError(f"{d}: no policy.json (the run's {pick} pick is not exported: python -m "
+                               f"parl.replay.heldout {run_dir} exports it)")
+        step = load_spec(d).get("source", {}).get("physics_step")
+        if step != steps[pick]:
+            raise HeldoutError(f"{d / 'policy.json'}: source.physics_step={step}, the {pick} pick of "
+                               f"{run_dir / 'eval.csv'} is step {steps[pick]}")
+        dirs[pick] = d
+        at.setdefault(step, d)
+    missing = {}
+    for pick in PICKS:
+        if pick not in dirs:
+            if steps[pick] in at:
+                dirs[pick] = at[steps[pick]]
+            else:
+                missing[pick] = f"step {steps[pick]} is not exported (only {', '.join(EXPORTED_PICKS)} are)"
+    return dirs, missing
+
+
 def heldout_run(run_dir, trials: int = HELDOUT_TRIALS, seed: int = HELDOUT_SEED, export: bool = True,
-                log=print) -> dict:
-    """Evaluate one finished run's picks on the held-out episodes; returns heldout.json's dict."""
+                log=print, from_exports: bool = False, out_dir=None, episodes=None) -> dict:
+    """Evaluate one finished run's picks on the held-out episodes; returns heldout.json's dict.
+
+    from_exports: the weights are the run's exported policies (export_sources: a committed run
+    record needs no checkpoint) instead of its candidates/; a pick without an export is left out
+    (heldout.json "not_evaluated"). out_dir: where heldout.csv and heldout.json go (default: the
+    run dir). episodes: indices of the held-out episodes to run (default all; a spot check)."""
     from omegaconf import OmegaConf
 
     from parl.evaluation.phases import success_by_time_limit
 
     run_dir = Path(run_dir)
+    out_dir = run_dir if out_dir is None else Path(out_dir)
     summary = json.loads((run_dir / "summary.json").read_text())
     if not summary.get("finished"):
         raise HeldoutError(f"{run_dir}: the run has not finished (summary.json)")
@@ -178,14 +224,18 @@ def heldout_run(run_dir, trials: int = HELDOUT_TRIALS, seed: int = HELDOUT_SEED,
     check_disjoint(held, training_time_seeds(cfg))
     evals = evaluations(read_rows(run_dir / "eval.csv"))
     steps = picks(evals)
-    files = pick_files(run_dir, steps)
+    files, missing = export_sources(run_dir, steps) if from_exports else (pick_files(run_dir, steps), {})
     by_step: dict[int, list[dict]] = {}
     rows, figures = [], {}
     for pick in PICKS:
+        if pick in missing:
+            log(f"  {run_dir.name}: {pick} not evaluated: {missing[pick]}")
+            continue
         step = steps[pick]
         if step not in by_step:
-            log(f"  {run_dir.name}: {pick} (step {step}) on {len(held)} held-out episodes")
-            by_step[step] = evaluate_pick(run_dir, files[pick], grid, int(trials), seed)
+            log(f"  {run_dir.name}: {pick} (step {step}) on {len(held) if episodes is None else len(episodes)} "
+                f"held-out episodes from {files[pick].relative_to(run_dir)}")
+            by_step[step] = evaluate_pick(run_dir, files[pick], grid, int(trials), seed, episodes)
         ep = by_step[step]
         rows += [{"pick": pick, "checkpoint_step": step, **r} for r in ep]
         ok = np.array([r["success"] for r in ep], dtype=bool)
@@ -193,17 +243,22 @@ def heldout_run(run_dir, trials: int = HELDOUT_TRIALS, seed: int = HELDOUT_SEED,
         figures[pick] = {"physics_step": step, "success_rate": float(ok.mean()),
                          "training_time_success": next(ev["success_rate"] for ev in evals if ev["physics_step"] == step),
                          "success_by_time_limit": {str(k): v for k, v in success_by_time_limit(ok, ct, TIME_LIMITS_S).items()}}
-    write_csv(run_dir / "heldout.csv", rows)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_csv(out_dir / "heldout.csv", rows)
     out = {"protocol": {"grid_mm": grid, "trials": int(trials), "seed_first": held.start, "seed_stop": held.stop,
-                        "touch": TOUCH_SOURCE, "phase_columns": PHASE_COLUMNS_VERSION, **task_protocol(cfg)},
+                        "touch": TOUCH_SOURCE, "phase_columns": PHASE_COLUMNS_VERSION, **task_protocol(cfg),
+                        **({"episodes": list(episodes)} if episodes is not None else {}),
+                        **({"weights": "exports"} if from_exports else {})},
            "picks": figures, "selection_free": selection_free(evals),
            "files": {p: str(f.relative_to(run_dir)) for p, f in files.items()}}
-    if export:
+    if missing:
+        out["not_evaluated"] = missing
+    if export and not from_exports:
         _, why = exports_or_why_not(run_dir, files, only_stale=True)   # the picks' weights do not change
         if why:
             out["not_exported"] = why
             log(f"  not exported: {why}")
-    (run_dir / "heldout.json").write_text(json.dumps(out, indent=2) + "\n")
+    (out_dir / "heldout.json").write_text(json.dumps(out, indent=2) + "\n")
     return out
 
 
@@ -303,11 +358,19 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=HELDOUT_SEED, help=f"base seed of the held-out episodes (default {HELDOUT_SEED})")
     p.add_argument("--redo", action="store_true", help="evaluate runs that already have heldout.json again")
     p.add_argument("--no-export", action="store_true", help="skip the export of the selected and last policies")
+    p.add_argument("--from-exports", action="store_true",
+                   help="evaluate the runs' exported policies (export_selected/, export_last/: a committed run "
+                        "record) instead of their checkpoints; needs --out")
+    p.add_argument("--out", default=None,
+                   help="write each run's heldout.csv and heldout.json to OUT/<run name>/ instead of the run dir")
     code_trust.add_argument(p)
     args = p.parse_args(argv)
     code_trust.apply_arguments(args)
     if args.trials < 1:
         p.error(f"--trials must be >= 1, got {args.trials}")
+    if args.from_exports and args.out is None:
+        p.error("--from-exports needs --out (the run records' own heldout.csv is the evidence it is checked against; "
+                "pass their parent dir as --out to replace them)")
     from parl.report.load import ReportError
     try:
         runs = finished_runs(args.paths)
@@ -317,13 +380,22 @@ def main(argv=None) -> int:
     if not runs:
         print("parl.replay.heldout: no finished run under " + " ".join(args.paths), file=sys.stderr)
         return 2
+    dest = {run: run if args.out is None else Path(args.out) / run.name for run in runs}
+    if len(set(dest.values())) < len(runs):
+        same = sorted({str(d) for d in dest.values() if list(dest.values()).count(d) > 1})
+        print(f"parl.replay.heldout: --out: runs of the same name would share {same[0]}; give their sweeps "
+              "one at a time", file=sys.stderr)
+        return 2
     failed = 0
     for i, run in enumerate(runs, 1):
-        why = stale(run)
+        where = dest[run]
+        why = stale(where)
         if why:
             print(f"[{i}/{len(runs)}] {run}: heldout.json is out of date ({why}): evaluating again")
-        elif (run / "heldout.json").is_file() and not args.redo:
-            print(f"[{i}/{len(runs)}] {run}: heldout.json exists, skipped (--redo to evaluate again)")
+        elif (where / "heldout.json").is_file() and not args.redo:
+            print(f"[{i}/{len(runs)}] {run}: {where / 'heldout.json'} exists, skipped (--redo to evaluate again)")
+            if where != run:
+                continue
             try:   # what an older parl wrote is brought up to date: the task fields, the exports
                 if refresh_protocol(run):
                     print("  heldout.json: the task and its phases added")
@@ -339,9 +411,10 @@ def main(argv=None) -> int:
                 failed += 1
             continue
         else:
-            print(f"[{i}/{len(runs)}] {run}")
+            print(f"[{i}/{len(runs)}] {run}" + ("" if where == run else f" -> {where}"))
         try:
-            out = heldout_run(run, args.trials, args.seed, export=not args.no_export)
+            out = heldout_run(run, args.trials, args.seed, export=not args.no_export,
+                              from_exports=args.from_exports, out_dir=where)
         except (HeldoutError, FileNotFoundError, ValueError) as e:
             print(f"parl.replay.heldout: {run}: {e}", file=sys.stderr)
             failed += 1
