@@ -1,6 +1,6 @@
 """Where and how does a held-out episode first touch the block?
 
-  python scripts/landing_touches.py RUN_DIR [RUN_DIR ...] [--pick selected|last|earliest] [--csv out.csv]
+  python scripts/landing_touches.py RUN_DIR [RUN_DIR ...] [--pick selected|last|earliest] [--from-exports] [--csv out.csv]
 
 Replays the held-out episodes of a run's pick (the seeds and hole offsets of its heldout.json,
 parl.evaluation.grid) with the policy's deterministic actions and classifies each first touch
@@ -9,7 +9,9 @@ hole (below it, on the wall or the bottom), the tip's distance from the hole axi
 direction (degrees from +x, away from the robot). With the peak in the 50 ms after touch per
 v_n + mu v_t (the held-out page's landing check) it says which landings read under the contact
 model's band and why: parl.replay.validation measures a sliding landing's dependence on its
-direction. Needs the run dir's candidates/ (the committed exports are not enough).
+direction. The policy is the pick's checkpoint in the run dir's candidates/ or, with --from-exports,
+its exported policy (export_selected/, export_last/ of a committed run record, read as data:
+parl.replay.heldout.pick_weights, parl.replay.policies).
 """
 from __future__ import annotations
 
@@ -24,22 +26,27 @@ import pandas as pd
 IN_HOLE_M = 0.0005     # a touch this far below the top face is inside the hole
 
 
-def touches(run_dir: Path, pick: str = "selected") -> pd.DataFrame:
-    from parl.evaluation.grid import grid_episode_steps, grid_episodes, observation_policy
+def touches(run_dir: Path, pick: str = "selected", from_exports: bool = False, episodes=None) -> pd.DataFrame:
+    """One row per held-out episode that touches (episodes: indices of the held-out episodes to
+    replay, in that order; default all; each is seeded and reset on its own)."""
+    from parl.evaluation.grid import grid_episode_steps, grid_episodes
     from parl.evaluation.phases import FIRST_CONTACT_WINDOW_S, sliding_landing_speed, touch_index
-    from parl.replay.heldout import pick_files
+    from parl.replay.heldout import HeldoutError, pick_weights
+    from parl.replay.policies import open_policy
     from parl.report.heldout import PEG_BLOCK_FRICTION
-    from parl.training.checkpoint import load_run_policy
 
     h = json.loads((run_dir / "heldout.json").read_text())
     proto = h["protocol"]
-    file = pick_files(run_dir, {pick: int(h["picks"][pick]["physics_step"])})[pick]
-    rp = load_run_policy(run_dir, str(file), seed=proto["seed_first"])
+    weights, missing = pick_weights(run_dir, {pick: int(h["picks"][pick]["physics_step"])}, from_exports)
+    if pick in missing:
+        raise HeldoutError(f"{run_dir}: the {pick} pick has no export: {missing[pick]}")
+    rp = open_policy(weights[pick], run_dir, seed=proto["seed_first"])
     rows = []
     try:
-        base, act = rp.env.base_env, observation_policy(rp.learner.deterministic_policy())
-        for seed, xy, trial in grid_episodes(proto["grid_mm"], proto["trials"], proto["seed_first"]):
-            for _ in grid_episode_steps(rp.env, act, seed, np.asarray(xy, float) / 1000.0):
+        base = rp.env.base_env
+        every = grid_episodes(proto["grid_mm"], proto["trials"], proto["seed_first"])
+        for seed, xy, trial in (every if episodes is None else [every[k] for k in episodes]):
+            for _ in grid_episode_steps(rp.env, rp.policy, seed, np.asarray(xy, float) / 1000.0):
                 pass
             tr = base.episode_trajectory()
             k = touch_index(tr)
@@ -56,7 +63,7 @@ def touches(run_dir: Path, pick: str = "selected") -> pd.DataFrame:
                          "v_n_mm_s": 1e3 * v_n, "v_t_mm_s": 1e3 * v_t, "peak_N": peak,
                          "per_vn_mu_vt": peak / sliding_landing_speed(v_n, v_t, PEG_BLOCK_FRICTION)})
     finally:
-        rp.env.close()
+        rp.close()
     return pd.DataFrame(rows)
 
 
@@ -82,13 +89,21 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("runs", nargs="+", type=Path)
     ap.add_argument("--pick", default="selected", choices=("selected", "last", "earliest"))
+    ap.add_argument("--from-exports", action="store_true",
+                    help="replay the run's exported policies (export_selected/, export_last/) instead of its checkpoints")
     ap.add_argument("--csv", type=Path, default=None, help="write the per-episode rows here")
     a = ap.parse_args(argv)
     for r in a.runs:
         if not (r / "heldout.json").is_file():
             print(f"landing_touches: {r}: no heldout.json (run `python -m parl.replay.heldout {r}` first)", file=sys.stderr)
             return 2
-    df = pd.concat([touches(r, a.pick) for r in a.runs], ignore_index=True)
+    from parl.replay.heldout import HeldoutError
+
+    try:
+        df = pd.concat([touches(r, a.pick, a.from_exports) for r in a.runs], ignore_index=True)
+    except (HeldoutError, FileNotFoundError) as e:   # a pick without weights, an export of another step or run
+        print(f"landing_touches: {e}", file=sys.stderr)
+        return 2
     if a.csv:
         df.to_csv(a.csv, index=False)
     with pd.option_context("display.width", 200, "display.max_columns", 20):

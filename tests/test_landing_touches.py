@@ -1,5 +1,6 @@
-"""scripts/landing_touches.py: the slide-direction classes, the per-run summary and the refusal of
-a run without a held-out evaluation (the replay itself needs a trained run's candidates/)."""
+"""scripts/landing_touches.py: the slide-direction classes, the per-run summary, the refusal of
+a run without a held-out evaluation or of a pick without weights, and the replay of a committed
+export reproducing the committed per-episode rows."""
 from __future__ import annotations
 
 import importlib.util
@@ -39,3 +40,28 @@ def test_a_run_without_heldout_is_refused_in_one_line(tmp_path, capsys):
     assert L.main([str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no heldout.json" in err[0]
+
+
+def test_a_committed_export_reproduces_the_committed_landing_rows():
+    """Two of PA-RL s0's held-out episodes (its shortest, out of order) replayed from the committed
+    export_selected/ alone give the committed landing_touches.csv rows (from the checkpoint)."""
+    results = ROOT / "docs" / "results" / "confirmatory"
+    got = L.touches(results / "runs" / "apf_s0", "selected", from_exports=True, episodes=[23, 21])
+    committed = pd.read_csv(results / "landing_touches.csv")
+    want = committed[committed["run"] == "action=apf,experiment=confirmatory,seed=0"].set_index("episode_seed")
+    assert list(got["episode_seed"]) == [7000023, 7000021]
+    cols = [c for c in committed.columns if c not in ("run", "episode_seed")]
+    for _, r in got.iterrows():
+        w = want.loc[r["episode_seed"]]
+        assert r["where"] == w["where"]
+        for c in cols:
+            if c != "where":
+                assert r[c] == pytest.approx(w[c], rel=1e-12, abs=1e-12), c
+
+
+def test_a_pick_without_an_export_is_refused_in_one_line(capsys):
+    """apf_s1's earliest pick (step 3250958) is neither its selected nor its last: no export."""
+    run = ROOT / "docs" / "results" / "confirmatory" / "runs" / "apf_s1"
+    assert L.main([str(run), "--pick", "earliest", "--from-exports"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "earliest pick has no export: step 3250958 is not exported" in err[0]

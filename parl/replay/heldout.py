@@ -173,10 +173,10 @@ def write_csv(path: Path, rows: list[dict]) -> None:
 
 
 def export_sources(run_dir: Path, steps: dict[str, int]) -> tuple[dict[str, Path], dict[str, str]]:
-    """(pick -> its exported policy dir, pick -> why it has none) of a run record: export_selected/
-    and export_last/ (EXPORTED_PICKS), each checked to hold the weights of its pick's step
-    (policy.json source.physics_step); any other pick (earliest) takes the export of its step
-    where one exists (its weights are the same)."""
+    """(pick -> its exported policy dir, pick -> why it has none) for the picks of `steps`, from a
+    run record's export_selected/ and export_last/ (EXPORTED_PICKS), each checked to hold the
+    weights of its pick's step (policy.json source.physics_step); any other pick (earliest) takes
+    the export of its step where there is one (the same weights)."""
     from parl.deploy.runtime import load_spec
 
     dirs, at = {}, {}
@@ -186,19 +186,26 @@ def export_sources(run_dir: Path, steps: dict[str, int]) -> tuple[dict[str, Path
             raise HeldoutError(f"{d}: no policy.json (the run's {pick} pick is not exported: python -m "
                                f"parl.replay.heldout {run_dir} exports it)")
         step = load_spec(d).get("source", {}).get("physics_step")
-        if step != steps[pick]:
-            raise HeldoutError(f"{d / 'policy.json'}: source.physics_step={step}, the {pick} pick of "
-                               f"{run_dir / 'eval.csv'} is step {steps[pick]}")
-        dirs[pick] = d
+        if pick in steps:
+            if step != steps[pick]:
+                raise HeldoutError(f"{d / 'policy.json'}: source.physics_step={step}, the {pick} pick of "
+                                   f"{run_dir / 'eval.csv'} is step {steps[pick]}")
+            dirs[pick] = d
         at.setdefault(step, d)
     missing = {}
-    for pick in PICKS:
+    for pick, step in steps.items():
         if pick not in dirs:
-            if steps[pick] in at:
-                dirs[pick] = at[steps[pick]]
+            if step in at:
+                dirs[pick] = at[step]
             else:
-                missing[pick] = f"step {steps[pick]} is not exported (only {', '.join(EXPORTED_PICKS)} are)"
+                missing[pick] = f"step {step} is not exported (only {', '.join(EXPORTED_PICKS)} are)"
     return dirs, missing
+
+
+def pick_weights(run_dir: Path, steps: dict[str, int], from_exports: bool) -> tuple[dict[str, Path], dict[str, str]]:
+    """(pick -> its weights, pick -> why it has none): the run's checkpoints (pick_files) or, with
+    from_exports, its exported policies (export_sources); either goes to evaluate_pick."""
+    return export_sources(run_dir, steps) if from_exports else (pick_files(run_dir, steps), {})
 
 
 def heldout_run(run_dir, trials: int = HELDOUT_TRIALS, seed: int = HELDOUT_SEED, export: bool = True,
@@ -224,7 +231,7 @@ def heldout_run(run_dir, trials: int = HELDOUT_TRIALS, seed: int = HELDOUT_SEED,
     check_disjoint(held, training_time_seeds(cfg))
     evals = evaluations(read_rows(run_dir / "eval.csv"))
     steps = picks(evals)
-    files, missing = export_sources(run_dir, steps) if from_exports else (pick_files(run_dir, steps), {})
+    files, missing = pick_weights(run_dir, steps, from_exports)
     by_step: dict[int, list[dict]] = {}
     rows, figures = [], {}
     for pick in PICKS:
