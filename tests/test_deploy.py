@@ -88,11 +88,14 @@ def env_rollout(run: Path, task, offset, n_decisions: int):
 
 @pytest.mark.parametrize("action,steps,n_decisions,atol", [
     ("apf", 10, 3, 1e-7),       # 100 Hz: APF's own reference period; 3 decisions = 6 s = 600 ticks
-    ("tcp_vel", 16, 60, 1e-5),  # a 16 ms command period gives the baselines their training schedule
+    ("tcp_vel", 16, 60, 1e-5),  # a 16 ms robot gives the baselines their training schedule
     ("vices", 16, 60, 1e-5),    # ... and exercises the variable-gain path (K, D per decision)
 ])
-def test_runtime_reproduces_training_env(artifacts, action, steps, n_decisions, atol):
+def test_runtime_reproduces_training_env(artifacts, tmp_path, action, steps, n_decisions, atol):
     run, art = artifacts[action]
+    if steps != 10:     # the runtime runs at the robot's period: a policy file written for a 16 ms robot
+        from test_deploy_trust import for_robot_period
+        art = for_robot_period(art, tmp_path / "art", steps * 1e-3)
     cfg = OmegaConf.load(run / "config.yaml")
     task = dataclasses.replace(env_kwargs(cfg)["task"], frozen_noise=True, timeout=10.0)
     offset = (0.012, -0.007)
@@ -101,8 +104,9 @@ def test_runtime_reproduces_training_env(artifacts, action, steps, n_decisions, 
     robot = SimRobot(task, kw["gains"], steps_per_command=steps)
     assert isinstance(robot, RobotInterface)
     robot.reset(hole_offset=offset)
-    rt = PolicyRuntime(art, robot.goal_hat, safety=robot.safety, workspace_origin=robot.nominal_hole_top, command_period=steps * 1e-3)
-    assert rt.exact_timing
+    rt = PolicyRuntime(art, robot.goal_hat, safety=robot.safety, workspace_origin=robot.nominal_hole_top,
+                       command_period=robot.command_period)
+    assert rt.exact_timing and rt.period == robot.command_period
     seen = []
     act = rt.act
     rt.act = lambda o: (seen.append(o.copy()), act(o))[1]

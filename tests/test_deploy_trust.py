@@ -53,6 +53,16 @@ def resign(art: Path, spec: dict) -> None:
     write_artifact(art, spec, tensors, program=None)
 
 
+def for_robot_period(art: Path, out: Path, period: float) -> Path:
+    """A copy of the artifact written for a robot whose control period is `period` s (the runtime
+    runs at the robot's period and refuses a policy.json that states another)."""
+    shutil.copytree(art, out)
+    spec = json.loads((out / "policy.json").read_text())
+    spec["timing"]["command_period_s"] = period
+    resign(out, spec)
+    return out
+
+
 @pytest.fixture(scope="module")
 def art(tmp_path_factory):
     run = smoke_run("apf", tmp_path_factory.getbasetemp() / "smoke_runs")
@@ -321,22 +331,93 @@ def _states(top):
     return p, (lambda t, q: RobotState(t, q, np.zeros(3), np.zeros(6)))
 
 
+def _state(t, p, v=(0.0, 0.0, 0.0), w=(0.0,) * 6, **joints):
+    return RobotState(t, p, np.asarray(v, float), np.asarray(w, float), **joints)
+
+
 @pytest.mark.parametrize("case,match", [
     ("jump", r"the tip jumped 1000\.0 mm in 10\.0 ms > max_tip_jump"),
     ("late", r"late state: 200\.0 ms since the previous one > command_timeout 50\.0 ms"),
     ("stale", "stale state: time"),
     ("nan", "implausible state: RobotState.tip_pos: non-finite"),
+    # the issue's cases: each ran 150 commands before; now each stops at once, naming field and value
+    ("slow clock", r"RobotState.time advanced 0\.001 ms in one tick < 0\.5 x the robot's 10 ms period"),
+    ("force", r"RobotState.wrench force \|\|f\|\| = 1e\+06 N > max_force 1000 N"),
+    ("torque", r"RobotState.wrench torque \|\|tau\|\| = 1e\+39 N m > max_torque 100 N m"),
+    ("tip speed", r"RobotState.tip_vel \|\|v\|\| = 1e\+06 m/s > max_tip_speed 2\.5 m/s"),
+    ("joint position", r"RobotState.q\[3\] = 1 rad outside the arm's joint range \[-3\.0718, -0\.0698\]"),
+    ("joint speed", r"RobotState.dq\[0\] = -40 rad/s beyond 1\.5 x the arm's joint speed limit 2\.62 rad/s"),
 ])
 def test_implausible_state_stops_with_one_line(art, case, match):
     top = np.array(spec_of(art)["reference"]["sim_nominal_hole_top"])
     rt = runtime(art)
     p, st = _states(top)
     rt.tick(st(0.0, p))
+    obs = rt.last_observation.copy()
+    q = np.array([0.0, 0.0, 0.0, -2.0, 0.0, 2.0, 0.8])
     nxt = {"jump": st(0.01, p + [0.0, 0.0, 1.0]), "late": st(0.2, p), "stale": st(0.0, p),
-           "nan": st(0.01, p + [math.nan, 0.0, 0.0])}[case]
+           "nan": st(0.01, p + [math.nan, 0.0, 0.0]), "slow clock": st(1e-6, p),
+           "force": _state(0.01, p, w=[0.0, 0.0, 1e6, 0.0, 0.0, 0.0]),
+           "torque": _state(0.01, p, w=[0.0, 0.0, 0.0, 1e39, 0.0, 0.0]),
+           "tip speed": _state(0.01, p, v=[1e6, 0.0, 0.0]),
+           "joint position": _state(0.01, p, q=q + [0.0, 0.0, 0.0, 3.0, 0.0, 0.0, 0.0], dq=np.zeros(7)),
+           "joint speed": _state(0.01, p, q=q, dq=[-40.0, 0, 0, 0, 0, 0, 0])}[case]
     with pytest.raises(SafetyStop, match=match) as e:
         rt.tick(nxt)
     assert "\n" not in str(e.value) and rt.ticks == 1
+    np.testing.assert_array_equal(rt.last_observation, obs)       # the policy never saw it
+    rt.tick(_state(0.01, p, q=q, dq=np.zeros(7)))                 # a plausible state with joints: believed
+    assert rt.ticks == 2
+
+
+def test_a_1e39_state_is_stopped_as_a_state_not_blamed_on_the_policy(art):
+    """The issue's case: a 1e39 wrench became inf in the observation and the stop said 'policy
+    returned nan'. Now the state stops, naming the field, and the policy is never queried."""
+    top = np.array(spec_of(art)["reference"]["sim_nominal_hole_top"])
+    rt = runtime(art)
+    p, _ = _states(top)
+    asked = []
+    act = rt.act
+    rt.act = lambda o: (asked.append(o), act(o))[1]
+    with pytest.raises(SafetyStop, match=r"implausible state: RobotState.wrench force \|\|f\|\| = 1\.73205e\+39 N > max_force") as e:
+        rt.tick(_state(0.0, p, w=[1e39] * 6))
+    assert "policy" not in str(e.value) and asked == [] and rt.ticks == 0
+
+
+def test_the_period_is_the_robots_never_the_files(copy):
+    """The issue's case: rewriting timing.command_period_s made the runtime integrate the bounded
+    reference over that period while the robot ticks every 10 ms (0.15-1.62 m/s under a 0.03 m/s
+    cell). Now the file is refused naming field, value and the robot's period; a robot of another
+    period is refused by run_robot_episode; and a command moving the equilibrium by more than
+    v_max * period stops, whatever xdot_d says."""
+    from parl.deploy.runtime import check_robot
+
+    spec = spec_of(copy)
+    for bad in (0.05, 0.1, 0.5):
+        spec["timing"]["command_period_s"] = bad
+        resign(copy, spec)
+        with pytest.raises(ValueError, match=rf"timing\.command_period_s={bad} s differs from the robot's control "
+                                             r"period 0\.01 s") as e:
+            runtime(copy)
+        assert "\n" not in str(e.value)
+    spec["timing"]["command_period_s"] = 0.01
+    resign(copy, spec)
+    rt = runtime(copy)
+    assert rt.period == 0.01
+    with pytest.raises(ValueError, match=r"robot's control period 0\.016 s differs from the runtime's 0\.01 s"):
+        check_robot(SimRobot(steps_per_command=16), rt)
+    with pytest.raises(ValueError, match="command_period=0: allowed"):
+        PolicyRuntime(copy, [0.5, 0.0, 0.18], safety=cell(copy), command_period=0)
+    # a reference integrating over 10 periods (what the old runtime did for command_period_s=0.1)
+    robot = SimRobot(seed=0)
+    robot.reset()
+    rt = PolicyRuntime(copy, robot.goal_hat, safety=robot.safety, workspace_origin=robot.nominal_hole_top,
+                       command_period=robot.command_period)
+    rt.reference.dt = 10 * rt.period
+    with pytest.raises(SafetyStop, match=r"unsafe command not sent: \|\|x_d - x_d_prev\|\| = .* in one 10 ms "
+                                         r"period > v_max \* period = 0\.0003 m") as e:
+        run_robot_episode(robot, rt, 50)
+    assert len(e.value.log["time"]) < 50
 
 
 def test_episode_stop_writes_the_trajectory_and_holds(art, tmp_path):

@@ -80,16 +80,18 @@ def test_trains_and_exports(trained):
     assert spec["reference"]["applies"] == ["v_max"]
 
 
-def test_runtime_reproduces_training_env(trained, registered):
+def test_runtime_reproduces_training_env(trained, registered, tmp_path):
     """The exported artifact on the robot side (PolicyRuntime on SimRobot, imported class via
     policy.json's kwargs.cls) drives the peg along the training env's trajectory."""
     from test_deploy import check_bounds, env_rollout
+    from test_deploy_trust import for_robot_period
 
     from parl.config import env_kwargs
     from parl.deploy.runtime import PolicyRuntime, run_robot_episode
     from parl.deploy.sim_robot import SimRobot
 
     run_dir, art, _ = trained
+    art = for_robot_period(art, tmp_path / "art", 0.016)    # a 16 ms robot: the baselines' schedule
     cfg = OmegaConf.load(run_dir / "config.yaml")
     task = dataclasses.replace(env_kwargs(cfg)["task"], frozen_noise=True, timeout=10.0)
     offset = (0.012, -0.007)

@@ -242,7 +242,7 @@ def test_command_violating_a_bound_is_not_sent(cell, scripted, tmp_path):
 
     rt.reference.step = faulty
     path = tmp_path / "bound.npz"
-    with pytest.raises(SafetyStop, match=r"tick 50: unsafe command not sent: \|\|x_d - p\|\|") as e:
+    with pytest.raises(SafetyStop, match=r"tick 50: unsafe command not sent: .*\|\|x_d - p\|\|") as e:
         run_robot_episode(robot, rt, 300, trajectory_path=path)
     assert len(sent) == 50 and len(e.value.log["time"]) == 50
     assert all(not rt.limits.violations(x, np.zeros(3), p) for x, p in zip(sent, e.value.log["tip_pos"]))

@@ -12,7 +12,12 @@ within the cell's k_max / d_max (PolicyRuntime refuses otherwise). It commands n
 Without --dry-run it takes control (franky's Cartesian impedance at the current pose), runs up
 to --episodes episodes of --seconds each through PolicyRuntime and writes each episode's
 trajectory (npz, with the stop reason) to --out. Any stop -- a bound, an implausible or late
-state, a robot fault -- ends the run with its one-line reason and exit 1.
+state, a robot fault, any error after control was taken, Ctrl-C -- holds the robot (FrankyRobot.hold)
+and ends the run with its one-line reason and exit 1 (130 for Ctrl-C).
+
+Time is the robot's: the runtime runs at FrankyRobot's control period (the contract's 10 ms), a
+policy.json whose timing.command_period_s differs is refused before connecting, and --seconds is
+converted to ticks with the robot's period.
 
 The wrench: --wrench ext (a stock Franka's external-wrench estimate, K_F_ext_hat_K; a different
 sensor from the paper's wrist F/T -- docs/deploy.md). franky-sim served by
@@ -21,6 +26,7 @@ sensor from the paper's wrist F/T -- docs/deploy.md). franky-sim served by
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from pathlib import Path
@@ -89,29 +95,83 @@ def dry_run_checks(robot, runtime, samples: int = 20) -> list[tuple[bool, str]]:
     return out
 
 
+def _line(e: BaseException) -> str:
+    return " ".join(str(e).split())
+
+
+def _hold(robot) -> str:
+    """Hold the robot (a no-op where it is already held); '' or the hold's own failure, one line."""
+    try:
+        robot.hold()
+    except Exception as e:   # noqa: BLE001 - reported, the stop stands
+        return f" (hold failed: {type(e).__name__}: {_line(e)})"
+    return ""
+
+
+def run_episodes(robot, rt, episodes: int, seconds: float, out: Path) -> int:
+    """`episodes` episodes of `seconds` (robot clock, converted with the robot's period) on a
+    checked robot; exit status. Every exit after `robot.start()` -- a stop, any exception, Ctrl-C --
+    holds the robot first and prints one line."""
+    from parl.deploy.robot import SafetyStop
+    from parl.deploy.runtime import run_robot_episode
+
+    ticks = int(round(seconds / robot.command_period))
+    started = False
+    try:
+        for ep in range(episodes):
+            started = True            # before start(): a start that fails half-way is held too
+            robot.start()
+            rt.reset()
+            log = run_robot_episode(robot, rt, ticks, trajectory_path=out / f"episode_{ep}.npz")
+            robot.hold()
+            print(f"parl.deploy: episode {ep}: {len(log['time'])} ticks, {rt.decisions} decisions -> {out / f'episode_{ep}.npz'}")
+    except BaseException as e:   # noqa: BLE001 - every exit holds the robot
+        held = _hold(robot) if started else ""
+        if isinstance(e, KeyboardInterrupt):
+            print(f"parl.deploy: interrupted; the robot was held{held}", file=sys.stderr)
+            return 130
+        if not isinstance(e, Exception):
+            raise
+        why = _line(e) if isinstance(e, SafetyStop) else f"{type(e).__name__}: {_line(e)}"
+        print(f"parl.deploy: stopped: {why}; the robot was held{held}", file=sys.stderr)
+        return 1
+    return 0
+
+
 def main(argv=None) -> int:
     a = _parser().parse_args(argv)
     code_trust.apply_arguments(a)
-    from parl.deploy.robot import SafetyStop
-    from parl.deploy.runtime import PolicyRuntime, run_robot_episode
+    from parl.deploy.robot import COMMAND_PERIOD
+    from parl.deploy.runtime import PolicyRuntime, check_robot
     from parl.deploy.safety import load_safety
 
+    if a.episodes < 1 or not (math.isfinite(a.seconds) and a.seconds > 0):
+        print(f"parl.deploy: --episodes {a.episodes} --seconds {a.seconds}: allowed: episodes >= 1, "
+              "seconds a finite number > 0", file=sys.stderr)
+        return 2
+    period = COMMAND_PERIOD      # FrankyRobot's control period: the runtime runs at it
     try:
         safety = load_safety(a.safety)
-        rt = PolicyRuntime(a.artifact, a.goal, safety=safety, workspace_origin=a.workspace_origin)
+        rt = PolicyRuntime(a.artifact, a.goal, safety=safety, workspace_origin=a.workspace_origin,
+                           command_period=period)
     except (FileNotFoundError, ValueError, TypeError) as e:
-        print(f"parl.deploy: {' '.join(str(e).split())}", file=sys.stderr)
+        print(f"parl.deploy: {_line(e)}", file=sys.stderr)
         return 2
     print(f"parl.deploy: task {rt.task_name!r}, interface {rt.spec['interface']['name']!r}")
     for note in rt.notes:
         print(f"parl.deploy: note: {note}")
-    from parl.deploy.franky_robot import FrankyRobot, RobotFault
+    from parl.deploy import franky_robot
 
     try:
-        robot = FrankyRobot(a.host, tool=a.tool, nominal_gains=rt.nominal_gains, realtime=a.realtime,
-                            state_timeout=safety.command_timeout)
+        robot = franky_robot.FrankyRobot(a.host, tool=a.tool, nominal_gains=rt.nominal_gains, realtime=a.realtime,
+                                         state_timeout=safety.command_timeout, period=period)
     except Exception as e:   # noqa: BLE001 - libfranka's connection errors have several types
-        print(f"parl.deploy: cannot connect to {a.host}: {type(e).__name__}: {' '.join(str(e).split())}", file=sys.stderr)
+        print(f"parl.deploy: cannot connect to {a.host}: {type(e).__name__}: {_line(e)}", file=sys.stderr)
+        return 2
+    try:
+        check_robot(robot, rt)      # e.g. a policy trained with reference.integration=update
+    except ValueError as e:
+        print(f"parl.deploy: {_line(e)}; nothing was commanded", file=sys.stderr)
         return 2
     if a.dry_run:
         checks = dry_run_checks(robot, rt)
@@ -120,18 +180,7 @@ def main(argv=None) -> int:
         bad = sum(not ok for ok, _ in checks)
         print(f"parl.deploy: dry run {'passed' if not bad else f'failed ({bad} checks)'}; nothing was commanded")
         return 0 if not bad else 1
-    out = Path(a.out)
-    try:
-        for ep in range(a.episodes):
-            robot.start()
-            rt.reset()
-            log = run_robot_episode(robot, rt, int(round(a.seconds / rt.period)), trajectory_path=out / f"episode_{ep}.npz")
-            robot.hold()
-            print(f"parl.deploy: episode {ep}: {len(log['time'])} ticks, {rt.decisions} decisions -> {out / f'episode_{ep}.npz'}")
-    except (SafetyStop, RobotFault) as e:
-        print(f"parl.deploy: stopped: {e}", file=sys.stderr)
-        return 1
-    return 0
+    return run_episodes(robot, rt, a.episodes, a.seconds, Path(a.out))
 
 
 if __name__ == "__main__":

@@ -130,7 +130,20 @@ class FrankyRobot:
             # K_F_ext_hat_K: robot-on-environment wrench in the stiffness frame K (= EE frame unless
             # EE_T_K is set); the tool frame here is the EE frame, z along the tool.
             wrench = np.asarray(s.K_F_ext_hat_K, dtype=np.float64)
-        return RobotState(time=float(s.time.to_sec()), tip_pos=p + r, tip_vel=v + np.cross(w, r), wrench=wrench)
+        return RobotState(time=float(s.time.to_sec()), tip_pos=p + r, tip_vel=v + np.cross(w, r), wrench=wrench,
+                          q=np.asarray(s.q, dtype=np.float64), dq=np.asarray(s.dq, dtype=np.float64))
+
+    @property
+    def command_period(self) -> float:
+        """s, this adapter's control period (`period`): the one PolicyRuntime must run at."""
+        return self.period
+
+    @property
+    def equilibrium(self):
+        """(3,) m, the tip equilibrium published now (None before `start`): where the runtime
+        starts its reference, so its first command moves the equilibrium by at most v_max * period
+        from where the arm is held, not from where the tip sags to."""
+        return None if self._x_e is None else np.array(self._x_e, dtype=np.float64)
 
     def frames(self) -> dict:
         """What the dry run reports: EE pose, tip, the tool transform, F_T_EE / EE_T_K, mode, errors."""

@@ -17,9 +17,15 @@ Frames and units (SI throughout)
                tared for the tool's weight at the current orientation (a free hold reads ~0), in
                the sensor frame: z along the tool from flange to tip, so pressing down reads +f_z.
   time         s, monotonic, of the sample.
+  q, dq        optional (7,) rad and rad/s, the arm's joint positions and velocities (FrankyRobot
+               and SimRobot report them; None where an adapter has none): checked for
+               plausibility only (parl.deploy.safety.implausible), never observed by a policy.
 
 Rates
-  `read_state` and `command` alternate at 100 Hz (period 10 ms, `COMMAND_PERIOD`). The robot's
+  `read_state` and `command` alternate at 100 Hz (period 10 ms, `COMMAND_PERIOD`). An adapter
+  with another control period says so as `command_period` (s); the runtime runs at that period,
+  never at one a policy file states (PolicyRuntime refuses a policy.json whose
+  timing.command_period_s differs, run_robot_episode a robot whose period differs). The robot's
   own 1 kHz Cartesian impedance controller tracks its equilibrium x_e between commands:
   F = K (x_e - p) + D (xdot_e - v) on the translation, orientation held fixed (the tool pointing
   down; peg-in-hole: on the insertion axis), null space regulated. `command` blocks until the
@@ -43,7 +49,10 @@ Commands
 Safety bounds (held by every command `PolicyRuntime.tick` returns; `SafetyLimits` checks them)
   The deployment's own bounds (parl.deploy.safety: the robot owner's cell file, never the
   policy's), tightened by the policy's where policy.json reference.applies names them and by
-  its workspace box: x_d inside the workspace box (task frame), ||xdot_d|| <= v_max and
+  its workspace box: x_d inside the workspace box (task frame), ||xdot_d|| <= v_max, the
+  equilibrium's displacement per command ||x_d(k) - x_d(k-1)|| <= v_max * command_period (the
+  robot's period: what moves the arm; x_d(-1) is the robot's equilibrium when the episode
+  starts, the adapter's optional `equilibrium` property, else the tip) and
   ||x_d - tip_pos|| <= l_max (tip_pos: the state read this tick; plus the tip's distance outside
   the workspace box, where the box projection after the lead clamp wins), and commanded gains
   within k_max / d_max. For PA-RL with the defaults (v_max
@@ -84,11 +93,15 @@ class RobotState:
     tip_pos: np.ndarray    # (3,) m, task frame
     tip_vel: np.ndarray    # (3,) m/s, task frame
     wrench: np.ndarray     # (6,) N, N m; tared, sensor frame
+    q: Optional[np.ndarray] = None     # (7,) rad, joint positions, where the adapter reports them
+    dq: Optional[np.ndarray] = None    # (7,) rad/s, joint velocities, likewise
 
     def validated(self) -> "RobotState":
         """A copy with float64 arrays of the right shapes; ValueError on wrong shapes or non-finite values."""
         out = {}
-        for name, n in (("tip_pos", 3), ("tip_vel", 3), ("wrench", 6)):
+        for name, n in (("tip_pos", 3), ("tip_vel", 3), ("wrench", 6), ("q", 7), ("dq", 7)):
+            if name in ("q", "dq") and getattr(self, name) is None:
+                continue
             a = np.array(getattr(self, name), dtype=np.float64)
             if a.shape != (n,):
                 raise ValueError(f"RobotState.{name}: shape {a.shape}; allowed: ({n},)")
@@ -139,8 +152,12 @@ class SafetyLimits:
     k_max: np.ndarray = field(default_factory=lambda: np.full(3, np.inf))   # (3,) N/m
     d_max: np.ndarray = field(default_factory=lambda: np.full(3, np.inf))   # (3,) N s/m
 
-    def violations(self, x_d, xdot_d, tip_pos, stiffness=None, damping=None, tol: float = 1e-9) -> list[str]:
-        """Human-readable list of the bounds a command breaks (empty: the command is safe)."""
+    def violations(self, x_d, xdot_d, tip_pos, stiffness=None, damping=None, tol: float = 1e-9,
+                   x_prev=None, period: float | None = None) -> list[str]:
+        """Human-readable list of the bounds a command breaks (empty: the command is safe). With
+        x_prev (the previous commanded x_d) and period (the robot's control period, s) also the
+        equilibrium's displacement over the period against v_max: what moves the arm, whatever
+        xdot_d says."""
         x_d, xdot_d, p = (np.asarray(v, dtype=np.float64) for v in (x_d, xdot_d, tip_pos))
         out = []
         if not (np.all(np.isfinite(x_d)) and np.all(np.isfinite(xdot_d))):
@@ -148,6 +165,11 @@ class SafetyLimits:
         v = float(np.linalg.norm(xdot_d))
         if v > self.v_max + tol:
             out.append(f"||xdot_d|| = {v:.6g} m/s > v_max = {self.v_max} m/s")
+        if x_prev is not None:
+            step = float(np.linalg.norm(x_d - np.asarray(x_prev, dtype=np.float64)))
+            if step > (self.v_max + tol) * period:
+                out.append(f"||x_d - x_d_prev|| = {step:.6g} m in one {period * 1e3:g} ms period > v_max * period "
+                           f"= {self.v_max * period:.6g} m ({step / period:.6g} m/s > v_max = {self.v_max} m/s)")
         lead = float(np.linalg.norm(x_d - p))
         # The reference projects x_d into the workspace after the lead clamp. Projection onto the
         # box is non-expansive, so with the tip outside the box by d_out (tracking overshoot of a

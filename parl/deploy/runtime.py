@@ -34,15 +34,28 @@ never drift apart. "update": the robot holds each commanded x_d for the period (
 target jumped once per update). `PolicyRuntime.integration` says which; run_robot_episode refuses a
 robot whose `integration` differs. Artifacts written before the field existed are "update".
 
-Timing. The reference runs at the command period (10 ms), which is APF's reference period, so
+Timing. The cell owns time as well as space: the runtime runs at the robot's own control period
+(`command_period`: the adapter's, `SimRobot.command_period` / `FrankyRobot.command_period`,
+default the contract's 10 ms), never at a period a policy file states. A policy.json whose
+timing.command_period_s differs is refused (a file could otherwise integrate the bounded
+reference over a longer period than the robot's and move the equilibrium faster than v_max
+while every xdot_d reads v_max), and run_robot_episode refuses a robot whose period differs;
+every command's displacement from the previous one is checked against v_max * period.
+The reference runs at the command period (10 ms), which is APF's reference period, so
 for APF (decisions every 200 ticks) the runtime reproduces the training env's schedule exactly
 (with integration "tick": exactly while no bound is active inside a period -- the runtime applies
 the lead bound and X at the command instants, the training env at every tick).
 The baselines were trained with one reference update per 16 ms decision: at a 10 ms command
 period their decisions are taken on the first tick at or after each multiple of 16 ms (10 or 20 ms
 apart, 62.5 Hz on average) and the reference integrates at 10 ms; `exact_timing` tells which case
-applies. A robot that accepts commands every 16 ms can pass `command_period=0.016` to get the
-training schedule.
+applies. A robot whose control period is 16 ms gets the training schedule, for a policy file
+written for such a robot (timing.command_period_s 0.016).
+
+States. `check_state` believes only plausible states, before the policy sees them: finite and
+well-formed, the wrench, the tip speed and (where reported) the joint states within the cell's
+and the arm's plausibility bounds (parl.deploy.safety.implausible), the robot clock advancing
+per tick by at least half the robot's period (a slower clock is not the robot's present) and by
+at most the cell's command_timeout, the tip moving at most max_tip_jump.
 
 Loading trusts nothing the artifact says (load_artifact): policy.json is parsed as JSON (NaN and
 Infinity refused), the weights are read as raw float32 bytes (parl.deploy.weights, the safetensors
@@ -78,7 +91,7 @@ import torch
 from parl.control.gains import TranslationalGains
 from parl.control.reference import BoundedReference
 from parl.deploy.robot import COMMAND_PERIOD, RobotState, SafetyStop
-from parl.deploy.safety import DeploymentSafety, effective_limits
+from parl.deploy.safety import DeploymentSafety, effective_limits, implausible
 from parl.interfaces import LawContext, get_interface
 from parl.interfaces.base import check_reference_bounds
 from parl.tasks.base import ObsScale
@@ -92,6 +105,9 @@ SPEC_FILE = "policy.json"
 SPEC_FORMAT = "parl-policy/3"
 SPEC_HASH_KEY = "policy.json.sha256"  # the weights file's metadata: the policy.json it belongs to
 _MAX_SPEC_BYTES = 16 << 20
+# A state's clock must advance by at least this fraction of the robot's period per tick: every
+# adapter returns from `command` one period later on the robot's clock (a real one waits for it).
+MIN_CLOCK_ADVANCE = 0.5
 
 
 def _no_constant(name: str):
@@ -227,6 +243,19 @@ def _task_of(spec: dict) -> tuple[str, str | None, dict, list[str]]:
     return DEFAULT_TASK, cls, params, [note]
 
 
+def _robot_period(command_period, file_period: float) -> float:
+    """The runtime's period: the robot's (command_period, default COMMAND_PERIOD); ValueError
+    when it is not a positive number or policy.json timing.command_period_s differs from it."""
+    p = COMMAND_PERIOD if command_period is None else command_period
+    if isinstance(p, bool) or not isinstance(p, (int, float)) or not (math.isfinite(p) and p > 0):
+        raise ValueError(f"command_period={command_period!r}: allowed: the robot's control period, a finite number > 0 s")
+    if abs(file_period - p) > 1e-9:
+        raise ValueError(f"{SPEC_FILE} timing.command_period_s={file_period!r} s differs from the robot's control "
+                         f"period {float(p)!r} s: the runtime runs at the robot's period, never a file's; allowed: "
+                         f"{float(p)!r}")
+    return float(p)
+
+
 def _vec(name: str, v, n: int = 3) -> np.ndarray:
     a = np.array(v, dtype=np.float64)
     if a.shape != (n,) or not np.all(np.isfinite(a)):
@@ -246,12 +275,14 @@ class PolicyRuntime:
                       placed around (policy.json reference.workspace is relative to it; peg-in-hole:
                       the nominal hole top). Default: the task observer's estimate from goal_hat
                       (peg-in-hole: goal_hat + goal_depth z); required for a task that gives none.
-    command_period    s, the tick period (default policy.json timing.command_period_s, 10 ms).
+    command_period    s, the robot's own control period (the adapter's `command_period`; default
+                      the contract's COMMAND_PERIOD, 10 ms). policy.json timing.command_period_s
+                      must equal it (ValueError otherwise): the file never sets the period.
 
-    Every `tick` checks its state (finite, timestamp advancing by at most safety.command_timeout,
-    the tip moved at most safety.max_tip_jump since the last state) and its own command against
-    `limits` (and the gains against k_max / d_max) and raises SafetyStop (one line) instead of
-    returning anything that fails.
+    Every `tick` checks its state (`check_state`: plausible, before the policy sees it) and its
+    own command against `limits` (x_d in the box, ||xdot_d|| <= v_max, the displacement from the
+    previous command <= v_max * period, the lead <= l_max, the gains against k_max / d_max) and
+    raises SafetyStop (one line) instead of returning anything that fails.
     """
 
     def __init__(self, artifact_dir, goal_hat, *, safety: DeploymentSafety, workspace_origin=None,
@@ -321,10 +352,7 @@ class PolicyRuntime:
         self.limits = effective_limits(self.safety, v_pol if "v_max" in applies else math.inf,
                                        l_pol if "l_max" in applies else math.inf, origin + low, origin + high)
         tm = spec["timing"]
-        self.period = float(command_period if command_period is not None
-                            else _bound("timing.command_period_s", tm["command_period_s"]))
-        if not (math.isfinite(self.period) and self.period > 0):
-            raise ValueError(f"command_period={command_period}: must be > 0 s")
+        self.period = _robot_period(command_period, _bound("timing.command_period_s", tm["command_period_s"]))
         self.decision_period = _bound("timing.decision_period_s", tm["decision_period_s"])
         ratio = self.decision_period / self.period
         self._decision_every = int(round(ratio)) if abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1 else None
@@ -367,30 +395,48 @@ class PolicyRuntime:
         self._started = False
         self._next_decision_t = 0.0
         self._last_state: RobotState | None = None
+        self._x_prev: np.ndarray | None = None           # the last commanded x_d (start: the reference's)
         self.last_observation: np.ndarray | None = None
         self.last_action: np.ndarray | None = None       # normalized, as the policy returned it
 
-    def _start(self, s: RobotState) -> None:
+    def _start(self, s: RobotState, equilibrium=None) -> None:
         if not self.limits.contains(s.tip_pos):
             raise SafetyStop(f"tip {np.round(s.tip_pos, 4).tolist()} m is outside the workspace "
                              f"[{self.limits.ws_low.tolist()}, {self.limits.ws_high.tolist()}]; not starting")
         self.interface.reset(self._ctx)
-        self.reference.reset(s.tip_pos, s.tip_pos)
+        if equilibrium is None:
+            self._x_prev = self.reference.reset(s.tip_pos, s.tip_pos)
+        else:
+            # The reference starts where the robot holds its equilibrium (a held arm's tip sags
+            # off it), and the first command's displacement is measured from there.
+            x_e = np.array(equilibrium, dtype=np.float64)
+            if x_e.shape != (3,) or not np.all(np.isfinite(x_e)):
+                raise SafetyStop(f"implausible state: the robot's equilibrium {equilibrium!r}; allowed: 3 finite numbers (m)")
+            self.reference.reset(x_e, s.tip_pos)
+            self._x_prev = x_e
         self._started = True
 
     def check_state(self, state: RobotState) -> RobotState:
-        """The state, validated; SafetyStop (one line) for a non-finite or malformed state, a
-        timestamp that does not advance or advances by more than command_timeout (a late state),
-        or a tip that moved more than max_tip_jump since the previous state."""
+        """The state, validated; SafetyStop (one line, naming the field and value) for a non-finite
+        or malformed state, one beyond the plausibility bounds (parl.deploy.safety.implausible:
+        wrench, tip speed, joint states), a timestamp that does not advance, advances by less than
+        half the robot's period (a slow clock) or by more than command_timeout (a late state), or a
+        tip that moved more than max_tip_jump since the previous state."""
         try:
             s = state.validated()
         except ValueError as e:
             raise SafetyStop(f"implausible state: {e}") from None
+        bad = implausible(s, self.safety)
+        if bad:
+            raise SafetyStop(f"implausible state: {bad}; nothing commanded")
         prev = self._last_state
         if prev is not None:
             dt = s.time - prev.time
             if not dt > 0:
                 raise SafetyStop(f"stale state: time {s.time:.6f} s does not advance past {prev.time:.6f} s")
+            if dt < MIN_CLOCK_ADVANCE * self.period:
+                raise SafetyStop(f"implausible state: RobotState.time advanced {dt * 1e3:.6g} ms in one tick < "
+                                 f"{MIN_CLOCK_ADVANCE:g} x the robot's {self.period * 1e3:g} ms period (a slow or wrong clock)")
             if dt > self.safety.command_timeout:
                 raise SafetyStop(f"late state: {dt * 1e3:.1f} ms since the previous one > command_timeout "
                                  f"{self.safety.command_timeout * 1e3:.1f} ms")
@@ -436,12 +482,14 @@ class PolicyRuntime:
             return True
         return False
 
-    def tick(self, state: RobotState):
+    def tick(self, state: RobotState, equilibrium=None):
         """One command period: returns (x_d (3,) m, xdot_d (3,) m/s, K (3,) N/m | None, D (3,) N s/m | None);
-        SafetyStop instead of a command that breaks `limits` or for an implausible state."""
+        SafetyStop instead of a command that breaks `limits` or for an implausible state.
+        `equilibrium` (first tick of an episode only): the robot's equilibrium now, task frame,
+        where the reference starts (default: the tip)."""
         s = self.check_state(state)
         if not self._started:
-            self._start(s)
+            self._start(s, equilibrium)
         self._last_state = s
         if self._decision_due():
             obs = self.observation(s)
@@ -452,9 +500,10 @@ class PolicyRuntime:
         v_des = self.interface.desired_velocity(s.tip_pos, s.tip_vel, self._ctx)
         x_d, xdot_d = self.reference.step(v_des, s.tip_pos)
         K, D = (self._ctx.gains.K.copy(), self._ctx.gains.D.copy()) if self._commands_gains else (None, None)
-        bad = self.limits.violations(x_d, xdot_d, s.tip_pos, K, D)
+        bad = self.limits.violations(x_d, xdot_d, s.tip_pos, K, D, x_prev=self._x_prev, period=self.period)
         if bad:
             raise SafetyStop(f"tick {self.ticks}: unsafe command not sent: {'; '.join(bad)}")
+        self._x_prev = x_d.copy()
         self.ticks += 1
         return x_d, xdot_d, K, D
 
@@ -470,6 +519,20 @@ def write_trajectory(path, log: dict, reason: str = "") -> Path:
     return path
 
 
+def check_robot(robot, runtime: PolicyRuntime) -> None:
+    """ValueError (one line) for a robot the runtime cannot drive: one integrating the target by
+    another rule than the policy's, or one whose control period (`command_period`; a robot that
+    declares none follows the contract's COMMAND_PERIOD) is not the runtime's."""
+    mode = getattr(robot, "integration", None)
+    if mode is not None and mode != runtime.integration:
+        raise ValueError(f"robot integrates the target per {mode!r}, the policy was trained with "
+                         f"{runtime.integration!r} (policy.json reference.integration)")
+    period = getattr(robot, "command_period", COMMAND_PERIOD)
+    if abs(period - runtime.period) > 1e-9:
+        raise ValueError(f"robot's control period {period!r} s differs from the runtime's {runtime.period!r} s: "
+                         "build the PolicyRuntime with command_period=robot.command_period")
+
+
 def run_robot_episode(robot, runtime: PolicyRuntime, max_ticks: int, done=None, trajectory_path=None) -> dict:
     """Drive `robot` with `runtime` for up to max_ticks command periods (or until `done()`).
 
@@ -481,10 +544,7 @@ def run_robot_episode(robot, runtime: PolicyRuntime, max_ticks: int, done=None, 
     Returns the log: time, tip_pos, tip_vel, wrench, x_d, xdot_d per tick (also written to
     `trajectory_path`).
     """
-    mode = getattr(robot, "integration", None)
-    if mode is not None and mode != runtime.integration:
-        raise ValueError(f"robot integrates the target per {mode!r}, the policy was trained with "
-                         f"{runtime.integration!r} (policy.json reference.integration)")
+    check_robot(robot, runtime)
     log = {k: [] for k in LOG_KEYS}
 
     def as_arrays():
@@ -495,7 +555,7 @@ def run_robot_episode(robot, runtime: PolicyRuntime, max_ticks: int, done=None, 
             if done is not None and done():
                 break
             s = robot.read_state()
-            x_d, xdot_d, K, D = runtime.tick(s)
+            x_d, xdot_d, K, D = runtime.tick(s, getattr(robot, "equilibrium", None))
             log["time"].append(float(s.time))
             log["tip_pos"].append(np.asarray(s.tip_pos, dtype=float))
             log["tip_vel"].append(np.asarray(s.tip_vel, dtype=float))

@@ -16,10 +16,30 @@ A cell file is a JSON object with exactly these keys (SI units, task frame; parl
   command_timeout    s       largest gap between two consecutive state timestamps (and, for a
                              robot adapter, the longest wait for a state): a later state stops
 
-Every key is required and must be finite and > 0 (workspace_low < workspace_high per axis): a
-NaN or missing bound is an error, never "no bound". The policy's trained bounds (policy.json
+Every key above is required and must be finite and > 0 (workspace_low < workspace_high per axis):
+a NaN or missing bound is an error, never "no bound". The policy's trained bounds (policy.json
 reference, where `applies` names them, and its workspace box) may only tighten these:
 `effective_limits` takes the smaller of each and the intersection of the boxes.
+
+Plausibility bounds: what a state may report before the runtime believes it (`implausible`; a
+state beyond any of them stops the episode, naming the field, before the policy sees it). Optional
+in a cell file (finite and > 0 where given); the defaults are far beyond what the arm can do, so
+only a sensing or transport fault reaches them:
+
+  max_force          N       ||wrench[0:3]||, default 1000: the Franka arms' largest joint torque is
+                             87 N m (joints 1-4), under 300 N at a tool 0.3 m or more from those
+                             axes, and their payload is 3 kg
+  max_torque         N m     ||wrench[3:6]||, default 100: above that largest joint torque
+  max_tip_speed      m/s     ||tip_vel||, default 2.5: the arms' published Cartesian limits (1.7 m/s
+                             translation, 2.5 rad/s rotation of the flange) keep a tip within 0.3 m
+                             of the flange below 1.7 + 2.5 x 0.3 = 2.45 m/s; the cell's own v_max is
+                             some cm/s
+
+and, for an adapter that reports joint states (RobotState.q, dq), the robot model's limits: the
+union of the Panda's and the FR3's published joint ranges (libfranka, "Robot and interface
+specifications") widened by Q_MARGIN, and 1.5 x their largest joint speeds (a Franka stops itself
+at its limit). The robot clock's advance per tick is checked by the runtime against the robot's
+own period (PolicyRuntime.check_state).
 """
 from __future__ import annotations
 
@@ -34,7 +54,19 @@ from parl.deploy.robot import SafetyLimits
 
 _SCALARS = ("v_max", "l_max", "max_tip_jump", "command_timeout")
 _VECTORS = ("workspace_low", "workspace_high", "k_max", "d_max")
-FIELDS = _SCALARS + _VECTORS
+REQUIRED = _SCALARS + _VECTORS
+# Plausibility bounds (module docstring): optional keys, these defaults where a cell file omits them.
+PLAUSIBILITY_DEFAULTS = {"max_force": 1000.0, "max_torque": 100.0, "max_tip_speed": 2.5}
+FIELDS = REQUIRED + tuple(PLAUSIBILITY_DEFAULTS)
+
+# The Franka arms' published joint limits (libfranka's "Robot and interface specifications", Panda
+# and FR3), as their union: a reading outside it (by more than Q_MARGIN, sensing noise) is no pose
+# either arm can take; joint speeds beyond DQ_FACTOR x the larger published limit likewise.
+FRANKA_Q_LOW = np.array([-2.8973, -1.7837, -2.9007, -3.0718, -2.8973, -0.0175, -3.0159])
+FRANKA_Q_HIGH = np.array([2.8973, 1.7837, 2.9007, -0.0698, 2.8973, 4.5169, 3.0159])
+FRANKA_DQ_MAX = np.array([2.62, 2.62, 2.62, 2.62, 5.26, 4.18, 5.26])
+Q_MARGIN = 0.1      # rad
+DQ_FACTOR = 1.5
 
 
 @dataclass(frozen=True)
@@ -49,6 +81,9 @@ class DeploymentSafety:
     d_max: np.ndarray
     max_tip_jump: float
     command_timeout: float
+    max_force: float = PLAUSIBILITY_DEFAULTS["max_force"]
+    max_torque: float = PLAUSIBILITY_DEFAULTS["max_torque"]
+    max_tip_speed: float = PLAUSIBILITY_DEFAULTS["max_tip_speed"]
 
     @classmethod
     def from_dict(cls, d, source: str = "safety") -> "DeploymentSafety":
@@ -56,13 +91,13 @@ class DeploymentSafety:
         if not isinstance(d, dict):
             raise ValueError(f"{source}: a JSON object with keys {list(FIELDS)}, got {type(d).__name__}")
         unknown = sorted(set(d) - set(FIELDS))
-        missing = [k for k in FIELDS if k not in d]
+        missing = [k for k in REQUIRED if k not in d]
         if unknown or missing:
             raise ValueError(f"{source}: " + "; ".join(
                 ([f"unknown keys {unknown}"] if unknown else []) + ([f"missing keys {missing}"] if missing else []))
-                + f"; allowed: exactly {list(FIELDS)}")
+                + f"; allowed: exactly {list(REQUIRED)}, optionally {list(PLAUSIBILITY_DEFAULTS)}")
         out = {}
-        for k in _SCALARS:
+        for k in _SCALARS + tuple(k for k in PLAUSIBILITY_DEFAULTS if k in d):
             v = d[k]
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{source}.{k}={v!r}: allowed: a finite number > 0")
@@ -83,6 +118,35 @@ class DeploymentSafety:
 
     def to_dict(self) -> dict:
         return {k: (getattr(self, k).tolist() if k in _VECTORS else getattr(self, k)) for k in FIELDS}
+
+
+def implausible(state, safety: DeploymentSafety) -> str | None:
+    """The first field of a (validated) RobotState beyond the plausibility bounds (module
+    docstring), as one line naming it, its value and the bound; None for a plausible state."""
+    w = np.asarray(state.wrench, dtype=np.float64)
+    # math.hypot: no overflow to inf for a 1e300 reading, so the message carries its value
+    for field, value, bound, unit in (
+            ("wrench force ||f||", math.hypot(*w[:3]), ("max_force", safety.max_force), "N"),
+            ("wrench torque ||tau||", math.hypot(*w[3:]), ("max_torque", safety.max_torque), "N m"),
+            ("tip_vel ||v||", math.hypot(*np.asarray(state.tip_vel, dtype=np.float64)),
+             ("max_tip_speed", safety.max_tip_speed), "m/s")):
+        if value > bound[1]:
+            return f"RobotState.{field} = {value:.6g} {unit} > {bound[0]} {bound[1]:g} {unit}"
+    if state.q is not None:
+        q = np.asarray(state.q, dtype=np.float64)
+        out = np.flatnonzero((q < FRANKA_Q_LOW - Q_MARGIN) | (q > FRANKA_Q_HIGH + Q_MARGIN))
+        if out.size:
+            j = int(out[0])
+            return (f"RobotState.q[{j}] = {q[j]:.6g} rad outside the arm's joint range [{FRANKA_Q_LOW[j]}, "
+                    f"{FRANKA_Q_HIGH[j]}] +- {Q_MARGIN} rad")
+    if state.dq is not None:
+        dq = np.abs(np.asarray(state.dq, dtype=np.float64))
+        out = np.flatnonzero(dq > DQ_FACTOR * FRANKA_DQ_MAX)
+        if out.size:
+            j = int(out[0])
+            return (f"RobotState.dq[{j}] = {state.dq[j]:.6g} rad/s beyond {DQ_FACTOR} x the arm's joint speed "
+                    f"limit {FRANKA_DQ_MAX[j]} rad/s")
+    return None
 
 
 def load_safety(path) -> DeploymentSafety:

@@ -21,6 +21,7 @@ import numpy as np
 
 from parl.control.reference import BoundedReference
 from parl.deploy.robot import COMMAND_PERIOD, RobotState
+from parl.sim.model import NJ
 from parl.sim.impedance import ImpedanceGains
 from parl.sim.world import AdvanceResult
 from parl.tasks.registry import make_task
@@ -52,7 +53,13 @@ class SimRobot:
 
     @property
     def command_period(self) -> float:
+        """s, the control period (steps_per_command physics steps): the one PolicyRuntime must run at."""
         return self.steps_per_command * self.sim.dt
+
+    @property
+    def equilibrium(self) -> np.ndarray:
+        """(3,) m, task frame: the equilibrium the controller tracks now (the runtime starts there)."""
+        return self._equilibrium.x_d.copy()
 
     @property
     def safety(self):
@@ -92,7 +99,7 @@ class SimRobot:
         mujoco.mj_comPos(m, d)                      # cdof / subtree_com for the Jacobian
         mujoco.mj_jacSite(m, d, self._jacp, None, self._site)
         return RobotState(time=s.tick * s.dt, tip_pos=d.site_xpos[self._site].copy(),
-                          tip_vel=self._jacp @ d.qvel, wrench=wrench)
+                          tip_vel=self._jacp @ d.qvel, wrench=wrench, q=d.qpos[:NJ].copy(), dq=d.qvel[:NJ].copy())
 
     def command(self, x_d, xdot_d, stiffness=None, damping=None) -> None:
         if self.done:
