@@ -117,8 +117,15 @@ def check_action_fields(name: str, cls, fields: dict) -> None:
             raise ConfigError(f"action.{k}={v!r}: expected {want} (action.name={name})")
 
 
+# the env group's parts (conf/env/*.yaml and conf/task/*.yaml): each is checked by its dataclass
+ENV_PARTS = ("task", "controller", "bounds", "obs_scale")
+
+
 def _env_parts(cfg):
     """make_env's keyword arguments, validated, and the interface they build (built once)."""
+    extra = [k for k in cfg.env if k not in ENV_PARTS]
+    if extra:   # `+env.foo=1`: no part reads it, so it would be stored and ignored
+        raise ConfigError(f"env.{extra[0]}: unknown field of env; allowed fields: {', '.join(ENV_PARTS)}")
     name, kw = interface_kwargs(cfg)
     out = dict(action=name, action_kwargs=kw, task=task_config(cfg), gains=controller_gains(cfg),
                bounds=reference_bounds(cfg), obs_scale=obs_scale(cfg))
@@ -126,7 +133,28 @@ def _env_parts(cfg):
         iface = get_interface(name, **kw)
     except (TypeError, ValueError) as e:
         raise ConfigError(str(e)) from None
+    ref_steps = getattr(iface, "ref_every", None)
+    if ref_steps is not None and ref_steps > iface.decision_steps:
+        # the field would be re-evaluated less often than a decision changes it: never, in effect
+        raise ConfigError(f"action.reference_period={kw.get('reference_period')}: longer than one decision "
+                          f"(action.decision_period={kw.get('decision_period')}); allowed range: "
+                          f"(0, {kw.get('decision_period')}] s")
+    _check_stiffness(out["gains"])
     return out, iface
+
+
+# Translational stiffness of the impedance controller, N/m. The 1 kHz simulation of the tip
+# diverges when sqrt(K / m_eff) dt nears 2 (K ~ 1e7 for 3 kg): a tcp_vel episode ran clean at
+# 1e6 and ended in a simulation fault at 1e7 (and at 1e12 every episode did, while the run said
+# "done"). 1e6 is also ~300x the stiffest Cartesian setting a Franka arm is run at.
+STIFFNESS_MAX = 1.0e6
+
+
+def _check_stiffness(gains) -> None:
+    k = max(float(v) for v in gains.stiffness)
+    if k > STIFFNESS_MAX:
+        raise ConfigError(f"env.controller.stiffness={list(gains.stiffness)}: allowed range (0, {STIFFNESS_MAX:g}] N/m "
+                          "per axis (stiffer than that, the 1 kHz simulation diverges)")
 
 
 def env_kwargs(cfg) -> dict:
@@ -157,7 +185,24 @@ def compose(overrides=(), check: bool = True) -> DictConfig:
 # Hydra flags after which `python -m parl.main` runs no training (help, printing the config, ...).
 _NO_RUN_FLAGS = ("-h", "--help", "--hydra-help", "-i", "--info", "-c", "--cfg", "-p", "--package", "--resolve",
                  "-sc", "--shell-completion", "--version", "-cp", "--config-path", "-cn", "--config-name",
-                 "-cd", "--config-dir", "--experimental-rerun")
+                 "-cd", "--config-dir")
+# Hydra flags that unpickle a file: --experimental-rerun loads <run dir>/.hydra/config.pickle, so
+# a planted file runs code, and the run it starts skips parl's checks.
+PICKLE_FLAGS = ("--experimental-rerun",)
+
+
+def refused_flag(args) -> str | None:
+    """One line when the command line names a flag that loads a pickle (PICKLE_FLAGS, or any
+    prefix argparse would expand to one: `--exp`), None otherwise."""
+    for a in args:
+        if a == "--":
+            break
+        flag = a.split("=", 1)[0]
+        if len(flag) > 2 and flag.startswith("--") and any(f.startswith(flag) for f in PICKLE_FLAGS):
+            return (f"{flag}: Hydra's rerun unpickles a run dir's .hydra/config.pickle, and a pickle can run any "
+                    "code: continue a run with resume=<run dir>, or rerun its command line (<run dir>/.hydra/"
+                    "overrides.yaml)")
+    return None
 
 
 def check_command_line(args) -> str | None:
@@ -178,7 +223,10 @@ def check_command_line(args) -> str | None:
     if any(a.split("=")[0] in _NO_RUN_FLAGS for a in args):
         return None
     multirun = "-m" in args or "--multirun" in args
-    overrides = [a for a in args if not a.startswith("-") and not a.lstrip("+~").startswith("hydra")]
+    # hydra.* overrides are Hydra's, except the search path: a config group outside conf/ (an
+    # external learner, task or interface) composes only with it
+    overrides = [a for a in args if not a.startswith("-") and (not a.lstrip("+~").startswith("hydra")
+                                                              or a.lstrip("+").startswith("hydra.searchpath="))]
     try:
         parsed = OverridesParser.create().parse_overrides(overrides)
         if any(o.key_or_group == "resume" and o.value() is not None for o in parsed):
@@ -186,6 +234,9 @@ def check_command_line(args) -> str | None:
         choices = []
         for o in parsed:
             key = o.get_key_element()
+            if o.key_or_group == "hydra.searchpath":   # Hydra's own key: passed through as written
+                choices.append([next(a for a in overrides if a.lstrip("+").startswith("hydra.searchpath="))])
+                continue
             if o.is_sweep_override():
                 if not (multirun and o.is_discrete_sweep()):
                     return None
@@ -294,6 +345,7 @@ def validate(cfg) -> None:
     then the rules across fields."""
     from parl.config_schema import check_schema
     check_schema(cfg)
+    _check_names(cfg)
     _, iface = _env_parts(cfg)
     a = cfg.algo
     if a.buffer_size < a.batch_size:
@@ -340,6 +392,7 @@ def validate(cfg) -> None:
                               "needs a CUDA device and torch sees none (use device=auto or cpu)")
     if len(a.hidden_sizes) == 0:
         raise ConfigError(f"algo.hidden_sizes={list(a.hidden_sizes)}: need at least one layer of >= 1 units")
+    _check_memory(cfg, iface)
     _validate_budget(cfg, iface)
     e = cfg.eval
     if len(e.grid_mm) == 0:
@@ -348,6 +401,16 @@ def validate(cfg) -> None:
     if e.every < one_decision:
         raise ConfigError(f"eval.every={e.every}: must be >= one {iface.name} decision in budget.unit={cfg.budget.unit} "
                           f"({one_decision})")
+    # The loop stops and evaluates at batch boundaries only: a batch longer than the budget or the
+    # evaluation period runs past the plan (frames_per_batch=16 on APF's smoke budget of 4,000
+    # physics steps ran 32,000 and evaluated once of the 2 planned).
+    batch = int(a.frames_per_batch) * one_decision
+    unit = "decisions" if cfg.budget.unit == "decisions" else "physics steps"
+    field, amount = min((("budget.amount", int(cfg.budget.amount)), ("eval.every", int(e.every))), key=lambda f: f[1])
+    if batch > amount:
+        raise ConfigError(f"algo.frames_per_batch={a.frames_per_batch}: one batch of {a.frames_per_batch} {iface.name} "
+                          f"decisions is up to {batch} {unit}, more than {field}={amount} (the run stops and evaluates "
+                          f"at batch boundaries only); allowed range [1, {max(1, amount // one_decision)}]")
     try:
         task_type(cfg).check_eval_grid(task_config(cfg), list(e.grid_mm))
     except ValueError as err:
@@ -358,3 +421,73 @@ def validate(cfg) -> None:
     mode = cfg.logger.get("mode", "offline")
     if cfg.logger.backend == "wandb" and mode not in WANDB_MODES:
         raise ConfigError(f"logger.mode={mode!r}: allowed: {', '.join(WANDB_MODES)} (logger.backend=wandb)")
+
+
+def _leaves_dir(name: str) -> bool:
+    """True when joining `name` to a directory would name a path outside it (absolute, or `..`
+    above it after normalization)."""
+    import os
+    norm = os.path.normpath(str(name))
+    return os.path.isabs(norm) or norm == ".." or norm.startswith(".." + os.sep)
+
+
+def _check_names(cfg) -> None:
+    """Config values that become paths stay inside the run dir: run_name is a logger's directory
+    under it (<run>/logs/<run_name>, <run>/tensorboard/<run_name>). resume_allow names fields of
+    the config (a misspelt one would let nothing through while looking as if it did)."""
+    name = cfg.get("run_name", None)
+    if name is not None and ("\x00" in str(name) or _leaves_dir(str(name))):
+        raise ConfigError(f"run_name={str(name)!r}: names a path outside the run dir (it becomes the loggers' "
+                          "directory under it); allowed: a name, or a relative path that stays below the run dir")
+    for field in cfg.get("resume_allow", None) or []:
+        if OmegaConf.select(cfg, str(field), default=_NO_FIELD) is _NO_FIELD:
+            raise ConfigError(f"resume_allow=[{', '.join(map(str, cfg.resume_allow))}]: {str(field)!r} is no field of "
+                              "the config; allowed: dotted fields or groups the config has (algo, algo.lr, eval.every, ...)")
+
+
+_NO_FIELD = object()
+# What the learner keeps in memory, in float32 values per network parameter: the actor's weights,
+# gradients and two Adam moments (4), the twin critics' (4 each) and their targets (1 each).
+ACTOR_COPIES, CRITIC_COPIES = 4, 10
+# Per-sample values of one update's activations (forward and backward through actor and critics).
+ACTIVATION_COPIES = 6
+# The observation size used for the bound: more than any interface's (VICES: 27).
+OBS_DIM_BOUND = 64
+
+
+def _mlp_params(sizes) -> int:
+    return sum((a + 1) * b for a, b in zip(sizes[:-1], sizes[1:]))
+
+
+def learner_bytes(cfg, iface) -> int:
+    """An estimate (from above) of the memory the learner and the replay buffer of `cfg` take:
+    parameters with their copies, one update's activations, the buffer's float32 transitions."""
+    a = cfg.algo
+    hidden = [int(h) for h in a.hidden_sizes]
+    act = int(iface.action_dim)
+    actor = _mlp_params([OBS_DIM_BOUND, *hidden, 2 * act])
+    critic = _mlp_params([OBS_DIM_BOUND + act, *hidden, 1])
+    values = ACTOR_COPIES * actor + CRITIC_COPIES * critic
+    values += ACTIVATION_COPIES * int(a.batch_size) * max(1, updates_per_batch(a)) * sum(hidden)
+    values += int(a.buffer_size) * (2 * OBS_DIM_BOUND + act + 3)
+    return 4 * values
+
+
+def machine_bytes() -> int:
+    """This machine's physical memory (0 when the OS does not say)."""
+    import os
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return 0
+
+
+def _check_memory(cfg, iface) -> None:
+    """Networks, batches and the replay buffer fit in this machine's memory (checked before any of
+    it is allocated, or anything written: [10^6, 10^6] hidden units asked torch for terabytes)."""
+    need, have = learner_bytes(cfg, iface), machine_bytes()
+    if have and need > have:
+        a = cfg.algo
+        raise ConfigError(f"algo.hidden_sizes={list(a.hidden_sizes)}, algo.batch_size={a.batch_size}, "
+                          f"algo.buffer_size={a.buffer_size}: the learner and its replay buffer need ~{need / 2**30:,.1f} "
+                          f"GiB, more than this machine's {have / 2**30:,.1f} GiB of memory; allowed: sizes that fit")

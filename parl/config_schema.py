@@ -216,7 +216,32 @@ def check_ranges(cfg) -> None:
                 raise ConfigError(f"{k}={v!r}: allowed range {r}")
 
 
+# Fields every run reads (a config of any parl version has them, after parl.config.upgrade_config):
+# deleting one (`~algo.lr`, `~budget`) is refused here instead of failing where it is read.
+REQUIRED = ("seed", "budget.unit", "budget.amount", "run_name", "algo.hidden_sizes", "algo.batch_size", "algo.tau",
+            "algo.lr", "algo.gamma", "algo.buffer_size", "algo.warmup_decisions", "algo.utd_ratio",
+            "algo.frames_per_batch", "algo.alpha_init", "eval.grid_mm", "eval.trials", "eval.every", "eval.at_start",
+            "eval.seed", "logger.backend", "env.task", "env.controller", "env.bounds", "env.obs_scale", "action.name")
+
+
+def check_required(cfg) -> None:
+    """ConfigError naming the first REQUIRED field the config lacks (or holds as null)."""
+    for key in REQUIRED:
+        parts = key.split(".")
+        for i in range(1, len(parts) + 1):   # the outermost part missing: `~budget` names budget
+            k = ".".join(parts[:i])
+            try:
+                v = OmegaConf.select(cfg, k, default=_ABSENT, throw_on_missing=False)
+            except Exception:   # noqa: BLE001 - a parent that is not a group (budget=5): check_types says so
+                break
+            if v is _ABSENT or v is None:
+                allowed = RANGES.get(k) or RANGES.get(f"{k}[]")
+                raise ConfigError(f"{k}: missing (deleted, or null); the run needs it: give it a value"
+                                  + (f" (allowed range {allowed})" if allowed else ""))
+
+
 def check_schema(cfg) -> None:
-    """Types and unknown keys first (so the ranges compare numbers), then the ranges."""
+    """Types and unknown keys first (so the ranges compare numbers), the required fields, then the ranges."""
     check_types(cfg)
+    check_required(cfg)
     check_ranges(cfg)

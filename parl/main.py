@@ -1,12 +1,15 @@
-"""Hydra entry point: python -m parl.main action=apf seed=0,1,2 -m
+"""The training entry point, `parl-train` and `python -m parl.main` alike (`main`; Hydra's task
+function is `hydra_main`): parl-train action=apf seed=0,1,2 -m
 
 A run dir that already holds a checkpoint is continued when it belongs to the same config (this
 is how a rerun multirun with a fixed hydra.sweep.dir resumes its unfinished jobs), skipped when
 its summary.json says it finished, and refused (exit 2, naming the differing fields) when its
 config differs. config.yaml is written only after that check. `resume=<dir>` continues a run dir
 with the config stored in its checkpoint (parl.training.resume: a differing config.yaml or
-override is refused unless resume_allow lists the field). An invalid config exits 2 before Hydra
-creates any dir; SIGTERM/SIGUSR2 stop a whole sweep (parl.training.sweep_stop).
+override is refused unless resume_allow lists the field); it runs in that dir, and a finished run
+with nothing changed says so in one line. An invalid config, a `resume=` that cannot continue and
+a flag that unpickles a file exit 2 before Hydra creates any dir; SIGTERM/SIGUSR2 stop a whole
+sweep (parl.training.sweep_stop), which then exits 143 (SIGTERM).
 """
 from __future__ import annotations
 
@@ -32,7 +35,7 @@ def job_dir_name(override_dirname: str) -> str:
     without overrides."""
     name = re.sub(r"[/\\\x00]", "_", str(override_dirname)).strip()
     name = re.sub(r"(?<==)(True|False)(?=,|$)", lambda m: m.group(1).lower(), name)
-    return name or "default"
+    return "default" if name in ("", ".", "..") else name   # one component below the sweep dir
 
 
 if not OmegaConf.has_resolver("parl_job_dir"):
@@ -75,12 +78,85 @@ def resume_override(run_dir) -> str:
 
 
 def _fail(msg: str, what: str = "invalid config"):
+    _discard_new_run_dir()
     print(f"parl: {what}: {msg}", file=sys.stderr)
     sys.exit(2)
 
 
+# What Hydra writes into a job's dir before the job function runs (hydra.output_subdir).
+_HYDRA_FILES = {"config.yaml", "hydra.yaml", "overrides.yaml"}
+
+
+def _discard_new_run_dir() -> None:
+    """Remove the job dir Hydra just created when it holds nothing but Hydra's own .hydra/ files:
+    a job refused before it wrote anything leaves no dir behind. A dir with anything else in it
+    (a run's files) is left as it is; outside a Hydra job this does nothing."""
+    try:
+        hc = HydraConfig.get()
+    except ValueError:   # not inside a Hydra job (the entry's own checks)
+        return
+    d, sub = Path(hc.runtime.output_dir), hc.output_subdir
+    if sub is None or not d.is_dir():
+        return
+    inside = list(d.iterdir())
+    h = d / str(sub)
+    if [p.name for p in inside] != [h.name] or not h.is_dir() or not {p.name for p in h.iterdir()} <= _HYDRA_FILES:
+        return
+    for f in h.iterdir():
+        f.unlink()
+    h.rmdir()
+    d.rmdir()
+
+
+def resume_refusal(value) -> str | None:
+    """Why `resume=<value>` cannot continue (one line), None when it names a run dir with a
+    checkpoint.pt. Checked before Hydra starts, so a refused resume creates no dir."""
+    if isinstance(value, (list, dict)) or OmegaConf.is_config(value):
+        return f"resume={value!r}: expected the path of one run directory"
+    d = Path(str(value))
+    if not d.is_dir():
+        return f"resume={str(value)!r}: no such run directory"
+    if not (d / "checkpoint.pt").is_file():
+        return (f"resume={str(value)!r}: {d} holds no checkpoint.pt (not a run directory, or its run stopped "
+                "before its first checkpoint: start it afresh)")
+    return None
+
+
+def _hydra_word(key: str, value: str) -> str:
+    """`key=value` as one override Hydra parses (paths of sweep jobs hold '=' and ',')."""
+    return f"{key}={value}" if re.fullmatch(r"[\w./+-]+", value) else f"{key}='{value}'"
+
+
+def resume_arguments(args: list[str]) -> list[str]:
+    """The command line with `resume=<dir>` checked (resume_refusal; exit 2) and Hydra pointed at
+    that dir: hydra.run.dir=<dir> and hydra.output_subdir=null, so Hydra neither creates a new run
+    dir (it named one after the default action: `..._apf_s0` for a VICES run) nor rewrites the
+    run's .hydra/. A `hydra.run.dir` given beside resume= is dropped: the run continues where it
+    is. Unchanged without resume=."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    words = [a for a in args if not a.startswith("-")]
+    try:
+        parsed = OverridesParser.create().parse_overrides(words)
+    except Exception:   # noqa: BLE001 - Hydra reports a command line it cannot parse itself
+        return args
+    res = [o for o in parsed if o.key_or_group == "resume" and not o.is_delete()]
+    if not res or res[-1].value() is None:
+        return args
+    o = res[-1]
+    if o.is_sweep_override() or "-m" in args or "--multirun" in args:
+        _fail("resume= continues one run dir, not a sweep: to continue a sweep, rerun its command with the same "
+              "hydra.sweep.dir (each unfinished job continues)", "cannot continue")
+    why = resume_refusal(o.value())
+    if why is not None:
+        _fail(why, "cannot continue")
+    keep = [a for a in args if a.split("=", 1)[0].lstrip("+") not in ("hydra.run.dir", "hydra.output_subdir")]
+    return [*keep, _hydra_word("hydra.run.dir", str(o.value())), "hydra.output_subdir=null"]
+
+
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
-def main(cfg: DictConfig) -> float:
+def hydra_main(cfg: DictConfig) -> float:
+    """Hydra's task function: one job. Reached through `main` (the command line checked first);
+    launchers that run jobs elsewhere (joblib, submitit) pickle it by this name."""
     from parl.code_trust import trust_config
     from parl.config import ConfigError, validate
     from parl.training import sweep_stop
@@ -96,9 +172,12 @@ def main(cfg: DictConfig) -> float:
         try:
             validate(cfg)
         except ConfigError as e:
+            _discard_new_run_dir()
             _fail(str(e))
-    elif not (run_dir / "checkpoint.pt").is_file():
-        _fail(f"resume={cfg.resume!r}: not a run directory with a checkpoint.pt")
+    else:
+        why = resume_refusal(cfg.resume)   # `main` checked it already; a launcher's job checks again
+        if why is not None:
+            _fail(why, "cannot continue")
     from parl.training.run_lock import RunDirBusy, RunDirLock
     try:
         with RunDirLock(run_dir):
@@ -171,6 +250,12 @@ def _run(cfg: DictConfig, run_dir: Path) -> float:
     same config, refuse another config's), then train; under the run dir's lock."""
     from parl.training.resume import record_changes
     cfg, resume_from, changes = _continued_config(cfg, run_dir)
+    if cfg.resume is not None and not changes:
+        done = finished_summary(run_dir)
+        if done is not None:   # nothing to do: no plan, nothing written
+            print(f"parl: {run_dir}: already finished ({done.get('decisions')} decisions, {done.get('physics_steps')} "
+                  "physics steps, summary.json); nothing to continue", file=sys.stderr)
+            return float(done.get("last_eval_success") or 0.0)
     if resume_from is not None and cfg.resume is None:
         done = finished_summary(run_dir)
         if done is not None:
@@ -205,18 +290,27 @@ def _run(cfg: DictConfig, run_dir: Path) -> float:
     return float(summary["last_eval_success"] or 0.0)
 
 
-def _entry() -> None:
-    """`python -m parl.main`: the command line's configs validated before Hydra creates any dir
-    (parl.config.check_command_line; exit 2 with one line), the sweep-stop handler installed
-    (parl.training.sweep_stop), then Hydra."""
-    from parl.config import check_command_line
+def main() -> None:
+    """`parl-train` and `python -m parl.main`, one entry: the command line refused in one line
+    (exit 2) before Hydra creates any dir when it names a flag that unpickles a file
+    (parl.config.refused_flag), a `resume=` that cannot continue (resume_arguments) or a config
+    that does not validate, every job of a sweep included (parl.config.check_command_line); then
+    the sweep-stop handler (parl.training.sweep_stop) and Hydra. A sweep stopped by SIGTERM/SIGUSR2
+    exits 128 + the signal (143)."""
+    from parl.config import check_command_line, refused_flag
     from parl.training import sweep_stop
-    msg = check_command_line(sys.argv[1:])
+    args = sys.argv[1:]
+    msg = refused_flag(args)
+    if msg is not None:
+        _fail(msg, "refused")
+    args = resume_arguments(args)
+    msg = check_command_line(args)
     if msg is not None:
         _fail(msg)
+    sys.argv[1:] = args
     sweep_stop.install()
     try:
-        main()
+        hydra_main()
     finally:
         why = sweep_stop.cleanup()
         if why is not None and ("-m" in sys.argv or "--multirun" in sys.argv):
@@ -228,4 +322,4 @@ def _entry() -> None:
 
 
 if __name__ == "__main__":
-    _entry()
+    main()

@@ -9,7 +9,13 @@ code only unless the user allows the module), checked to be of the kind, and reg
 """
 from __future__ import annotations
 
+import inspect
 from typing import Any, Callable
+
+# How a kind's plugin is called, where it may be a plain function: a learner factory as
+# factory(algo, env, device) (parl.agents.learner.build_learner). Interfaces and tasks are
+# subclasses of their base classes (their Registry's `accepts`).
+CALLS = {"algo": ("algo", "env", "device")}
 
 
 def dotted_path(obj) -> str:
@@ -45,16 +51,38 @@ class Registry:
         self.entries[name] = obj
         return obj
 
-    def load(self, path: str, field: str | None = None):
+    def load(self, path: str, field: str | None = None, name: str | None = None):
         """The object `<group>.cls` names: imported through parl.code_trust, checked to be of the
-        kind. field: the name messages give the path (default `<group>.cls`)."""
+        kind (check_kind). field: the name messages give the path (default `<group>.cls`); name:
+        the `<group>.name` it is for, checked first (check_name), when given."""
         from parl.code_trust import import_object
 
         field = field or f"{self.group}.cls"
         obj = import_object(field, str(path))
-        if not self.accepts(obj):
-            raise ValueError(f"{field}={path!r}: {obj!r} is not {self.requirement}")
+        if name is not None:
+            self.check_name(name, path, obj)
+        self.check_kind(obj, path, field)
         return obj
+
+    def check_kind(self, obj, path: str, field: str | None = None) -> None:
+        """ValueError unless `obj` is a plugin of this kind: what `accepts` says, and a class or a
+        function written in Python (no builtin: `os.system` is callable, but no learner); a function
+        or class called as CALLS[group] says must either have registered itself (its module's
+        `register`) or be callable with that many positional arguments."""
+        field = field or f"{self.group}.cls"
+        if not self.accepts(obj) or not (inspect.isclass(obj) or inspect.isfunction(obj)):
+            raise ValueError(f"{field}={path!r}: {obj!r} is not {self.requirement}")
+        args = CALLS.get(self.group)
+        if args is None or any(v is obj for v in self.entries.values()):
+            return
+        try:
+            inspect.signature(obj).bind(*args)   # callable as CALLS says, by position
+            callable_so = True
+        except (TypeError, ValueError):
+            callable_so = False
+        if not callable_so:
+            raise ValueError(f"{field}={path!r}: {obj!r} is not {self.requirement}: it cannot be called as "
+                             f"({', '.join(args)}) and is not registered as a {self.kind}")
 
     def check_name(self, name: str, path: str, obj) -> None:
         """ValueError unless `<group>.name` may be the name of the loaded `obj`: not another's, and
@@ -77,7 +105,7 @@ class Registry:
         """The entry of `<group>.name`. With `path` (`<group>.cls`) it is loaded and registered
         under name first (include)."""
         if path:
-            return self.include(name, path, self.load(path), register)
+            return self.include(name, path, self.load(path, name=name), register)
         if self._builtin is not None:
             self._builtin(name)
         if name not in self.entries:

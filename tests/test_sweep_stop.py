@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -21,8 +22,10 @@ def rows(p: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
-def sweep_cmd(sweep: Path, seeds: str, *extra):
-    return [sys.executable, "-m", "parl.main", "-m", *extra, "action=tcp_vel", "experiment=smoke",
+def sweep_cmd(sweep: Path, seeds: str, *extra, entry=None):
+    """The sweep's command line; entry: the command (default `python -m parl.main`)."""
+    entry = entry or [sys.executable, "-m", "parl.main"]
+    return [*entry, "-m", *extra, "action=tcp_vel", "experiment=smoke",
             "budget.amount=16000", "eval.every=4000", f"seed={seeds}", f"hydra.sweep.dir={sweep}"]
 
 
@@ -35,12 +38,18 @@ def training(j: Path) -> bool:
 
 
 @pytest.mark.long
-@pytest.mark.parametrize("launcher,seeds,running", [("basic", "0,1", [0]), ("local2", "0,1,2", [0, 1])])
-def test_sigterm_to_a_sweep_checkpoints_the_running_jobs_and_starts_no_new_one(tmp_path, launcher, seeds, running):
+@pytest.mark.parametrize("launcher,seeds,running,console", [("basic", "0,1", [0], False), ("local2", "0,1,2", [0, 1], False),
+                                                            ("basic", "0,1", [0], True)])
+def test_sigterm_to_a_sweep_checkpoints_the_running_jobs_and_starts_no_new_one(tmp_path, launcher, seeds, running, console):
+    """console: through the parl-train console script as pip writes it (the same entry)."""
     extra = ["hydra/launcher=local2"] if launcher == "local2" else []
     sweep = tmp_path / "sweep"
-    p = subprocess.Popen(sweep_cmd(sweep, seeds, *extra), cwd=ROOT, stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
+    entry = None
+    if console:
+        from test_entry_points import _console_script
+        entry = [str(_console_script(tmp_path, "parl-train"))]
+    p = subprocess.Popen(sweep_cmd(sweep, seeds, *extra, entry=entry), cwd=ROOT, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
     t0 = time.time()
     while not all(training(job(sweep, s)) for s in running):
         assert p.poll() is None, p.communicate()[1][-3000:]
