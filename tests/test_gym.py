@@ -1,4 +1,5 @@
-"""The gymnasium face (parl.envs.gym): API compliance, registration, seeding, info, errors."""
+"""The gymnasium face (parl.envs.gym): API compliance, registration, seeding, info, errors,
+rendering in any order of env creation and videos at a fixed frame rate; parl.envs' exports."""
 from __future__ import annotations
 
 import subprocess
@@ -10,7 +11,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import parl.envs  # noqa: F401  (registers parl/PegInHole-v0)
+import parl  # noqa: F401  (registers parl/PegInHole-v0)
 from parl.envs.factory import make_env
 from parl.envs.gym import ENV_ID, PegInHoleGymEnv
 from parl.interfaces import INTERFACES
@@ -45,11 +46,42 @@ def test_check_env(name):
 def test_import_parl_registers_cheaply():
     # the bare package loads nothing: gymnasium comes with parl.envs, not with the robot runtime
     subprocess.run([sys.executable, "-c", "import sys, parl; assert 'gymnasium' not in sys.modules"], check=True, timeout=60)
-    code = ("import sys, gymnasium, parl.envs; "
-            "assert 'parl/PegInHole-v0' in gymnasium.registry; "
-            "heavy = [m for m in ('torch', 'torchrl', 'mujoco', 'numba') if m in sys.modules]; "
-            "assert not heavy, heavy")
-    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
+    heavy = ("heavy = [m for m in ('torch', 'torchrl', 'mujoco', 'numba') if m in sys.modules]; "
+             "assert not heavy, heavy")
+    # `import parl` is enough, whether gymnasium is imported before it, after it or through a submodule
+    for imports in ("gymnasium, parl.envs", "parl, gymnasium", "gymnasium, parl", "parl, gymnasium.spaces"):
+        code = f"import sys, {imports}; import gymnasium; assert 'parl/PegInHole-v0' in gymnasium.registry; {heavy}"
+        subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
+
+
+def test_gym_make_after_only_import_parl():
+    code = ("import gymnasium as gym, numpy as np, parl\n"
+            "env = gym.make('parl/PegInHole-v0', action='tcp_vel', task={'timeout': 0.1, 'success_hold': 0.05})\n"
+            "obs, info = env.reset(seed=0)\n"
+            "assert obs.shape == env.observation_space.shape and 'distance' in info\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr[-3000:]
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_parl_envs_exports_make_env_and_the_policy_input_apart(name):
+    from parl.envs import ObservationKeys, interface_transform, make_env as exported, observation_keys
+    from parl.envs.factory import interface_transform as it
+    assert exported is make_env and interface_transform is it
+    env = exported(name, SHORT_KW.get(name), TaskConfig(**SHORT_TASK), seed=0)
+    keys = observation_keys(env)
+    assert isinstance(keys, ObservationKeys) and keys.policy == "observation"
+    assert set(keys.privileged) == {"success", "distance", "goal_err_xy"}
+    # every entry of the spec is named once: a new one must be classified
+    named = [keys.policy, *keys.parts, *keys.state, *keys.privileged, *keys.bookkeeping]
+    assert sorted(named) == sorted(env.observation_spec.keys()), (named, list(env.observation_spec.keys()))
+    # the policy's input is its parts, in order: no ground truth in it
+    td = env.reset()
+    td = env.step(td.set("action", env.action_spec.rand()))["next"]
+    import torch
+    assert torch.equal(td[keys.policy], torch.cat([td[k] for k in keys.parts], dim=-1))
+    assert not set(keys.parts) & set(keys.privileged)
+    env.close()
 
 
 def test_make_seeding_info_and_errors():
@@ -119,7 +151,7 @@ def test_make_seeding_info_and_errors():
 
 
 RECORD = """
-import sys, gymnasium, numpy as np, parl.envs
+import sys, gymnasium, numpy as np, parl
 from gymnasium.wrappers import RecordVideo
 env = gymnasium.make("parl/PegInHole-v0", action="tcp_vel", task={"timeout": 0.3, "success_hold": 0.1},
                      render_mode="rgb_array", render_size=(96, 128))
@@ -158,6 +190,65 @@ def test_record_video_writes_a_video_of_the_episode(tmp_path):
     import imageio.v3 as iio
     frames = list(iio.imiter(videos[0]))
     assert len(frames) == int(decisions) + 1 and frames[0].shape[:2] == (96, 128)
+
+
+ORDER_AND_FRAMES = """
+import sys, gymnasium, numpy as np, parl
+from gymnasium.utils.save_video import save_video
+make = lambda **kw: gymnasium.make("parl/PegInHole-v0", action="apf", action_kwargs={"decision_period": 0.5},
+                                   task={"timeout": 1.0, "success_hold": 0.1}, **kw)
+# an env without rendering first: it imports MuJoCo with $MUJOCO_GL unset (GLFW: no display here)
+plain = make()
+acts = [np.random.default_rng(0).uniform(-1, 1, plain.action_space.shape).astype(np.float32) for _ in range(2)]
+def run(env):
+    out = [env.reset(seed=4)[0]]
+    for a in acts:
+        o, r, term, trunc, info = env.step(a)
+        out.append(np.append(o, [r, term, trunc, info["physics_steps"]]))
+    return out
+ref = run(plain)
+video = make(render_mode="rgb_array_list", render_size=(48, 64))
+assert video.metadata["render_fps"] == 25.0, video.metadata
+got = run(video)
+assert all(np.array_equal(a, b) for a, b in zip(ref, got)), "rendering changed the episode"
+ticks = video.unwrapped.base_env.sim.tick
+frames = video.render()
+assert video.render() == [], "render() returns the frames since the last render()"
+assert len(frames) == ticks // 40 + 1, (len(frames), ticks)
+assert all(f.shape == (48, 64, 3) and f.dtype == np.uint8 for f in frames)
+# within one decision the arm moves between frames
+assert np.abs(frames[12].astype(float) - frames[1].astype(float)).mean() > 0
+save_video(frames, sys.argv[1], fps=video.metadata["render_fps"], name_prefix="apf")
+# and a one-frame render env made after both
+still = make(render_mode="rgb_array", render_size=(48, 64))
+still.reset(seed=0)
+assert still.metadata["render_fps"] == 2.0 and still.render().std() > 0
+print(len(frames), ticks)
+"""
+
+
+def test_render_after_a_plain_env_and_frames_at_25_fps_within_decisions(tmp_path):
+    """$MUJOCO_GL unset, a render env made after an env without rendering still renders (MuJoCo
+    picked GLFW when the first env imported it); rgb_array_list gives frames every 40 ms of
+    simulated time whatever the decision period, honestly labelled, and the same episode."""
+    import os
+
+    from parl.sim.gl_backend import RenderUnavailable, pick_gl_backend
+    try:
+        pick_gl_backend(for_child=True)
+    except RenderUnavailable as e:
+        pytest.skip(f"no offscreen GL backend on this machine: {e}")
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    p = subprocess.run([sys.executable, "-c", ORDER_AND_FRAMES, str(tmp_path)], env=env, capture_output=True,
+                       text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-3000:]
+    n, ticks = (int(v) for v in p.stdout.split())
+    assert ticks == 1000 and n == 26
+    import imageio.v3 as iio
+    videos = sorted(tmp_path.glob("*.mp4"))
+    assert len(videos) == 1, list(tmp_path.iterdir())
+    assert len(list(iio.imiter(videos[0]))) == n
+    assert iio.immeta(videos[0])["fps"] == 25.0
 
 
 def test_gym_steps_are_the_torchrl_env_steps():

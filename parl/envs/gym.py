@@ -1,6 +1,6 @@
 """gymnasium face of the peg-in-hole task, for users of other RL libraries.
 
-    import gymnasium, parl.envs
+    import gymnasium, parl   # `import parl` registers the id (parl/__init__.py)
     env = gymnasium.make("parl/PegInHole-v0", action="apf")   # or tcp_vel, tcp_pose, vices
 
 It wraps the TorchRL env from `parl.envs.factory.make_env` (batch size []), so physics, interfaces,
@@ -11,15 +11,29 @@ normalization and observations are the same as for TorchRL training:
 InterfaceTransform.physical_action, ImpedanceEnv.decide and ActionInterface.flat_observation, so
 a decision costs what an evaluation decision costs, with no TensorDict built (the same
 observation, reward and flags as TorchRL's env.step: tests/test_gym.py). `reset` goes through the
-TorchRL env. `info` carries success, distance (m), sim_error, goal_err_xy (m), physics_steps and
-is_success (= success, the name Stable-Baselines3 looks for).
+TorchRL env. The observation is the policy's input only; `info` carries the ground truth kept out
+of it (success, distance (m) and goal_err_xy (m) to the true goal) and sim_error, physics_steps
+and is_success (= success, the name Stable-Baselines3 looks for).
 
-Rendering: `render_mode="rgb_array"` renders the scene offscreen with mujoco.Renderer (the camera
-of parl.sim.camera, `render_size=(height, width)`, default 480 x 640); `render_fps` in metadata is
-one frame per decision (0.5 for PA-RL's 2 s decisions, 62.5 for the baselines), which
-gymnasium.wrappers.RecordVideo uses. Headless machines need an offscreen GL backend: without
-$MUJOCO_GL the env picks the first of egl, osmesa that renders (parl.sim.gl_backend.pick_gl_backend),
-before MuJoCo's GL context is loaded.
+Rendering (offscreen, mujoco.Renderer, the camera of parl.sim.camera, `render_size=(height, width)`,
+default 480 x 640):
+  "rgb_array"       render() is the scene now: one frame per decision, so metadata["render_fps"] is
+                    the decision rate (0.5 for PA-RL's 2 s decisions, 62.5 for the baselines). What
+                    gymnasium's RecordVideo and SB3's VecVideoRecorder take: one frame per step.
+  "rgb_array_list"  frames at `video_fps` (default 25) of simulated time, also within a decision
+                    (every 1/video_fps s of the 1 kHz simulation, ImpedanceEnv.decide's `every`;
+                    the episode is the one without rendering); render() returns those since the
+                    last reset() or render(), and metadata["render_fps"] is that frame rate (the
+                    whole ticks per frame it rounds to: 25 -> 40 ms). For a video a person can
+                    watch of any interface: gymnasium.utils.save_video.save_video(env.render(),
+                    folder, fps=env.metadata["render_fps"]) at the episode's end. (RecordVideo keeps
+                    only the last frame of each step's list: use "rgb_array" with it.)
+A frame costs ~0.1-0.5 s where GL is software (llvmpipe), mostly MuJoCo's 4096 x 4096 shadow map.
+GL: MuJoCo picks its GL context class when first imported, from $MUJOCO_GL; unset, that is GLFW,
+which needs a display. So with $MUJOCO_GL unset the renderer does not use MuJoCo's pick: it builds
+its context from the first of egl, osmesa that renders in a child process
+(parl.sim.gl_backend.pick_gl_backend), whether or not MuJoCo was imported before (by an env made
+without rendering, say). With $MUJOCO_GL set, MuJoCo's own context is used.
 
 Seeding: `reset(seed=s)` seeds the task's generator with s (so the episode equals the one of
 `make_env(..., seed=s)`); later `reset()` calls continue that stream. The very first reset without
@@ -38,14 +52,8 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-ENV_ID = "parl/PegInHole-v0"
-ENTRY_POINT = "parl.envs.gym:PegInHoleGymEnv"
-
-
-def register_envs() -> None:
-    """Register `parl/PegInHole-v0` with gymnasium (idempotent; entry point by string, no heavy imports)."""
-    if ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=ENV_ID, entry_point=ENTRY_POINT)
+from parl import GYM_ENV_ID as ENV_ID
+from parl import register_gym_envs as register_envs   # noqa: F401 - `import parl` registers already
 
 
 def _config(cls, value, name: str):
@@ -65,18 +73,18 @@ class PegInHoleGymEnv(gymnasium.Env):
     ReferenceBounds, ObsScale) or plain dicts of their fields (convenient with gymnasium.make).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}   # render_fps: per instance, below
+    metadata = {"render_modes": ["rgb_array", "rgb_array_list"], "render_fps": 30}   # render_fps: per instance
 
     def __init__(self, action: str = "apf", action_kwargs: dict | None = None, task=None, gains=None,
                  bounds=None, obs_scale=None, render_mode: str | None = None,
-                 render_size: tuple[int, int] = (480, 640)):
+                 render_size: tuple[int, int] = (480, 640), video_fps: float = 25.0):
         if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"render_mode={render_mode!r}: allowed: None, 'rgb_array'")
+            raise ValueError(f"render_mode={render_mode!r}: allowed: None, 'rgb_array', 'rgb_array_list'")
         h, w = (int(v) for v in render_size)
         if not (h > 0 and w > 0):
             raise ValueError(f"render_size={tuple(render_size)}: allowed: (height, width), both > 0")
-        if render_mode == "rgb_array":
-            _choose_offscreen_gl()
+        if not (np.isfinite(video_fps) and video_fps > 0):
+            raise ValueError(f"video_fps={video_fps}: allowed: a frame rate > 0 (frames per simulated second)")
         from parl.envs.factory import interface_transform, make_env
         from parl.control.reference import ReferenceBounds
         from parl.sim.impedance import ImpedanceGains
@@ -85,13 +93,17 @@ class PegInHoleGymEnv(gymnasium.Env):
 
         self.render_mode, self.render_size = render_mode, (h, w)
         self._renderer = self._camera = None
+        self._frames: list[np.ndarray] = []   # rgb_array_list: since the last reset() or render()
         self.env = make_env(action, action_kwargs, _config(TaskConfig, task, "task"),
                             _config(ImpedanceGains, gains, "gains"), _config(ReferenceBounds, bounds, "bounds"),
                             _config(ObsScale, obs_scale, "obs_scale"), seed=None)
         self._tf = interface_transform(self.env)
         self._layout = self.base_env.buffer_layout()
-        period = self.base_env.interface.decision_steps * self.base_env.sim.dt
-        self.metadata = {**self.metadata, "render_fps": 1.0 / period}
+        dt = self.base_env.sim.dt
+        period = self.base_env.interface.decision_steps * dt
+        self._frame_ticks = max(1, round(1.0 / (video_fps * dt)))   # rgb_array_list: ticks per frame
+        fps = 1.0 / (self._frame_ticks * dt) if render_mode == "rgb_array_list" else 1.0 / period
+        self.metadata = {**self.metadata, "render_fps": fps}
         self.action_name = action
         a_dim = int(self.env.action_spec.shape[-1])
         o_dim = int(self.env.observation_spec["observation"].shape[-1])
@@ -126,6 +138,9 @@ class PegInHoleGymEnv(gymnasium.Env):
             raise ValueError(f"options: unknown keys {sorted(opts)}; allowed: ['estimate_error', 'hole_offset']")
         td = self.env.reset(**chosen)
         self._started = True
+        self._camera = None   # the hole moves between episodes
+        if self.render_mode == "rgb_array_list":
+            self._frames = [self._frame()]
         success = bool(td.get("success").item())
         return td.get("observation").numpy().copy(), self._info(
             success, float(td.get("distance").item()), bool(td.get("sim_error").item()),
@@ -138,7 +153,10 @@ class PegInHoleGymEnv(gymnasium.Env):
         if a.shape != self.action_space.shape:
             raise ValueError(f"action: shape {a.shape}; allowed: {self.action_space.shape}")
         base = self.base_env
-        d = base.decide(self._tf.physical_action(a))
+        if self.render_mode == "rgb_array_list":
+            d = base.decide(self._tf.physical_action(a), every=(self._frame_ticks, self._add_frame))
+        else:
+            d = base.decide(self._tf.physical_action(a))
         parts = {name: d.buffer[sl] for name, sl in self._layout.items()}
         obs = base.interface.flat_observation(parts)
         info = self._info(bool(base.sim.success), float(parts["distance"][0]), d.sim_error, parts["goal_err_xy"],
@@ -147,22 +165,25 @@ class PegInHoleGymEnv(gymnasium.Env):
         return obs, float(np.float32(d.reward)), d.terminated, d.truncated, info
 
     def render(self):
-        """The scene as an (H, W, 3) uint8 array (render_mode="rgb_array"); None otherwise."""
-        if self.render_mode != "rgb_array":
-            return None
-        import mujoco
+        """rgb_array: the scene now, an (H, W, 3) uint8 array. rgb_array_list: the frames since the
+        last reset() or render() (at metadata["render_fps"]). None without a render_mode."""
+        if self.render_mode == "rgb_array":
+            return self._frame()
+        if self.render_mode == "rgb_array_list":
+            frames, self._frames = self._frames, []
+            return frames
+        return None
 
-        from parl.sim.camera import allow_offscreen_size, overview_camera
+    def _add_frame(self):
+        self._frames.append(self._frame())
+
+    def _frame(self) -> np.ndarray:
         sim = self.base_env.sim
         if self._renderer is None:
-            h, w = self.render_size
-            allow_offscreen_size(sim.m, w, h)
-            try:
-                self._renderer = mujoco.Renderer(sim.m, h, w)
-            except Exception as e:   # noqa: BLE001 - GL init errors come in several types
-                raise RuntimeError(f"render_mode='rgb_array': offscreen rendering unavailable ({e}); set "
-                                   "MUJOCO_GL=egl or osmesa before importing mujoco") from None
-        self._camera = overview_camera(sim)   # the hole moves between episodes
+            self._renderer = _offscreen_renderer(sim.m, *self.render_size)
+        if self._camera is None:
+            from parl.sim.camera import overview_camera
+            self._camera = overview_camera(sim)
         self._renderer.update_scene(sim.d, camera=self._camera)
         return self._renderer.render().copy()
 
@@ -186,18 +207,39 @@ class PegInHoleGymEnv(gymnasium.Env):
         }
 
 
-def _choose_offscreen_gl() -> None:
-    """Set MUJOCO_GL to a backend that renders, if it is unset and MuJoCo's GL context is not loaded
-    yet (after that the choice is fixed); a failed probe leaves it unset (render() then says why)."""
+_BACKEND: list[str] = []   # the GL backend found for this process (the probe costs a child process)
+
+
+def _offscreen_renderer(model, height: int, width: int):
+    """A mujoco.Renderer whose GL context renders offscreen, in whatever order envs were made
+    (module docstring: GL). RuntimeError naming the backends tried if none renders."""
     import os
     import sys
-    if os.environ.get("MUJOCO_GL") or "mujoco.rendering.classic.gl_context" in sys.modules:
-        return
+
+    import mujoco
+
+    from parl.sim.camera import allow_offscreen_size
     from parl.sim.gl_backend import RenderUnavailable, pick_gl_backend
+    allow_offscreen_size(model, width, height)
     try:
-        gl = pick_gl_backend()
-    except RenderUnavailable:
-        return
-    if gl:
-        os.environ["MUJOCO_GL"] = gl
-        os.environ.setdefault("PYOPENGL_PLATFORM", gl)
+        if os.environ.get("MUJOCO_GL"):
+            return mujoco.Renderer(model, height, width)
+        if not _BACKEND:
+            _BACKEND.append(pick_gl_backend(for_child=True))
+        if _BACKEND[0] == "egl":
+            from mujoco.egl import GLContext
+        elif _BACKEND[0] == "osmesa":
+            from mujoco.osmesa import GLContext
+        else:
+            raise RenderUnavailable(f"MUJOCO_GL={_BACKEND[0]!r}: no offscreen context class for it")
+        # mujoco.Renderer builds its context from its module's gl_context.GLContext: that class,
+        # for this construction only (the renderer keeps the context it made)
+        gl_context = sys.modules[mujoco.Renderer.__module__].gl_context
+        chosen, gl_context.GLContext = gl_context.GLContext, GLContext
+        try:
+            return mujoco.Renderer(model, height, width)
+        finally:
+            gl_context.GLContext = chosen
+    except Exception as e:   # noqa: BLE001 - GL init errors come in several types
+        raise RuntimeError(f"render_mode: offscreen rendering unavailable ({type(e).__name__}: {e}); "
+                           "set MUJOCO_GL=egl or osmesa before importing mujoco") from None

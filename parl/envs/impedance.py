@@ -14,12 +14,16 @@ Observations (float32, scaled to O(1) for a network): first the task's robot-sta
   tcp_vel   (3)  peg-tip velocity / bounds.v_max), then
   last_action (A) the physical action now applied (interfaces derive their observations from it)
 Info entries (not for the policy; logging and evaluation): success, distance (m), goal_err_xy (m),
-sim_error, physics_steps, episode_reward (running return of the episode). The per-tick trajectory of the episode stays in the env
+sim_error, physics_steps, episode_reward (running return of the episode). The first three are
+ground truth (PRIVILEGED_KEYS: the true goal and the outcome), kept beside the policy's entries in
+the spec for the training loop and evaluation: the policy's input is the one key `observation`
+(added by InterfaceTransform); parl.envs.factory.observation_keys(env) says which key is which. The per-tick trajectory of the episode stays in the env
 (`episode_trajectory()`), out of the replay buffer.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 import torch
@@ -31,8 +35,13 @@ from parl.control.reference import INTEGRATION_MODES, BoundedReference, Referenc
 from parl.interfaces.base import ActionInterface
 from parl.interfaces.context import LawContext
 from parl.sim.impedance import ImpedanceGains
-from parl.sim.world import ImpedanceSim
+from parl.sim.world import AdvanceResult, ImpedanceSim
 from parl.tasks.base import ObsScale, Task
+
+
+# Entries of the observation spec that are not robot state (ImpedanceEnv._make_specs)
+PRIVILEGED_KEYS = ("success", "distance", "goal_err_xy")         # ground truth: the true goal, the outcome
+BOOKKEEPING_KEYS = ("sim_error", "physics_steps", "episode_reward")
 
 
 @dataclass(slots=True)
@@ -178,18 +187,25 @@ class ImpedanceEnv(EnvBase):
         out.update(done=f, terminated=f.clone(), truncated=f.clone())
         return TensorDict._new_unsafe(out, batch_size=torch.Size([]), device=self.device)
 
-    def decide(self, action: np.ndarray) -> "Decision":
+    def decide(self, action: np.ndarray, every: tuple[int, Callable[[], None]] | None = None) -> "Decision":
         """One decision in numpy: the physical action (validated, clipped to the interface's
         bounds) is applied for the decision period. What `_step` wraps into a TensorDict, and what
         the evaluation calls directly (a TensorDict per decision costs more than the physics of
-        a 62.5 Hz decision)."""
+        a 62.5 Hz decision).
+        every=(k, f): also call f() at each tick of the decision that is a multiple of k (counted
+        from the episode start), the sim's state then being that tick's; the episode is the same
+        (video frames within a decision: parl.envs.gym)."""
         action = np.asarray(action, dtype=np.float64)
         if action.shape != (self.interface.action_dim,) or not np.all(np.isfinite(action)):
             raise ValueError(f"action: {action.tolist()} is not a finite vector of size {self.interface.action_dim}; "
                              "nothing was sent to the simulator")
         action = np.minimum(np.maximum(action, self.interface.low), self.interface.high)
         self.interface.begin_decision(action, self.law)
-        res = self.sim.advance(self.interface.decision_steps, self._ref_fn, self.interface.ref_every, self._integrator)
+        if every is None:
+            res = self.sim.advance(self.interface.decision_steps, self._ref_fn, self.interface.ref_every,
+                                   self._integrator)
+        else:
+            res = self._advance_calling(self.interface.decision_steps, *every)
         sim_error = bool(res.sim_error)
         reward = self.sim.reward()
         if not np.isfinite(reward):
@@ -201,6 +217,25 @@ class ImpedanceEnv(EnvBase):
         terminated = bool(res.success or res.task_end) and not sim_error
         truncated = (bool(res.timeout) or sim_error) and not terminated
         return Decision(buf, float(reward), terminated, truncated, sim_error, res.steps)
+
+    def _advance_calling(self, n_steps: int, k: int, f: Callable[[], None]) -> AdvanceResult:
+        """sim.advance(n_steps) in pieces that end on the multiples of k, with f() called there.
+        advance counts its reference schedule from the episode start, so the pieces run the ticks
+        one call would (tests/test_gym.py compares the episodes); it stops where one call would,
+        except after MuJoCo's bad-qacc warning (a simulation fault), which advance reports only
+        when it returns: then the pieces end at the next multiple of k."""
+        s, ran = self.sim, 0
+        if k < 1:
+            raise ValueError(f"every: k={k}; allowed: an integer >= 1 (ticks)")
+        while True:
+            want = min(n_steps - ran, k - s.tick % k)
+            res = s.advance(want, self._ref_fn, self.interface.ref_every, self._integrator)
+            ran += res.steps
+            if res.steps and s.tick % k == 0:
+                f()
+            if ran >= n_steps or res.steps < want or res.success or res.timeout or res.task_end or res.sim_error:
+                res.steps = ran
+                return res
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         d = self.decide(tensordict.get("action").detach().cpu().numpy())
