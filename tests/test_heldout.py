@@ -306,3 +306,31 @@ def test_from_exports_needs_out(capsys):
     with pytest.raises(SystemExit):
         H.main([str(CONFIRMATORY / "apf_s8"), "--from-exports"])
     assert "--from-exports needs --out" in capsys.readouterr().err
+
+
+def test_the_offgrid_set_draws_its_hole_offsets_from_the_training_range(tmp_path):
+    """--offgrid: episode k's hole offset is the task's own first draw from seed OFFGRID_SEED + k,
+    U(+-hole_offset_range) on x and y (peg-in-hole's training distribution, off the grid's cells),
+    in heldout_offgrid.csv with heldout.csv's columns; the grid set's files are left alone."""
+    from omegaconf import OmegaConf
+
+    run = CONFIRMATORY / "apf_s8"
+    out = H.heldout_run(run, from_exports=True, out_dir=tmp_path, episodes=[1, 0], offgrid=True, log=lambda *_: None)
+    assert out["protocol"]["seed_first"] == H.OFFGRID_SEED and out["protocol"]["episodes_n"] == 45
+    assert not (tmp_path / "heldout.csv").exists() and (tmp_path / "heldout_offgrid.json").is_file()
+    rows = H.read_rows(tmp_path / "heldout_offgrid.csv")
+    assert list(rows[0]) == list(H.read_rows(run / "heldout.csv")[0])
+    r = float(OmegaConf.load(run / "config.yaml").env.task.hole_offset_range)
+    grid = set(OmegaConf.load(run / "config.yaml").eval.grid_mm)
+    for row in rows[:2]:   # the selected pick; earliest and last are the same step
+        seed = int(row["episode_seed"])
+        want = 1000.0 * np.random.default_rng(seed).uniform(-r, r, size=2)
+        got = np.array([float(row["grid_x_mm"]), float(row["grid_y_mm"])])
+        assert np.allclose(got, want, rtol=0, atol=1e-9) and not set(got) & grid
+    assert [int(x["episode_seed"]) for x in rows[:2]] == [H.OFFGRID_SEED + 1, H.OFFGRID_SEED]
+
+
+def test_offgrid_seeds_that_meet_the_grid_set_are_refused(tmp_path):
+    with pytest.raises(H.HeldoutError, match=r"overlap the held-out grid seeds \[7000000, 7000045\)"):
+        H.heldout_run(CONFIRMATORY / "apf_s8", seed=H.HELDOUT_SEED + 40, from_exports=True, out_dir=tmp_path,
+                      offgrid=True, log=lambda *_: None)

@@ -29,6 +29,14 @@ def grid_episodes(grid_mm, trials: int, seed: int) -> list[tuple[int, tuple[floa
     return [(int(seed) + k, xy, trial) for k, (xy, trial) in enumerate(cells)]
 
 
+def drawn_episodes(n: int, seed: int) -> list[tuple[int, None, int]]:
+    """n episodes of the task's own draw, as (episode seed, None, k): episode k uses seed + k and
+    is reset without grid keywords, so the task draws its whole episode (peg-in-hole: the hole
+    offset from U(+-hole_offset_range), then the estimate error) as in training; `evaluate`
+    takes these beside grid_episodes' (the held-out off-grid set, parl.replay.heldout)."""
+    return [(int(seed) + k, None, k) for k in range(int(n))]
+
+
 def observation_policy(policy):
     """observation tensor -> normalized action. parl's TanhNormal actor becomes its deterministic
     head as a plain module (parl.agents.deterministic.plain_policy: the same arithmetic as TorchRL's
@@ -70,9 +78,10 @@ def check_bypassable(env) -> InterfaceTransform:
     return interface_transform(env)
 
 
-def grid_episode_steps(env, policy, seed: int, offset_m: np.ndarray, hook=None):
+def grid_episode_steps(env, policy, seed: int, offset_m: np.ndarray | None, hook=None):
     """The decisions of one deterministic episode, one `parl.envs.impedance.Decision` each (its
     reward, terminated, truncated, sim_error and observation buffer), ending with the done one.
+    `offset_m` None: the task draws the episode itself (drawn_episodes).
 
     `hook(k, observation, action)`, if given, is called before decision k is sent with the
     policy's input and output (torch tensors) and may return another action to execute instead
@@ -92,7 +101,8 @@ def grid_episode_steps(env, policy, seed: int, offset_m: np.ndarray, hook=None):
     env.set_seed(seed)
     max_steps = base.sim.max_ticks // base.interface.decision_steps + 2
     with torch.no_grad():
-        o = tf._call(base._reset(**base.task.grid_episode(offset_m))).get("observation")
+        reset = {} if offset_m is None else base.task.grid_episode(offset_m)
+        o = tf._call(base._reset(**reset)).get("observation")
         for k in range(max_steps):
             action = act(o)
             if hook is not None:
@@ -106,7 +116,7 @@ def grid_episode_steps(env, policy, seed: int, offset_m: np.ndarray, hook=None):
             o = torch.from_numpy(iface.flat_observation({name: d.buffer[sl] for name, sl in layout.items()}))
 
 
-def run_grid_episode(env, policy, seed: int, offset_m: np.ndarray) -> tuple[dict, float]:
+def run_grid_episode(env, policy, seed: int, offset_m: np.ndarray | None) -> tuple[dict, float]:
     """One deterministic episode; returns its per-tick trajectory and its return. The trajectory's
     "sim_error" says whether the episode was stopped by the simulator's guards (torque limit held
     for 0.5 s, non-finite or unstable state: parl.sim.world), as a real robot's reflex would stop it.
@@ -131,11 +141,22 @@ def evaluate(env, policy, grid_mm, trials: int, seed: int, dt: float, episodes=N
     """Rows (one per episode: grid x/y in mm, trial, metrics, return) and their trajectories.
     `episodes`: indices k into grid_episodes to run, in that order (default: all); each episode
     is seeded and reset on its own, so a subset gives the same rows as the whole evaluation."""
+    every = grid_episodes(grid_mm, trials, seed)
+    return evaluate_episodes(env, policy, every if episodes is None else [every[k] for k in episodes], dt)
+
+
+def evaluate_episodes(env, policy, episodes, dt: float) -> tuple[list[dict], list[dict]]:
+    """`evaluate` over a list of (episode seed, grid offset (x, y) mm or None, trial): grid_episodes'
+    or drawn_episodes'. A drawn episode's grid_x_mm / grid_y_mm are the offset the task drew: the
+    episode goal's x-y in the task frame (peg-in-hole: the hole offset)."""
     rows, trajs = [], []
     act = observation_policy(policy)
-    every = grid_episodes(grid_mm, trials, seed)
-    for ep_seed, (gx, gy), trial in (every if episodes is None else [every[k] for k in episodes]):
-        traj, ret = run_grid_episode(env, act, ep_seed, np.array([gx, gy]) / 1000.0)
+    origin = np.asarray(env.base_env.task.frame_origin, dtype=float)
+    for ep_seed, xy, trial in episodes:
+        traj, ret = run_grid_episode(env, act, ep_seed, None if xy is None else np.array(xy) / 1000.0)
+        if xy is None:
+            xy = tuple(float(v) for v in 1000.0 * (np.asarray(traj["goal"], dtype=float)[:2] - origin[:2]))
+        gx, gy = xy
         m = episode_metrics(traj, traj["goal"], traj["success"], dt=dt, success_time=traj["success_time"])
         m["success"] = int(m["success"])   # 0/1 in the CSV, like train.csv
         rows.append({"grid_x_mm": gx, "grid_y_mm": gy, "trial": trial, **m, "return": ret,

@@ -30,6 +30,13 @@ the training loop writes for every evaluation that ties or beats its best succes
 The held-out episodes are the evaluation's grid with ``trials`` per cell; episode k draws its
 estimate error and noise from seed ``seed + k``. :func:`check_disjoint` refuses a seed range that
 meets the training-time evaluation's seeds or the training envs' seeds.
+
+``--offgrid`` evaluates a second set instead, written beside the first (heldout_offgrid.csv,
+heldout_offgrid.json; evaluation only, nothing exported): as many episodes, each drawn whole by
+the task from its training distribution (peg-in-hole: the hole offset from U(+-hole_offset_range)
+on x and y, not the grid's cells; parl.evaluation.grid.drawn_episodes), episode k from seed
+OFFGRID_SEED + k, a range apart from the grid set's too. Its grid_x_mm / grid_y_mm columns hold
+the offset the task drew.
 """
 from __future__ import annotations
 
@@ -45,6 +52,10 @@ import numpy as np
 
 HELDOUT_SEED = 7_000_000   # base seed of the held-out episodes: far from eval.seed (12345) and run seeds
 HELDOUT_TRIALS = 5         # episodes per grid cell (45 on the 3x3 grid)
+# Base seed of the off-grid held-out set (--offgrid: as many episodes as the grid set, each drawn by
+# the task itself): apart from the grid set's and every training-time seed (check_disjoint).
+OFFGRID_SEED = 7_500_000
+OFFGRID_NAME = "heldout_offgrid"   # its files: heldout_offgrid.csv, heldout_offgrid.json
 LAST_N = 8                 # the selection-free mean over the last evaluations
 TIME_LIMITS_S = (5.0, 7.5, 10.0, 12.5, 15.0, 17.5, 20.0)   # success as a function of the time limit
 PICKS = ("selected", "earliest", "last")
@@ -137,23 +148,35 @@ def read_rows(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
-def evaluate_pick(run_dir: Path, weights, grid_mm, trials: int, seed: int, episodes=None) -> list[dict]:
-    """Episode rows of one policy on the held-out episodes, with their phase metrics. `weights`: a
-    checkpoint file of the run or an exported policy dir (parl.replay.policies.open_policy: the
-    same env and deterministic module either way); `episodes`: indices k of the held-out
-    episodes to run, in that order (default: all; parl.evaluation.grid.evaluate)."""
-    from parl.evaluation.grid import evaluate, grid_episodes
+def held_episodes(grid_mm, trials: int, seed: int, offgrid: bool = False) -> list[tuple]:
+    """The held-out episodes as (episode seed, grid offset mm or None, trial): the grid's cells with
+    `trials` each, or (offgrid) as many drawn by the task (parl.evaluation.grid.drawn_episodes)."""
+    from parl.evaluation.grid import drawn_episodes, grid_episodes
+
+    if offgrid:
+        return drawn_episodes(len(grid_mm) ** 2 * int(trials), seed)
+    return grid_episodes(grid_mm, trials, seed)
+
+
+def evaluate_pick(run_dir: Path, weights, grid_mm, trials: int, seed: int, episodes=None,
+                  offgrid: bool = False) -> list[dict]:
+    """Episode rows of one policy on the held-out episodes (held_episodes), with their phase
+    metrics. `weights`: a checkpoint file of the run or an exported policy dir
+    (parl.replay.policies.open_policy: the same env and deterministic module either way);
+    `episodes`: indices k of the held-out episodes to run, in that order (default: all; each is
+    seeded and reset on its own, parl.evaluation.grid.evaluate)."""
+    from parl.evaluation.grid import evaluate_episodes
     from parl.evaluation.phases import phase_metrics
     from parl.replay.policies import open_policy
 
-    ks = range(len(grid_mm) ** 2 * int(trials)) if episodes is None else list(episodes)
-    seeds = [s for s, _, _ in grid_episodes(grid_mm, trials, seed)]
+    held = held_episodes(grid_mm, trials, seed, offgrid)
+    chosen = held if episodes is None else [held[k] for k in episodes]
     rp = open_policy(weights, run_dir, seed=seed)
     try:
         base = rp.env.base_env
-        rows, trajs = evaluate(rp.env, rp.policy, list(grid_mm), trials, seed, base.sim.dt, episodes=episodes)
-        for k, r, tr in zip(ks, rows, trajs):
-            r["episode_seed"] = seeds[k]
+        rows, trajs = evaluate_episodes(rp.env, rp.policy, chosen, base.sim.dt)
+        for (ep_seed, _, _), r, tr in zip(chosen, rows, trajs):
+            r["episode_seed"] = ep_seed
             bounds = base.task.phase_bounds(tr)   # None: the task has no phases
             if bounds is not None:
                 r.update(phase_metrics(tr, bounds, base.sim.dt))
@@ -208,14 +231,16 @@ def pick_weights(run_dir: Path, steps: dict[str, int], from_exports: bool) -> tu
     return export_sources(run_dir, steps) if from_exports else (pick_files(run_dir, steps), {})
 
 
-def heldout_run(run_dir, trials: int = HELDOUT_TRIALS, seed: int = HELDOUT_SEED, export: bool = True,
-                log=print, from_exports: bool = False, out_dir=None, episodes=None) -> dict:
+def heldout_run(run_dir, trials: int = HELDOUT_TRIALS, seed: int | None = None, export: bool = True,
+                log=print, from_exports: bool = False, out_dir=None, episodes=None, offgrid: bool = False) -> dict:
     """Evaluate one finished run's picks on the held-out episodes; returns heldout.json's dict.
 
     from_exports: the weights are the run's exported policies (export_sources: a committed run
     record needs no checkpoint) instead of its candidates/; a pick without an export is left out
     (heldout.json "not_evaluated"). out_dir: where heldout.csv and heldout.json go (default: the
-    run dir). episodes: indices of the held-out episodes to run (default all; a spot check)."""
+    run dir). episodes: indices of the held-out episodes to run (default all; a spot check).
+    offgrid: the off-grid set (module doc) into heldout_offgrid.csv / .json; seed None: the set's
+    base seed (HELDOUT_SEED, OFFGRID_SEED)."""
     from omegaconf import OmegaConf
 
     from parl.evaluation.phases import success_by_time_limit
@@ -227,8 +252,15 @@ def heldout_run(run_dir, trials: int = HELDOUT_TRIALS, seed: int = HELDOUT_SEED,
         raise HeldoutError(f"{run_dir}: the run has not finished (summary.json)")
     cfg = OmegaConf.load(run_dir / "config.yaml")
     grid = list(cfg.eval.grid_mm)
-    held = seed_range(seed, len(grid) ** 2 * int(trials))
-    check_disjoint(held, training_time_seeds(cfg))
+    n = len(grid) ** 2 * int(trials)
+    seed = (OFFGRID_SEED if offgrid else HELDOUT_SEED) if seed is None else int(seed)
+    held = seed_range(seed, n)
+    used = training_time_seeds(cfg)
+    if offgrid:   # the grid set's seeds: those of the run's heldout.json, else the default ones
+        g = run_dir / "heldout.json"
+        p = json.loads(g.read_text())["protocol"] if g.is_file() else {"seed_first": HELDOUT_SEED, "seed_stop": HELDOUT_SEED + n}
+        used["held-out grid"] = range(int(p["seed_first"]), int(p["seed_stop"]))
+    check_disjoint(held, used)
     evals = evaluations(read_rows(run_dir / "eval.csv"))
     steps = picks(evals)
     files, missing = pick_weights(run_dir, steps, from_exports)
@@ -242,7 +274,7 @@ def heldout_run(run_dir, trials: int = HELDOUT_TRIALS, seed: int = HELDOUT_SEED,
         if step not in by_step:
             log(f"  {run_dir.name}: {pick} (step {step}) on {len(held) if episodes is None else len(episodes)} "
                 f"held-out episodes from {files[pick].relative_to(run_dir)}")
-            by_step[step] = evaluate_pick(run_dir, files[pick], grid, int(trials), seed, episodes)
+            by_step[step] = evaluate_pick(run_dir, files[pick], grid, int(trials), seed, episodes, offgrid)
         ep = by_step[step]
         rows += [{"pick": pick, "checkpoint_step": step, **r} for r in ep]
         ok = np.array([r["success"] for r in ep], dtype=bool)
@@ -251,8 +283,11 @@ def heldout_run(run_dir, trials: int = HELDOUT_TRIALS, seed: int = HELDOUT_SEED,
                          "training_time_success": next(ev["success_rate"] for ev in evals if ev["physics_step"] == step),
                          "success_by_time_limit": {str(k): v for k, v in success_by_time_limit(ok, ct, TIME_LIMITS_S).items()}}
     out_dir.mkdir(parents=True, exist_ok=True)
-    write_csv(out_dir / "heldout.csv", rows)
-    out = {"protocol": {"grid_mm": grid, "trials": int(trials), "seed_first": held.start, "seed_stop": held.stop,
+    name = OFFGRID_NAME if offgrid else "heldout"
+    write_csv(out_dir / f"{name}.csv", rows)
+    drawn = {"episodes_drawn": "by the task, as in training (reset without grid keywords); grid_x_mm, "
+                               "grid_y_mm: the offset it drew", "episodes_n": n} if offgrid else {}
+    out = {"protocol": {"grid_mm": grid, "trials": int(trials), "seed_first": held.start, "seed_stop": held.stop, **drawn,
                         "touch": TOUCH_SOURCE, "phase_columns": PHASE_COLUMNS_VERSION, **task_protocol(cfg),
                         **({"episodes": list(episodes)} if episodes is not None else {}),
                         **({"weights": "exports"} if from_exports else {})},
@@ -260,12 +295,12 @@ def heldout_run(run_dir, trials: int = HELDOUT_TRIALS, seed: int = HELDOUT_SEED,
            "files": {p: str(f.relative_to(run_dir)) for p, f in files.items()}}
     if missing:
         out["not_evaluated"] = missing
-    if export and not from_exports:
+    if export and not from_exports and not offgrid:
         _, why = exports_or_why_not(run_dir, files, only_stale=True)   # the picks' weights do not change
         if why:
             out["not_exported"] = why
             log(f"  not exported: {why}")
-    (out_dir / "heldout.json").write_text(json.dumps(out, indent=2) + "\n")
+    (out_dir / f"{name}.json").write_text(json.dumps(out, indent=2) + "\n")
     return out
 
 
@@ -330,9 +365,10 @@ def exported(run_dir: Path, pick: str) -> bool:
     return all((run_dir / f"export_{pick}" / f).is_file() for f in (SPEC_FILE, WEIGHTS_FILE, POLICY_FILE))
 
 
-def stale(run_dir: Path) -> str:
-    """Why the run's existing held-out evaluation must be redone ("" if it stands or there is none)."""
-    f = run_dir / "heldout.json"
+def stale(run_dir: Path, name: str = "heldout") -> str:
+    """Why the run's existing held-out evaluation (<name>.json) must be redone ("" if it stands or
+    there is none)."""
+    f = run_dir / f"{name}.json"
     if not f.is_file():
         return ""
     try:
@@ -362,12 +398,16 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m parl.replay.heldout", description=__doc__.split("\n\n")[0])
     p.add_argument("paths", nargs="+", help="run dirs or sweep dirs (every finished run under them)")
     p.add_argument("--trials", type=int, default=HELDOUT_TRIALS, help="episodes per grid cell (default 5)")
-    p.add_argument("--seed", type=int, default=HELDOUT_SEED, help=f"base seed of the held-out episodes (default {HELDOUT_SEED})")
+    p.add_argument("--seed", type=int, default=None,
+                   help=f"base seed of the held-out episodes (default {HELDOUT_SEED}; with --offgrid {OFFGRID_SEED})")
     p.add_argument("--redo", action="store_true", help="evaluate runs that already have heldout.json again")
     p.add_argument("--no-export", action="store_true", help="skip the export of the selected and last policies")
     p.add_argument("--from-exports", action="store_true",
                    help="evaluate the runs' exported policies (export_selected/, export_last/: a committed run "
                         "record) instead of their checkpoints; needs --out")
+    p.add_argument("--offgrid", action="store_true",
+                   help="the second held-out set: episodes drawn by the task from its training range, not the grid's "
+                        f"cells, into {OFFGRID_NAME}.csv / .json (evaluation only)")
     p.add_argument("--out", default=None,
                    help="write each run's heldout.csv and heldout.json to OUT/<run name>/ instead of the run dir")
     code_trust.add_argument(p)
@@ -394,14 +434,15 @@ def main(argv=None) -> int:
               "one at a time", file=sys.stderr)
         return 2
     failed = 0
+    name = OFFGRID_NAME if args.offgrid else "heldout"
     for i, run in enumerate(runs, 1):
         where = dest[run]
-        why = stale(where)
+        why = stale(where, name)
         if why:
-            print(f"[{i}/{len(runs)}] {run}: heldout.json is out of date ({why}): evaluating again")
-        elif (where / "heldout.json").is_file() and not args.redo:
-            print(f"[{i}/{len(runs)}] {run}: {where / 'heldout.json'} exists, skipped (--redo to evaluate again)")
-            if where != run:
+            print(f"[{i}/{len(runs)}] {run}: {name}.json is out of date ({why}): evaluating again")
+        elif (where / f"{name}.json").is_file() and not args.redo:
+            print(f"[{i}/{len(runs)}] {run}: {where / name}.json exists, skipped (--redo to evaluate again)")
+            if where != run or args.offgrid:
                 continue
             try:   # what an older parl wrote is brought up to date: the task fields, the exports
                 if refresh_protocol(run):
@@ -421,7 +462,7 @@ def main(argv=None) -> int:
             print(f"[{i}/{len(runs)}] {run}" + ("" if where == run else f" -> {where}"))
         try:
             out = heldout_run(run, args.trials, args.seed, export=not args.no_export,
-                              from_exports=args.from_exports, out_dir=where)
+                              from_exports=args.from_exports, out_dir=where, offgrid=args.offgrid)
         except (HeldoutError, FileNotFoundError, ValueError) as e:
             print(f"parl.replay.heldout: {run}: {e}", file=sys.stderr)
             failed += 1
