@@ -2,6 +2,7 @@
 named from the config alone, every figure comes from the files, and the attribution rows name the
 conditions that have not run."""
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -55,7 +56,8 @@ def write_run(root, config, heldout_success, peak, evals=(0.0, 0.5, 1.0, 1.0), t
     ep = []
     for pick in PICKS:
         for k in range(4):
-            r = {"pick": pick, "success": int(k < round(heldout_success * 4)), "completion_time": 6.0,
+            rate = last_success if (pick == "last" and last_success is not None) else heldout_success
+            r = {"pick": pick, "episode_seed": 7 + k, "success": int(k < round(rate * 4)), "completion_time": 6.0,
                  "touch_speed": 0.02, "touch_time": touch_time, "first_contact_peak_force": peak, "peak_force": peak,
                  "torque_variation": 0.001, "rms_acceleration": 0.1, "path_length": 0.05}
             r.update({f"{p}_{m}": 1.0 for p in phases for m in PHASE_METRICS})
@@ -87,12 +89,23 @@ def test_page_from_run_dirs(tmp_path):
     assert (out / "heldout.png").is_file()
     runs = pd.read_csv(out / "runs.csv")
     assert len(runs) == 9 and set(runs["condition"]) == {"apf", "vices", "vices+bounded reference"}
-    # the held-out success of each group, and the in-sample best beside it
-    assert "| PA-RL | 3/3 | 100.0% [100.0%, 100.0%] |" in text
-    assert "| VICES | 3/3 | 50.0% [50.0%, 50.0%] |" in text
-    # attribution: field under the same bound, and the bound's effect on VICES, each a measured difference
-    assert "| PA-RL - VICES (bounded reference) | held-out, selected | +25.0% [+25.0%, +25.0%] | -2.00 [-2.00, -2.00]" in text
-    assert "| VICES (bounded reference) - VICES | held-out, selected | +25.0% [+25.0%, +25.0%] | -18.00" in text
+    # the held-out success of each group: 12 of 12 episodes is not certain (the two-level interval
+    # resamples each seed's episodes, with half an episode of prior on each outcome)
+    low = re.search(r"\| PA-RL \| 3/3 \| 100\.0% \[(\d+\.\d)%, 100\.0%\] \|", text)
+    assert low and 50.0 < float(low.group(1)) < 100.0, low
+    assert re.search(r"\| VICES \| 3/3 \| 50\.0% \[\d+\.\d%, \d+\.\d%\] \|", text)
+    # attribution: field under the same bound, and the bound's effect on VICES, each a measured
+    # difference with its permutation p over 3 + 3 seeds (smallest possible: 2 of 20 relabelings)
+    lines = text.splitlines()
+    k = next(i for i, l in enumerate(lines) if "| PA-RL - VICES (bounded reference) | success (held-out, selected) | +25.0% |" in l)
+    assert "| 0.1 | 3 / 3 | 0.1 | none (smallest p 0.1 ≥ 0.05) | **open** |" in lines[k]
+    assert lines[k + 1].startswith("|  |  | peak force (N) | -2.00 | [-2.00, -2.00] | 0.1 |")
+    assert "| D_tau (N m) | +0.0000 |" in lines[k + 2] and "| completion time (s, successes) | +0.00 |" in lines[k + 5]
+    k = next(i for i, l in enumerate(lines) if "| VICES (bounded reference) - VICES | success (held-out, selected) | +25.0% |" in l)
+    assert lines[k + 1].startswith("|  |  | peak force (N) | -18.00 |")
+    claims = pd.read_csv(out / "claims.csv")
+    row = claims[(claims["comparison"] == "PA-RL - VICES (bounded reference)") & (claims["figure"] == "peak_force")]
+    assert len(row) == 1 and row["difference"].iloc[0] == pytest.approx(-2.0) and row["p"].iloc[0] == pytest.approx(0.1)
     assert "not run yet: PA-RL (workspace only)" in text
     assert "P(PA-RL > other)" in text and "| VICES | 1.00 [1.00, 1.00] | 3 / 3 |" in text
     # the landing check: peak / touch speed per episode (10 N at 20 mm/s: 500 N s/m) beside the analytic band
@@ -109,7 +122,7 @@ def test_a_side_of_one_seed_is_named_beside_its_ci(tmp_path):
     write_run(tmp_path, cfg("vices", 0, bounds=["v_max", "l_max"]), 0.75, 12.0)
     text, _ = build_page(tmp_path)
     line = next(l for l in text.splitlines() if "| PA-RL - VICES (bounded reference) |" in l)
-    assert "1 seed of VICES (bounded reference): the CI spans the other side's seeds only" in line
+    assert "1 seed of VICES (bounded reference): its spread is its episodes' only" in line
     assert "1 seed of" in next(l for l in text.splitlines() if "| VICES (bounded reference) - VICES |" in l)
     assert "1 seed of" not in next(l for l in text.splitlines() if "| PA-RL - PA-RL (workspace only) |" in l)
     assert "| VICES (bounded reference) |" in text and "| 3 / 1 |" in text
@@ -144,18 +157,20 @@ def test_the_paper_claims_are_answered_with_held_out_figures(tmp_path):
     for sd in range(2):
         write_run(tmp_path, cfg("apf", sd), 1.0, 10.0)
     text, out = build_page(tmp_path)
-    assert "*PA-RL reaches 100 % success*: held-out success of its selected checkpoints 100.0% [100.0%, 100.0%]; " \
-           "2 of 2 seeds at 100 %" in text
-    assert "peak force 10 [10, 10] (paper 9.1 ± 0.45 N)" in text and "(paper 0.0599 ± 0.0016 m/s²)" in text
-    assert "no baseline has a held-out evaluation yet" in text
+    assert "| PA-RL reaches 100 % success | PA-RL - 100 % | success | +0.0% | [" in text
+    assert "2 of 2 PA-RL seeds reach 100 % on their 4 held-out episodes" in text
+    assert "| PA-RL - the paper's 9.1 N | peak force (N) | +0.90 | [+0.90, +0.90] | 0.5 | 2 | 0.5 |" in text
+    assert "| 9.1 ± 0.45 N |" in text and "| 0.0599 ± 0.0016 m/s² |" in text
+    assert "No baseline has a held-out evaluation yet." in text
     for sd in range(2):
         write_run(tmp_path, cfg("vices", sd), 0.5, 30.0)
         write_run(tmp_path, cfg("tcp_pose", sd), 0.25, 30.0)
     text, out = build_page(tmp_path)
-    assert "the best here by held-out selected success is VICES, 50.0% [50.0%, 50.0%]" in text
+    assert "| VICES (the best here) - 92.6% | success | -42.6% |" in text
     # the same motion on both sides: a relative difference of 0, beside the paper's reduction
-    assert "D_tau (N m): +0.0000 [+0.0000, +0.0000]; relative +0.0% (paper, against the best baseline: -55.4%)" in text
-    assert "*PA-RL beats TCP-Pose (lr 0.0003) on success*" in text or "*PA-RL beats TCP-Pose on success*" in text
+    assert "| D_tau (N m) | +0.0000 | [+0.0000, +0.0000] | 1 | 2 / 2 |" in text
+    assert "| < 0: -55.4% against the best baseline (here +0.0%) |" in text
+    assert re.search(r"\| PA-RL beats TCP-Pose( \(lr 0\.0003\))? \| PA-RL - TCP-Pose", text)
 
 
 def test_the_phase_columns_are_the_tasks(tmp_path):
@@ -210,8 +225,23 @@ def test_the_sustain_claim_and_the_both_terminal_row(tmp_path):
         write_run(tmp_path, cfg("vices", s, success_value="terminal"), 0.75, 30.0, last_success=[0.75, 0.25, 0.0][s])
         write_run(tmp_path, cfg("apf", s), 1.0, 10.0, last_success=0.75)
     text, _ = build_page(tmp_path)
-    line = next(l for l in text.splitlines() if "do not sustain it" in l)
-    assert "PA-RL +25.0% [+25.0%, +25.0%]" in line and "PA-RL (terminal success) +0.0% [+0.0%, +0.0%]" in line
-    assert "VICES (terminal success) +41.7% [" in line
-    row = next(l for l in text.splitlines() if "both with terminal success" in l)
-    assert "| PA-RL (terminal success) - VICES (terminal success) | held-out, selected | +25.0% [+25.0%, +25.0%] | -20.00" in row
+    assert "| PA-RL: selected - last checkpoint | success (paired per episode) | +25.0% |" in text
+    assert "| PA-RL (terminal success): selected - last checkpoint | success (paired per episode) | +0.0% |" in text
+    assert "| VICES (terminal success): selected - last checkpoint | success (paired per episode) | +41.7% |" in text
+    lines = text.splitlines()
+    k = next(i for i, l in enumerate(lines) if "both with terminal success" in l)
+    assert "| PA-RL (terminal success) - VICES (terminal success) | success (held-out, selected) | +25.0% |" in lines[k]
+    assert lines[k + 1].startswith("|  |  | peak force (N) | -20.00 |")
+
+
+@pytest.mark.long
+def test_the_committed_confirmatory_page_rebuilds_from_its_committed_runs(tmp_path):
+    """docs/results/confirmatory is what `python -m parl.report.heldout` makes of the committed run
+    records (scripts/confirmatory_report.sh's last step): the page and claims.csv, byte for byte."""
+    root = Path(__file__).resolve().parents[1] / "docs" / "results"
+    page = root / "confirmatory"
+    cpu = re.search(r"^Runs trained on: (.*)\.$", (page / "README.md").read_text(), re.M).group(1)
+    assert R.main([str(page / "runs"), "--reference", str(root / "equal_time" / "runs"), "--out", str(tmp_path),
+                   "--cpu", cpu]) == 0
+    for name in ("README.md", "claims.csv", "runs.csv"):
+        assert (tmp_path / name).read_bytes() == (page / name).read_bytes(), name

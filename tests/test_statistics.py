@@ -294,3 +294,59 @@ def test_one_best_baseline_rule():
     # IQM over seeds: 25 % cut at each end (rliable's aggregate_iqm for one task)
     assert seed_iqm([0, 10, 10, 100]) == 10.0
     assert seed_iqm([0, 30, 60]) == 30.0
+
+
+# -- the statistics a claim carries (parl.report.statistics: SeedEpisodes, evidence) ----------------
+def test_relabelings_enumerate_splits_and_sign_flips_observed_first():
+    from parl.report.statistics import relabelings
+    c = relabelings(3, 3)
+    assert c.shape == (20, 6) and np.allclose(c.sum(1), 0)
+    assert np.allclose(c[0], [1 / 3] * 3 + [-1 / 3] * 3)
+    assert len({tuple(r) for r in c}) == 20
+    f = relabelings(3)
+    assert f.shape == (8, 3) and np.allclose(f[0], 1 / 3) and len({tuple(r) for r in f}) == 8
+
+
+def test_permutation_p_and_its_floor_at_the_seeds_run():
+    from parl.report.statistics import Bootstrap, SeedEpisodes, evidence
+    bs = Bootstrap(reps=400)
+    a = SeedEpisodes.of("a", [[1.0, 1.1], [1.2, 1.3], [1.1, 1.2]])
+    b = SeedEpisodes.of("b", [[0.1, 0.2], [0.0, 0.1], [0.2, 0.3]])
+    e = evidence(a, b, bs)
+    # every seed of A above every seed of B: the observed split and its mirror of 20
+    assert e.p == pytest.approx(0.1) and e.smallest_p == pytest.approx(0.1) and e.seeds == (3, 3)
+    assert e.difference == pytest.approx(1.0) and e.low > 0 and math.isinf(e.detectable)
+    assert e.label == "suggestive"          # the interval excludes 0, p cannot reach 0.05 at 3 + 3
+    one = evidence(a, 0.0, bs)               # against a value: 2 of 8 sign flips reach it
+    assert one.p == pytest.approx(0.25) and one.seeds == (3,)
+
+
+def test_the_two_level_interval_counts_episode_noise():
+    """45 of 45 successes on each of 3 seeds is not certain: with half an episode of prior on each
+    outcome, the interval's low end falls below 100 % (seeds only: [100, 100])."""
+    from parl.report.statistics import Bootstrap, SeedEpisodes, interval
+    bs = Bootstrap(reps=2000)
+    m, lo, hi = interval(SeedEpisodes.of("all", [np.ones(45)] * 3, support=(0, 1)), bs)
+    assert m == 1.0 and 0.95 < lo < 0.995 and hi == 1.0
+    # noisy episodes widen a seed-identical condition's interval
+    rng = np.random.default_rng(0)
+    noisy = SeedEpisodes.of("noisy", [rng.random(45) < 0.5 for _ in range(3)], support=(0, 1))
+    _, lo2, hi2 = interval(noisy, bs)
+    assert hi2 - lo2 > 0.15
+
+
+def test_the_detectable_difference_shrinks_with_more_seeds():
+    from parl.report.statistics import Bootstrap, SeedEpisodes, evidence
+    bs = Bootstrap(reps=400)
+    rng = np.random.default_rng(1)
+    small = [SeedEpisodes.of(k, [rng.normal(0, 1, 20) + rng.normal(0, 0.5) for _ in range(5)]) for k in "ab"]
+    large = [SeedEpisodes.of(k + "L", [rng.normal(0, 1, 20) + rng.normal(0, 0.5) for _ in range(10)]) for k in "ab"]
+    d5, d10 = evidence(*small, bs).detectable, evidence(*large, bs).detectable
+    assert math.isfinite(d5) and math.isfinite(d10) and d10 < d5
+
+
+def test_evidence_labels():
+    from parl.report.statistics import evidence_label
+    assert evidence_label(0.1, 0.3, 0.01) == "established"
+    assert evidence_label(-0.1, 0.3, 0.01) == "suggestive" == evidence_label(0.1, 0.3, 0.2)
+    assert evidence_label(-0.1, 0.3, 0.2) == "open"

@@ -10,8 +10,13 @@ figure each row uses). Writes DIR/README.md (the page), DIR/heldout.png and DIR/
 per run: every figure the page aggregates), all from the files alone: no simulator, no torch.
 
 Groups are conditions (parl.report.conditions): an interface as configured, or with one of the
-comparison's factors changed. Every across-seed estimate is a mean over seeds with a stratified
-bootstrap 95 % CI (parl.report.statistics.Bootstrap); with fewer than 4 seeds the IQM is the mean.
+comparison's factors changed. Every across-seed estimate is a mean over seeds with a two-level
+bootstrap 95 % interval (the seeds resampled, then each resampled seed's episodes:
+parl.report.statistics.SeedEpisodes); each difference the page reads a claim from also has its
+permutation p over the seeds, the smallest p its seeds allow, the difference detectable at 80 %
+power and a label (established, suggestive, open: parl.report.statistics.evidence_label). The
+probability of improvement keeps rliable's seed-level bootstrap. DIR/claims.csv holds every
+difference with its statistics.
 """
 from __future__ import annotations
 
@@ -29,7 +34,7 @@ from rliable import metrics as rlm
 from parl.evaluation.phases import sliding_landing_speed
 from parl.report.conditions import condition
 from parl.report.load import ReportError, find_run_dirs, label, method_sort_key
-from parl.report.statistics import PA_RL, Bootstrap
+from parl.report.statistics import ALPHA, PA_RL, POWER, Bootstrap, Evidence, SeedEpisodes, evidence, interval
 
 # Held-out episode columns of the selected pick, averaged per run (NaN phases skipped): column,
 # label, scale. The landing's (where the task's phases have a touch), each phase's (phase_columns),
@@ -64,7 +69,15 @@ ATTRIBUTION = (("apf", "vices+bounded reference", "the field, both under PA-RL's
 # 13.8-22.7 N at 30 mm/s (docs/design.md, "Physical check"), linear in the speed.
 LANDING_BAND = (13.8 / 0.03, 22.7 / 0.03)
 ATTRIBUTION_FIGURES = (("success", "success", "{:+.1%}"), ("peak_force", "peak force (N)", "{:+.2f}"),
-                       ("rms_acceleration", "A_RMS (m/s²)", "{:+.3f}"), ("touch_speed", "touch speed (mm/s)", "{:+.1f}"))
+                       ("torque_variation", "D_tau (N m)", "{:+.4f}"), ("rms_acceleration", "A_RMS (m/s²)", "{:+.3f}"),
+                       ("touch_speed", "touch speed (mm/s)", "{:+.1f}"),
+                       ("completion_time", "completion time (s, successes)", "{:+.2f}"))
+# Where a seed's success figure comes from (run_episodes' sources): the held-out picks, and the
+# training-time evaluations (eval.csv) the selection-free and the in-sample figures average.
+SOURCES = {"selected": "held-out, selected", "last": "held-out, last checkpoint", "earliest": "held-out, earliest tied",
+           "train_last8": "training-time, mean of last 8 evaluations",
+           "train_best": "training-time, best checkpoint (in-sample)"}
+LAST_EVALUATIONS = 8
 
 
 def _mean(x) -> float:
@@ -160,6 +173,21 @@ def run_row(run_dir: Path) -> dict:
     return row
 
 
+def run_episodes(run_dir: Path) -> pd.DataFrame:
+    """Every episode a figure of the run rests on, one row each, `source` naming which
+    (SOURCES): heldout.csv's rows of each pick, eval.csv's rows of its last 8 evaluations and of
+    its best one (the first of the highest success, as run_row's train_best)."""
+    ev = pd.read_csv(run_dir / "eval.csv")
+    per_eval = ev.groupby("physics_step")["success"].mean().sort_index()
+    parts = [ev[ev["physics_step"].isin(per_eval.index[-LAST_EVALUATIONS:])].assign(source="train_last8"),
+             ev[ev["physics_step"] == per_eval.idxmax()].assign(source="train_best")]
+    if (run_dir / "heldout.json").is_file():
+        held = pd.read_csv(run_dir / "heldout.csv")
+        parts.append(held.assign(source=held["pick"]))
+    who = identity(run_dir)
+    return pd.concat(parts, ignore_index=True).assign(run=who["run"], condition=who["condition"], seed=who["seed"])
+
+
 def finished(run_dir: Path) -> bool:
     s = run_dir / "summary.json"
     return s.is_file() and bool(json.loads(s.read_text()).get("finished"))
@@ -197,15 +225,11 @@ def page_phases(df: pd.DataFrame) -> dict[str, str]:
     return out
 
 
-def load_episodes(paths) -> pd.DataFrame:
-    """The selected pick's held-out episode rows of every finished run under paths, with the
-    run's condition and seed; empty where no run has them."""
-    out = []
-    for d in finished_dirs(paths):
-        if (d / "heldout.csv").is_file():
-            who = identity(d)
-            out.append(selected_episodes(d).assign(condition=who["condition"], seed=who["seed"]))
-    return pd.concat(out, ignore_index=True) if out else pd.DataFrame()
+def load_episodes(paths, conditions=None) -> pd.DataFrame:
+    """run_episodes of every finished run under paths (of `conditions` only, where given)."""
+    out = [run_episodes(d) for d in finished_dirs(paths)]
+    ep = pd.concat(out, ignore_index=True) if out else pd.DataFrame(columns=["source", "condition", "seed"])
+    return ep if conditions is None else ep[ep["condition"].isin(set(conditions))]
 
 
 def landing_figure(ep: pd.DataFrame, band: bool = True) -> Figure | None:
@@ -243,24 +267,54 @@ def ordered(conditions) -> list[str]:
     return sorted(set(conditions), key=method_sort_key)
 
 
-def mean_ci(values, bs: Bootstrap) -> tuple[float, float, float]:
-    x = np.asarray(values, dtype=float)
-    x = x[np.isfinite(x)]
-    if x.size == 0:
-        return math.nan, math.nan, math.nan
-    if x.size == 1:
-        return float(x[0]), math.nan, math.nan
-    pt, ci = bs.estimates(x[:, None], lambda s: np.array([s.mean()]))
-    return float(pt[0]), float(ci[0][0]), float(ci[1][0])
+SCALES = {col: scale for col, _, scale in TOUCH_COLUMNS}   # every other figure is read as recorded
 
 
-def diff_ci(a, b, bs: Bootstrap) -> tuple[float, float, float]:
-    a, b = (np.asarray(v, dtype=float) for v in (a, b))
-    a, b = a[np.isfinite(a)], b[np.isfinite(b)]
-    if not a.size or not b.size:
-        return math.nan, math.nan, math.nan
-    pt, ci = bs.estimates((a[:, None], b[:, None]), lambda x, y: np.array([x.mean() - y.mean()]))
-    return float(pt[0]), float(ci[0][0]), float(ci[1][0])
+def seeds(ep: pd.DataFrame, cond: str, source: str, fig: str) -> SeedEpisodes:
+    """One condition's figure from its episodes of one source, seed by seed (none where the
+    episodes lack the figure); a success is an outcome of known values (0, 1)."""
+    g = ep[(ep["condition"] == cond) & (ep["source"] == source)]
+    per_seed = [r[fig].to_numpy(float) * SCALES.get(fig, 1.0) for _, r in g.groupby("seed")] if fig in g else []
+    return SeedEpisodes.of(f"{cond}|{source}|{fig}", per_seed, support=(0, 1) if fig == "success" else None)
+
+
+def sustained(ep: pd.DataFrame, cond: str) -> SeedEpisodes:
+    """Each seed's held-out success of the selected minus the last checkpoint, per held-out episode
+    (both picks are evaluated on the same episode seeds: a paired difference, of values -1, 0, 1)."""
+    per_seed = []
+    for _, g in ep[ep["condition"] == cond].groupby("seed"):
+        # the episodes pair by their seed (older held-out files without one: by their order)
+        by_pick = {k: (g[g["source"] == k].set_index("episode_seed") if "episode_seed" in g
+                       else g[g["source"] == k].reset_index(drop=True))["success"] for k in ("selected", "last")}
+        per_seed.append((by_pick["selected"] - by_pick["last"].reindex(by_pick["selected"].index)).to_numpy(float))
+    return SeedEpisodes.of(f"{cond}|selected - last|success", per_seed, support=(-1, 0, 1))
+
+
+def fmt_p(p: float) -> str:
+    return f"{p:.2g}"
+
+
+def evidence_cells(e: Evidence | None, f: str) -> list[str]:
+    """difference, two-level interval, p, seeds, smallest p, detectable difference, label."""
+    if e is None:
+        return ["n/a"] * 7
+    size = f.replace("+", "")
+    detectable = (f"none (smallest p {fmt_p(e.smallest_p)} ≥ {ALPHA:g})" if math.isinf(e.detectable)
+                  else size.format(e.detectable))
+    return [f.format(e.difference), f"[{f.format(e.low)}, {f.format(e.high)}]", fmt_p(e.p),
+            " / ".join(map(str, e.seeds)), fmt_p(e.smallest_p), detectable, f"**{e.label}**"]
+
+
+EVIDENCE_HEAD = ["difference", "two-level 95 % interval", "p", "seeds", "smallest p", f"detectable at {POWER:.0%} power",
+                 "label"]
+
+
+def evidence_record(section: str, what: str, comparison: str, fig: str, e: Evidence | None, paper: str = "") -> dict:
+    """One row of claims.csv: every statistic of one difference, unrounded."""
+    stats = {} if e is None else {"difference": e.difference, "low": e.low, "high": e.high, "p": e.p,
+                                  "seeds": " / ".join(map(str, e.seeds)), "smallest_p": e.smallest_p,
+                                  "detectable": e.detectable, "label": e.label}
+    return {"section": section, "what": what, "comparison": comparison, "figure": fig, **stats, "paper": paper}
 
 
 def fmt_ci(v: tuple[float, float, float], f: str = "{:.1%}") -> str:
@@ -273,18 +327,19 @@ def md_table(head: list[str], rows: list[list[str]]) -> str:
     return "\n".join(["| " + " | ".join(head) + " |", "|" + "---|" * len(head)] + ["| " + " | ".join(r) + " |" for r in rows])
 
 
-def success_section(df: pd.DataFrame, bs: Bootstrap) -> str:
+SUCCESS_COLUMNS = ("selected", "last", "train_last8", "train_best", "earliest")
+
+
+def success_section(df: pd.DataFrame, ep: pd.DataFrame, bs: Bootstrap) -> str:
     rows = []
     for c in ordered(df["condition"]):
         g = df[df["condition"] == c]
-        h = g[g["heldout"]]
-        seeds = f"{len(h)}/{len(g)}" + (" (reference sweep)" if g.get("reference", pd.Series(False)).all() else "")
-        rows.append([label(c), seeds, fmt_ci(mean_ci(h.get("heldout_selected", []), bs)),
-                     fmt_ci(mean_ci(h.get("heldout_last", []), bs)), fmt_ci(mean_ci(g["train_last8"], bs)),
-                     fmt_ci(mean_ci(g["train_best"], bs)), fmt_ci(mean_ci(h.get("heldout_earliest", []), bs))])
-    head = ["condition", "seeds (held-out / all)", "**held-out, selected**", "held-out, last checkpoint",
-            "training-time, mean of last 8 evaluations", "training-time, best checkpoint (in-sample)",
-            "held-out, earliest tied (sensitivity)"]
+        n_held = int(g["heldout"].sum())
+        n_seeds = f"{n_held}/{len(g)}" + (" (reference sweep)" if g.get("reference", pd.Series(False)).all() else "")
+        rows.append([label(c), n_seeds] + [fmt_ci(interval(seeds(ep, c, k, "success"), bs)) for k in SUCCESS_COLUMNS])
+    head = ["condition", "seeds (held-out / all)"] + [SOURCES[k] for k in SUCCESS_COLUMNS]
+    head[2] = f"**{head[2]}**"
+    head[-1] += " (sensitivity)"
     return md_table(head, rows)
 
 
@@ -356,37 +411,33 @@ def time_limit_section(df: pd.DataFrame) -> str:
     return md_table(["condition"] + [k[15:] for k in cols], rows)
 
 
-def side(df: pd.DataFrame, cond: str, fig: str, heldout: bool) -> np.ndarray:
-    g = df[df["condition"] == cond]
-    if fig == "success":
-        col = "heldout_selected" if heldout else "train_last8"
-        g = g[g["heldout"]] if heldout else g
-    else:
-        col, g = fig, g[g["heldout"]]
-    return g[col].to_numpy(float) if col in g else np.array([])
-
-
-def attribution_section(df: pd.DataFrame, bs: Bootstrap) -> str:
+def attribution_rows(df: pd.DataFrame, ep: pd.DataFrame, bs: Bootstrap) -> list[tuple[list[str], dict]]:
+    """(table cells, claims.csv record) per (attribution row, figure): the difference A - B with its
+    statistics; a row whose sides are not both held out compares their training-time success only."""
     rows = []
     for a, b, what in ATTRIBUTION:
-        have = [c for c in (a, b) if (df["condition"] == c).any()]
-        if len(have) < 2:
-            rows.append([what, f"{label(a)} - {label(b)}", "not run yet: " + ", ".join(label(c) for c in (a, b) if c not in have)]
-                        + [""] * len(ATTRIBUTION_FIGURES))
+        comparison = f"{label(a)} - {label(b)}"
+        missing = [label(c) for c in (a, b) if not (df["condition"] == c).any()]
+        if missing:
+            rows.append(([what, comparison, "not run yet: " + ", ".join(missing)] + [""] * len(EVIDENCE_HEAD),
+                         evidence_record("attribution", what, comparison, "", None)))
             continue
         both_held = all(df.loc[df["condition"] == c, "heldout"].any() for c in (a, b))
-        cells = []
-        for fig, _, f in ATTRIBUTION_FIGURES:
-            if fig != "success" and not both_held:
-                cells.append("n/a")
-                continue
-            cells.append(fmt_ci(diff_ci(side(df, a, fig, both_held), side(df, b, fig, both_held), bs), f))
-        figure = "held-out, selected" if both_held else "training-time, mean of last 8 evaluations"
-        single = [label(c) for c in (a, b) if side(df, c, "success", both_held).size == 1]
-        if single:   # the bootstrap resamples seeds: a side of one seed adds no spread to the CI
-            figure += f"; 1 seed of {' and '.join(single)}: the CI spans the other side's seeds only"
-        rows.append([what, f"{label(a)} - {label(b)}", figure] + cells)
-    return md_table(["isolates", "difference", "success figure"] + [lab for _, lab, _ in ATTRIBUTION_FIGURES], rows)
+        source = "selected" if both_held else "train_last8"
+        for k, (fig, lab, f) in enumerate(ATTRIBUTION_FIGURES if both_held else ATTRIBUTION_FIGURES[:1]):
+            sa, sb = seeds(ep, a, source, fig), seeds(ep, b, source, fig)
+            e = evidence(sa, sb, bs)
+            name = f"{lab} ({SOURCES[source]})" if fig == "success" else lab
+            single = [label(c) for c, x in ((a, sa), (b, sb)) if x.n == 1]
+            if single:   # nothing to resample at the seed level: that side's spread is its episodes' only
+                name += f"; 1 seed of {' and '.join(single)}: its spread is its episodes' only"
+            cells = [what, comparison] if k == 0 else ["", ""]
+            rows.append((cells + [name] + evidence_cells(e, f), evidence_record("attribution", what, comparison, fig, e)))
+    return rows
+
+
+def attribution_section(rows: list[tuple[list[str], dict]]) -> str:
+    return md_table(["what", "A - B", "figure"] + EVIDENCE_HEAD, [cells for cells, _ in rows])
 
 
 # The paper's figures its claims rest on (Sec. Experiments; the abstract for the reductions, which
@@ -399,71 +450,80 @@ CLAIM_FIGURES = (("peak_force", "peak force (N)", "{:+.2f}"), ("torque_variation
                  ("rms_acceleration", "A_RMS (m/s²)", "{:+.3f}"), ("path_length", "path length (m)", "{:+.4f}"))
 
 
-def sustain_claim(h: pd.DataFrame, bs: Bootstrap) -> str:
-    """The paper's "baselines reach high success at individual checkpoints but do not sustain it",
-    read as the held-out success lost from the selected to the last checkpoint, per condition (a
-    paired difference: both picks of a seed are evaluated on the same held-out episodes)."""
-    drop = h["heldout_selected"] - h["heldout_last"]
-    drops = "; ".join(f"{label(c)} {fmt_ci(mean_ci(drop[h['condition'] == c], bs), '{:+.1%}')}"
-                      for c in ordered(h["condition"]))
-    return ("- *The baselines reach high success at individual checkpoints but do not sustain it*: held-out "
-            f"success of the selected minus the last checkpoint, per condition: {drops}.")
-
-
-def claims_section(df: pd.DataFrame, bs: Bootstrap) -> str:
-    """The paper's claims (Sec. Experiments) against the held-out figures, one line each."""
+def claims_rows(df: pd.DataFrame, ep: pd.DataFrame, bs: Bootstrap) -> list[tuple[list[str], dict]]:
+    """(table cells, claims.csv record) per difference a claim of the paper (Sec. Experiments) is read
+    from, all on the held-out episodes of the selected checkpoints (the sustain claim: selected
+    against last). A figure the paper states is compared as a fixed value."""
     h = df[df["heldout"]]
-    pa = h[h["condition"] == PA_RL]
     base = [c for c in ("tcp_vel", "tcp_pose", "vices") if (h["condition"] == c).any()]
-    lines = []
+    out = []
+
+    def add(claim: str, comparison: str, fig: str, lab: str, e: Evidence | None, f: str, paper: str) -> None:
+        first = not out or out[-1][1]["what"] != claim
+        out.append(([claim if first else "", comparison, lab] + evidence_cells(e, f) + [paper],
+                    evidence_record("claims", claim, comparison, fig, e, paper)))
+
+    pa_success = seeds(ep, PA_RL, "selected", "success")
+    claim = "PA-RL reaches 100 % success"
+    add(claim, "PA-RL - 100 %", "success", "success", evidence(pa_success, 1.0, bs), "{:+.1%}", "100 %")
+    claim = "PA-RL's motion figures"
+    for fig, (m, sd, unit) in PAPER_PA_RL.items():
+        lab, f = next((lab, f) for k, lab, f in CLAIM_FIGURES if k == fig)
+        add(claim, f"PA-RL - the paper's {m:g} {unit}", fig, lab, evidence(seeds(ep, PA_RL, "selected", fig), m, bs), f,
+            f"{m:g} ± {sd:g} {unit}")
+    if base:
+        best = max(base, key=lambda c: interval(seeds(ep, c, "selected", "success"), bs)[0])
+        add(f"The best baseline reaches {PAPER_BEST_BASELINE_SUCCESS:.1%}",
+            f"{label(best)} (the best here) - {PAPER_BEST_BASELINE_SUCCESS:.1%}", "success", "success",
+            evidence(seeds(ep, best, "selected", "success"), PAPER_BEST_BASELINE_SUCCESS, bs), "{:+.1%}",
+            f"{PAPER_BEST_BASELINE_SUCCESS:.1%}")
+    claim = "The baselines reach high success at individual checkpoints but do not sustain it"
+    for c in ordered(h["condition"]):
+        add(claim, f"{label(c)}: selected - last checkpoint", "success", "success (paired per episode)",
+            evidence(sustained(ep, c), 0.0, bs), "{:+.1%}", "> 0 for a baseline")
+    for b in base:
+        claim = f"PA-RL beats {label(b)}"
+        for pick in ("selected", "last"):
+            add(claim, f"PA-RL - {label(b)}", "success", f"success ({SOURCES[pick]})",
+                evidence(seeds(ep, PA_RL, pick, "success"), seeds(ep, b, pick, "success"), bs), "{:+.1%}", "> 0")
+        for fig, lab, f in CLAIM_FIGURES:
+            sa, sb = seeds(ep, PA_RL, "selected", fig), seeds(ep, b, "selected", fig)
+            paper = ""   # the paper states a reduction for PAPER_REDUCTION's figures only
+            if fig in PAPER_REDUCTION and sb.n and sb.means().mean() > 0:
+                paper = (f"< 0: {-PAPER_REDUCTION[fig]:+.1%} against the best baseline "
+                         f"(here {sa.means().mean() / sb.means().mean() - 1:+.1%})")
+            add(claim, f"PA-RL - {label(b)}", fig, lab, evidence(sa, sb, bs), f, paper)
+    return out
+
+
+def claims_section(df: pd.DataFrame, ep: pd.DataFrame, rows: list[tuple[list[str], dict]]) -> str:
+    pa = df[df["heldout"] & (df["condition"] == PA_RL)]
     if pa.empty:
         return "_PA-RL has no held-out evaluation yet._"
-    s = mean_ci(pa["heldout_selected"], bs)
     full = int((pa["heldout_selected"] >= 1.0).sum())
-    lines.append(f"- *PA-RL reaches 100 % success*: held-out success of its selected checkpoints {fmt_ci(s)}; "
-                 f"{full} of {len(pa)} seeds at 100 % on their {int(pa['heldout_episodes'].min())} held-out episodes.")
-    mine = "; ".join(f"{k.replace('_', ' ')} {fmt_ci(mean_ci(pa[k], bs), '{:.3g}')} (paper {m:g} ± {sd:g} {u})"
-                     for k, (m, sd, u) in PAPER_PA_RL.items())
-    lines.append(f"- *PA-RL's motion figures*, held-out here against the paper's: {mine}.")
-    if not base:
-        lines.append(f"- *The best baseline reaches {PAPER_BEST_BASELINE_SUCCESS:.1%}; the baselines do not sustain "
-                     "their best checkpoints*: no baseline has a held-out evaluation yet.")
-    else:
-        best = max(base, key=lambda b: _mean(h[h["condition"] == b]["heldout_selected"]))
-        g = h[h["condition"] == best]
-        lines.append(f"- *The best baseline reaches {PAPER_BEST_BASELINE_SUCCESS:.1%}*: the best here by held-out "
-                     f"selected success is {label(best)}, {fmt_ci(mean_ci(g['heldout_selected'], bs))}.")
-    lines.append(sustain_claim(h, bs))
-    for b in base:
-        g = h[h["condition"] == b]
-        d = diff_ci(pa["heldout_selected"], g["heldout_selected"], bs)
-        sus = diff_ci(pa["heldout_last"], g["heldout_last"], bs)
-        lines.append(f"- *PA-RL beats {label(b)} on success*: held-out selected {fmt_ci(d, '{:+.1%}')}, "
-                     f"last checkpoint {fmt_ci(sus, '{:+.1%}')} (PA-RL - {label(b)}).")
-        for fig, lab, f in CLAIM_FIGURES:
-            rel = ""
-            if fig in PAPER_REDUCTION and _mean(g[fig]) > 0:
-                rel = (f"; relative {_mean(pa[fig]) / _mean(g[fig]) - 1:+.1%} "
-                       f"(paper, against the best baseline: {-PAPER_REDUCTION[fig]:+.1%})")
-            lines.append(f"  - {lab}: {fmt_ci(diff_ci(pa[fig], g[fig], bs), f)}{rel}")
-    return "\n".join(lines)
+    out = md_table(["claim", "A - B", "figure"] + EVIDENCE_HEAD + ["paper"], [cells for cells, _ in rows])
+    out += (f"\n\n{full} of {len(pa)} PA-RL seeds reach 100 % on their {int(pa['heldout_episodes'].min())} held-out "
+            "episodes. A figure of the paper is compared as a fixed value (its own spread is not known per seed), "
+            "by the sign-flip test of each seed's difference from it.")
+    if not any(c in set(df.loc[df["heldout"], "condition"]) for c in ("tcp_vel", "tcp_pose", "vices")):
+        out += " No baseline has a held-out evaluation yet."
+    return out
 
 
-def figure(df: pd.DataFrame, bs: Bootstrap) -> Figure:
+def figure(df: pd.DataFrame, ep: pd.DataFrame, bs: Bootstrap) -> Figure:
     fig = Figure(figsize=(11, 4))
     ax, ax2 = fig.subplots(1, 2)
     h = df[df["heldout"]]
     conds = ordered(h["condition"])
     for i, c in enumerate(conds):
-        g = h[h["condition"] == c]
-        for j, (col, mk) in enumerate((("heldout_selected", "o"), ("heldout_last", "s"), ("train_best", "^"))):
-            m, lo, hi = mean_ci(g[col], bs)
+        for j, (source, mk) in enumerate((("selected", "o"), ("last", "s"), ("train_best", "^"))):
+            m, lo, hi = interval(seeds(ep, c, source, "success"), bs)
             err = None if math.isnan(lo) else [[m - lo], [hi - m]]
             ax.errorbar(i + (j - 1) * 0.2, m, yerr=err, fmt=mk, capsize=3, color=f"C{j}",
                         label=["held-out, selected", "held-out, last", "training-time best (in-sample)"][j] if i == 0 else None)
     ax.set_xticks(range(len(conds)), [label(c) for c in conds], rotation=30, ha="right", fontsize=8)
     ax.set_ylim(-0.05, 1.05)
-    ax.set_ylabel("success rate (mean over seeds, 95 % CI)")
+    ax.set_ylabel("success rate (mean over seeds, two-level 95 % interval)")
     ax.legend(fontsize=7)
     cols = sorted((c for c in h.columns if c.startswith("success_within_")), key=lambda c: float(c[15:-1]))
     limits = [float(c[15:-1]) for c in cols]
@@ -492,7 +552,10 @@ def phases_sentence(df: pd.DataFrame) -> str:
             "then over seeds.")
 
 
-def page(df: pd.DataFrame, bs: Bootstrap, cpu: str | None = None, landing: bool = False) -> str:
+def page(df: pd.DataFrame, ep: pd.DataFrame, bs: Bootstrap, cpu: str | None = None, landing: bool = False,
+         attribution: list | None = None, claims: list | None = None) -> str:
+    """The page. attribution, claims: attribution_rows' and claims_rows' (computed here where not given)."""
+    attribution = attribution_rows(df, ep, bs) if attribution is None else attribution
     n = df.groupby("condition").size()
     runs = ", ".join(f"{label(c)} {n[c]}" for c in ordered(df["condition"]))
     eps = sorted({int(e) for e in df.loc[df["heldout"], "heldout_episodes"]})
@@ -503,13 +566,17 @@ def page(df: pd.DataFrame, bs: Bootstrap, cpu: str | None = None, landing: bool 
         f"Built by `python -m parl.report.heldout` from the committed runs ({runs} seeds). Each run's checkpoint "
         f"is selected on its training-time evaluations and then evaluated on {episodes} held-out episodes "
         "(the evaluation grid, more trials per cell) whose estimate-error and noise draws come from seeds no "
-        "training-time evaluation used (parl.replay.heldout). Estimates are means over seeds with 95 % "
-        "stratified-bootstrap CIs.",
+        "training-time evaluation used (parl.replay.heldout). Estimates are means over seeds with two-level "
+        "bootstrap 95 % intervals (the seeds resampled, then each resampled seed's episodes, so episode noise "
+        "counts). Each difference a claim rests on also has its permutation p over the seeds, the smallest p "
+        "its seeds allow, the difference detectable at 80 % power, and a label: **established** (the interval "
+        "excludes 0 and p < 0.05), **suggestive** (one of the two) or **open** (neither); claims.csv has every "
+        "figure unrounded.",
         "",
         "![held-out success](heldout.png)",
         "",
         "## Success",
-        "", success_section(df, bs), "",
+        "", success_section(df, ep, bs), "",
         "## Probability of improvement", "", improvement_section(df, bs), "",
         "## Motion per phase (held-out episodes of the selected checkpoint)",
         "",
@@ -518,10 +585,10 @@ def page(df: pd.DataFrame, bs: Bootstrap, cpu: str | None = None, landing: bool 
         *(["![landing](landing.png)", ""] if landing else []),
         "## Attribution",
         "",
-        "Each cell is the difference A - B of the means over seeds with its 95 % CI; a row whose two sides both "
-        "have held-out evaluations uses held-out figures, otherwise the training-time mean of the last 8 "
-        "evaluations (and no motion figures).",
-        "", attribution_section(df, bs), "",
+        "Each row is the difference A - B of the means over seeds with its statistics; a row whose two sides both "
+        "have held-out evaluations uses held-out figures (D_tau and completion time included), otherwise the "
+        "training-time mean of the last 8 evaluations (and no motion figures).",
+        "", attribution_section(attribution), "",
         "## Success by time limit (held-out, selected)",
         "",
         "The 20 s timeout is this project's reading; an episode ends at its success, so the success within a "
@@ -529,7 +596,8 @@ def page(df: pd.DataFrame, bs: Bootstrap, cpu: str | None = None, landing: bool 
         "", time_limit_section(df), "",
     ]
     if paper_task(df):
-        parts += ["## The paper's claims", "", claims_section(df, bs), ""]
+        claims = claims_rows(df, ep, bs) if claims is None else claims
+        parts += ["## The paper's claims", "", claims_section(df, ep, claims), ""]
     else:
         parts[0] = f"# Held-out comparison: {sorted(set(df['task']))[0]}"
     if cpu:
@@ -560,12 +628,20 @@ def main(argv=None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     bs = Bootstrap(reps=args.reps)
+    ep = load_episodes(args.paths)
+    if args.reference:   # the reference runs' training-time episodes, for their conditions only
+        ref_conditions = set(df.loc[df["reference"], "condition"])
+        ep = pd.concat([ep, load_episodes(args.reference, ref_conditions)], ignore_index=True)
     df.sort_values(["condition", "seed"]).to_csv(out / "runs.csv", index=False)
-    figure(df, bs).savefig(out / "heldout.png", dpi=110)
-    landing = landing_figure(load_episodes(args.paths), band=paper_task(df))
+    figure(df, ep, bs).savefig(out / "heldout.png", dpi=110)
+    landing = landing_figure(ep[ep["source"] == "selected"], band=paper_task(df))
     if landing is not None:
         landing.savefig(out / "landing.png", dpi=110)
-    (out / "README.md").write_text(page(df, bs, args.cpu, landing=landing is not None))
+    attribution = attribution_rows(df, ep, bs)
+    claims = claims_rows(df, ep, bs) if paper_task(df) else []
+    pd.DataFrame([record for _, record in attribution + claims]).to_csv(out / "claims.csv", index=False)
+    (out / "README.md").write_text(page(df, ep, bs, args.cpu, landing=landing is not None,
+                                        attribution=attribution, claims=claims))
     print(f"parl.report.heldout: {len(df)} runs, {df['condition'].nunique()} conditions -> {out / 'README.md'}")
     return 0
 

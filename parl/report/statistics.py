@@ -23,8 +23,10 @@ draws from the global one; it is restored afterwards).
 """
 from __future__ import annotations
 
+import itertools
 import math
 import warnings
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -108,6 +110,197 @@ def trim_mean(a: np.ndarray, proportiontocut: float) -> np.ndarray:
 
 def _means(scores: np.ndarray) -> np.ndarray:
     return np.asarray(scores, dtype=float).mean(axis=0).ravel()
+
+
+# ----------------------------------------------------------------------------------------------
+# seeds and their episodes: the statistics that carry a claim (docs/statistics.md, "Claims")
+
+ALPHA = 0.05          # a claim's test level and the interval's complement (95 %)
+POWER = 0.8           # the power at which the detectable difference is read
+JEFFREYS = 0.5        # pseudo-count per possible value of an outcome whose values are known
+EXACT_RELABELINGS = 10_000   # permutation tests enumerate every relabeling up to this many ...
+MC_RELABELINGS = 5_000       # ... else draw this many at random (the observed labeling first)
+POWER_SIMULATIONS = 500      # datasets simulated per detectable difference
+
+
+def _rng(seed: int, key: str) -> np.random.Generator:
+    """The generator of one named estimate: its draws do not depend on which other estimates the
+    caller makes, and two named things are drawn independently."""
+    return np.random.default_rng([int(seed), zlib.crc32(key.encode())])
+
+
+@dataclass(frozen=True)
+class SeedEpisodes:
+    """One condition's figure, seed by seed, as the two-level bootstrap needs it: each seed's
+    episode cells (values), their observed counts, and the weights its episodes are resampled with
+    (counts plus the prior), one row per seed, padded with cells of count and weight 0. `key`
+    names what is drawn (the same key gives the same draws wherever it is used)."""
+
+    key: str
+    values: np.ndarray
+    counts: np.ndarray
+    weights: np.ndarray
+
+    @classmethod
+    def of(cls, key: str, per_seed, support=None) -> "SeedEpisodes":
+        """per_seed: each seed's episode values; NaN is a figure the episode does not have (the
+        completion time of a failure) and is dropped, and a seed left with none is left out.
+        support: the values the outcome can take, where they are known (a success: (0, 1); the
+        paired difference of two successes: (-1, 0, 1)): the cells are those values, each with half
+        an episode (the Jeffreys prior) added to its count, so that a seed with no failure in 45
+        episodes is not certain to have none. Without it each episode is a cell of its own (the
+        episodes are resampled as they are)."""
+        seeds = [v[np.isfinite(v)] for v in (np.asarray(x, dtype=float).ravel() for x in per_seed)]
+        seeds = [v for v in seeds if v.size]
+        if support is not None:
+            sup = np.asarray(support, dtype=float)
+            counts = np.array([[np.count_nonzero(v == s) for s in sup] for v in seeds], dtype=float).reshape(-1, sup.size)
+            if not np.array_equal(counts.sum(1), [v.size for v in seeds]):
+                raise ValueError(f"{key}: a value outside the support {sup.tolist()}")
+            return cls(key, np.tile(sup, (len(seeds), 1)), counts, counts + JEFFREYS)
+        width = max((v.size for v in seeds), default=0)
+        values, counts = np.zeros((len(seeds), width)), np.zeros((len(seeds), width))
+        for i, v in enumerate(seeds):
+            values[i, :v.size], counts[i, :v.size] = v, 1.0
+        return cls(key, values, counts, counts.copy())
+
+    @property
+    def n(self) -> int:
+        return self.values.shape[0]
+
+    def means(self) -> np.ndarray:
+        """Each seed's mean over its episodes (the figure a seed contributes)."""
+        return (self.values * self.counts).sum(1) / self.counts.sum(1)
+
+    def draws(self, reps: int, seed: int) -> np.ndarray:
+        """(reps, n) seed figures of the two-level bootstrap: n seeds drawn with replacement, then
+        each drawn seed's episodes drawn with replacement, as many as it has, from its cells in
+        proportion to their weights."""
+        rng = _rng(seed, self.key)
+        pick = rng.integers(0, self.n, size=(int(reps), self.n))
+        episodes = self.counts.sum(1)[pick]
+        drawn = rng.multinomial(episodes.astype(np.int64), self.weights[pick] / self.weights.sum(1)[pick][..., None])
+        return (drawn * self.values[pick]).sum(-1) / episodes
+
+
+def relabelings(n: int, m: int | None = None, seed: int = DEFAULT_SEED) -> np.ndarray:
+    """Coefficients c of a permutation test's statistic T = c @ values, one row per relabeling,
+    the observed labeling first. Two samples (m given; values: A's n seed figures, then B's m):
+    every split of the n + m seeds into n and m, with coefficients 1/n and -1/m (T: the difference
+    of the means). One sample (m None; values: n seed differences): every sign flip, ±1/n. All of
+    them up to EXACT_RELABELINGS, else the observed one and MC_RELABELINGS drawn at random."""
+    total = math.comb(n + m, n) if m is not None else 2 ** n
+    size = n + (m or 0)
+    rng = _rng(seed, f"relabelings {n} {m}")
+    if m is None:
+        if total <= EXACT_RELABELINGS:
+            flips = (np.arange(total)[:, None] >> np.arange(n)) & 1
+        else:
+            flips = np.vstack([np.zeros(n, int), rng.integers(0, 2, size=(MC_RELABELINGS, n))])
+        return (1 - 2 * flips) / n
+    if total <= EXACT_RELABELINGS:
+        in_a = np.zeros((total, size), dtype=bool)
+        for row, members in enumerate(itertools.combinations(range(size), n)):
+            in_a[row, list(members)] = True
+    else:
+        ranks = np.vstack([np.arange(size), np.argsort(rng.random((MC_RELABELINGS, size)), axis=1)])
+        in_a = ranks < n
+    return np.where(in_a, 1.0 / n, -1.0 / m)
+
+
+def two_sided_p(t: np.ndarray) -> np.ndarray:
+    """p of each row of t (datasets x relabelings, the observed first): the fraction of
+    relabelings whose |T| reaches the observed one (a relabeling that swaps equal seeds ties it)."""
+    a = np.abs(t)
+    tol = 1e-9 * a.max(axis=1, keepdims=True)   # rounding of one sum in a different order
+    return (a >= a[:, :1] - tol).mean(axis=1)
+
+
+def detectable_difference(null: np.ndarray, shift: np.ndarray, coef: np.ndarray,
+                          alpha: float = ALPHA, power: float = POWER) -> float:
+    """The smallest difference d >= 0 the permutation test (coef) finds at p < alpha in a fraction
+    `power` of datasets drawn with no difference (null: datasets x seeds) and d added where `shift`
+    is 1; inf where no dataset can reach p < alpha (the seeds' smallest p). Bisection on d to 0.1 %,
+    the same datasets at every d."""
+    base, step = null @ coef.T, coef @ shift
+
+    def detected(d: float) -> float:
+        return float(np.mean(two_sided_p(base + d * step) < alpha))
+
+    if two_sided_p((coef @ shift)[None, :])[0] >= alpha:
+        return math.inf
+    hi = max(float(np.abs(null).max()), 1e-12)
+    for _ in range(60):
+        if detected(hi) >= power:
+            break
+        hi *= 2
+    else:
+        return math.inf
+    lo = 0.0
+    while hi - lo > 1e-3 * hi:   # three figures: the page prints two or three
+        mid = (lo + hi) / 2
+        lo, hi = (lo, mid) if detected(mid) >= power else (mid, hi)
+    return hi
+
+
+def evidence_label(low: float, high: float, p: float, alpha: float = ALPHA) -> str:
+    """established: the interval excludes 0 and p < alpha; suggestive: one of the two; open: neither."""
+    votes = int(low > 0 or high < 0) + int(p < alpha)
+    return ("open", "suggestive", "established")[votes]
+
+
+@dataclass(frozen=True)
+class Evidence:
+    """What carries one claim: the difference, its two-level bootstrap interval, its permutation p,
+    the smallest p the seeds allow, the difference detectable at POWER, the seeds on each side."""
+
+    difference: float
+    low: float
+    high: float
+    p: float
+    smallest_p: float
+    detectable: float
+    seeds: tuple[int, ...]
+
+    @property
+    def label(self) -> str:
+        return evidence_label(self.low, self.high, self.p)
+
+
+def interval(a: SeedEpisodes, bs: Bootstrap) -> tuple[float, float, float]:
+    """(mean over seeds, two-level bootstrap interval) of one condition's figure; NaN without seeds."""
+    if not a.n:
+        return math.nan, math.nan, math.nan
+    lo, hi = np.quantile(a.draws(bs.reps, bs.seed).mean(1), [(1 - bs.ci) / 2, (1 + bs.ci) / 2])
+    return float(a.means().mean()), float(lo), float(hi)
+
+
+def evidence(a: SeedEpisodes, b: "SeedEpisodes | float", bs: Bootstrap) -> Evidence | None:
+    """A - B: two conditions' seeds (unpaired: B a SeedEpisodes), or A's seeds against a value (B a
+    number: a figure the paper states, or 0 where A holds per-seed paired differences). The
+    interval: percentiles of the two-level bootstrap draws of the difference of the means (each
+    side drawn on its own); p: the exact permutation test of the seed figures, relabeling the seeds
+    between A and B (or flipping the sign of each seed's difference from B); the detectable
+    difference: that test's, on datasets drawn by the same two-level bootstrap around each side's
+    own mean (no difference), with the difference added to A. None where a side has no seed."""
+    if not a.n or (isinstance(b, SeedEpisodes) and not b.n):
+        return None
+    da = a.draws(bs.reps, bs.seed)
+    if isinstance(b, SeedEpisodes):
+        db = b.draws(bs.reps, bs.seed)
+        diff = da.mean(1) - db.mean(1)
+        observed = np.concatenate([a.means(), b.means()])
+        null = np.hstack([da - da.mean(), db - db.mean()])
+        coef, shift, seeds = relabelings(a.n, b.n, bs.seed), np.r_[np.ones(a.n), np.zeros(b.n)], (a.n, b.n)
+    else:
+        diff = da.mean(1) - b
+        observed, null = a.means() - b, da - da.mean()
+        coef, shift, seeds = relabelings(a.n, None, bs.seed), np.ones(a.n), (a.n,)
+    lo, hi = np.quantile(diff, [(1 - bs.ci) / 2, (1 + bs.ci) / 2])
+    return Evidence(difference=float(observed @ coef[0]), low=float(lo), high=float(hi),
+                    p=float(two_sided_p((coef @ observed)[None, :])[0]),
+                    smallest_p=float(two_sided_p((coef @ shift)[None, :])[0]),
+                    detectable=detectable_difference(null[:POWER_SIMULATIONS], shift, coef), seeds=seeds)
 
 
 # ----------------------------------------------------------------------------------------------
