@@ -271,7 +271,9 @@ def test_a_committed_export_reproduces_its_heldout_rows(tmp_path):
     committed = {(r["pick"], r["episode_seed"]): r for r in H.read_rows(run / "heldout.csv")}
     got = H.read_rows(tmp_path / "heldout.csv")
     assert [(r["pick"], int(r["episode_seed"])) for r in got] == [(p, H.HELDOUT_SEED + k) for p in H.PICKS for k in episodes]
-    assert list(got[0]) == list(next(iter(committed.values())))                      # the same columns, in order
+    old = list(next(iter(committed.values())))
+    assert [c for c in got[0] if c in old] == old                    # the committed columns, in order
+    assert set(got[0]) - set(old) <= {"tau_var_boundary", "tau_var_between", "tau_var_boundary_share"}
     assert any(r["success"] == "0" for r in got) and any(r["success"] == "1" for r in got)
     for r in got:
         want = committed[(r["pick"], r["episode_seed"])]
@@ -319,7 +321,7 @@ def test_the_offgrid_set_draws_its_hole_offsets_from_the_training_range(tmp_path
     assert out["protocol"]["seed_first"] == H.OFFGRID_SEED and out["protocol"]["episodes_n"] == 45
     assert not (tmp_path / "heldout.csv").exists() and (tmp_path / "heldout_offgrid.json").is_file()
     rows = H.read_rows(tmp_path / "heldout_offgrid.csv")
-    assert list(rows[0]) == list(H.read_rows(run / "heldout.csv")[0])
+    assert set(H.read_rows(run / "heldout.csv")[0]) <= set(rows[0])   # the grid set's columns (and newer ones)
     r = float(OmegaConf.load(run / "config.yaml").env.task.hole_offset_range)
     grid = set(OmegaConf.load(run / "config.yaml").eval.grid_mm)
     for row in rows[:2]:   # the selected pick; earliest and last are the same step

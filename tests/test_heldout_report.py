@@ -100,7 +100,7 @@ def test_page_from_run_dirs(tmp_path):
     k = next(i for i, l in enumerate(lines) if "| PA-RL - VICES (bounded reference) | success (held-out, selected) | +25.0% |" in l)
     assert "| 0.1 | 3 / 3 | 0.1 | none (smallest p 0.1 ≥ 0.05) | **open** |" in lines[k]
     assert lines[k + 1].startswith("|  |  | peak force (N) | -2.00 | [-2.00, -2.00] | 0.1 |")
-    assert "| D_tau (N m) | +0.0000 |" in lines[k + 2] and "| completion time (s, successes) | +0.00 |" in lines[k + 5]
+    assert "| D_tau (N m) | +0.0000 |" in lines[k + 2] and "| completion time (s, successes) | +0.00 |" in lines[k + 6]
     k = next(i for i, l in enumerate(lines) if "| VICES (bounded reference) - VICES | success (held-out, selected) | +25.0% |" in l)
     assert lines[k + 1].startswith("|  |  | peak force (N) | -18.00 |")
     claims = pd.read_csv(out / "claims.csv")
@@ -245,3 +245,16 @@ def test_the_committed_confirmatory_page_rebuilds_from_its_committed_runs(tmp_pa
                    "--cpu", cpu]) == 0
     for name in ("README.md", "claims.csv", "runs.csv"):
         assert (tmp_path / name).read_bytes() == (page / name).read_bytes(), name
+
+
+def test_d_tau_is_split_at_each_conditions_decision_boundaries(tmp_path):
+    for s in range(2):
+        write_run(tmp_path, cfg("apf", s), 1.0, 10.0)
+        d = write_run(tmp_path, cfg("vices", s, bounds=["v_max", "l_max"]), 1.0, 12.0)
+        h = pd.read_csv(d / "heldout.csv")
+        h.assign(tau_var_boundary=0.02, tau_var_between=0.002, tau_var_boundary_share=0.7).to_csv(d / "heldout.csv", index=False)
+    text, out = build_page(tmp_path)
+    section = text.split("## D_tau at the decision boundaries")[1].split("##")[0]
+    assert "| PA-RL | not evaluated (rerun `python -m parl.replay.heldout`) |" in section
+    assert "| VICES (bounded reference) | 0.0010 [0.0010, 0.0010] | 0.0200 [0.0200, 0.0200] | 0.0020 [0.0020, 0.0020] | 70% [70%, 70%] |" in section
+    assert "| D_tau between decision boundaries (N m) | n/a |" in text    # PA-RL's side lacks it

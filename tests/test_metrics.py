@@ -308,3 +308,20 @@ def test_compiled_lowpass_equals_its_python_loop():
     y_py = np.empty_like(x)
     kernel(x, *M.butterworth2(M.SENSOR_LOWPASS_HZ, M.CONTROL_DT), y_py)
     np.testing.assert_array_equal(y_fast, y_py)
+
+
+def test_torque_variation_splits_at_the_decision_boundaries():
+    """Changes into ticks 4, 8 (decisions of 4 ticks from tick 0) are the boundary's; the split's
+    parts recombine into D_tau."""
+    from parl.evaluation.metrics import torque_variation, torque_variation_at_decisions
+    tau = np.zeros((10, 7))
+    tau[4:] += 1.0          # a jump into tick 4: a decision boundary
+    tau[6:] += 0.5          # a smaller one into tick 6: between boundaries
+    out = torque_variation_at_decisions(tau, 4)
+    assert out["tau_var_boundary"] == pytest.approx(0.5)          # ticks 4 and 8: (1 + 0) / 2
+    assert out["tau_var_between"] == pytest.approx(0.5 / 7)       # 7 other changes, one of 0.5
+    assert out["tau_var_boundary_share"] == pytest.approx(1 / 1.5)
+    d = torque_variation(tau)
+    assert d == pytest.approx((2 * out["tau_var_boundary"] + 7 * out["tau_var_between"]) / 9)
+    no_boundary = torque_variation_at_decisions(tau, 2000)
+    assert np.isnan(no_boundary["tau_var_boundary"]) and no_boundary["tau_var_between"] == pytest.approx(d)

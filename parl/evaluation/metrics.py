@@ -155,11 +155,32 @@ def torque_variation(tau: Any) -> float:
 
     tau: (T, J) commanded joint torques, N m; J = tau.shape[1].
     """
+    per_step = torque_steps(tau)
+    return float(per_step.mean()) if per_step.size else 0.0
+
+
+def torque_steps(tau: Any) -> np.ndarray:
+    """(T-1,) the RMS over joints of each tick's torque change, N m: entry j is the change into
+    tick j + 1 (D_tau is their mean)."""
     q = _as_traj(tau, "tau", ncols=None)
-    if q.shape[0] == 1:
-        return 0.0
-    per_step = np.sqrt(np.mean(np.diff(q, axis=0) ** 2, axis=1))
-    return float(per_step.mean())
+    return np.sqrt(np.mean(np.diff(q, axis=0) ** 2, axis=1))
+
+
+def torque_variation_at_decisions(tau: Any, decision_steps: int) -> dict[str, float]:
+    """D_tau split at the policy's decision boundaries: the torque changes into the first tick of
+    each decision after the first (ticks k * decision_steps, counted from the episode's tick 0,
+    where a decision's gains and targets switch) against those into every other tick.
+
+    tau_var_boundary        N m, mean change into a boundary tick (NaN: no boundary in the episode)
+    tau_var_between         N m, mean change into the ticks between boundaries
+    tau_var_boundary_share  the boundary ticks' part of the summed changes (D_tau's numerator)
+    """
+    steps = torque_steps(tau)
+    at = (np.arange(steps.size) + 1) % int(decision_steps) == 0
+    total = float(steps.sum())
+    return {"tau_var_boundary": float(steps[at].mean()) if at.any() else float("nan"),
+            "tau_var_between": float(steps[~at].mean()) if (~at).any() else float("nan"),
+            "tau_var_boundary_share": float(steps[at].sum()) / total if total > 0 else float("nan")}
 
 
 def rms_acceleration(vel: Any, dt: float = CONTROL_DT) -> float:

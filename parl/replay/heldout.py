@@ -64,9 +64,12 @@ PICKS = ("selected", "earliest", "last")
 # (parl.evaluation.phases); the CLI evaluates such runs again instead of skipping them.
 TOUCH_SOURCE = "contact_force"
 # The version of heldout.csv's phase columns (heldout.json's protocol; none: 1): 2 adds the touch
-# velocity's vertical and horizontal parts (parl.evaluation.phases.TOUCH_COLUMNS). The CLI
+# velocity's vertical and horizontal parts (parl.evaluation.phases.TOUCH_COLUMNS), 3 D_tau split at
+# the decision boundaries (parl.evaluation.metrics.torque_variation_at_decisions). The CLI
 # evaluates an older evaluation again; every other column comes out the same.
-PHASE_COLUMNS_VERSION = 2
+PHASE_COLUMNS_VERSION = 3
+MISSING_COLUMNS = {1: "its phase columns lack the touch velocity's vertical and horizontal parts",
+                   2: "its episode columns lack D_tau split at the decision boundaries"}
 
 
 class HeldoutError(ValueError):
@@ -166,6 +169,7 @@ def evaluate_pick(run_dir: Path, weights, grid_mm, trials: int, seed: int, episo
     `episodes`: indices k of the held-out episodes to run, in that order (default: all; each is
     seeded and reset on its own, parl.evaluation.grid.evaluate)."""
     from parl.evaluation.grid import evaluate_episodes
+    from parl.evaluation.metrics import torque_variation_at_decisions
     from parl.evaluation.phases import phase_metrics
     from parl.replay.policies import open_policy
 
@@ -177,6 +181,7 @@ def evaluate_pick(run_dir: Path, weights, grid_mm, trials: int, seed: int, episo
         rows, trajs = evaluate_episodes(rp.env, rp.policy, chosen, base.sim.dt)
         for (ep_seed, _, _), r, tr in zip(chosen, rows, trajs):
             r["episode_seed"] = ep_seed
+            r.update(torque_variation_at_decisions(tr["tau"], base.interface.decision_steps))
             bounds = base.task.phase_bounds(tr)   # None: the task has no phases
             if bounds is not None:
                 r.update(phase_metrics(tr, bounds, base.sim.dt))
@@ -378,8 +383,9 @@ def stale(run_dir: Path, name: str = "heldout") -> str:
     protocol = heldout_json.get("protocol", {}) if isinstance(heldout_json, dict) else {}
     if protocol.get("touch") != TOUCH_SOURCE:
         return "its phase metrics took the touch from the F/T reading (an acceleration read as a touch)"
-    if protocol.get("phase_columns", 1) < PHASE_COLUMNS_VERSION:
-        return "its phase columns lack the touch velocity's vertical and horizontal parts"
+    version = protocol.get("phase_columns", 1)
+    if version < PHASE_COLUMNS_VERSION:
+        return MISSING_COLUMNS.get(version, MISSING_COLUMNS[1])
     return ""
 
 

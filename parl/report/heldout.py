@@ -70,6 +70,7 @@ ATTRIBUTION = (("apf", "vices+bounded reference", "the field, both under PA-RL's
 LANDING_BAND = (13.8 / 0.03, 22.7 / 0.03)
 ATTRIBUTION_FIGURES = (("success", "success", "{:+.1%}"), ("peak_force", "peak force (N)", "{:+.2f}"),
                        ("torque_variation", "D_tau (N m)", "{:+.4f}"), ("rms_acceleration", "A_RMS (m/s²)", "{:+.3f}"),
+                       ("tau_var_between", "D_tau between decision boundaries (N m)", "{:+.4f}"),
                        ("touch_speed", "touch speed (mm/s)", "{:+.1f}"),
                        ("completion_time", "completion time (s, successes)", "{:+.2f}"))
 # Where a seed's success figure comes from (run_episodes' sources): the held-out picks, and the
@@ -404,6 +405,26 @@ def phase_section(df: pd.DataFrame) -> str:
     return out
 
 
+BOUNDARY_FIGURES = (("torque_variation", "D_tau (N m)", "{:.4f}"),
+                    ("tau_var_boundary", "at a decision boundary (N m)", "{:.4f}"),
+                    ("tau_var_between", "between boundaries (N m)", "{:.4f}"),
+                    ("tau_var_boundary_share", "boundary ticks' share of D_tau", "{:.0%}"))
+
+
+def boundary_section(df: pd.DataFrame, ep: pd.DataFrame, bs: Bootstrap) -> str:
+    """D_tau split at each condition's decision boundaries (the first tick of each decision, where
+    gains and targets switch; parl.evaluation.metrics.torque_variation_at_decisions), held-out
+    episodes of the selected checkpoints: mean over seeds with its two-level interval."""
+    sel = ep[ep["source"] == "selected"]
+    rows = []
+    for c in ordered(df.loc[df["heldout"], "condition"]):
+        if "tau_var_between" not in sel or not sel.loc[sel["condition"] == c, "tau_var_between"].notna().any():
+            rows.append([label(c)] + ["not evaluated (rerun `python -m parl.replay.heldout`)"] + [""] * (len(BOUNDARY_FIGURES) - 1))
+            continue
+        rows.append([label(c)] + [fmt_ci(interval(seeds(ep, c, "selected", fig), bs), f) for fig, _, f in BOUNDARY_FIGURES])
+    return md_table(["condition"] + [lab for _, lab, _ in BOUNDARY_FIGURES], rows)
+
+
 def time_limit_section(df: pd.DataFrame) -> str:
     h = df[df["heldout"]]
     cols = sorted((c for c in h.columns if c.startswith("success_within_")), key=lambda c: float(c[15:-1]))
@@ -589,6 +610,12 @@ def page(df: pd.DataFrame, ep: pd.DataFrame, bs: Bootstrap, cpu: str | None = No
         "have held-out evaluations uses held-out figures (D_tau and completion time included), otherwise the "
         "training-time mean of the last 8 evaluations (and no motion figures).",
         "", attribution_section(attribution), "",
+        "## D_tau at the decision boundaries (held-out, selected)",
+        "",
+        "A decision's first tick is where its gains and targets switch: at 62.5 Hz (16 ms) that is 1 tick in 16, "
+        "for PA-RL 1 in 2000. The torque change into those ticks against the change into the ticks between "
+        "separates what the decision rate does to D_tau from what the action does between decisions.",
+        "", boundary_section(df, ep, bs), "",
         "## Success by time limit (held-out, selected)",
         "",
         "The 20 s timeout is this project's reading; an episode ends at its success, so the success within a "
