@@ -336,3 +336,32 @@ def test_offgrid_seeds_that_meet_the_grid_set_are_refused(tmp_path):
     with pytest.raises(H.HeldoutError, match=r"overlap the held-out grid seeds \[7000000, 7000045\)"):
         H.heldout_run(CONFIRMATORY / "apf_s8", seed=H.HELDOUT_SEED + 40, from_exports=True, out_dir=tmp_path,
                       offgrid=True, log=lambda *_: None)
+
+
+def test_a_committed_record_is_refreshed_in_place_only_where_it_reproduces(tmp_path):
+    """--refresh-record: the exported picks evaluated again, every committed cell checked, the
+    columns the record lacks (D_tau at the decision boundaries) added; a committed cell that does
+    not reproduce stops it with nothing written."""
+    import shutil
+    run = tmp_path / "apf_s8"
+    shutil.copytree(CONFIRMATORY / "apf_s8", run)
+    before = H.read_rows(run / "heldout.csv")
+    assert "tau_var_between" not in before[0] and "D_tau split" in H.stale(run)
+    added = H.refresh_record(run, log=lambda *_: None, episodes=[2])
+    assert added == ["tau_var_boundary", "tau_var_between", "tau_var_boundary_share"]
+    after = H.read_rows(run / "heldout.csv")
+    assert [{k: r[k] for k in before[0]} for r in after] == before            # the committed cells as they were
+    got = {(r["pick"], int(r["episode_seed"])): r for r in after}
+    assert float(got[("selected", H.HELDOUT_SEED + 2)]["tau_var_between"]) > 0
+    assert got[("selected", H.HELDOUT_SEED + 3)]["tau_var_between"] == "nan"  # not evaluated
+    assert H.stale(run) == "" and json.loads((run / "heldout.json").read_text())["protocol"]["refreshed_from_exports"]["picks"] == sorted(H.PICKS)
+    # a tampered record: refused, nothing written
+    shutil.copytree(CONFIRMATORY / "apf_s8", tmp_path / "bad")
+    rows = H.read_rows(tmp_path / "bad" / "heldout.csv")
+    k = next(i for i, r in enumerate(rows) if r["pick"] == "selected" and int(r["episode_seed"]) == H.HELDOUT_SEED + 2)
+    rows[k]["peak_force"] = str(float(rows[k]["peak_force"]) + 1.0)
+    H.write_csv(tmp_path / "bad" / "heldout.csv", rows)
+    text = (tmp_path / "bad" / "heldout.csv").read_text()
+    with pytest.raises(H.HeldoutError, match="does not reproduce its committed peak_force"):
+        H.refresh_record(tmp_path / "bad", log=lambda *_: None, episodes=[2])
+    assert (tmp_path / "bad" / "heldout.csv").read_text() == text

@@ -45,6 +45,7 @@ import argparse
 from parl import code_trust
 import csv
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -389,6 +390,57 @@ def stale(run_dir: Path, name: str = "heldout") -> str:
     return ""
 
 
+def _same_cell(a: str, b: str) -> bool:
+    """Two CSV cells alike: equal as text, or as numbers to 1e-12 relative (NaN equals NaN)."""
+    if a == b:
+        return True
+    try:
+        x, y = float(a), float(b)
+    except ValueError:
+        return False
+    return (math.isnan(x) and math.isnan(y)) or abs(x - y) <= 1e-12 * max(1.0, abs(x), abs(y))
+
+
+def refresh_record(run_dir: Path, log=print, episodes=None) -> list[str]:
+    """A committed run record's heldout.csv brought up to this version's columns from its exported
+    policies, in place: the exported picks are evaluated again on the record's own held-out episodes
+    (heldout.json's trials and seeds), every committed cell must come out the same (to 1e-12; else
+    HeldoutError and nothing is written), and the columns it lacks are added (NaN on the rows of a
+    pick without an export, and of the episodes left out where `episodes`, indices of the held-out
+    episodes, names a subset). Returns the added columns."""
+    import tempfile
+
+    run_dir = Path(run_dir)
+    h = json.loads((run_dir / "heldout.json").read_text())
+    old = read_rows(run_dir / "heldout.csv")
+    if not old or "episode_seed" not in old[0]:
+        raise HeldoutError(f"{run_dir / 'heldout.csv'}: no episode_seed column (older than the record format); "
+                           "evaluate the run's checkpoints again instead")
+    protocol = h["protocol"]
+    with tempfile.TemporaryDirectory() as tmp:
+        heldout_run(run_dir, int(protocol["trials"]), int(protocol["seed_first"]), export=False, log=log,
+                    from_exports=True, out_dir=Path(tmp), episodes=episodes)
+        new = read_rows(Path(tmp) / "heldout.csv")
+    by_key = {(r["pick"], r["episode_seed"]): r for r in new}
+    added = [c for c in new[0] if c not in old[0]]
+    refreshed, rows = set(), []
+    for r in old:
+        n = by_key.get((r["pick"], r["episode_seed"]))
+        if n is not None:
+            bad = [c for c in r if c in n and not _same_cell(r[c], n[c])]
+            if bad:
+                raise HeldoutError(f"{run_dir}: pick {r['pick']} episode {r['episode_seed']} does not reproduce its "
+                                   f"committed {bad[0]} ({r[bad[0]]} against {n[bad[0]]}); nothing written")
+            refreshed.add(r["pick"])
+        rows.append({**r, **{c: (n[c] if n is not None else "nan") for c in added}})
+    write_csv(run_dir / "heldout.csv", rows)
+    protocol["phase_columns"] = PHASE_COLUMNS_VERSION
+    protocol["refreshed_from_exports"] = {"columns": added, "picks": sorted(refreshed),
+                                          "not_refreshed": sorted({r["pick"] for r in old} - refreshed)}
+    (run_dir / "heldout.json").write_text(json.dumps(h, indent=2) + "\n")
+    return added
+
+
 def finished_runs(paths) -> list[Path]:
     from parl.report.load import find_run_dirs
 
@@ -414,6 +466,9 @@ def main(argv=None) -> int:
     p.add_argument("--offgrid", action="store_true",
                    help="the second held-out set: episodes drawn by the task from its training range, not the grid's "
                         f"cells, into {OFFGRID_NAME}.csv / .json (evaluation only)")
+    p.add_argument("--refresh-record", action="store_true",
+                   help="bring committed run records (a page's runs/) up to this version's heldout.csv columns in "
+                        "place, from their exports: every committed cell must reproduce, the missing columns are added")
     p.add_argument("--out", default=None,
                    help="write each run's heldout.csv and heldout.json to OUT/<run name>/ instead of the run dir")
     code_trust.add_argument(p)
@@ -440,6 +495,21 @@ def main(argv=None) -> int:
               "one at a time", file=sys.stderr)
         return 2
     failed = 0
+    if args.refresh_record:
+        for i, run in enumerate(runs, 1):
+            why = stale(run)
+            if not why:
+                print(f"[{i}/{len(runs)}] {run}: up to date")
+                continue
+            print(f"[{i}/{len(runs)}] {run}: {why}: refreshing from its exports")
+            try:
+                added = refresh_record(run, log=print)
+            except (HeldoutError, FileNotFoundError, KeyError, ValueError) as e:
+                print(f"parl.replay.heldout: {run}: {e}", file=sys.stderr)
+                failed += 1
+                continue
+            print(f"  added: {', '.join(added) or 'nothing'}")
+        return 2 if failed else 0
     name = OFFGRID_NAME if args.offgrid else "heldout"
     for i, run in enumerate(runs, 1):
         where = dest[run]
