@@ -38,11 +38,12 @@ def _run(tmp_path: Path, name: str, *overrides):
 
 def test_parallel_smoke_run_matches_single_env_outputs(tmp_path):
     # APF smoke: 2 s decisions and a 2 s timeout, so every decision ends an episode; 4000 physics
-    # steps = 2 decisions = one batch of 2 (one per worker); evaluations at 0, 2000 and 4000 steps.
+    # steps = 2 decisions = one batch of 2 (one per worker); the loop evaluates at batch boundaries,
+    # so eval.every is one batch (4000 steps: a shorter period is refused, parl.config.validate).
     # The single-env path writes exactly TRAIN_COLUMNS / EVAL_COLUMNS with the same counts
     # (tests/test_training.py runs it); one run here keeps the test short on 2 cores.
     s, d = _run(tmp_path, "parallel", "algo.frames_per_batch=2", "algo.num_envs=2",
-                "algo.collector_backend=parallel")
+                "algo.collector_backend=parallel", "eval.every=4000")
     cols, tr = _rows(d / "train.csv")
     assert cols == TRAIN_COLUMNS
     assert len(tr) == s["episodes"] == s["decisions"] == 2

@@ -273,11 +273,17 @@ def test_row_writer_continues_an_older_file_in_its_own_columns(tmp_path):
 
 def test_a_failing_job_of_a_multirun_says_so_when_it_fails(tmp_path):
     """Hydra keeps a failed job's exception until the whole batch has run; parl prints it at once
-    (the confirmatory queue lost two runs silently that way). os.getcwd passes validation (an
-    importable callable the user named) and fails when the loop calls it as a learner factory."""
-    p = sh(["-m", "experiment=smoke", "seed=0", "algo.name=getcwd", "+algo.cls=os.getcwd", f"hydra.sweep.dir={tmp_path / 'sw'}"],
-           check=False)
+    (the confirmatory queue lost two runs silently that way). The learner factory, an allowed
+    module of the user's, takes (algo, env, device) and so passes validation, then fails when the
+    loop calls it."""
+    import os
+    mods = tmp_path / "mods"
+    mods.mkdir()
+    (mods / "broken_learner.py").write_text("def make(algo, env, device):\n    raise TypeError('broken_learner.make: no learner')\n")
+    env = {**os.environ, "PYTHONPATH": f"{mods}{os.pathsep}{ROOT}", "PARL_ALLOW_CODE": "broken_learner"}
+    p = subprocess.run([*PY, "-m", "experiment=smoke", "seed=0", "algo.name=broken", "+algo.cls=broken_learner.make",
+                        f"hydra.sweep.dir={tmp_path / 'sw'}"], cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
     assert p.returncode != 0
     said = p.stderr.split("the job failed", 1)
     assert len(said) == 2 and "seed=0" in said[0].splitlines()[-1], p.stderr[-3000:]
-    assert "TypeError" in said[1] and "getcwd" in said[1]
+    assert "TypeError" in said[1] and "broken_learner.make: no learner" in said[1]

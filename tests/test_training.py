@@ -252,8 +252,14 @@ def test_sigkill_and_resume_loses_and_duplicates_no_rows(tmp_path):
 
 
 def test_diverging_simulation_is_truncated_counted_and_training_continues(tmp_path):
+    """A stiffness the config refuses (parl.config.STIFFNESS_MAX: the 1 kHz sim diverges above it)
+    let through in the child only, to make every episode diverge."""
     run = tmp_path / "diverge"
-    run_main("action=tcp_vel", "experiment=smoke", "env.controller.stiffness=[1e8,1e8,1e8]", f"hydra.run.dir={run}")
+    code = ("import sys, parl.config as c; c.STIFFNESS_MAX = 1e9; from parl.main import main; "
+            f"sys.argv = ['parl-train', 'action=tcp_vel', 'experiment=smoke', 'env.controller.stiffness=[1e8,1e8,1e8]', "
+            f"'hydra.run.dir={run}']; main()")
+    p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr[-3000:]
     train = read_csv(run / "train.csv")
     assert train and all(r["sim_error"] == "1" for r in train)
     assert int(train[-1]["physics_step"]) >= 4000 - 16       # the whole budget ran despite the faults

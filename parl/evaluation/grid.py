@@ -31,8 +31,8 @@ def grid_episodes(grid_mm, trials: int, seed: int) -> list[tuple[int, tuple[floa
 
 def drawn_episodes(n: int, seed: int) -> list[tuple[int, None, int]]:
     """n episodes of the task's own draw, as (episode seed, None, k): episode k uses seed + k and
-    is reset without grid keywords, so the task draws its whole episode (peg-in-hole: the hole
-    offset from U(+-hole_offset_range), then the estimate error) as in training; `evaluate`
+    is reset without grid keywords, so the task draws its whole episode (its goal's offset and
+    every other draw) as in training; `evaluate`
     takes these beside grid_episodes' (the held-out off-grid set, parl.replay.heldout)."""
     return [(int(seed) + k, None, k) for k in range(int(n))]
 
@@ -148,7 +148,7 @@ def evaluate(env, policy, grid_mm, trials: int, seed: int, dt: float, episodes=N
 def evaluate_episodes(env, policy, episodes, dt: float) -> tuple[list[dict], list[dict]]:
     """`evaluate` over a list of (episode seed, grid offset (x, y) mm or None, trial): grid_episodes'
     or drawn_episodes'. A drawn episode's grid_x_mm / grid_y_mm are the offset the task drew: the
-    episode goal's x-y in the task frame (peg-in-hole: the hole offset)."""
+    episode goal's x-y in the task frame."""
     rows, trajs = [], []
     act = observation_policy(policy)
     origin = np.asarray(env.base_env.task.frame_origin, dtype=float)
