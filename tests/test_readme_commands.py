@@ -144,3 +144,14 @@ def test_the_extraction_finds_commands_and_wrong_options_fail(monkeypatch):
     from parl.config import compose
     with pytest.raises(ConfigError):
         compose(["seed=-1"])
+
+
+def test_the_readmes_python_blocks_run(tmp_path):
+    """Each ```python block of README.md runs as printed, in a fresh interpreter."""
+    import subprocess
+    blocks = re.findall(r"^```python\n(.*?)^```", README.read_text(), re.M | re.S)
+    assert len(blocks) >= 2
+    for code in blocks:
+        p = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300,
+                           env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "OMP_NUM_THREADS": "1"})
+        assert p.returncode == 0, f"{code}\n{p.stderr[-2000:]}"
