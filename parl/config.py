@@ -7,7 +7,9 @@ dataclasses (parl.config_fields.build_dataclass); the ranges by the dataclasses'
 """
 from __future__ import annotations
 
+import re
 import typing
+from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf, open_dict
@@ -251,8 +253,8 @@ def check_command_line(args) -> str | None:
             for job in itertools.product(*choices):
                 try:
                     cfg = hydra_compose(config_name="config", overrides=list(job))
-                except Exception:   # noqa: BLE001 - e.g. an unknown group option: Hydra's own message
-                    return None
+                except Exception as e:   # noqa: BLE001 - a typo gets one line; anything else Hydra's own message
+                    return hydra_typo(str(e))
                 trust_config(cfg)   # composed from the user's own command line and config dirs
                 try:
                     validate(cfg)
@@ -260,6 +262,49 @@ def check_command_line(args) -> str | None:
                     return f"{e}" + (f" (job {','.join(job)})" if multirun and len(choices) else "")
     finally:
         GlobalHydra.instance().clear()
+    return None
+
+
+def _config_keys() -> list[str]:
+    """Every dotted key of the default config (and its groups' names), for suggestions; inside
+    check_command_line's Hydra context."""
+    from hydra import compose as hydra_compose
+
+    from parl.paths import CONF_DIR
+    cfg = hydra_compose(config_name="config")
+    keys: list[str] = []
+
+    def walk(node, prefix):
+        for k, v in node.items():
+            key = f"{prefix}{k}"
+            keys.append(key)
+            if OmegaConf.is_dict(v):
+                walk(v, key + ".")
+
+    walk(cfg, "")
+    return list(dict.fromkeys(keys + sorted(d.name for d in Path(CONF_DIR).iterdir() if d.is_dir())))
+
+
+def hydra_typo(message: str) -> str | None:
+    """One line, with the closest names, for Hydra's message about an unknown key or group option
+    (`acton=apf`, `action=apff`, `algo.lrr=1`); None for any other message (Hydra reports it)."""
+    import difflib
+
+    from parl.paths import CONF_DIR
+    key = re.search(r"Could not override '([^']+)'", message) or re.search(r"Key '([^']+)' is not in struct", message)
+    option = re.search(r"Could not find '([^']+)/([^'/]+)'", message)
+    if option:
+        group, name = option.groups()
+        folder = Path(CONF_DIR) / group
+        allowed = sorted(f.stem for f in folder.glob("*.yaml")) if folder.is_dir() else []
+        near = difflib.get_close_matches(name, allowed, n=2)
+        return (f"{group}={name}: no such option of {group}" + (f"; did you mean {' or '.join(near)}?" if near else "")
+                + (f" (allowed: {', '.join(allowed)})" if allowed else ""))
+    if key:
+        name = key.group(1)
+        near = difflib.get_close_matches(name, _config_keys(), n=2, cutoff=0.6)
+        return (f"{name}: no such field or group" + (f"; did you mean {' or '.join(near)}?" if near else "")
+                + " (a new field needs +: +" + name + "=...; parl-train --help lists the fields)")
     return None
 
 

@@ -38,6 +38,11 @@ REFUSED = [
     (["env.controller.stiffness=[1e12,1e12,1e12]"], "env.controller.stiffness"),
     (["action.reference_period=3"], "action.reference_period=3"),
     (["+resume_allow=[foo]"], "'foo' is no field"),
+    # Hydra's typos, in one line with the closest names
+    (["acton=apf"], "acton: no such field or group; did you mean action"),
+    (["action=apff"], "action=apff: no such option of action; did you mean apf? (allowed: apf, tcp_pose, tcp_vel, vices)"),
+    (["algo.lrr=1"], "did you mean algo.lr"),
+    (["experiment=quik"], "did you mean quick?"),
 ]
 
 
