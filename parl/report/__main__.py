@@ -55,10 +55,8 @@ def build_report(paths, out, seed: int | None = None, window: int = 10, duplicat
     put(F.fig_motion_quality(groups), "motion_quality.png", "Motion quality at the best checkpoint")
     notes = []
     for a, runs in groups.items():
-        budgets = sorted({r.budget_label for r in runs if r.budget is not None})
-        if len(budgets) > 1:
-            notes.append(f"{label(a)}: seeds have different budgets ({', '.join(budgets)}); "
-                         "curves cover only the range all seeds reach.")
+        if len({r.budget_label for r in runs if r.budget is not None}) > 1:
+            notes.append(f"{label(a)}: curves cover only the range all seeds reach.")
         n_ep = sorted({int((r.eval["physics_step"] == s).sum()) for r in runs for s in r.eval_steps()})
         if len(n_ep) > 1:
             notes.append(f"{label(a)}: checkpoints have different numbers of evaluation episodes "
@@ -85,8 +83,13 @@ def build_report(paths, out, seed: int | None = None, window: int = 10, duplicat
             notes.append(skipped)
 
     runs_all = [r for rs in groups.values() for r in rs]
+    from parl.report.load import budget_warnings
+    warn = budget_warnings(groups)
+    for w in warn:
+        print(f"parl.report: warning: {w}", file=sys.stderr)
     md = ["# Results", "",
           f"{len(runs_all)} run(s) from: " + ", ".join(f"`{p}`" for p in paths) + ".", "",
+          *[f"**Warning: {w}.**" for w in warn], *([""] if warn else []),
           "Best checkpoint per seed: highest evaluation success rate, ties to the lower mean final "
           "distance, then the earlier step. Metrics are means over all evaluation episodes of that "
           "checkpoint (completion time: successful episodes only). Table values are mean ± sample "

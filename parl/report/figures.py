@@ -49,6 +49,17 @@ def _band(ax, curve, action, groups, scale=1.0, marker=None, bounds=(-np.inf, np
     ax.fill_between(grid, lo * scale, hi * scale, color=c, alpha=0.2, lw=0)
 
 
+def _budget_note(fig: Figure, groups) -> Figure:
+    """The figure says itself when it pools budgets or compares methods at different ones
+    (parl.report.load.budget_warnings), in red under its plots."""
+    from parl.report.load import budget_warnings
+    warn = budget_warnings(groups)
+    if warn:
+        fig.text(0.005, 0.002, "Warning: " + " | ".join(warn), fontsize=7, color="red", ha="left", va="bottom",
+                 wrap=True)
+    return fig
+
+
 def _no_data(ax, what="no data") -> None:
     ax.text(0.5, 0.5, what, ha="center", va="center", transform=ax.transAxes, color="0.4")
 
@@ -81,7 +92,7 @@ def fig_learning_curves(groups: dict[str, list[Run]], window: int = 10) -> Figur
         else:
             _no_data(ax, "no training episodes")
     fig.suptitle("Learning efficiency (mean $\\pm$ 1 std across seeds)")
-    return fig
+    return _budget_note(fig, groups)
 
 
 def fig_endpoint_scatter(groups: dict[str, list[Run]]) -> Figure:
@@ -123,7 +134,7 @@ def fig_endpoint_scatter(groups: dict[str, list[Run]]) -> Figure:
         cb.formatter.set_powerlimits((-3, 4))
         cb.update_ticks()
     fig.suptitle("Training endpoint distribution (final peg-tip XY error to the true goal)")
-    return fig
+    return _budget_note(fig, groups)
 
 
 def _circle(r_mm: float):
@@ -160,7 +171,7 @@ def fig_task_performance(groups: dict[str, list[Run]]) -> Figure:
     eps = "/".join(str(x) for x in sorted(n_ep)) or "0"
     fig.suptitle(f"Fixed-grid evaluation task performance ({eps} episodes per checkpoint; "
                  "mean $\\pm$ 1 std across seeds, clipped to the possible range)")
-    return fig
+    return _budget_note(fig, groups)
 
 
 def fig_motion_quality(groups: dict[str, list[Run]]) -> Figure:
@@ -190,7 +201,7 @@ def fig_motion_quality(groups: dict[str, list[Run]]) -> Figure:
             _no_data(ax, "no evaluations")
     fig.suptitle("Motion quality at each seed's best checkpoint (bars: across-seed mean, error bars: 1 std, "
                  "dots: seeds; each value is the mean over all episodes of the checkpoint)", fontsize=10)
-    return fig
+    return _budget_note(fig, groups)
 
 
 def best_trajectory_run(runs: list[Run], seed: int | None = None) -> Run:

@@ -273,6 +273,25 @@ def group_runs(runs, duplicates: str = "error") -> dict[str, list[Run]]:
     return groups
 
 
+def budget_warnings(groups: dict[str, list[Run]]) -> list[str]:
+    """What a reader of a comparison must know about its budgets, one line each: a method whose
+    seeds ran at different budgets (runs of different presets pooled into one curve), and methods
+    that ran at different budgets (no comparison at one budget: experiment=equal_time gives every
+    method the same physics steps). Empty when every run has one budget."""
+    out = []
+    per_method = {}
+    for a, runs in groups.items():
+        budgets = sorted({r.budget_label for r in runs if r.budget is not None})
+        if len(budgets) > 1:
+            out.append(f"{label(a)}: seeds at {len(budgets)} budgets pooled ({'; '.join(budgets)})")
+        if len(budgets) == 1:
+            per_method[a] = budgets[0]
+    if len(set(per_method.values())) > 1:
+        out.append("methods at different budgets (" + "; ".join(f"{label(a)} {b}" for a, b in per_method.items())
+                   + "): not a comparison at one budget")
+    return out
+
+
 def as_variant(run: Run, variant: str) -> Run:
     """The run grouped as method "<action>+<variant>" (e.g. an ablation of the same interface)."""
     if VARIANT_SEP in variant or not variant:
