@@ -245,6 +245,11 @@ def _continued_config(cfg: DictConfig, run_dir: Path):
     return out, (ck, path), changes
 
 
+def _percent(rate) -> str:
+    """An evaluation's success rate as the progress bar shows it (81.5 %); 'none' before any."""
+    return "none" if rate is None else f"{100 * float(rate):.1f} %"
+
+
 def _run(cfg: DictConfig, run_dir: Path) -> float:
     """Check the run dir against the config (skip a finished run, continue an unfinished one of the
     same config, refuse another config's), then train; under the run dir's lock."""
@@ -286,7 +291,7 @@ def _run(cfg: DictConfig, run_dir: Path) -> float:
     else:
         print(f"parl: done: {summary['decisions']} decisions, {summary['physics_steps']} physics steps, "
               f"{summary['updates']} gradient steps, {summary['episodes']} episodes, {summary['wall_time_s']} s; "
-              f"last eval success {summary['last_eval_success']}; outputs in {run_dir}")
+              f"last eval success {_percent(summary['last_eval_success'])}; outputs in {run_dir}")
     return float(summary["last_eval_success"] or 0.0)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 import logging
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -55,3 +56,7 @@ def test_a_run_logged_to_a_file_has_no_ansi_no_storage_line_and_no_empty_main_lo
     assert out.count("\r") <= 3, out.count("\r")   # the bar's first and last states, not every update
     assert not (run / "main.log").exists()
     assert (run / "eval.csv").is_file()
+    # the bar's last state and the final line show the same last evaluation, formatted alike
+    done = re.search(r"last eval success (\d+\.\d %)", p.stdout)
+    bar = re.findall(r"eval_succ=(\d+\.\d)%", out)
+    assert done and bar and f"{bar[-1]} %" == done.group(1), (done, bar[-3:])

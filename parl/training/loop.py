@@ -301,9 +301,9 @@ class Training:
             self.record_episodes(batch)
             self.learn(batch)
             self.report_pace(pbar)
-            if pbar is not None:
-                self.update_progress_bar(pbar)
             self.after_batch(collector, stop)
+            if pbar is not None:   # after the evaluation: the bar ends on the run's last figure
+                self.update_progress_bar(pbar)
             if stop.flag:
                 break
 
@@ -314,10 +314,10 @@ class Training:
 
     def update_progress_bar(self, pbar) -> None:
         st = self.st
-        last = st.last_eval_success if st.last_eval_success is not None else float("nan")
+        last = "none" if st.last_eval_success is None else f"{100 * st.last_eval_success:.1f}%"
         pbar.update(min(self.progress(), self.budget) - pbar.n)
         pbar.set_postfix(phys=st.physics, dec=st.decisions, upd=st.updates, ep=st.episodes,
-                         eval_succ=f"{last:.2f}", refresh=False)
+                         eval_succ=last, refresh=False)
 
     def time_shares(self) -> dict:
         """Where the run's wall clock went: seconds per timed block over all sessions, the rest
