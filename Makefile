@@ -1,5 +1,5 @@
 # Two commands on a fresh machine: `make run` and `make test`.
-# Both create .venv and install the project (with its test and robot extras) the first time.
+# Both create .venv and install the project (with its test, robot and sb3 extras) the first time.
 PY ?= python3
 # pytest-xdist workers for `make test` (one per core of the 2-core machines; files stay whole per worker,
 # so module fixtures and the franky cell's fixed loopback port are never shared). TEST_JOBS=0: one process.
@@ -13,7 +13,7 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,robot]'
+	$(BIN)/python -m pip install --quiet -e '.[test,robot,sb3]'
 	touch $(STAMP)
 
 install: $(STAMP)
