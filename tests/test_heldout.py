@@ -365,3 +365,11 @@ def test_a_committed_record_is_refreshed_in_place_only_where_it_reproduces(tmp_p
     with pytest.raises(H.HeldoutError, match="does not reproduce its committed peak_force"):
         H.refresh_record(tmp_path / "bad", log=lambda *_: None, episodes=[2])
     assert (tmp_path / "bad" / "heldout.csv").read_text() == text
+
+
+def test_an_export_written_before_its_runs_resume_bookkeeping_opens_against_it():
+    """apf_s3's export lacks resume_allow, its config.yaml has resume_allow: [] (how the run was
+    continued, not what it trained): the two are one run."""
+    from parl.replay.policies import open_policy
+    rp = open_policy(CONFIRMATORY / "apf_s3" / "export_selected", CONFIRMATORY / "apf_s3", seed=0)
+    rp.close()

@@ -76,8 +76,14 @@ def config_difference(a, b, where: str = "") -> str:
     return "" if a == b else where.rstrip(".")
 
 
+# How a run was continued, not what it trained: an export written before a resume (or before the
+# field existed) may lack them while config.yaml has them.
+RESUME_KEYS = ("resume", "resume_allow")
+
+
 def check_same_config(export_dir, run_dir) -> None:
-    """Refuse an export whose run config is not the run dir's config.yaml (mixed-up files)."""
+    """Refuse an export whose run config is not the run dir's config.yaml (mixed-up files); the
+    resume bookkeeping (RESUME_KEYS) is not compared."""
     from omegaconf import OmegaConf
 
     from parl.config import upgrade_config
@@ -87,6 +93,9 @@ def check_same_config(export_dir, run_dir) -> None:
         return
     ours = OmegaConf.to_container(export_config(export_dir), resolve=True)
     theirs = OmegaConf.to_container(upgrade_config(OmegaConf.load(f)), resolve=True)
+    for c in (ours, theirs):
+        for k in RESUME_KEYS:
+            c.pop(k, None)
     diff = config_difference(ours, theirs)
     if diff:
         raise PolicySourceError(f"{Path(export_dir) / 'policy.json'}: run_config.{diff} differs from {f}; "
