@@ -2,7 +2,7 @@
 # Every field is documented where it is declared (see the group files).
 defaults:
   - _self_               # first, so groups and presets below override these values
-  - task: peg_in_hole     # the task (conf/task/, fills env.task): peg_in_hole | peg_in_hole_tight
+  - task: peg_in_hole     # the task (conf/task/, fills env.task): peg_in_hole | peg_in_hole_tight | surface_following
   - env: peg_in_hole      # the robot side of the simulated world: controller gains, reference bounds, obs scales
   - algo: sac             # the learner and its defaults (sac | sac_torchrl)
   - action: apf           # action interface: apf | tcp_vel | tcp_pose | vices

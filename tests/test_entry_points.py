@@ -88,7 +88,7 @@ def test_parl_train_help_lists_groups_presets_and_fields(tmp_path):
     assert p.returncode == 0, p.stderr[-2000:]
     out = p.stdout
     conf = ROOT / "conf"
-    for group in ("action", "algo", "logger", "env", "eval", "tuned_set", "debug"):
+    for group in ("action", "algo", "logger", "task", "env", "eval", "tuned_set", "debug"):
         options = sorted(f.stem for f in (conf / group).glob("*.yaml"))
         line = next((ln for ln in out.splitlines() if ln.strip().startswith(f"{group}=")), None)
         assert line is not None, group

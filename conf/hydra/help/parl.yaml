@@ -31,7 +31,7 @@ template: |-
     action=apf|tcp_vel|tcp_pose|vices      action interface (PA-RL's potential field or a baseline)
     algo=sac|sac_torchrl                   SAC learner: FastSACLoss (default) or TorchRL's SACLoss
     logger=wandb|csv|tensorboard|none      scalar logger (wandb offline); train.csv/eval.csv always
-    task=peg_in_hole|peg_in_hole_tight     the task (fills env.task): the paper's block | 0.25 mm clearance
+    task=peg_in_hole|peg_in_hole_tight|surface_following   the task (fills env.task): the paper's block | 0.25 mm clearance | sliding under a force band
     env=peg_in_hole                        the robot side: controller gains, reference bounds, obs scales
     eval=grid                              3x3-grid evaluation protocol (27 episodes)
     tuned_set=none|equal_decisions|paper_lr|quick   per-method learner values a preset picks
