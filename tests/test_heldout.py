@@ -246,15 +246,7 @@ def test_an_evaluation_older_than_the_contact_channel_is_stale(tmp_path):
 CONFIRMATORY = H.Path(__file__).resolve().parents[1] / "docs" / "results" / "confirmatory" / "runs"
 
 
-def same_value(a: str, b: str) -> bool:
-    """CSV cells equal as text, or as numbers to 1e-12 (NaN equals NaN)."""
-    if a == b:
-        return True
-    try:
-        x, y = float(a), float(b)
-    except ValueError:
-        return False
-    return (np.isnan(x) and np.isnan(y)) or abs(x - y) <= 1e-12 * max(1.0, abs(x), abs(y))
+same_value = H.same_cell   # CSV cells equal as text, or as numbers to 1e-12 (NaN equals NaN)
 
 
 def test_a_committed_export_reproduces_its_heldout_rows(tmp_path):
@@ -343,20 +335,33 @@ def test_a_committed_record_is_refreshed_in_place_only_where_it_reproduces(tmp_p
     columns the record lacks (D_tau at the decision boundaries) added; a committed cell that does
     not reproduce stops it with nothing written."""
     import shutil
+    new_cols = ("tau_var_boundary", "tau_var_between", "tau_var_boundary_share")
+
+    def as_before_the_columns(run):   # the record as phase columns v2 wrote it
+        rows = [{k: v for k, v in r.items() if k not in new_cols} for r in H.read_rows(run / "heldout.csv")]
+        H.write_csv(run / "heldout.csv", rows)
+        h = json.loads((run / "heldout.json").read_text())
+        h["protocol"]["phase_columns"] = 2
+        h["protocol"].pop("refreshed_from_exports", None)
+        (run / "heldout.json").write_text(json.dumps(h))
+
     run = tmp_path / "apf_s8"
     shutil.copytree(CONFIRMATORY / "apf_s8", run)
+    as_before_the_columns(run)
     before = H.read_rows(run / "heldout.csv")
     assert "tau_var_between" not in before[0] and "D_tau split" in H.stale(run)
     added = H.refresh_record(run, log=lambda *_: None, episodes=[2])
     assert added == ["tau_var_boundary", "tau_var_between", "tau_var_boundary_share"]
     after = H.read_rows(run / "heldout.csv")
     assert [{k: r[k] for k in before[0]} for r in after] == before            # the committed cells as they were
+    assert list(after[0]) == list(H.read_rows(CONFIRMATORY / "apf_s8" / "heldout.csv")[0])   # in a fresh evaluation's order
     got = {(r["pick"], int(r["episode_seed"])): r for r in after}
     assert float(got[("selected", H.HELDOUT_SEED + 2)]["tau_var_between"]) > 0
     assert got[("selected", H.HELDOUT_SEED + 3)]["tau_var_between"] == "nan"  # not evaluated
     assert H.stale(run) == "" and json.loads((run / "heldout.json").read_text())["protocol"]["refreshed_from_exports"]["picks"] == sorted(H.PICKS)
     # a tampered record: refused, nothing written
     shutil.copytree(CONFIRMATORY / "apf_s8", tmp_path / "bad")
+    as_before_the_columns(tmp_path / "bad")
     rows = H.read_rows(tmp_path / "bad" / "heldout.csv")
     k = next(i for i, r in enumerate(rows) if r["pick"] == "selected" and int(r["episode_seed"]) == H.HELDOUT_SEED + 2)
     rows[k]["peak_force"] = str(float(rows[k]["peak_force"]) + 1.0)

@@ -32,6 +32,9 @@ def cfg(action, seed, **over):
     (cfg("apf", 0, success_value="terminal"), "apf+terminal success"),
     (cfg("apf", 0, lr=1.5e-3), "apf+lr 0.0015"),
     (cfg("vices", 1, bounds=["v_max", "l_max"]), "vices+bounded reference"),
+    ({**cfg("apf", 0), "action": {"name": "apf", "reference_bounds": ["v_max", "l_max"], "decision_period": 0.016}},
+     "apf+decided at 62.5 Hz"),
+    ({**cfg("apf", 0), "action": {"name": "apf", "reference_bounds": ["v_max", "l_max"], "decision_period": 2.0}}, "apf"),
     (cfg("tcp_vel", 1), "tcp_vel"),
 ])
 def test_condition_names_come_from_the_config(config, name):

@@ -390,7 +390,7 @@ def stale(run_dir: Path, name: str = "heldout") -> str:
     return ""
 
 
-def _same_cell(a: str, b: str) -> bool:
+def same_cell(a: str, b: str) -> bool:
     """Two CSV cells alike: equal as text, or as numbers to 1e-12 relative (NaN equals NaN)."""
     if a == b:
         return True
@@ -427,13 +427,14 @@ def refresh_record(run_dir: Path, log=print, episodes=None) -> list[str]:
     for r in old:
         n = by_key.get((r["pick"], r["episode_seed"]))
         if n is not None:
-            bad = [c for c in r if c in n and not _same_cell(r[c], n[c])]
+            bad = [c for c in r if c in n and not same_cell(r[c], n[c])]
             if bad:
                 raise HeldoutError(f"{run_dir}: pick {r['pick']} episode {r['episode_seed']} does not reproduce its "
                                    f"committed {bad[0]} ({r[bad[0]]} against {n[bad[0]]}); nothing written")
             refreshed.add(r["pick"])
         rows.append({**r, **{c: (n[c] if n is not None else "nan") for c in added}})
-    write_csv(run_dir / "heldout.csv", rows)
+    order = [c for c in new[0] if c in rows[0]] + [c for c in rows[0] if c not in new[0]]   # a fresh evaluation's
+    write_csv(run_dir / "heldout.csv", [{c: r[c] for c in order} for r in rows])
     protocol["phase_columns"] = PHASE_COLUMNS_VERSION
     protocol["refreshed_from_exports"] = {"columns": added, "picks": sorted(refreshed),
                                           "not_refreshed": sorted({r["pick"] for r in old} - refreshed)}

@@ -1,6 +1,6 @@
 """The condition a run was trained under: its action interface plus whatever of the comparison's
-factors it changed from that interface's own settings (reference bounds, success reading,
-learning rate). Runs of one condition are the seeds of one group in the held-out report.
+factors it changed from that interface's own settings (reference bounds, decision period,
+success reading, learning rate). Runs of one condition are the seeds of one group in the held-out report.
 
 A condition's name is ``<action>`` for an interface as configured, else ``<action>+<variant>``
 (the variant grouping of parl.report.load), e.g. ``vices+bounded reference``. The defaults it is
@@ -33,6 +33,7 @@ def defaults(action: str) -> dict:
     algo = _yaml("algo/sac.yaml")
     tuned = _yaml(f"tuned/{action}/paper_lr.yaml").get("algo", {})
     return {"reference_bounds": tuple(sorted(act.get("reference_bounds", []))),
+            "decision_period": act.get("decision_period"),
             "success_value": algo.get("success_value", "absorbing"),
             "lr": float(tuned.get("lr", math.nan))}
 
@@ -44,6 +45,9 @@ def variant_parts(config: dict) -> list[str]:
     rb = tuple(sorted(config["action"].get("reference_bounds", [])))
     if rb != d["reference_bounds"]:
         parts.append(BOUNDS_LABELS.get(rb, "bounds " + ",".join(rb)))
+    dp, dp0 = config["action"].get("decision_period"), d["decision_period"]
+    if dp is not None and dp0 is not None and not math.isclose(float(dp), float(dp0), rel_tol=1e-9):
+        parts.append(f"decided at {1.0 / float(dp):g} Hz")
     sv = config.get("algo", {}).get("success_value", "terminal")
     if sv != d["success_value"]:
         parts.append(f"{sv} success")

@@ -54,6 +54,9 @@ PAPER_TASK = "peg_in_hole"
 PEG_BLOCK_FRICTION = 0.3
 # (A, B, what the difference A - B isolates); a condition not run yet leaves its row "not run".
 ATTRIBUTION = (("apf", "vices+bounded reference", "the field, both under PA-RL's bounded reference"),
+               ("apf+decided at 62.5 Hz", "vices+bounded reference",
+                "the field at one decision rate: PA-RL decided at VICES' 62.5 Hz, both under PA-RL's bounded reference"),
+               ("apf", "apf+decided at 62.5 Hz", "the decision rate (2 s - 16 ms), on PA-RL"),
                ("vices+bounded reference", "vices", "the bounded reference, on VICES"),
                ("apf", "apf+workspace only", "the bounded reference, on PA-RL"),
                ("tcp_pose+bounded reference", "tcp_pose", "the bounded reference, on TCP-Pose"),
