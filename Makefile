@@ -35,7 +35,7 @@ test-long: $(STAMP)
 	$(PYTEST) -m long tests; rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected"; exit 0; fi; exit $$rc
 
 bench: $(STAMP)
-	$(BIN)/python -m benchmarks
+	$(BIN)/python -m parl_bench
 
 clean:
 	rm -rf $(VENV) outputs/*

@@ -1,4 +1,4 @@
-"""The performance bench (top-level benchmarks/, not installed): `python -m benchmarks --quick` end
+"""The performance bench (top-level parl_bench/, not installed): `python -m parl_bench --quick` end
 to end (JSON layout, every figure positive and finite; no timing thresholds: the machine may be
 loaded), the plain-PyTorch SAC reference against TorchRL's loss, the timing helpers, and the
 loop's timed blocks the bench reads (parl.training.timing)."""
@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 import torch
 
-from benchmarks import report, sac as sac_bench
-from benchmarks.timing import Sample, interleave, rate, ratio
+from parl_bench import report, sac as sac_bench
+from parl_bench.timing import Sample, interleave, rate, ratio
 from parl.agents.cpu_bf16 import has_native_bf16
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -75,11 +75,11 @@ MULTIRUN_FIGURES = ["multirun.one_job_wall_s", "multirun.two_jobs_wall_s", "mult
 @pytest.mark.slow
 def test_quick_bench_writes_complete_positive_json(tmp_path):
     out = tmp_path / "bench"
-    from benchmarks import SECTIONS
+    from parl_bench import SECTIONS
     # every default section (+ bf16 e2e) but multirun: its two parl.main runs are whole trainings that
     # the sweep tests run already; its arithmetic is test_multirun_section_times_one_job_against_two
     only = ",".join((*(x for x in SECTIONS if x != "multirun"), *(("e2e_bf16",) if NATIVE_BF16 else ())))
-    proc = subprocess.run([sys.executable, "-m", "benchmarks", "--quick", "--only", only, "--out", str(out)], cwd=ROOT,
+    proc = subprocess.run([sys.executable, "-m", "parl_bench", "--quick", "--only", only, "--out", str(out)], cwd=ROOT,
                           capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr[-3000:]
     files = sorted(out.glob("bench_*.json"))
@@ -117,7 +117,7 @@ def test_quick_bench_writes_complete_positive_json(tmp_path):
 
 @pytest.mark.parametrize("loss_name,layer_norm", [("torchrl", False), ("fast", False), ("torchrl", True), ("fast", True)])
 def test_plain_oracle_matches_the_loss_modules_losses_and_gradients(loss_name, layer_norm):
-    """Same weights and the same torch seed: the plain reference (benchmarks/plain_sac.py) computes
+    """Same weights and the same torch seed: the plain reference (parl_bench/plain_sac.py) computes
     the losses and gradients of TorchRL's SACLoss and of FastSACLoss, so the bench compares
     implementations of one computation."""
     from parl.agents.sac import make_actor_critic, make_sac
@@ -204,22 +204,22 @@ def test_target_lines_give_the_figure_and_the_target_not_fail():
 
 
 def test_the_bench_is_not_part_of_the_package():
-    """The bench and the second SAC implementation live in benchmarks/, which pyproject does not
-    install: setuptools' package discovery with pyproject's include finds parl* only."""
+    """The bench and the second SAC implementation live in parl_bench/, which pyproject does not
+    install: setuptools' package discovery with pyproject's include finds parl and its subpackages only."""
     import tomllib
 
     from setuptools import find_packages
-    assert sac_bench.ORACLE.parent.name == "benchmarks" and sac_bench.ORACLE.is_file()
+    assert sac_bench.ORACLE.parent.name == "parl_bench" and sac_bench.ORACLE.is_file()
     include = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]["find"]["include"]
-    assert include == ["parl*"]
+    assert include == ["parl", "parl.*"]
     found = find_packages(str(ROOT), include=include)
-    assert "parl" in found and not any(p.split(".")[0] == "benchmarks" for p in found)
+    assert "parl" in found and not any(p.split(".")[0] == "parl_bench" for p in found)
     assert not (ROOT / "parl" / "bench").exists()
     assert not any("class PlainSAC" in f.read_text() for f in (ROOT / "parl").rglob("*.py"))
 
 
 def test_bench_runs_as_a_script_too():
-    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "run.py"), "--help"], cwd="/",
+    proc = subprocess.run([sys.executable, str(ROOT / "parl_bench" / "run.py"), "--help"], cwd="/",
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "--quick" in proc.stdout
@@ -350,8 +350,8 @@ def test_probing_timer_probes_every_nth_collect_once_updates_run_and_rates_round
     """ProbingTimer runs the probe before every `every`-th collect block after the first update,
     outside every block; a round's ratio is the loop's updates/s between two probes (evaluation
     spans taken out) over the mean rate of those two probes."""
-    from benchmarks.timing import Sample
-    from benchmarks.training import ProbingTimer
+    from parl_bench.timing import Sample
+    from parl_bench.training import ProbingTimer
     calls = []
 
     def probe():
@@ -380,7 +380,7 @@ def test_probing_timer_probes_every_nth_collect_once_updates_run_and_rates_round
 
 
 def test_multirun_section_times_one_job_against_two(monkeypatch):
-    from benchmarks import multirun
+    from parl_bench import multirun
     calls = []
 
     def timed(cmd):

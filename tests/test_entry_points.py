@@ -31,7 +31,7 @@ HELP_CPU_S = 20.0
 def _mains() -> list[str]:
     """Modules (dotted) and scripts (paths) that run something under `if __name__ == "__main__"`."""
     found = []
-    for base in ("parl", "benchmarks", "scripts"):
+    for base in ("parl", "parl_bench", "scripts"):
         for f in sorted((ROOT / base).rglob("*.py")):
             if re.search(r'^if __name__ == "__main__":', f.read_text(), re.M) is None:
                 continue
@@ -70,7 +70,7 @@ def _run(cmd, env_extra=None, timeout=300):
 
 def test_every_main_is_found():
     # the finder itself: the commands the README names are among them
-    for m in ("parl.main", "parl.report", "parl.export", "parl.replay.validation", "parl.replay.scripted", "benchmarks"):
+    for m in ("parl.main", "parl.report", "parl.export", "parl.replay.validation", "parl.replay.scripted", "parl_bench"):
         assert m in MAINS, m
     assert {"parl-train", "parl-report", "parl-export", "parl-validate"} <= set(SCRIPTS)
 

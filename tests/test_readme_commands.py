@@ -28,7 +28,7 @@ README = ROOT / "README.md"
 SCRIPTS = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
 START = re.compile(r"^(?:\.venv/bin/)?(?:python -m \w|python scripts/\w|parl-[a-z]+\b|make [a-z]+$)")
 JOBS = {"train": "parl-train", "report": "parl-report", "export": "parl-export", "deploy": "parl-deploy",
-        "validate": "parl-validate", "bench": "python -m benchmarks"}
+        "validate": "parl-validate", "bench": "python -m parl_bench"}
 
 
 def readme_commands(text: str) -> list[str]:

@@ -2,7 +2,7 @@
 where the CPU multiplies bf16 natively (AVX512-BF16 or AMX-BF16: oneDNN's bf16 kernels); without
 them every bf16 matmul is emulated. Measured: ~1.3x the fp32 update on the development machine
 while it had native bf16 (docs/results/bench_2026-12-20), 0.07x the fp32 update
-(figures.sac.*.train_bf16_over_train of `python -m benchmarks --quick`) and 0.02x for a bare
+(figures.sac.*.train_bf16_over_train of `python -m parl_bench --quick`) and 0.02x for a bare
 256x256 matmul on an AVX2-only CPU."""
 from __future__ import annotations
 

@@ -13,7 +13,7 @@ nothing is built at install time and numba can still cache the compiled loop on 
 process). Called from Python once per reference period (10 ticks for PA-RL at 100 Hz, one
 decision for the baselines) instead of five Python->C transitions per tick: the per-tick Python
 overhead was ~22 us on ~44 us of MuJoCo work in contact (measured with the bench,
-benchmarks/).
+parl_bench/).
 
 The arithmetic is that of CartesianImpedance.apply (the same kernel) in the same order as the
 Python loop it replaced (tests/test_native_loop.py checks trajectories bit for bit against it).

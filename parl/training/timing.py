@@ -1,6 +1,6 @@
 """Timed blocks of the training loop. `train()` always times them (a LoopTimer costs ~1 us per block,
 against milliseconds per update) and writes their totals over all sessions of the run into
-summary.json's "time_s"; the bench passes its own LoopTimer to read spans too (benchmarks/training.py).
+summary.json's "time_s"; the bench passes its own LoopTimer to read spans too (parl_bench/training.py).
 
 Blocks: collect (one batch from the Collector), rb_extend, rb_sample, update (one gradient
 step), eval (the grid evaluation's rollouts), checkpoint (best.pt and checkpoint.pt writes).
@@ -21,7 +21,7 @@ from collections import defaultdict
 # mark_end pop it), so neither first_start["update"] nor the eval spans exist, and the bench's
 # steady-state rate (first gradient step to the end, evaluations after it taken out) and warmup_s
 # cannot be computed; no counters (eval_physics_steps); wall time from time.time(), not
-# perf_counter. The bench's other timer, benchmarks.timing.Clock, also needs thread CPU time and
+# perf_counter. The bench's other timer, parl_bench.timing.Clock, also needs thread CPU time and
 # one sample per interleaved round, which a per-name mean/total cannot give.
 class LoopTimer:
     """Seconds and calls per block, the start of each block's first call, the end of the latest

@@ -1,6 +1,6 @@
 """Section 4: SAC gradient steps per second of the training update (parl.agents.sac.make_sac +
 sac_update: FastSACLoss, algo=sac), TorchRL's stock SACLoss (algo=sac_torchrl) and the plain-
-PyTorch reference (benchmarks/plain_sac.py, outside the package), fp32 and bf16 matmuls, at the
+PyTorch reference (parl_bench/plain_sac.py, outside the package), fp32 and bf16 matmuls, at the
 three network sizes of the comparison: tcp_vel / tcp_pose (observation 15, action 3), vices
 (27, 9) and PA-RL (apf, 18, 14); batch 256, 2x256 ReLU, one thread; and both with LayerNorm
 critics (algo.critic_layer_norm: the _ln cases). All cases of one size start
@@ -14,7 +14,7 @@ from pathlib import Path
 import torch
 from tensordict import TensorDict
 
-from benchmarks.timing import Clock, Sample, interleave, rate, ratio, spread
+from parl_bench.timing import Clock, Sample, interleave, rate, ratio, spread
 
 HIDDEN, BATCH = (256, 256), 256
 GAMMA, TAU, LR = 0.995, 0.005, 3e-4
@@ -24,8 +24,8 @@ ORACLE = Path(__file__).resolve().parent / "plain_sac.py"
 
 
 def load_oracle():
-    """benchmarks/plain_sac.py, the plain-PyTorch reference (not installed with the package)."""
-    from benchmarks import plain_sac
+    """parl_bench/plain_sac.py, the plain-PyTorch reference (not installed with the package)."""
+    from parl_bench import plain_sac
     return plain_sac
 
 

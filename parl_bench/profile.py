@@ -1,4 +1,4 @@
-"""`python -m benchmarks --profile`: where the time goes.
+"""`python -m parl_bench --profile`: where the time goes.
 
 * breakdown of one 1 kHz tick, in contact: the loop built up layer by layer from the same
   snapshot (mj_step1+mj_step2, + controller.apply, + record_tick, full PegInHoleSim.advance),
@@ -21,13 +21,13 @@ import mujoco
 import numpy as np
 import torch
 
-from benchmarks.timing import Clock, interleave, rate
+from parl_bench.timing import Clock, interleave, rate
 from parl.sim.impedance import impedance_kernel
 from parl.sim.native_loop import record_tick
 
 
 def tick_breakdown(n: int, rounds: int) -> list[tuple[str, float, float]]:
-    from benchmarks.physics import REF_EVERY, contact_state
+    from parl_bench.physics import REF_EVERY, contact_state
     fs = contact_state()
     sim = fs.sim
     m, d, ctrl, tr, sensor = sim.m, sim.d, sim.controller, sim.traj, sim.sensor
@@ -124,7 +124,7 @@ def env_step_loop(n: int):
 
 
 def sac_loop(n: int):
-    from benchmarks import sac as sac_bench
+    from parl_bench import sac as sac_bench
     from parl.agents.sac import sac_update
     loss, upd, opt = sac_bench.build()
     batches = sac_bench.random_batches(4)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from benchmarks.timing import Clock, Sample, interleave, rate, ratio, spread
+from parl_bench.timing import Clock, Sample, interleave, rate, ratio, spread
 from parl.tasks.peg_in_hole.rules import TaskConfig
 from parl.tasks.peg_in_hole.task import PegInHoleSim
 

@@ -2,7 +2,7 @@
 
 Not part of the installed package (pyproject installs parl* only): it is the yardstick the
 training update (parl.agents.sac.make_sac + sac_update, FastSACLoss by default) is measured
-against in `python -m benchmarks`, and tests/test_bench.py checks it computes the same losses and
+against in `python -m parl_bench`, and tests/test_bench.py checks it computes the same losses and
 gradients as TorchRL's SACLoss and as FastSACLoss from the same weights and noise.
 
 Written as carefully as plain PyTorch allows on one CPU core: the twin critics as one batched

@@ -21,7 +21,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
-from benchmarks.timing import Clock, Sample, interleave, rate, ratio, spread
+from parl_bench.timing import Clock, Sample, interleave, rate, ratio, spread
 from parl.envs.factory import interface_transform, make_env
 
 INTERFACES = ("apf", "tcp_vel", "tcp_pose", "vices")

@@ -17,7 +17,7 @@ TARGETS = [
     # LayerNorm critics first: they are what training runs (conf/algo/sac.yaml critic_layer_norm: true)
     ("training SAC update vs plain PyTorch, worst size (LayerNorm critics, the default)",
      "sac.train_ln_over_plain_ln_min", ">=", 0.95,
-     "make_sac+sac_update (FastSACLoss) updates/s over benchmarks/plain_sac.py, both with a LayerNorm after "
+     "make_sac+sac_update (FastSACLoss) updates/s over parl_bench/plain_sac.py, both with a LayerNorm after "
      "each hidden critic layer (algo.critic_layer_norm), batch 256, 2x256, 1 thread, min over the 15/3, 27/9 "
      "and 18/14 sizes"),
     ("the same without LayerNorm (algo.critic_layer_norm=false)", "sac.train_over_plain_min", ">=", 0.95,
@@ -35,7 +35,7 @@ TARGETS = [
     ("the same, every evaluation decision in contact (upper bound)",
      "projection.baseline_full_free_core_s_eval_in_contact", "<=", 3600.0,
      "as above with each evaluation decision at the cost measured in an episode pressing on the block "
-     "(benchmarks.training.eval_in_contact), as for policies that fail resting on it until the timeout"),
+     "(parl_bench.training.eval_in_contact), as for policies that fail resting on it until the timeout"),
     ("12-run equal-time comparison, 2 jobs, projected", "projection.comparison_12_runs_2_jobs_s", "<=", 18000.0,
      "3 seeds x (tcp_vel, tcp_pose, vices, apf) runs at the projected free-core costs, over 2 jobs on 2 free cores"),
     # bf16 (algo.matmul_precision=bf16; n/a unless --only names e2e_bf16)
@@ -118,7 +118,7 @@ def add_projections(figs: dict, ctx: dict, paper: dict | None, baseline: dict | 
     k = "e2e.apf.physics_steps_per_s"
     if k in figs:
         apf_projection(figs, ctx, paper)
-    from benchmarks.training import E2E_VARIANTS
+    from parl_bench.training import E2E_VARIANTS
     for section, v in E2E_VARIANTS.items():   # the 12-run figure needs the apf projection too
         baseline_projection(figs, ctx, baseline, section, v["case"], v["prefix"])
 

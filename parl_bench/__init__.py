@@ -1,4 +1,4 @@
-"""Performance bench: `python -m benchmarks [--quick] [--out outputs/bench] [--only SECTIONS] [--profile]`.
+"""Performance bench: `python -m parl_bench [--quick] [--out outputs/bench] [--only SECTIONS] [--profile]`.
 
 Measures, in one run, (1) raw mj_step/s of the scene in contact and in free space, (2) the 1 kHz
 controlled loop (PegInHoleSim.advance) against it on the same state, (3) decision steps/s of
@@ -26,7 +26,7 @@ from parl.provenance import versions
 
 SECTIONS = ("physics", "env", "sac", "e2e", "rss", "multirun")
 # with --only: the tcp_vel e2e run on algo=sac_torchrl (the stock SACLoss path) / on
-# algo.matmul_precision=bf16 (benchmarks.training.E2E_VARIANTS)
+# algo.matmul_precision=bf16 (parl_bench.training.E2E_VARIANTS)
 OPTIONAL = ("e2e_torchrl", "e2e_bf16")
 
 
@@ -90,7 +90,7 @@ def run(quick: bool, out: Path, sections=SECTIONS) -> dict:
         ctx[name] = c
         ctx.setdefault("section_seconds", {})[name] = round(time.perf_counter() - t0, 2)
 
-    from benchmarks import envs, physics, sac, training
+    from parl_bench import envs, physics, sac, training
     if "physics" in sections:
         section("physics", lambda: physics.run(quick))
     if "env" in sections:
@@ -110,9 +110,9 @@ def run(quick: bool, out: Path, sections=SECTIONS) -> dict:
     if "rss" in sections:
         section("rss", lambda: training.rss(quick))
     if "multirun" in sections:
-        from benchmarks import multirun
+        from parl_bench import multirun
         section("multirun", lambda: multirun.run(quick))
-    from benchmarks import report
+    from parl_bench import report
     paper = paper_protocol() if "e2e" in sections else None
     baseline = baseline_protocol() if any(s in sections for s in ("e2e", *OPTIONAL)) else None
     report.add_projections(figs, ctx, paper, baseline)
@@ -128,7 +128,7 @@ def run(quick: bool, out: Path, sections=SECTIONS) -> dict:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m parl_bench", description=__doc__.split("\n\n")[0])
     p.add_argument("--quick", action="store_true",
                    help="smaller counts: still minutes (223 s measured on the 2-core development machine)")
     p.add_argument("--out", default="outputs/bench", help="directory of bench_<timestamp>.json and latest.json")
@@ -139,7 +139,7 @@ def main(argv=None) -> int:
                    help="write cProfile reports and the 1 kHz loop breakdown instead of the bench")
     a = p.parse_args(argv)
     if a.profile:
-        from benchmarks import profile
+        from parl_bench import profile
         profile.run(Path(a.out), quick=a.quick)
         return 0
     sections = [s.strip() for s in a.only.split(",") if s.strip()]

@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.timing import iqr
+from parl_bench.timing import iqr
 from parl.config import compose
 from parl.training.timing import LoopTimer
 
@@ -208,7 +208,7 @@ def e2e_tcp_vel_with_reference(quick: bool, section: str = "e2e") -> tuple[dict,
     that stays put when the machine's speed moves during the run). `section`: a key of
     E2E_VARIANTS (e2e_torchrl: algo=sac_torchrl, the stock SACLoss path; e2e_bf16:
     algo.matmul_precision=bf16)."""
-    from benchmarks import sac as sac_bench
+    from parl_bench import sac as sac_bench
     v = E2E_VARIANTS[section]
     secs = 1.0 if quick else 6.0
     extra = v["overrides"]
