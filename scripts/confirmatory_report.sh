@@ -12,10 +12,19 @@ SW=${SW:-outputs/multirun/confirmatory}
 DEST=${DEST:-docs/results/confirmatory}
 export OMP_NUM_THREADS=1
 $PY -m parl.replay.heldout "$SW"
-finished=$(for d in "$SW"/*/; do if grep -qs '"finished": true' "$d/summary.json"; then echo "${d%/}"; fi; done)
+# PA-RL seed 0 of this sweep is the re-run on the queue's commit (stage apf_recheck): it goes to
+# $DEST/recheck/, beside (never over) the committed runs/apf_s0 it is compared with
+RECHECK="$SW/action=apf,experiment=confirmatory,seed=0"
+finished=$(for d in "$SW"/*/; do if [ "${d%/}" != "$RECHECK" ] && grep -qs '"finished": true' "$d/summary.json"; then echo "${d%/}"; fi; done)
 $PY -m parl.report.snapshot $finished --out "$DEST/runs" --by-condition   # finished runs only
-# one run carries its best checkpoint's evaluation trajectories (~2 MB), for the notebooks' trajectory cells
-$PY -m parl.report.snapshot "$SW/action=apf,experiment=confirmatory,seed=0" --out "$DEST/runs" --by-condition --trajectories
+if grep -qs '"finished": true' "$RECHECK/summary.json"; then
+    $PY -m parl.report.snapshot "$RECHECK" --out "$DEST/recheck" --by-condition
+    if cmp -s "$DEST/recheck/apf_s0/eval.csv" "$DEST/runs/apf_s0/eval.csv"; then
+        echo "recheck: PA-RL seed 0's eval.csv on the queue's commit is identical to the committed one"
+    else
+        echo "recheck: PA-RL seed 0's eval.csv differs from the committed one: diff $DEST/recheck/apf_s0/eval.csv $DEST/runs/apf_s0/eval.csv"
+    fi
+fi
 cpu=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)
 $PY -m parl.report.heldout "$DEST/runs" --reference docs/results/equal_time/runs --out "$DEST" \
     --cpu "$cpu, $(getconf _NPROCESSORS_ONLN) cores"
