@@ -479,3 +479,20 @@ def test_budgets_pooled_or_unequal_are_said_in_the_report_and_in_each_figure(tmp
     simple_run(tmp_path / "same" / "vices_s0", "vices", 0)
     assert budget_warnings(load([tmp_path / "same"])) == []
     assert not any("Warning" in t.get_text() for t in F.fig_task_performance(load([tmp_path / "same"])).texts)
+
+
+def test_the_figure_titles_fit_a_one_method_figure(tmp_path):
+    """endpoint_xy's title was cut off with one method (one panel): every comparison figure's
+    suptitle lies inside the figure."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from parl.report import figures as F
+    from parl.report.load import load
+    simple_run(tmp_path / "runs" / "apf_s0", "apf", 0)
+    groups = load([tmp_path / "runs"])
+    for make in (F.fig_learning_curves, F.fig_endpoint_scatter, F.fig_task_performance, F.fig_motion_quality):
+        fig = make(groups)
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        box = fig._suptitle.get_window_extent(canvas.get_renderer())
+        assert box.x0 >= 0 and box.x1 <= fig.bbox.width, (make.__name__, box.x0, box.x1, fig.bbox.width)

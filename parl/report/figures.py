@@ -133,7 +133,7 @@ def fig_endpoint_scatter(groups: dict[str, list[Run]]) -> Figure:
         cb.formatter = ScalarFormatter(useMathText=True)
         cb.formatter.set_powerlimits((-3, 4))
         cb.update_ticks()
-    fig.suptitle("Training endpoint distribution (final peg-tip XY error to the true goal)")
+    fig.suptitle("Training endpoint distribution\n(final peg-tip XY error to the true goal)")   # fits one panel
     return _budget_note(fig, groups)
 
 
