@@ -16,8 +16,8 @@ cell's bounds (the robot owner's DeploymentSafety, never the policy's):
   * x_d inside the cell's workspace box; ||xdot_d|| <= v_max; commanded gains within k_max / d_max.
 
 A stop (SafetyStop, one line) is a bounded outcome: nothing after it is commanded. The same
-property runs over franky-sim's FR3 through FrankyRobot (fewer cases: its server runs at about
-0.4x real time here). Templates are committed exports (docs/results/confirmatory), so no training
+property runs over franky-sim's FR3 through FrankyRobot in tests/test_franky_cell.py (fewer
+cases: its server runs at about 0.4x real time here; one cell at a time on its loopback port). Templates are committed exports (docs/results/confirmatory), so no training
 runs; the cell is the docs' conservative first cell (v_max 30 mm/s, l_max 10 mm) around the
 robot's workspace box.
 """
@@ -326,44 +326,6 @@ def test_adversarial_outputs_alone_stay_in_the_envelope(sim, tmp_path, kind):
     assert sim_case(sim, art, seq, ticks=200) in ("ran", "stopped")
 
 
-# -- franky-sim ----------------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def franky_cell():
-    """One franky-sim cell for this module (it binds a fixed loopback port: tests/test_franky_cell.py
-    runs its own after this module closes it); the GC freeze keeps the in-process server's thread
-    from stalling past the adapter's watchdog (tests/test_franky_cell.py, `cells`)."""
-    import gc
-
-    from parl.deploy.franky_cell import FrankySimCell
-
-    gc.collect()
-    gc.freeze()
-    c = FrankySimCell()
-    c.start()
-    yield c
-    c.close()
-    gc.unfreeze()
-
-
-FRANKY = settings(max_examples=6, deadline=None, derandomize=True, database=None,
-                  suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
-
-
-@FRANKY
-@given(case=cases(("apf",)))
-@example(case=("apf", {("timing", "command_period_s"): 0.03}, None))   # the issue's 0.15 m/s under the cell's 0.05
-def test_fuzzed_policy_files_and_outputs_stay_in_the_envelope_on_franky_sim(franky_cell, tmp_path_factory, case):
-    c = franky_cell
-    _, ed, out = case
-    art = write_policy(TEMPLATES["apf"], tmp_path_factory.mktemp("franky") / "art", ed)
-    own = c.safety()
-    cell = first_cell(own.workspace_low, own.workspace_high, own.command_timeout)
-    top = c.nominal_hole_top
-    nominal = PolicyRuntime(TEMPLATES["apf"], top - [0.0, 0.0, 0.02], safety=cell, workspace_origin=top).nominal_gains
-    robot = c.connect(nominal)
-    robot.start()
-    try:
-        robot.move_to(c.start_tip(), speed=0.03)
-        run_case(art, robot, cell, 80, robot._x_e.copy(), top, out)
-    finally:
-        robot.hold()
+# The same property over franky-sim's FR3 is tests/test_franky_cell.py's
+# test_fuzzed_policy_files_and_outputs_stay_in_the_envelope_on_franky_sim: its server binds a fixed
+# loopback port, so it runs in that file's worker, on that file's cell.

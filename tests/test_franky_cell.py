@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from hypothesis import HealthCheck, example, given, settings
 from torch import nn
 
 # franky and franky-sim are the [robot] extra, which `make test` installs: no skip if they are missing.
@@ -28,6 +29,7 @@ from parl.deploy.robot import SafetyStop
 from parl.deploy.runtime import PolicyRuntime, run_robot_episode
 from parl.export import export, export_program, write_artifact
 
+import test_envelope_fuzz as fuzz  # noqa: E402  (the envelope property's policy files and checks)
 from conftest import smoke_run  # noqa: E402
 
 EPISODE_S = 4.0       # robot seconds per episode (two PA-RL decisions)
@@ -182,6 +184,39 @@ def test_smoke_policy_episodes_over_the_protocol(cell, smoke_artifact, record_pr
     print("franky-sim state stream:", json.dumps({k: round(v, 3) for k, v in stream.items()}))
     # rates and latencies are measurements of this machine (recorded above), not pass criteria
     assert all(np.isfinite(v) and v >= 0 for v in stream.values()) and rate > 0
+
+
+@pytest.fixture(scope="module")
+def fuzz_tmp(tmp_path_factory):
+    return tmp_path_factory.mktemp("franky_fuzz")
+
+
+FUZZ = settings(max_examples=6, deadline=None, derandomize=True, database=None,
+                suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+
+
+@FUZZ
+@given(case=fuzz.cases(("apf",)))
+@example(case=("apf", {("timing", "command_period_s"): 0.03}, None))   # issue 47's 0.15 m/s under a cell of 0.05
+def test_fuzzed_policy_files_and_outputs_stay_in_the_envelope_on_franky_sim(cells, fuzz_tmp, case):
+    """tests/test_envelope_fuzz.py's property (every numeric policy.json field and adversarial
+    network outputs: refused at load, or every command inside the cell's envelope) over
+    franky-sim's FR3 through FrankyRobot, on this file's shared cell."""
+    import uuid
+    c = cells.shared
+    _, ed, out = case
+    art = fuzz.write_policy(fuzz.TEMPLATES["apf"], fuzz_tmp / uuid.uuid4().hex / "art", ed)
+    own = c.safety()
+    safety = fuzz.first_cell(own.workspace_low, own.workspace_high, own.command_timeout)
+    top = c.nominal_hole_top
+    nominal = PolicyRuntime(fuzz.TEMPLATES["apf"], top - [0.0, 0.0, 0.02], safety=safety, workspace_origin=top).nominal_gains
+    robot = c.connect(nominal)
+    robot.start()
+    try:
+        robot.move_to(c.start_tip(), speed=0.03)
+        fuzz.run_case(art, robot, safety, 80, robot._x_e.copy(), top, out)
+    finally:
+        robot.hold()
 
 
 def test_scripted_policy_inserts(cell, scripted):
