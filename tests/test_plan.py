@@ -79,3 +79,16 @@ def test_pace_prints_once_after_enough_learning(monkeypatch):
 @pytest.mark.parametrize("preset", ["smoke", "quick", "equal_time", "equal_decisions", "paper", "confirmatory"])
 def test_every_preset_has_a_plan(preset):
     assert "parl: run plan" in describe(_plan(f"experiment={preset}"), seed=0)
+
+
+def test_the_projection_counts_the_machines_load():
+    """A one-thread run among `load` others on `cores` cores gets cores / (load + 1) of a core: the
+    plan scales its projection by that and says so; a free machine gets the free-core figure."""
+    from parl.training.plan import load_factor
+    p = _plan()
+    free = describe(p, seed=0, load=(0.3, 2))
+    busy = describe(p, seed=0, load=(4.0, 2))
+    assert load_factor(0.3, 2) == 1.0 and load_factor(4.0, 2) == 2.5 and load_factor(1.0, 2) == 1.0
+    assert "at one free core's rates" in free and f"~{human(p.total_s())} (training" in free
+    assert f"~{human(2.5 * p.total_s())} (training" in busy
+    assert f"with this machine's load now (4.0 on 2 cores: x2.5 the ~{human(p.total_s())} of a free core)" in busy

@@ -110,8 +110,25 @@ def _count(x: int, noun: str) -> str:
     return f"{x:,} {noun}" + ("" if x == 1 else "s")
 
 
-def describe(p: Plan, seed: int, resumed_at: int = 0) -> str:
-    """The start-of-run block (several lines, no trailing newline)."""
+def machine_load() -> tuple[float, int]:
+    """(1-minute load average, cores) of this machine; (0, cores) where the OS gives no load."""
+    import os
+    cores = os.cpu_count() or 1
+    try:
+        return float(os.getloadavg()[0]), cores
+    except (OSError, AttributeError):
+        return 0.0, cores
+
+
+def load_factor(load: float, cores: int) -> float:
+    """How much longer than on a free core a one-thread run takes here now: with `load` runnable
+    processes on `cores` cores, this run (one more) gets cores / (load + 1) of a core, at most one."""
+    return max(1.0, (float(load) + 1.0) / max(1, int(cores)))
+
+
+def describe(p: Plan, seed: int, resumed_at: int = 0, load: tuple[float, int] | None = None) -> str:
+    """The start-of-run block (several lines, no trailing newline). load: (load average, cores)
+    the projection is scaled for (default: this machine's now, machine_load)."""
     unit = p.unit.replace("_", " ")
     if p.unit == "decisions":
         budget = (f"{_n(p.amount)} decisions = up to {_n(p.physics_steps)} physics steps "
@@ -120,7 +137,9 @@ def describe(p: Plan, seed: int, resumed_at: int = 0) -> str:
         budget = (f"{_n(p.amount)} physics steps ({p.amount / 1000:,.0f} s simulated) = at least {_n(p.decisions)} "
                   f"decisions of {_n(p.decision_steps)} physics steps")
     when = ("at the start and " if p.at_start else "") + f"every {_n(p.eval_every)} {unit}"
-    total = p.total_s()
+    la, cores = machine_load() if load is None else load
+    k = load_factor(la, cores)
+    total = p.total_s() * k
     lines = [
         "parl: run plan",
         f"  method      {METHODS.get(p.method, p.method)} [action={p.method}], seed {seed}",
@@ -128,9 +147,11 @@ def describe(p: Plan, seed: int, resumed_at: int = 0) -> str:
         f"  learning    {_count(p.warmup, 'random warm-up decision')}, then ~{_count(p.updates, 'gradient step')}",
         f"  evaluation  {when}: {_count(p.evaluations, 'evaluation')} of {_count(p.eval_episodes, 'episode')} "
         f"(each up to {p.episode_max_steps / 1000:g} s simulated)",
-        f"  projected   ~{human(total)} (training ~{human(p.training_s())}, evaluations <= "
-        f"~{human(p.evaluations * p.evaluation_s())}) at one free core's rates on the development machine",
-        "              (shared cores or a slower CPU take longer; this run's own pace follows once it learns)",
+        f"  projected   ~{human(total)} (training ~{human(p.training_s() * k)}, evaluations <= "
+        f"~{human(p.evaluations * p.evaluation_s() * k)})"
+        + (f" with this machine's load now ({la:.1f} on {cores} cores: x{k:.1f} the ~{human(p.total_s())} of a free core)"
+           if k > 1.0 else " at one free core's rates on the development machine"),
+        "              (a slower CPU or more load takes longer; this run's own pace follows once it learns)",
     ]
     if resumed_at:
         lines.append(f"  resumed     at {_n(resumed_at)} {unit}: the projection is for the whole run")
