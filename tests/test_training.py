@@ -156,7 +156,9 @@ def test_env_key_and_type_errors_name_the_path_and_what_is_allowed(hydra_conf):
     assert isinstance(kw["task"].goal_obs_noise_std, tuple) and isinstance(kw["task"].timeout, float)
 
 
-@pytest.mark.parametrize("override,field", [BAD_CONFIGS[1], BAD_CONFIGS[-3], ("resume=/nonexistent/run", "resume")])
+# One case by subprocess (python -m parl.main as a user runs it); tests/test_train_refusals.py
+# runs the others through the same entry function in process.
+@pytest.mark.parametrize("override,field", [BAD_CONFIGS[1]])
 def test_bad_config_exits_2_before_writing_anything(tmp_path, override, field):
     proc = run_main("experiment=smoke", override, f"hydra.run.dir={tmp_path / 'run'}", check=False, timeout=120)
     assert proc.returncode == 2, proc.stderr[-2000:]
