@@ -172,8 +172,7 @@ def hydra_main(cfg: DictConfig) -> float:
         try:
             validate(cfg)
         except ConfigError as e:
-            _discard_new_run_dir()
-            _fail(str(e))
+            _fail(str(e))   # removes the dir Hydra just made
     else:
         why = resume_refusal(cfg.resume)   # `main` checked it already; a launcher's job checks again
         if why is not None:

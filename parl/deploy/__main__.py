@@ -95,25 +95,12 @@ def dry_run_checks(robot, runtime, samples: int = 20) -> list[tuple[bool, str]]:
     return out
 
 
-def _line(e: BaseException) -> str:
-    return " ".join(str(e).split())
-
-
-def _hold(robot) -> str:
-    """Hold the robot (a no-op where it is already held); '' or the hold's own failure, one line."""
-    try:
-        robot.hold()
-    except Exception as e:   # noqa: BLE001 - reported, the stop stands
-        return f" (hold failed: {type(e).__name__}: {_line(e)})"
-    return ""
-
-
 def run_episodes(robot, rt, episodes: int, seconds: float, out: Path) -> int:
     """`episodes` episodes of `seconds` (robot clock, converted with the robot's period) on a
     checked robot; exit status. Every exit after `robot.start()` -- a stop, any exception, Ctrl-C --
     holds the robot first and prints one line."""
     from parl.deploy.robot import SafetyStop
-    from parl.deploy.runtime import run_robot_episode
+    from parl.deploy.runtime import hold_robot, one_line, run_robot_episode
 
     ticks = int(round(seconds / robot.command_period))
     started = False
@@ -126,13 +113,13 @@ def run_episodes(robot, rt, episodes: int, seconds: float, out: Path) -> int:
             robot.hold()
             print(f"parl.deploy: episode {ep}: {len(log['time'])} ticks, {rt.decisions} decisions -> {out / f'episode_{ep}.npz'}")
     except BaseException as e:   # noqa: BLE001 - every exit holds the robot
-        held = _hold(robot) if started else ""
+        held = hold_robot(robot) if started else ""
         if isinstance(e, KeyboardInterrupt):
             print(f"parl.deploy: interrupted; the robot was held{held}", file=sys.stderr)
             return 130
         if not isinstance(e, Exception):
             raise
-        why = _line(e) if isinstance(e, SafetyStop) else f"{type(e).__name__}: {_line(e)}"
+        why = one_line(e) if isinstance(e, SafetyStop) else f"{type(e).__name__}: {one_line(e)}"
         print(f"parl.deploy: stopped: {why}; the robot was held{held}", file=sys.stderr)
         return 1
     return 0
@@ -142,7 +129,7 @@ def main(argv=None) -> int:
     a = _parser().parse_args(argv)
     code_trust.apply_arguments(a)
     from parl.deploy.robot import COMMAND_PERIOD
-    from parl.deploy.runtime import PolicyRuntime, check_robot
+    from parl.deploy.runtime import PolicyRuntime, check_robot, one_line
     from parl.deploy.safety import load_safety
 
     if a.episodes < 1 or not (math.isfinite(a.seconds) and a.seconds > 0):
@@ -155,7 +142,7 @@ def main(argv=None) -> int:
         rt = PolicyRuntime(a.artifact, a.goal, safety=safety, workspace_origin=a.workspace_origin,
                            command_period=period)
     except (FileNotFoundError, ValueError, TypeError) as e:
-        print(f"parl.deploy: {_line(e)}", file=sys.stderr)
+        print(f"parl.deploy: {one_line(e)}", file=sys.stderr)
         return 2
     print(f"parl.deploy: task {rt.task_name!r}, interface {rt.spec['interface']['name']!r}")
     for note in rt.notes:
@@ -166,12 +153,12 @@ def main(argv=None) -> int:
         robot = franky_robot.FrankyRobot(a.host, tool=a.tool, nominal_gains=rt.nominal_gains, realtime=a.realtime,
                                          state_timeout=safety.command_timeout, period=period)
     except Exception as e:   # noqa: BLE001 - libfranka's connection errors have several types
-        print(f"parl.deploy: cannot connect to {a.host}: {type(e).__name__}: {_line(e)}", file=sys.stderr)
+        print(f"parl.deploy: cannot connect to {a.host}: {type(e).__name__}: {one_line(e)}", file=sys.stderr)
         return 2
     try:
         check_robot(robot, rt)      # e.g. a policy trained with reference.integration=update
     except ValueError as e:
-        print(f"parl.deploy: {_line(e)}; nothing was commanded", file=sys.stderr)
+        print(f"parl.deploy: {one_line(e)}; nothing was commanded", file=sys.stderr)
         return 2
     if a.dry_run:
         checks = dry_run_checks(robot, rt)

@@ -511,6 +511,23 @@ class PolicyRuntime:
 LOG_KEYS = ("time", "tip_pos", "tip_vel", "wrench", "x_d", "xdot_d")
 
 
+def one_line(text) -> str:
+    return " ".join(str(text).split())
+
+
+def hold_robot(robot) -> str:
+    """Hold the robot where it has `hold` (the contract's stop); '' or the hold's own failure as
+    ' (hold failed: ...)', to append to the stop's reason (the stop stands either way)."""
+    hold = getattr(robot, "hold", None)
+    if not callable(hold):
+        return ""
+    try:
+        hold()
+    except Exception as e:   # noqa: BLE001 - reported, the stop stands
+        return f" (hold failed: {type(e).__name__}: {one_line(e)})"
+    return ""
+
+
 def write_trajectory(path, log: dict, reason: str = "") -> Path:
     """The episode log (run_robot_episode) as an .npz, with the stop reason ("" if none)."""
     path = Path(path)
@@ -565,13 +582,7 @@ def run_robot_episode(robot, runtime: PolicyRuntime, max_ticks: int, done=None, 
             robot.command(x_d, xdot_d, K, D)
     except Exception as e:   # noqa: BLE001 - any failure stops the robot the same way
         reason = e.reason if isinstance(e, SafetyStop) else f"robot fault: {type(e).__name__}: {e}"
-        reason = " ".join(str(reason).split())     # one line
-        hold = getattr(robot, "hold", None)
-        if callable(hold):
-            try:
-                hold()
-            except Exception as he:   # noqa: BLE001 - report, the stop stands
-                reason += f" (hold failed: {type(he).__name__}: {' '.join(str(he).split())})"
+        reason = one_line(reason) + hold_robot(robot)
         out = as_arrays()
         if trajectory_path is not None:
             write_trajectory(trajectory_path, out, reason)
