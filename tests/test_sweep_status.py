@@ -16,7 +16,8 @@ def write_run(d, episodes, checkpoints, finished=False, drop_eval_row=False):
     d.mkdir(parents=True)
     (d / "config.yaml").write_text(
         "budget: {unit: physics_steps, amount: 1000000}\n"
-        f"eval: {{grid_mm: {GRID}, trials: 3, every: 250000, at_start: true}}\n")
+        f"eval: {{grid_mm: {GRID}, trials: 3, every: 250000, at_start: true}}\n"
+        "env: {task: {timeout: 20.0}}\n")
     with (d / "train.csv").open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["physics_step", "decision_step", "gradient_step", "episode", "wall_time"])

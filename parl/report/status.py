@@ -36,6 +36,7 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
+from parl.evaluation.schedule import EvalSchedule
 from parl.report.critic_bound import bound_check
 from parl.report.load import ReportError, find_run_dirs
 
@@ -80,7 +81,7 @@ def check_train(rows: list[dict]) -> list[str]:
     return out
 
 
-def check_eval(rows: list[dict], episodes_per_eval: int, expected_evals: int | None) -> list[str]:
+def check_eval(rows: list[dict], episodes_per_eval: int, expected_evals: tuple[int, int] | None) -> list[str]:
     """Each checkpoint whole (episodes_per_eval rows, each grid cell and trial once), checkpoints
     strictly increasing, and (if given) as many as the protocol expects."""
     out, order, cells = [], [], {}
@@ -97,8 +98,10 @@ def check_eval(rows: list[dict], episodes_per_eval: int, expected_evals: int | N
             out.append(f"eval.csv: checkpoint {s} has {len(c)} episodes ({len(set(c))} distinct), "
                        f"expected {episodes_per_eval}")
     out += [f"eval.csv: checkpoint {b} after {a}" for a, b in zip(order, order[1:]) if b <= a]
-    if expected_evals is not None and len(cells) != expected_evals:
-        out.append(f"eval.csv: {len(cells)} checkpoints, the protocol expects {expected_evals} at this progress")
+    if expected_evals is not None and not expected_evals[0] <= len(cells) <= expected_evals[1]:
+        lo, hi = expected_evals
+        out.append(f"eval.csv: {len(cells)} checkpoints, the protocol expects {lo if lo == hi else f'{lo}-{hi}'} "
+                   "at this progress")
     return out
 
 
@@ -118,15 +121,6 @@ def time_left(train: list[dict], column: str, amount: int) -> float | None:
     if dt <= 0 or dp <= 0:
         return None
     return max(0, amount - p_end) * dt / dp
-
-
-def expected_evaluations(progress: int, every: int, at_start: bool, finished: bool, amount: int) -> int:
-    """Evaluations the protocol has run by `progress` (budget unit): one at the start if asked,
-    one per `every` reached, and the final one of a finished run if the budget is not a multiple."""
-    n = int(at_start) + progress // every
-    if finished and amount % every:
-        n += 1
-    return n
 
 
 def success_collapse(rows: list[dict], min_best: float = 0.25, success_value: str = "terminal") -> str | None:
@@ -176,7 +170,8 @@ def run_status(run_dir: Path) -> RunStatus:
         st.left_s = time_left(train, UNIT_COLUMN[unit], amount)
     ck = run_dir / "checkpoint.pt"
     st.checkpoint_age_s = time.time() - ck.stat().st_mtime if ck.is_file() else None
-    per_eval = len(cfg.eval.grid_mm) ** 2 * int(cfg.eval.trials) if "grid_mm" in cfg.eval else None
+    schedule = EvalSchedule.of_config(cfg) if "grid_mm" in cfg.eval else None
+    per_eval = schedule.episodes if schedule is not None else None
     steps = sorted({int(r["physics_step"]) for r in ev})
     st.evaluations = len(steps)
     if steps:
@@ -189,8 +184,7 @@ def run_status(run_dir: Path) -> RunStatus:
         eval_progress = 0
     st.problems += check_train(train)
     if per_eval:
-        expected = expected_evaluations(eval_progress, int(cfg.eval.every), bool(cfg.eval.get("at_start", True)),
-                                        st.finished, amount) if ev else None
+        expected = schedule.held_by(eval_progress, st.finished) if ev else None
         st.problems += check_eval(ev, per_eval, expected)
     if ev and "return" in ev[0]:
         w = success_collapse(ev, success_value=str(cfg.algo.get("success_value", "terminal")))

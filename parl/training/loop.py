@@ -56,6 +56,7 @@ from parl.envs.factory import make_env
 from parl.evaluation.grid import evaluate, pack_trajectories
 from parl.evaluation.registry import aggregate
 from parl.evaluation.registry import logged as logged_metrics
+from parl.evaluation.schedule import EvalSchedule
 from parl.evaluation.selection import checkpoint_score, is_better
 from parl.provenance import versions
 from parl.training.checkpoint import CheckpointError, load_resume_checkpoint, save_atomic
@@ -147,8 +148,9 @@ class Training:
         self.cfg, self.run_dir = cfg, run_dir
         self.train_env, self.eval_env = train_env, eval_env
         self.learner, self.rb, self.st, self.logger, self.timer = learner, rb, st, logger, timer
-        a, e = cfg.algo, cfg.eval
-        self.unit, self.budget, self.every = str(cfg.budget.unit), int(cfg.budget.amount), int(e.every)
+        a = cfg.algo
+        self.unit, self.budget = str(cfg.budget.unit), int(cfg.budget.amount)
+        self.schedule = EvalSchedule.of_config(cfg)
         self.batch_size, self.n_upd = int(a.batch_size), updates_per_batch(a)
         self.interface = eval_env.base_env.interface
         self.dt = eval_env.base_env.sim.dt
@@ -274,10 +276,9 @@ class Training:
     def after_batch(self, collector, stop: StopRequested) -> None:
         """Evaluate when due (then checkpoint and reset the env), else checkpoint on a signal or
         when checkpoint_every_s passed."""
-        if self.progress() >= self.st.next_eval or self.progress() >= self.budget:
+        if self.schedule.is_due(self.progress(), self.st.next_eval):
             self.evaluate()
-            while self.st.next_eval <= self.progress():
-                self.st.next_eval += self.every
+            self.st.next_eval = self.schedule.next_due(self.progress())
             self.checkpoint("eval")
             collector.reset()
         elif stop.flag:
@@ -288,7 +289,7 @@ class Training:
     # -- the loop -------------------------------------------------------------------------------
     def run(self, collector, resumed: bool, stop: StopRequested, pbar=None) -> None:
         self.start_clock()
-        if not resumed and self.cfg.eval.at_start:
+        if not resumed and self.schedule.at_start:
             self.evaluate()
             self.checkpoint("eval")
             collector.reset()
@@ -411,7 +412,7 @@ def train(cfg, run_dir: Path, timer=None, resume_from: tuple[dict, Path] | None 
     rb = make_replay_buffer(a, device)
 
     # run state: fresh, or restored from checkpoint.pt (learner, buffer, counters, CSV rows)
-    st = RunState(next_eval=int(e.every))
+    st = RunState(next_eval=EvalSchedule.of_config(cfg).first_due)
     if resume_from is None:
         resume_from = load_resume_checkpoint(run_dir, warn=_warn)
     resumed = resume_from is not None

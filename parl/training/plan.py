@@ -15,6 +15,7 @@ import time
 from dataclasses import dataclass
 
 from parl.config import min_decisions, updates_per_batch, warmup_decisions
+from parl.evaluation.schedule import EvalSchedule
 
 # Seconds per unit of work, one free core of the 2-core development machine, fp32, 2x256 networks
 # with LayerNorm critics, batch 256 (the bench of docs/results/bench_2026-12-20,
@@ -88,18 +89,17 @@ class Plan:
 
 def plan_of(cfg, interface) -> Plan:
     d = int(interface.decision_steps)
-    unit, amount, every = str(cfg.budget.unit), int(cfg.budget.amount), int(cfg.eval.every)
+    unit, amount = str(cfg.budget.unit), int(cfg.budget.amount)
+    schedule = EvalSchedule.of_config(cfg)
     n = min_decisions(cfg, d)
     warm = min(warmup_decisions(cfg.algo, n), n)
     upd = updates_per_batch(cfg.algo)
     per_decision = upd / int(cfg.algo.frames_per_batch)
-    at_start = bool(cfg.eval.at_start)
-    episodes = len(cfg.eval.grid_mm) ** 2 * int(cfg.eval.trials)
     return Plan(method=interface.name, unit=unit, amount=amount, decisions=n,
                 physics_steps=amount if unit == "physics_steps" else amount * d, decision_steps=d,
                 warmup=warm, updates=int(round(max(0, n - warm) * per_decision)),
-                evaluations=math.ceil(amount / every) + int(at_start), eval_every=every, at_start=at_start,
-                eval_episodes=episodes, episode_max_steps=int(round(float(cfg.env.task.timeout) * 1000)))
+                evaluations=schedule.count, eval_every=schedule.every, at_start=schedule.at_start,
+                eval_episodes=schedule.episodes, episode_max_steps=schedule.episode_max_steps)
 
 
 def _n(x: int) -> str:
