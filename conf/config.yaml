@@ -1,6 +1,7 @@
 # parl experiment config. Compose with Hydra: python -m parl.main action=tcp_vel seed=1
-# Every field is documented where it is declared (see the group files).
+# Every field is documented where it is declared: its group's dataclass (`parl-train --help`).
 defaults:
+  - parl_defaults        # every field's default, from its dataclass (parl.config_schema.store_defaults)
   - _self_               # first, so groups and presets below override these values
   - task: peg_in_hole     # the task (conf/task/, fills env.task): peg_in_hole | peg_in_hole_tight | surface_following
   - env: peg_in_hole      # the robot side of the simulated world: controller gains, reference bounds, obs scales
@@ -23,27 +24,10 @@ defaults:
   - override hydra/job_logging: stdout   # log records to stdout, no empty <run dir>/main.log
   - override hydra/help: parl            # `--help`: conf/hydra/help/parl.yaml
 
-seed: 0                   # one seed for torch, numpy, the simulator noise and replay sampling
-budget:                   # training budget (reading R1; docs/design.md "Budget unit")
-  unit: decisions         # decisions (policy decisions = environment steps of the paper's text; docs/readings.md R1)
-                          # | physics_steps (1 kHz simulation steps: equal simulated time for every method)
-  amount: 5000000         # in budget.unit; the run stops at the first batch boundary at or past it
-                          # (paper: "5x10^6 environment steps", Sec. Experiments). The default preset
-                          # (experiment=quick) sets its own; these values hold under presets that set none
-                          # (shared_reference, ablation_*: paper scale) and with ~experiment
-checkpoint_every_s: 600   # also checkpoint when this many wall-clock seconds passed since the last
-                          # checkpoint (a kill loses at most that much work); 0: only at evaluations
-resume: null              # path of a run dir to continue (checkpoint + CSVs) with the config stored in its
-                          # checkpoint; null starts fresh (a run dir holding a checkpoint of the same config continues)
-resume_allow: []          # fields (or groups: algo) a continued run may take from config.yaml or the command
-                          # line although its checkpoint stored another value; each change is appended to
-                          # <run dir>/config_changes.jsonl. Any other differing field is refused
-run_name: ${action.name}_s${seed}   # name of the run in loggers
-progress: true            # tqdm progress bar on stderr
-torch_threads: 1          # torch intra-op threads per run (1: two runs share the 2 cores well)
-device: cpu               # learner device (networks, replay storage, SAC update): cpu | cuda | auto
-                          # (cuda if visible, else cpu); collection and evaluation stay on the CPU.
-                          # cpu by default: the CUDA path has not been run on a GPU yet (docs/performance.md)
+# The top-level fields (seed, budget, checkpoint_every_s, resume, resume_allow, run_name, progress,
+# torch_threads, device) and every group's fields are declared, with their defaults, ranges and
+# docs, in one dataclass per group (parl.config_schema; `parl-train --help` lists them). This file
+# and the group files hold choices, presets and overrides only.
 
 hydra:
   run:

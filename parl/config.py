@@ -12,9 +12,15 @@ import typing
 from pathlib import Path
 from typing import Any
 
+from dataclasses import dataclass
+
 from omegaconf import DictConfig, OmegaConf, open_dict
 
+from parl.agents.learner import algo_config
 from parl.config_fields import ConfigError, build_dataclass
+from parl.config_schema import BUDGET_UNITS, TopConfig, store_defaults, top_fields
+from parl.evaluation.config import EvalConfig
+from parl.training.loggers import LoggerConfig
 from parl.control.reference import ReferenceBounds
 from parl.interfaces import get_interface, interface_class
 from parl.sim.impedance import ImpedanceGains
@@ -335,19 +341,18 @@ def warmup_decisions(algo, budget_decisions: int | None = None) -> int:
     """Random-action decisions before learning. With algo.warmup_fraction set: that fraction of the
     run's decisions (`budget_decisions`, see min_decisions), never below one batch (algo.batch_size);
     otherwise the tuned warm-up times algo.warmup_scale."""
-    frac = algo.get("warmup_fraction", None)
+    algo = algo_config(algo)
+    frac = algo.warmup_fraction
     if frac is not None:
         if budget_decisions is None:
             raise ValueError("algo.warmup_fraction is set: the warm-up needs the run's budget in decisions")
         return max(int(algo.batch_size), int(round(float(frac) * int(budget_decisions))))
-    return int(round(float(algo.warmup_decisions) * float(algo.get("warmup_scale", 1.0))))
-
-
-BUDGET_UNITS = ("decisions", "physics_steps")
+    return int(round(float(algo.warmup_decisions) * float(algo.warmup_scale)))
 
 
 def updates_per_batch(algo) -> int:
     """Gradient steps after each collected batch: algo.frames_per_batch x algo.utd_ratio, rounded."""
+    algo = algo_config(algo)
     return int(round(int(algo.frames_per_batch) * float(algo.utd_ratio)))
 
 
@@ -359,15 +364,13 @@ def min_decisions(cfg, decision_steps: int) -> int:
 
 
 def _warmup_rule(a) -> str:
-    if a.get("warmup_fraction", None) is not None:
+    if a.warmup_fraction is not None:
         return f"algo.warmup_fraction={a.warmup_fraction} of the run, >= algo.batch_size={a.batch_size}"
-    return f"algo.warmup_decisions={a.warmup_decisions} x algo.warmup_scale={a.get('warmup_scale', 1.0)}"
+    return f"algo.warmup_decisions={a.warmup_decisions} x algo.warmup_scale={a.warmup_scale}"
 
 
-def _validate_budget(cfg, iface) -> None:
-    a, b = cfg.algo, cfg.budget
-    if b.unit not in BUDGET_UNITS:
-        raise ConfigError(f"budget.unit={b.unit!r}: allowed: {', '.join(BUDGET_UNITS)}")
+def _validate_budget(cfg, a, iface) -> None:
+    b = cfg.budget
     if updates_per_batch(a) < 1:
         raise ConfigError(f"algo.utd_ratio={a.utd_ratio} x algo.frames_per_batch={a.frames_per_batch} rounds to "
                           f"{updates_per_batch(a)} gradient steps per batch: no update would ever be made "
@@ -384,88 +387,77 @@ def _validate_budget(cfg, iface) -> None:
                           f"from less than one batch; raise the budget or lower the warm-up or batch size")
 
 
-def validate(cfg) -> None:
-    """Every check that can be made before a run starts: the schema of the non-env groups (types,
-    unknown keys, ranges: parl.config_schema), the env.* dataclasses and the action interface,
-    then the rules across fields."""
-    from parl.config_schema import check_schema
-    check_schema(cfg)
-    _check_names(cfg)
-    _, iface = _env_parts(cfg)
-    a = cfg.algo
-    if a.buffer_size < a.batch_size:
-        raise ConfigError(f"algo.buffer_size={a.buffer_size}: must be >= algo.batch_size={a.batch_size} "
-                          "(the replay buffer must hold one batch, or no gradient step is ever made)")
-    n_env, backend = a.get("num_envs", 1), a.get("collector_backend", "serial")
-    if not (isinstance(n_env, int) and n_env >= 1) or a.frames_per_batch % n_env:
-        raise ConfigError(f"algo.num_envs={n_env}: must be an integer >= 1 dividing algo.frames_per_batch={a.frames_per_batch}")
-    if backend not in ("serial", "parallel"):
-        raise ConfigError(f"algo.collector_backend={backend!r}: allowed: serial, parallel")
-    from parl.agents.learner import DEVICES
-    from parl.agents.sac import ACTIVATIONS, LOSSES, MATMUL_PRECISIONS   # the SAC learner's own lists
+@dataclass(frozen=True)
+class RunConfig:
+    """A run config validated into its typed parts (run_config): what the training loop reads."""
+    top: TopConfig          # seed, budget, checkpointing, run name, progress, threads, device
+    algo: Any               # the learner's config dataclass (SACConfig, or an outside learner's own)
+    eval: EvalConfig
+    logger: LoggerConfig
+    env: dict               # parl.envs.factory.make_env's keyword arguments (typed task, gains, bounds, scales)
+    tree: dict              # the whole config as plain data, resolved: what run dirs and checkpoints store
 
-    from parl.agents.learner import learner_factory
+
+def run_config(cfg) -> RunConfig:
+    """Every check that can be made before a run starts, once, into the typed parts the run reads:
+    each group by its dataclass (keys, types, ranges, choices: parl.config_fields.build_dataclass;
+    the learner's and the task's own classes, the interface's constructor), then the rules across
+    fields. ConfigError naming the field otherwise."""
+    from parl.agents.learner import algo_config
+    if not hasattr(cfg, "items"):
+        raise ConfigError(f"config={cfg!r}: expected a group of fields")
+    top = build_dataclass("", TopConfig, top_fields(cfg))
+    _check_names(cfg)
     try:
-        learner_factory(a)
+        a = algo_config(cfg.get("algo", None) or {})
+    except ConfigError:
+        raise
     except ValueError as e:
         raise ConfigError(str(e)) from None
-    activation = a.get("activation", "relu")
-    if activation not in ACTIVATIONS:
-        raise ConfigError(f"algo.activation={activation!r}: allowed: {', '.join(ACTIVATIONS)}")
-    from parl.training.success_value import SUCCESS_VALUES
-    if a.get("success_value", "terminal") not in SUCCESS_VALUES:
-        raise ConfigError(f"algo.success_value={a.success_value!r}: allowed: {', '.join(SUCCESS_VALUES)}")
-    if not isinstance(a.get("critic_layer_norm", False), bool):
-        raise ConfigError(f"algo.critic_layer_norm={a.critic_layer_norm!r}: allowed: true, false")
-
-    loss, prec = a.get("loss", "fast"), a.get("matmul_precision", "fp32")
-    if loss not in LOSSES:
-        raise ConfigError(f"algo.loss={loss!r}: allowed: {', '.join(LOSSES)}")
-    if prec not in MATMUL_PRECISIONS:
-        raise ConfigError(f"algo.matmul_precision={prec!r}: allowed: {', '.join(MATMUL_PRECISIONS)}")
-    if prec == "bf16" and loss != "fast":
-        raise ConfigError(f"algo.matmul_precision=bf16 needs algo.loss=fast (got algo.loss={loss!r})")
-    device = cfg.get("device", "cpu")
-    if device not in DEVICES:
-        raise ConfigError(f"device={device!r}: allowed: {', '.join(DEVICES)}")
-    if a.get("cudagraphs", False) and device == "cpu":
+    e = build_dataclass("eval", EvalConfig, cfg.get("eval", None) or {})
+    logger = build_dataclass("logger", LoggerConfig, cfg.get("logger", None) or {})
+    if cfg.get("env", None) is None or cfg.get("action", None) is None:
+        raise ConfigError(f"{'env' if cfg.get('env', None) is None else 'action'}: missing (deleted, or null); "
+                          "the run needs it")
+    env, iface = _env_parts(cfg)
+    device = top.device
+    if a.cudagraphs and device == "cpu":
         raise ConfigError("algo.cudagraphs=true needs device=cuda (or auto on a machine with a GPU), got device='cpu'")
-    if device == "cuda" or a.get("cudagraphs", False):
+    if device == "cuda" or a.cudagraphs:
         import torch
         if not torch.cuda.is_available():
-            raise ConfigError(f"device={device!r}, algo.cudagraphs={a.get('cudagraphs', False)}: "
+            raise ConfigError(f"device={device!r}, algo.cudagraphs={a.cudagraphs}: "
                               "needs a CUDA device and torch sees none (use device=auto or cpu)")
-    if len(a.hidden_sizes) == 0:
-        raise ConfigError(f"algo.hidden_sizes={list(a.hidden_sizes)}: need at least one layer of >= 1 units")
-    _check_memory(cfg, iface)
-    _validate_budget(cfg, iface)
-    e = cfg.eval
-    if len(e.grid_mm) == 0:
-        raise ConfigError("eval.grid_mm=[]: the evaluation grid needs at least one position")
-    one_decision = 1 if cfg.budget.unit == "decisions" else int(iface.decision_steps)
+    _check_memory(a, iface)
+    _validate_budget(top, a, iface)
+    one_decision = 1 if top.budget.unit == "decisions" else int(iface.decision_steps)
     if e.every < one_decision:
-        raise ConfigError(f"eval.every={e.every}: must be >= one {iface.name} decision in budget.unit={cfg.budget.unit} "
+        raise ConfigError(f"eval.every={e.every}: must be >= one {iface.name} decision in budget.unit={top.budget.unit} "
                           f"({one_decision})")
     # The loop stops and evaluates at batch boundaries only: a batch longer than the budget or the
     # evaluation period runs past the plan (frames_per_batch=16 on APF's smoke budget of 4,000
     # physics steps ran 32,000 and evaluated once of the 2 planned).
     batch = int(a.frames_per_batch) * one_decision
-    unit = "decisions" if cfg.budget.unit == "decisions" else "physics steps"
-    field, amount = min((("budget.amount", int(cfg.budget.amount)), ("eval.every", int(e.every))), key=lambda f: f[1])
+    unit = "decisions" if top.budget.unit == "decisions" else "physics steps"
+    field, amount = min((("budget.amount", int(top.budget.amount)), ("eval.every", int(e.every))), key=lambda f: f[1])
     if batch > amount:
         raise ConfigError(f"algo.frames_per_batch={a.frames_per_batch}: one batch of {a.frames_per_batch} {iface.name} "
                           f"decisions is up to {batch} {unit}, more than {field}={amount} (the run stops and evaluates "
                           f"at batch boundaries only); allowed range [1, {max(1, amount // one_decision)}]")
     try:
-        task_type(cfg).check_eval_grid(task_config(cfg), list(e.grid_mm))
+        task_type(cfg).check_eval_grid(env["task"], list(e.grid_mm))
     except ValueError as err:
         raise ConfigError(str(err)) from None
-    from parl.training.loggers import BACKENDS, WANDB_MODES
-    if cfg.logger.backend not in BACKENDS:
-        raise ConfigError(f"logger.backend={cfg.logger.backend!r}: allowed: {', '.join(BACKENDS)}")
-    mode = cfg.logger.get("mode", "offline")
-    if cfg.logger.backend == "wandb" and mode not in WANDB_MODES:
-        raise ConfigError(f"logger.mode={mode!r}: allowed: {', '.join(WANDB_MODES)} (logger.backend=wandb)")
+    if isinstance(cfg, DictConfig):   # Hydra's own node (return_hydra_config) is no part of the run's config
+        tree = OmegaConf.to_container(OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"]), resolve=True)
+    else:
+        tree = {k: v for k, v in dict(cfg).items() if k != "hydra"}
+    return RunConfig(top=top, algo=a, eval=e, logger=logger, env=env, tree=tree)
+
+
+def validate(cfg) -> RunConfig:
+    """run_config(cfg): ConfigError naming the field unless every check passes."""
+    return run_config(cfg)
 
 
 def _leaves_dir(name: str) -> bool:
@@ -504,10 +496,9 @@ def _mlp_params(sizes) -> int:
     return sum((a + 1) * b for a, b in zip(sizes[:-1], sizes[1:]))
 
 
-def learner_bytes(cfg, iface) -> int:
-    """An estimate (from above) of the memory the learner and the replay buffer of `cfg` take:
-    parameters with their copies, one update's activations, the buffer's float32 transitions."""
-    a = cfg.algo
+def learner_bytes(a, iface) -> int:
+    """An estimate (from above) of the memory the learner and the replay buffer of the `algo` group
+    `a` take: parameters with their copies, one update's activations, the buffer's float32 transitions."""
     hidden = [int(h) for h in a.hidden_sizes]
     act = int(iface.action_dim)
     actor = _mlp_params([OBS_DIM_BOUND, *hidden, 2 * act])
@@ -527,12 +518,14 @@ def machine_bytes() -> int:
         return 0
 
 
-def _check_memory(cfg, iface) -> None:
+def _check_memory(a, iface) -> None:
     """Networks, batches and the replay buffer fit in this machine's memory (checked before any of
     it is allocated, or anything written: [10^6, 10^6] hidden units asked torch for terabytes)."""
-    need, have = learner_bytes(cfg, iface), machine_bytes()
+    need, have = learner_bytes(a, iface), machine_bytes()
     if have and need > have:
-        a = cfg.algo
         raise ConfigError(f"algo.hidden_sizes={list(a.hidden_sizes)}, algo.batch_size={a.batch_size}, "
                           f"algo.buffer_size={a.buffer_size}: the learner and its replay buffer need ~{need / 2**30:,.1f} "
                           f"GiB, more than this machine's {have / 2**30:,.1f} GiB of memory; allowed: sizes that fit")
+
+
+store_defaults()   # Hydra composes every config from the dataclasses' defaults (parl.config_schema)

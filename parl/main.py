@@ -40,6 +40,8 @@ def job_dir_name(override_dirname: str) -> str:
 
 if not OmegaConf.has_resolver("parl_job_dir"):
     OmegaConf.register_new_resolver("parl_job_dir", job_dir_name)
+if not OmegaConf.has_resolver("parl_fields_help"):   # --help's field list, from the dataclasses that declare the fields
+    OmegaConf.register_new_resolver("parl_fields_help", lambda: __import__("parl.config_schema").config_schema.fields_help())
 
 
 def stored_config(run_dir: Path) -> dict | None:

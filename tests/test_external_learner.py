@@ -49,3 +49,21 @@ def test_export_refuses_the_stored_factory_until_allowed(trained):
     assert "Traceback" not in refused.stderr and not (run_dir.parent / "refused" / "policy.json").exists()
     spec = json.loads((art / "policy.json").read_text())
     assert spec["policy"]["output_dim"] == 3 and (art / "policy.pt2").is_file()
+
+
+def test_its_own_field_reaches_the_run_and_its_factory(trained):
+    run_dir, _, _ = trained
+    cfg = OmegaConf.load(run_dir / "config.yaml")
+    assert list(cfg.algo.counted) == ["update", "sync_policy", "deterministic_policy", "export_description"]
+    assert not any("counted" in f.read_text() for f in (ROOT / "parl").rglob("*.py"))   # no parl file declares it
+
+
+def test_its_own_field_is_checked_by_its_own_class():
+    # the learner's dataclass (CountingSACConfig) checks the field it declares: type and its own rule
+    for value, says in (("[nap]", "algo.counted=['nap']: 'nap' is no seam method"),
+                        ("7", "algo.counted=7: expected List[str]")):
+        p = subprocess.run([sys.executable, "-m", "parl.main", f"algo={NAME}", "action=tcp_vel", "experiment=smoke",
+                            f"algo.counted={value}", f"hydra.searchpath=[file://{EXT / 'conf'}]"],
+                           capture_output=True, text=True, cwd=ROOT, timeout=300,
+                           env={**os.environ, "PYTHONPATH": f"{EXT}{os.pathsep}{ROOT}"})
+        assert p.returncode == 2 and says in p.stderr and "Traceback" not in p.stderr, p.stderr[-2000:]

@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 # (command line, what the one line must name)
 REFUSED = [
-    (["algo.lr=-1"], "algo.lr=-1: allowed range"),
+    (["algo.lr=-1"], "algo.lr=-1.0: allowed range"),
     (["--experimental-rerun", "x"], "--experimental-rerun"),
     (["--exp", "x"], "--exp"),                                       # an argparse prefix of it
     (["run_name=../../escape", "logger=csv"], "run_name='../../escape'"),

@@ -1,4 +1,3 @@
-# Weights & Biases in offline mode: no account, no network; sync later with `wandb sync`.
-backend: wandb
-project: parl               # wandb project name
-mode: offline               # offline (no account, no network; `wandb sync` later) | online
+# Weights & Biases in offline mode (the defaults of parl.training.loggers.LoggerConfig): no account,
+# no network; sync later with `wandb sync`. logger.mode=online logs live.
+{}

@@ -21,7 +21,7 @@ import torch
 from torch import nn
 
 from parl.agents.device import DEVICES, resolve_device  # noqa: F401 - the seam's public names
-from parl.agents.registry import LEARNERS, PLUGINS, register  # noqa: F401
+from parl.agents.registry import LEARNERS, PLUGINS, config_class, register  # noqa: F401
 
 DEFAULT_LEARNER = "sac"   # a config that names no learner (written before the learner seam) is SAC
 # algo._target_ of configs written before algo.name: parl's own factories, by the name they have now
@@ -60,9 +60,30 @@ class Learner(Protocol):
 
 
 def build_learner(algo, env, device: torch.device | str = "cpu") -> Learner:
-    """The learner of the `algo` config group (its factory, learner_factory), built on `env`'s specs."""
+    """The learner of the `algo` config group (its factory, learner_factory), built on `env`'s specs;
+    the factory receives the group as its learner's config dataclass (algo_config)."""
     factory = learner_factory(algo)
-    return factory(algo, env, torch.device(device))
+    return factory(algo_config(algo), env, torch.device(device))
+
+
+def algo_config(algo):
+    """The `algo` group (a dict, a DictConfig, or already its dataclass) as the dataclass the learner
+    it names registered its fields with (parl.agents.registry.config_class), validated: keys, types,
+    ranges and choices, each error a ConfigError naming algo.<field>. A field the group lacks (a
+    config of an older parl) takes the value such runs had (parl.config_fields.setting's legacy),
+    else its default."""
+    import dataclasses
+
+    from omegaconf import DictConfig, OmegaConf
+
+    from parl.config_fields import build_dataclass
+    if dataclasses.is_dataclass(algo):
+        return algo
+    learner_factory(algo)   # imports (algo.cls) and registers it, so its config class is known
+    values = OmegaConf.to_container(algo, resolve=True) if isinstance(algo, DictConfig) else dict(algo)
+    values.pop("_target_", None)
+    values.update(learner_choice(algo))
+    return build_dataclass("algo", config_class(values["name"]), values)
 
 
 def learner_choice(algo) -> dict:

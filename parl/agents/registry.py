@@ -11,11 +11,24 @@ from parl.plugins import Registry
 
 LEARNERS: dict[str, Callable] = {}
 PLUGINS = Registry("algo", "learner", callable, "a learner factory factory(algo, env, device)", LEARNERS)
+# learner name -> the dataclass of its `algo` fields (defaults, ranges, docs: parl.config_fields.setting)
+CONFIGS: dict[str, type] = {}
 
 
-def register(name: str):
+def register(name: str, config: type | None = None):
     """Decorator of a learner factory `factory(algo, env, device) -> Learner`: `algo.name=<name>`
-    builds it (conf/algo/<file>.yaml sets the name)."""
+    builds it (conf/algo/<file>.yaml sets the name). `config`: the dataclass of its `algo` fields,
+    which the run's `algo` group is validated into and the factory receives; default SAC's
+    (parl.agents.sac_config.SACConfig), whose fields the training loop reads too."""
     def deco(factory):
-        return PLUGINS.add(name, factory)
+        PLUGINS.add(name, factory)
+        if config is not None:
+            CONFIGS[name] = config
+        return factory
     return deco
+
+
+def config_class(name: str) -> type:
+    """The dataclass of the `algo` fields of the learner registered as `name`."""
+    from parl.agents.sac_config import SACConfig   # deferred: torch, only once a config is read
+    return CONFIGS.get(name, SACConfig)

@@ -15,6 +15,7 @@ from tensordict import TensorDict
 
 from parl.agents.deterministic import OUTPUT_DEFINITION, plain_policy
 from parl.agents.registry import register
+from parl.agents.sac_config import SACConfig
 from parl.agents.sac import collection_policy, make_actor_critic, make_sac, sac_update
 
 
@@ -63,18 +64,17 @@ class SACLearner:
                 "hidden_sizes": self.hidden_sizes, "activation": self.activation}
 
 
-@register("sac")
+@register("sac", config=SACConfig)
 def make_sac_learner(algo, env, device: torch.device) -> SACLearner:
     """The learner `sac` (conf/algo/sac*.yaml): SAC with algo's networks (hidden_sizes, activation,
     critic_layer_norm),
     loss (loss, matmul_precision, compile, cudagraphs) and update (gamma, tau, lr, alpha_init)."""
-    activation = str(algo.get("activation", "relu"))
-    actor, qvalue = make_actor_critic(env, algo.hidden_sizes, activation, bool(algo.get("critic_layer_norm", False)))
+    activation = algo.activation
+    actor, qvalue = make_actor_critic(env, list(algo.hidden_sizes), activation, algo.critic_layer_norm)
     policy = actor
     if device.type != "cpu":
         actor, qvalue = copy.deepcopy(actor).to(device), qvalue.to(device)
     loss, target_updater, optimizer = make_sac(
-        actor, qvalue, algo.gamma, algo.tau, algo.lr, algo.alpha_init, loss=str(algo.get("loss", "fast")),
-        matmul_precision=str(algo.get("matmul_precision", "fp32")), compile=bool(algo.get("compile", False)),
-        cudagraphs=bool(algo.get("cudagraphs", False)))
-    return SACLearner(policy, actor, loss, target_updater, optimizer, algo.hidden_sizes, activation)
+        actor, qvalue, algo.gamma, algo.tau, algo.lr, algo.alpha_init, loss=algo.loss,
+        matmul_precision=algo.matmul_precision, compile=algo.compile, cudagraphs=algo.cudagraphs)
+    return SACLearner(policy, actor, loss, target_updater, optimizer, list(algo.hidden_sizes), activation)

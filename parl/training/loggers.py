@@ -3,10 +3,22 @@ train.csv and eval.csv are written by the loop whatever the logger (parl.trainin
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
+
+from parl.config_fields import ConfigError, setting
 
 BACKENDS = ("wandb", "csv", "tensorboard", "none")
 WANDB_MODES = ("offline", "online")
+
+
+@dataclass
+class LoggerConfig:
+    """The `logger` group (conf/logger/<backend>.yaml picks the backend)."""
+    backend: str = setting("wandb", "scalar logger: wandb (offline) | csv | tensorboard | none; "
+                           "train.csv and eval.csv are written whatever it is", choices=BACKENDS)
+    project: str = setting("parl", "wandb project name")
+    mode: str = setting("offline", "wandb: offline (files under <run>/wandb, no network) | online", choices=WANDB_MODES)
 
 
 class NullLogger:

@@ -13,6 +13,8 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
+from parl.config_schema import implied_values
+
 # Top-level fields that do not change what a run computes: a run dir may be continued with other
 # values of these (the same keys are left out of sweep subdir names, conf/config.yaml).
 NON_IDENTITY = ("resume", "resume_allow", "progress", "logger", "checkpoint_every_s")
@@ -44,6 +46,13 @@ def identity_fields(d: dict) -> dict:
 def differing_fields(old: dict, new: dict) -> dict[str, tuple]:
     """{field: (old value, new value)} of the fields that differ, NON_IDENTITY left out."""
     fo, fn = identity_fields(old), identity_fields(new)
+    # a field one side lacks (a config of an older parl) is the value it ran with (its legacy
+    # value, else its default; parl.config_schema.implied_values), not a difference by itself
+    for side, tree in ((fo, old), (fn, new)):
+        implied = implied_values(tree)
+        for k in set(fo) | set(fn):
+            if k not in side and k in implied:
+                side[k] = implied[k]
     return {k: (fo.get(k, ABSENT), fn.get(k, ABSENT)) for k in sorted(set(fo) | set(fn))
             if fo.get(k, ABSENT) != fn.get(k, ABSENT)}
 

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import torch
 
-SUCCESS_VALUES = ("absorbing", "terminal")
+from parl.agents.sac_config import SUCCESS_VALUES  # noqa: E402 - declared with the learner field
 
 
 def absorbing_credit(gamma: float) -> float:

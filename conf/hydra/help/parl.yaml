@@ -50,4 +50,7 @@ template: |-
     resume=<run dir>            continue a killed run with its own config
     hydra.run.dir, hydra.sweep.dir   where a run / a sweep writes (default outputs/runs, outputs/multirun)
 
+  Every field, its default and what it does (declared once, in its group's dataclass):
+  ${parl_fields_help:}
+
   ${hydra.help.footer}

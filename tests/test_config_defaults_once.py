@@ -1,0 +1,97 @@
+"""Every default is written once: in its group's dataclass (parl.config_fields.setting). A value in
+a group's YAML file under conf/ that merely repeats the dataclass default fails here (a planted
+one is found); presets (experiment/, tuned/, tuned_set/, debug/) set values on purpose and are
+not checked. The composed defaults are the dataclasses' (nothing lost in the move)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+from parl.config_schema import parl_defaults, task_defaults
+
+ROOT = Path(__file__).resolve().parents[1]
+CONF = ROOT / "conf"
+TASK_SELECTORS = ("name", "cls")
+
+
+def references() -> dict[str, dict]:
+    """conf file -> the defaults its values are compared with."""
+    d, t = parl_defaults(), task_defaults()
+    top = {k: v for k, v in d.items() if k not in ("algo", "eval", "logger", "env")}
+    refs = {"config.yaml": top, "env/peg_in_hole.yaml": d["env"]}
+    refs.update({f"algo/{f.name}": d["algo"] for f in (CONF / "algo").glob("*.yaml")})
+    refs.update({f"eval/{f.name}": d["eval"] for f in (CONF / "eval").glob("*.yaml")})
+    refs.update({f"logger/{f.name}": d["logger"] for f in (CONF / "logger").glob("*.yaml")})
+    for f in (CONF / "task").glob("*.yaml"):
+        name = OmegaConf.load(f).get("name", None) or "peg_in_hole"
+        refs[f"task/{f.name}"] = t[name]
+    return refs
+
+
+def repeats(node: dict, ref: dict, prefix: str = "") -> list[str]:
+    """Dotted keys of `node` whose value equals the default in `ref`."""
+    out = []
+    for k, v in node.items():
+        if k in ("defaults", "hydra", *TASK_SELECTORS) or k not in ref:
+            continue
+        if isinstance(v, dict) and isinstance(ref[k], dict):
+            out += repeats(v, ref[k], f"{prefix}{k}.")
+        elif (list(v) if isinstance(v, (list, tuple)) else v) == \
+                (list(ref[k]) if isinstance(ref[k], (list, tuple)) else ref[k]) and type(v) is type(ref[k]):
+            out.append(f"{prefix}{k}")
+        elif isinstance(v, (int, float)) and not isinstance(v, bool) and isinstance(ref[k], (int, float)) \
+                and float(v) == float(ref[k]):
+            out.append(f"{prefix}{k}")
+    return out
+
+
+def load(rel: str) -> dict:
+    return OmegaConf.to_container(OmegaConf.load(CONF / rel), resolve=False) or {}
+
+
+def test_no_group_file_repeats_a_dataclass_default():
+    found = {rel: r for rel, ref in references().items() if (r := repeats(load(rel), ref))}
+    assert found == {}, f"YAML values that repeat their dataclass default (delete them): {found}"
+
+
+def test_a_planted_repeat_is_found(tmp_path):
+    ref = parl_defaults()["algo"]
+    assert repeats({"lr": 3.0e-4, "gamma": 0.9, "hidden_sizes": [256, 256]}, ref) == ["lr", "hidden_sizes"]
+    assert repeats({"tau": 0.005}, ref) == ["tau"] and repeats({"batch_size": 256.0}, ref) == ["batch_size"]
+    assert repeats({"controller": {"damping_ratio": 1.0, "rot_damping": 3.0}}, parl_defaults()["env"]) == \
+        ["controller.damping_ratio"]
+
+
+def test_the_composed_defaults_are_the_dataclasses():
+    from parl.agents.sac_config import SACConfig
+    from parl.config import compose
+    from parl.config_fields import defaults_of
+    cfg = compose(["~experiment", "algo=sac", "action=tcp_vel", "tuned_set=none"], check=False)
+    algo = OmegaConf.to_container(cfg.algo)
+    tuned = load("tuned/tcp_vel/base.yaml")   # the method's learner values, applied over the defaults
+    want = {k: v for k, v in {**defaults_of(SACConfig), **tuned}.items() if k != "cls"}   # unset: left out
+    assert algo == want
+    assert OmegaConf.to_container(cfg.eval) == parl_defaults()["eval"]
+    assert OmegaConf.to_container(cfg.env.controller) == parl_defaults()["env"]["controller"]
+    assert OmegaConf.to_container(cfg.env.task) == task_defaults()["peg_in_hole"]
+
+
+def test_help_lists_every_field_with_the_doc_its_dataclass_declares():
+    import subprocess
+    import sys
+
+    from parl.agents.sac_config import SACConfig
+    from parl.config_fields import docs_of
+    from parl.config_schema import TopConfig
+    from parl.evaluation.config import EvalConfig
+    from parl.training.loggers import LoggerConfig
+    p = subprocess.run([sys.executable, "-m", "parl.main", "--help"], capture_output=True, text=True, cwd=ROOT,
+                       timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    text = " ".join(p.stdout.split())   # the help wraps docs over lines
+    fields = docs_of(TopConfig) + docs_of(SACConfig, "algo.") + docs_of(EvalConfig, "eval.") + \
+        docs_of(LoggerConfig, "logger.")
+    assert len(fields) > 40
+    for key, _, doc in fields:
+        assert f" {key}=" in text and " ".join(doc.split()) in text, key
