@@ -2,16 +2,20 @@
 never one above, and no import cycle joins parl modules (tests/test_layers.py checks both on every
 module, imports inside functions included).
 
-A module belongs to the layer of the longest prefix below that names it (`parl.evaluation.grid` is
-in "training", the rest of `parl.evaluation` in "measures"); the bare package name names only the
-package's __init__. A new package or top-level module gets an entry here; one that none names fails
-the test.
+A module belongs to the layer of the longest prefix below that names it; the bare package name
+names only the package's __init__. A new package or top-level module gets an entry here; one that
+none names fails the test.
 
 Why this order: what runs on the robot (control laws, interfaces' numpy half, the exported
 network, deploy's runtime, a task's numpy rules) needs no training stack, and the runtime imports
 no MuJoCo module (a task's rules module imports none; its scene, kernel and episode fill the
 simulator, so tasks sit above it); the report reads run dirs (CSVs, config.yaml) and so sits below
 the simulator, the envs and training;
+the evaluation's episodes (parl.rollout: a policy run on the task's grid positions, measured) need
+the envs but no training, and training, replay and the benchmarks all run them, so they form their
+own layer between envs and training rather than a module of training (which replay would then
+seem to need) or of parl.evaluation (the metrics, which sit below the simulator and must not run
+envs);
 what loads checkpoints and runs episodes from them (replay) sits on top, beside nothing it could
 be imported by.
 """
@@ -33,8 +37,9 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("tasks", ("parl.tasks",)),
     ("deploy", ("parl.deploy",)),            # robot contract, runtime, safety, robots
     ("envs", ("parl.envs",)),                # TorchRL and gymnasium envs
+    ("rollout", ("parl.rollout",)),          # a policy's evaluation episodes in an env, measured
     # the Hydra config (it validates every group, the training options included) and the loop
-    ("training", ("parl.config", "parl.config_schema", "parl.training", "parl.evaluation.grid", "parl.main")),
+    ("training", ("parl.config", "parl.config_schema", "parl.training", "parl.main")),
     ("export", ("parl.export",)),            # checkpoint -> policy artifact
     ("replay", ("parl.replay",)),            # checkpoints and scripted policies run in episodes
     ("tools", ("parl.viz",)),                # stand-alone plots of the laws

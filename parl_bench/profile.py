@@ -4,7 +4,7 @@
   snapshot (mj_step1+mj_step2, + controller.apply, + record_tick, full PegInHoleSim.advance),
   interleaved, and the pieces called alone (mj_jacSite, impedance_kernel, record_tick);
 * cProfile of a tcp_vel TransformedEnv.step_and_maybe_reset loop, of sac_update (batch 256, 2x256), of the
-  training Collector (tcp_vel, policy-driven) and of one evaluation episode (parl.evaluation.grid.run_grid_episode,
+  training Collector (tcp_vel, policy-driven) and of one evaluation episode (parl.rollout.grid.run_grid_episode,
   the evaluation's env.rollout bypass).
 Reports go to <out>/profile_<timestamp>/ and the top entries are printed.
 """
@@ -159,7 +159,7 @@ def collector_loop(n_batches: int):
 def eval_episode():
     from parl.agents.sac import make_actor_critic
     from parl.envs.factory import make_env
-    from parl.evaluation.grid import run_grid_episode
+    from parl.rollout.grid import run_grid_episode
     env = make_env(action="tcp_vel", seed=0)
     actor, _ = make_actor_critic(env, (256, 256))
     return lambda: run_grid_episode(env, actor, 12345, np.zeros(2))

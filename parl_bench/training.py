@@ -161,7 +161,7 @@ def eval_in_contact(quick: bool, extra=()) -> tuple[float, dict]:
     from parl.agents.deterministic import plain_policy
     from parl.agents.sac import make_actor_critic
     from parl.config import env_kwargs
-    from parl.evaluation.grid import run_grid_episode
+    from parl.rollout.grid import run_grid_episode
     from parl.envs.factory import make_env
 
     cfg = compose(e2e_overrides("tcp_vel", quick)[0] + list(extra))

@@ -26,7 +26,7 @@ import sys
 import numpy as np
 import torch
 
-from parl.evaluation.grid import grid_episodes
+from parl.rollout.grid import grid_episodes
 from parl.replay.critic import min_twin_q
 from parl.replay.probe import probe_rollout
 from parl.training.checkpoint import load_run_policy

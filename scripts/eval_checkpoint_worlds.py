@@ -15,7 +15,7 @@ import numpy as np
 import torch
 from omegaconf import OmegaConf
 
-from parl.evaluation.grid import evaluate
+from parl.rollout.grid import evaluate
 from parl.evaluation.registry import aggregate
 from parl.training.checkpoint import build_policy, read_checkpoint
 

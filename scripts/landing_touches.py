@@ -3,7 +3,7 @@
   python scripts/landing_touches.py RUN_DIR [RUN_DIR ...] [--pick selected|last|earliest] [--from-exports] [--csv out.csv]
 
 Replays the held-out episodes of a run's pick (the seeds and hole offsets of its heldout.json,
-parl.evaluation.grid) with the policy's deterministic actions and classifies each first touch
+parl.rollout.grid) with the policy's deterministic actions and classifies each first touch
 (parl.evaluation.phases.touch_index): on the top face (the tip at the top's height) or inside the
 hole (below it, on the wall or the bottom), the tip's distance from the hole axis, and the slide's
 direction (degrees from +x, away from the robot). With the peak in the 50 ms after touch per
@@ -29,7 +29,7 @@ IN_HOLE_M = 0.0005     # a touch this far below the top face is inside the hole
 def touches(run_dir: Path, pick: str = "selected", from_exports: bool = False, episodes=None) -> pd.DataFrame:
     """One row per held-out episode that touches (episodes: indices of the held-out episodes to
     replay, in that order; default all; each is seeded and reset on its own)."""
-    from parl.evaluation.grid import grid_episode_steps, grid_episodes
+    from parl.rollout.grid import grid_episode_steps, grid_episodes
     from parl.evaluation.phases import FIRST_CONTACT_WINDOW_S, sliding_landing_speed, touch_index
     from parl.replay.heldout import HeldoutError, pick_weights
     from parl.replay.policies import open_policy

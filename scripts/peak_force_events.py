@@ -2,7 +2,7 @@
 
   python scripts/peak_force_events.py RUN_DIR [--checkpoint best|last|PATH] [--episodes 0,13,26]
 
-Replays evaluation grid episodes (same seeds and hole offsets as the evaluation, parl.evaluation.grid)
+Replays evaluation grid episodes (same seeds and hole offsets as the evaluation, parl.rollout.grid)
 with the policy's deterministic actions and prints, per episode, the tick of the peak measured
 force (|F| of the F/T sensor, the motion-quality metric's quantity), where the peg tip was then
 relative to the goal (z = +goal depth is the block's top surface, z near 0 the hole's bottom
@@ -17,7 +17,7 @@ import sys
 import numpy as np
 import torch
 
-from parl.evaluation.grid import grid_episodes, run_grid_episode
+from parl.rollout.grid import grid_episodes, run_grid_episode
 from parl.training.checkpoint import load_run_policy
 
 BEFORE_S = 0.010   # the landing speed is read this long before the peak

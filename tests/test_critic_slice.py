@@ -18,7 +18,7 @@ def first_run(sweep: Path) -> Path:
 
 
 def test_probe_without_hook_replays_the_evaluation_episode_and_a_hook_steers_it(real_sweep):
-    from parl.evaluation.grid import run_grid_episode
+    from parl.rollout.grid import run_grid_episode
     from parl.replay.probe import probe_rollout
     from parl.training.checkpoint import load_run_policy
 

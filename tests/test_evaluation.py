@@ -1,4 +1,4 @@
-"""The lean evaluation episode (parl.evaluation.grid.run_grid_episode) must produce exactly the
+"""The lean evaluation episode (parl.rollout.grid.run_grid_episode) must produce exactly the
 transitions of TorchRL's own path: env.rollout with the actor under DETERMINISTIC exploration."""
 import numpy as np
 import pytest
@@ -7,7 +7,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from parl.agents.sac import make_actor_critic
 from parl.envs.factory import make_env
-from parl.evaluation.grid import evaluate, grid_episodes, observation_policy, run_grid_episode
+from parl.rollout.grid import evaluate, grid_episodes, observation_policy, run_grid_episode
 from parl.interfaces import INTERFACES
 from parl.tasks.peg_in_hole import TaskConfig
 

@@ -23,7 +23,7 @@ def cfg():
 def test_errors_are_the_evaluation_episodes_own(cfg):
     from parl.config import env_kwargs
     from parl.envs.factory import make_env
-    from parl.evaluation.grid import grid_episode_steps, grid_episodes
+    from parl.rollout.grid import grid_episode_steps, grid_episodes
 
     err = estimate_errors_mm(cfg)
     assert err.shape == (27, 2) and np.array_equal(err, estimate_errors_mm(OmegaConf.to_container(cfg)))
@@ -40,7 +40,7 @@ def test_errors_are_the_evaluation_episodes_own(cfg):
 
 
 def test_failure_rates_by_bin(cfg, tmp_path, capsys):
-    from parl.evaluation.grid import grid_episodes
+    from parl.rollout.grid import grid_episodes
 
     err = np.linalg.norm(estimate_errors_mm(cfg), axis=1)
     run = tmp_path / "sweep" / "run"
@@ -77,7 +77,7 @@ def test_rows_are_matched_by_cell_not_order(cfg):
     """eval.csv rows in any order give the same failures; a row outside the grid is refused."""
     import pandas as pd
 
-    from parl.evaluation.grid import grid_episodes
+    from parl.rollout.grid import grid_episodes
     from parl.replay.failures import episode_failures
     from parl.report.load import ReportError
 

@@ -7,7 +7,7 @@ It wraps the TorchRL env from `parl.envs.factory.make_env` (batch size []), so p
 normalization and observations are the same as for TorchRL training:
   action space       Box([-1, 1]^A, float32): the interface's normalized action
   observation space  Box(-inf, inf, (D,), float32): the flat `observation` vector
-`step` runs the numpy halves the evaluation runs (parl.evaluation.grid.grid_episode_steps):
+`step` runs the numpy halves the evaluation runs (parl.rollout.grid.grid_episode_steps):
 InterfaceTransform.physical_action, ImpedanceEnv.decide and ActionInterface.flat_observation, so
 a decision costs what an evaluation decision costs, with no TensorDict built (the same
 observation, reward and flags as TorchRL's env.step: tests/test_gym.py). `reset` goes through the

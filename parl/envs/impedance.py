@@ -140,7 +140,7 @@ class ImpedanceEnv(EnvBase):
         """The observation buffer's entries (float32), in order: the task's robot state
         (task.state_observations), the physical action now applied, then the info entries.
         `_observation` splits it into the TensorDict's views; the evaluation reads it directly
-        (parl.evaluation.grid)."""
+        (parl.rollout.grid)."""
         return dict(self._layout)
 
     def _observation_buffer(self, sim_error: bool) -> tuple[np.ndarray, bool]:

@@ -2,7 +2,7 @@
 run's evaluation failures are, against the goal-estimate error of each episode.
 
 Every evaluation replays the same 27 episodes (episode k: seed eval.seed + k, its grid cell and
-trial; parl.evaluation.grid.grid_episodes), so the goal-estimate error an episode starts with (the
+trial; parl.rollout.grid.grid_episodes), so the goal-estimate error an episode starts with (the
 Table I draw, |goal_hat - goal| in x-y) is the same at every evaluation. This redraws those
 errors with each run's own config (one env reset per episode, no policy) and prints, per run, the
 failure rate over its last `--last` whole evaluations (all episodes: 100 % minus the success a
@@ -28,7 +28,7 @@ def estimate_errors_mm(cfg) -> np.ndarray:
 
     from parl.config import env_kwargs, upgrade_config
     from parl.envs.factory import make_env
-    from parl.evaluation.grid import grid_episodes
+    from parl.rollout.grid import grid_episodes
 
     cfg = cfg if isinstance(cfg, DictConfig) else upgrade_config(OmegaConf.create(cfg))
     env = make_env(**env_kwargs(cfg), seed=0)
@@ -44,7 +44,7 @@ def estimate_errors_mm(cfg) -> np.ndarray:
 def episode_failures(ev, steps, episodes) -> np.ndarray:
     """(len(steps), episodes) array, 1 where an evaluation episode failed, columns in episode order
     k. `ev`: eval.csv's columns (name -> array); `episodes`: the run's
-    parl.evaluation.grid.grid_episodes. Each row is matched by its grid cell and trial, so the
+    parl.rollout.grid.grid_episodes. Each row is matched by its grid cell and trial, so the
     result does not depend on the order the rows were written in."""
     index = {(float(gx), float(gy), int(t)): k for k, (_, (gx, gy), t) in enumerate(episodes)}
     fail = np.full((len(steps), len(index)), np.nan)
@@ -69,7 +69,7 @@ def failure_table(groups, last: int, bins: list[float]) -> str:
     from omegaconf import OmegaConf
 
     from parl.config import env_kwargs, upgrade_config
-    from parl.evaluation.grid import grid_episodes
+    from parl.rollout.grid import grid_episodes
 
     edges = list(bins)
     names = [f"{a:g}-{b:g} mm" for a, b in zip(edges[:-2], edges[1:-1])] + [f">= {edges[-2]:g} mm"]

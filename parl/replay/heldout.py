@@ -34,7 +34,7 @@ meets the training-time evaluation's seeds or the training envs' seeds.
 ``--offgrid`` evaluates a second set instead, written beside the first (heldout_offgrid.csv,
 heldout_offgrid.json; evaluation only, nothing exported): as many episodes, each drawn whole by
 the task from its training distribution (peg-in-hole: the hole offset from U(+-hole_offset_range)
-on x and y, not the grid's cells; parl.evaluation.grid.drawn_episodes), episode k from seed
+on x and y, not the grid's cells; parl.rollout.grid.drawn_episodes), episode k from seed
 OFFGRID_SEED + k, a range apart from the grid set's too. Its grid_x_mm / grid_y_mm columns hold
 the offset the task drew.
 """
@@ -154,8 +154,8 @@ def read_rows(path: Path) -> list[dict]:
 
 def held_episodes(grid_mm, trials: int, seed: int, offgrid: bool = False) -> list[tuple]:
     """The held-out episodes as (episode seed, grid offset mm or None, trial): the grid's cells with
-    `trials` each, or (offgrid) as many drawn by the task (parl.evaluation.grid.drawn_episodes)."""
-    from parl.evaluation.grid import drawn_episodes, grid_episodes
+    `trials` each, or (offgrid) as many drawn by the task (parl.rollout.grid.drawn_episodes)."""
+    from parl.rollout.grid import drawn_episodes, grid_episodes
 
     if offgrid:
         return drawn_episodes(len(grid_mm) ** 2 * int(trials), seed)
@@ -168,8 +168,8 @@ def evaluate_pick(run_dir: Path, weights, grid_mm, trials: int, seed: int, episo
     metrics. `weights`: a checkpoint file of the run or an exported policy dir
     (parl.replay.policies.open_policy: the same env and deterministic module either way);
     `episodes`: indices k of the held-out episodes to run, in that order (default: all; each is
-    seeded and reset on its own, parl.evaluation.grid.evaluate)."""
-    from parl.evaluation.grid import evaluate_episodes
+    seeded and reset on its own, parl.rollout.grid.evaluate)."""
+    from parl.rollout.grid import evaluate_episodes
     from parl.evaluation.metrics import torque_variation_at_decisions
     from parl.evaluation.phases import phase_metrics
     from parl.replay.policies import open_policy

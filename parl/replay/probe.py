@@ -1,12 +1,12 @@
 """One evaluation grid episode of a trained policy with a hook at every decision, for diagnostics
 that change or inspect the policy's actions (scripts/success_incentive.py, scripts/critic_slice.py).
 With no hook it replays the evaluation episode of that seed and hole offset
-(parl.evaluation.grid.grid_episode_steps, the evaluation's own loop)."""
+(parl.rollout.grid.grid_episode_steps, the evaluation's own loop)."""
 from __future__ import annotations
 
 import numpy as np
 
-from parl.evaluation.grid import grid_episode_steps
+from parl.rollout.grid import grid_episode_steps
 
 
 def probe_rollout(rp, seed: int, offset_mm, hook=None) -> tuple[np.ndarray, bool]:

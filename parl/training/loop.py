@@ -53,7 +53,7 @@ from parl.agents.cpu_bf16 import bf16_warning
 from parl.agents.learner import build_learner, resolve_device
 from parl.config import env_kwargs, min_decisions, updates_per_batch, warmup_decisions
 from parl.envs.factory import make_env
-from parl.evaluation.grid import evaluate, pack_trajectories
+from parl.rollout.grid import evaluate, pack_trajectories
 from parl.evaluation.registry import aggregate
 from parl.evaluation.registry import logged as logged_metrics
 from parl.evaluation.selection import checkpoint_score, is_better
