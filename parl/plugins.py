@@ -6,6 +6,9 @@ imported), and `<group>.cls` ("package.module.Name", importable from sys.path) n
 parl, which is imported through parl.code_trust (a config read from a file imports parl's own
 code only unless the user allows the module), checked to be of the kind, and registered under
 `<group>.name`. Every error is a ValueError naming the field and what is allowed.
+
+The scripted reference policies (parl.replay.scripted, `--policy`) are a Registry too, one picked
+by name only (`named_only`): no config names their code.
 """
 from __future__ import annotations
 
@@ -34,20 +37,25 @@ class Registry:
     builtin      builtin(name) imports parl's own plugin of that name, if it ships one (plugins
                  register on import); called before a name is looked up, once it is needed
     shipped      the names builtin can import, listed with the registered ones when a name is unknown
+    named_only   entries are picked by name only: no `<group>.cls` loads code of this kind (a CLI
+                 choice such as parl.replay.scripted's `--policy`), and messages name the field
+                 `<group>` itself
     """
 
     def __init__(self, group: str, kind: str, accepts: Callable[[Any], bool], requirement: str,
                  entries: dict | None = None, builtin: Callable[[str | None], None] | None = None,
-                 shipped: tuple[str, ...] = ()):
+                 shipped: tuple[str, ...] = (), named_only: bool = False):
         self.group, self.kind, self.accepts, self.requirement = group, kind, accepts, requirement
         self.entries: dict[str, Any] = {} if entries is None else entries
         self._builtin, self.shipped = builtin, tuple(shipped)
+        self.named_only = bool(named_only)
+        self.field = group if named_only else f"{group}.name"   # the field a name is given in
 
     def add(self, name: str, obj):
         """Register obj under name (again: no-op); ValueError when name is another's."""
         have = self.entries.get(name)
         if have is not None and have is not obj:
-            raise ValueError(f"{self.group}.name={name!r}: already registered for {dotted_path(have)}")
+            raise ValueError(f"{self.field}={name!r}: already registered for {dotted_path(have)}")
         self.entries[name] = obj
         return obj
 
@@ -105,11 +113,16 @@ class Registry:
         """The entry of `<group>.name`. With `path` (`<group>.cls`) it is loaded and registered
         under name first (include)."""
         if path:
+            if self.named_only:
+                raise ValueError(f"{self.group}.cls={path!r}: a {self.kind} is picked by name only "
+                                 f"({self.field}); register it from its own module instead")
             return self.include(name, path, self.load(path, name=name), register)
         if self._builtin is not None:
             self._builtin(name)
         if name not in self.entries:
-            known = sorted(set(self.entries) | set(self.shipped))
-            raise ValueError(f"{self.group}.name={name!r}: unknown {self.kind}; allowed: {', '.join(known)}, "
+            known = ", ".join(sorted(set(self.entries) | set(self.shipped)))
+            if self.named_only:
+                raise ValueError(f"{self.field}={name!r}: unknown {self.kind}; allowed: {known}")
+            raise ValueError(f"{self.field}={name!r}: unknown {self.kind}; allowed: {known}, "
                              f"or any name with {self.group}.cls naming the {self.kind}'s code (package.module.Name)")
         return self.entries[name]

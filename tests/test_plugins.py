@@ -61,3 +61,18 @@ def test_a_shipped_plugin_is_imported_when_named_and_listed_before():
     with pytest.raises(ValueError, match=r"^env.task.name='nope': unknown task; allowed: lazy, or any name"):
         reg.get("nope")
     assert "lazy" not in reg.entries and reg.get("lazy") is f
+
+
+def test_a_named_only_registry_names_its_field_and_loads_no_code():
+    """Registry(named_only=True) (parl.replay.scripted's policies): the field is `<group>` itself,
+    the unknown-name message offers no `<group>.cls`, and a path is refused before anything is imported."""
+    reg = Registry("policy", "scripted policy", callable, "a policy", named_only=True)
+    f = (lambda: 1)
+    reg.add("a", f)
+    with pytest.raises(ValueError, match=r"^policy='nope': unknown scripted policy; allowed: a$"):
+        reg.get("nope")
+    with pytest.raises(ValueError, match=r"^policy='a': already registered for"):
+        reg.add("a", lambda: 2)
+    with pytest.raises(ValueError, match=r"^policy.cls='os.system': a scripted policy is picked by name only"):
+        reg.get("b", "os.system")
+    assert reg.get("a") is f and "b" not in reg.entries

@@ -11,7 +11,9 @@ import re
 import numpy as np
 import pytest
 
-from parl.replay.scripted import GRID_MM, EpisodeResult, format_table, main, make_policy, run_grid
+from parl.replay import scripted
+from parl.replay.scripted import (GRID_MM, SCRIPTED, EpisodeResult, ScriptedTCPVel, format_table, main, make_policy,
+                                  register, run_grid)
 
 
 def test_scripted_apf_grid_via_cli(capsys):
@@ -145,3 +147,51 @@ def test_the_cli_refuses_bad_input_in_one_line(capsys):
     with pytest.raises(SystemExit) as e:
         main(["--task", "nope"])
     assert e.value.code == 2 and "invalid choice: 'nope'" in capsys.readouterr().err
+
+
+def test_an_unknown_policy_names_the_registered_ones():
+    with pytest.raises(ValueError, match=r"^policy='nope': unknown scripted policy; allowed: apf, apf_direct, "
+                                         r"apf_hover, tcp_pose, tcp_pose_full, tcp_vel, tcp_vel_direct, tcp_vel_force$"):
+        make_policy("nope")
+    assert list(SCRIPTED) == ["apf", "tcp_vel", "tcp_pose", "tcp_pose_full", "apf_direct", "tcp_vel_direct",
+                              "apf_hover", "tcp_vel_force"]
+    # the variants are their base laws with other defaults
+    assert make_policy("tcp_pose_full").speed == float("inf") and make_policy("tcp_pose").speed == 0.03
+    assert make_policy("apf_direct").approach_height == 0.0 == make_policy("tcp_vel_direct").approach_height
+    assert make_policy("apf_hover").approach_height == 0.015 and make_policy("apf").approach_height == 0.025
+
+
+@pytest.fixture
+def extra_policy():
+    """A scripted policy registered from outside parl.replay.scripted (here, this test module)."""
+    @register("slow_tcp_vel")
+    class SlowTCPVel(ScriptedTCPVel):
+        def __init__(self, **kw):
+            super().__init__(gain=3.0, **kw)
+
+    yield SlowTCPVel
+    del SCRIPTED["slow_tcp_vel"]
+
+
+def test_a_policy_registered_from_outside_is_made_run_and_offered(extra_policy, capsys):
+    pol = make_policy("slow_tcp_vel")
+    assert type(pol) is extra_policy and pol.gain == 3.0
+    with pytest.raises(ValueError, match=r"allowed: apf, .*slow_tcp_vel"):
+        make_policy("nope")
+    (r,) = run_grid("slow_tcp_vel", estimate_error_std=0.0, trials=1, seed=0, grid_mm=(0.0,))
+    assert r.success and not r.sim_error
+    # the CLI offers it: the name passes argparse, the run is refused on the noise flags only
+    assert main(["--policy", "slow_tcp_vel", "--estimate-error-std", "0.001", "--frozen-noise"]) == 2
+    assert capsys.readouterr().err.startswith("parl.replay.scripted: frozen_noise")
+    # one name, one class; only ScriptedPolicy subclasses
+    with pytest.raises(ValueError, match=r"^policy='slow_tcp_vel': already registered for"):
+        register("slow_tcp_vel")(type("Other", (ScriptedTCPVel,), {}))
+    with pytest.raises(TypeError, match=r"register\('plain'\): .* is not a subclass of parl.replay.scripted.ScriptedPolicy"):
+        register("plain")(type("Plain", (), {}))
+    assert "plain" not in SCRIPTED and scripted.SCRIPTED is SCRIPTED
+
+
+def test_a_name_not_registered_is_not_offered(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["--policy", "slow_tcp_vel"])
+    assert e.value.code == 2 and "invalid choice: 'slow_tcp_vel'" in capsys.readouterr().err

@@ -2,7 +2,9 @@
 3x3 grid evaluation of hole offsets (a task's grid positions: its grid_episode).
 
 Hand-written controllers, each driving the real TorchRL env through its normalized action
-(the same path a learned policy takes):
+(the same path a learned policy takes), each a ScriptedPolicy registered under its name
+(`@register(name)`; `make_policy(name)` builds it with its defaults, `--policy name` runs it; a
+policy from outside parl registers the same way from its own module):
 
 * ``apf``: a hand-set potential field. One linear attractor (weight 0.5), both Gaussian
   attractors switched off (weight 0), mapped to the normalized action with the interface's
@@ -54,9 +56,32 @@ from pathlib import Path
 
 import numpy as np
 
+from parl.plugins import Registry
+
 GRID_MM = (-50.0, 0.0, 50.0)
-POLICIES = ("apf", "tcp_vel", "tcp_pose", "tcp_pose_full", "apf_direct", "tcp_vel_direct", "apf_hover",
-            "tcp_vel_force")
+# name -> class, in registration order: the `--policy` choices (register, make_policy)
+SCRIPTED: dict[str, type["ScriptedPolicy"]] = {}
+_PLUGINS = Registry("policy", "scripted policy",
+                    lambda obj: isinstance(obj, type) and issubclass(obj, ScriptedPolicy),
+                    "a subclass of parl.replay.scripted.ScriptedPolicy", SCRIPTED, named_only=True)
+
+
+def register(name: str):
+    """Class decorator: `make_policy(name)` (and `--policy name`) builds the class with its
+    defaults. parl's own policies register below; one from outside registers from its own module,
+    imported before make_policy or main is called. TypeError for a class that is no ScriptedPolicy;
+    ValueError for a name another class has."""
+    def deco(cls):
+        if not _PLUGINS.accepts(cls):
+            raise TypeError(f"register({name!r}): {cls!r} is not {_PLUGINS.requirement}")
+        return _PLUGINS.add(name, cls)
+    return deco
+
+
+def make_policy(name: str) -> "ScriptedPolicy":
+    """The scripted policy registered as `name`, with its defaults; ValueError naming the
+    registered names for an unknown one."""
+    return _PLUGINS.get(name)()
 
 
 class ScriptedPolicy(abc.ABC):
@@ -95,6 +120,7 @@ class ScriptedPolicy(abc.ABC):
         """Write the normalized action for the observation in `td` (TorchRL policy call)."""
 
 
+@register("apf")
 class ScriptedAPF(ScriptedPolicy):
     """Linear attractor at the waypoint (offset relative to the estimated goal), Gaussians off."""
 
@@ -123,14 +149,7 @@ class ScriptedAPF(ScriptedPolicy):
         return torch.as_tensor(a, dtype=torch.float32)
 
 
-class ScriptedAPFHover(ScriptedAPF):
-    """The linear attractor held approach_height above the estimated goal for the whole episode:
-    it never descends (a policy that stays in the air)."""
-
-    def target_rel(self, td) -> np.ndarray:
-        return self.goal_rel(td) + np.array([0.0, 0.0, self.approach_height])
-
-
+@register("tcp_vel")
 class ScriptedTCPVel(ScriptedPolicy):
     """Proportional velocity towards the waypoint, saturated to the interface's norm bound."""
 
@@ -152,6 +171,7 @@ class ScriptedTCPVel(ScriptedPolicy):
         return torch.as_tensor(base.interface.encode(v), dtype=torch.float32)
 
 
+@register("tcp_pose")
 class ScriptedTCPPose(ScriptedPolicy):
     """Target increment towards the waypoint: T * sat_speed(gain * (target - tip)), clipped to
     +-2 mm (speed None: no pace of its own, only the clip)."""
@@ -176,6 +196,43 @@ class ScriptedTCPPose(ScriptedPolicy):
         return torch.as_tensor(itf.encode(np.clip(delta, itf.low, itf.high)), dtype=torch.float32)
 
 
+@register("tcp_pose_full")
+class ScriptedTCPPoseFull(ScriptedTCPPose):
+    """``tcp_pose`` without a pace of its own: TCP-Pose's whole +-2 mm per decision."""
+
+    def __init__(self, speed: float | None = None, **kw):
+        super().__init__(speed=speed, **kw)
+
+
+@register("apf_direct")
+class ScriptedAPFDirect(ScriptedAPF):
+    """``apf`` with its attractor at the estimated goal from the start (no approach waypoint)."""
+
+    def __init__(self, approach_height: float = 0.0, **kw):
+        super().__init__(approach_height=approach_height, **kw)
+
+
+@register("tcp_vel_direct")
+class ScriptedTCPVelDirect(ScriptedTCPVel):
+    """``tcp_vel`` towards the estimated goal from the start (no approach waypoint)."""
+
+    def __init__(self, approach_height: float = 0.0, **kw):
+        super().__init__(approach_height=approach_height, **kw)
+
+
+@register("apf_hover")
+class ScriptedAPFHover(ScriptedAPF):
+    """The linear attractor held approach_height (15 mm) above the estimated goal for the whole
+    episode: it never descends (a policy that stays in the air)."""
+
+    def __init__(self, approach_height: float = 0.015, **kw):
+        super().__init__(approach_height=approach_height, **kw)
+
+    def target_rel(self, td) -> np.ndarray:
+        return self.goal_rel(td) + np.array([0.0, 0.0, self.approach_height])
+
+
+@register("tcp_vel_force")
 class ScriptedTCPVelForce(ScriptedPolicy):
     """Force-controlled velocity for a task whose goal lies below a surface: v_z = admittance (f_z -
     force) from the measured force along the tool (+f_z: the push), saturated to v_max first, and
@@ -203,26 +260,6 @@ class ScriptedTCPVelForce(ScriptedPolicy):
         v_z = float(np.clip(self.admittance * (f_z - self.force), -v_max, v_max))
         v_xy = sat_norm(self.gain * g[:2], np.sqrt(max(v_max * v_max - v_z * v_z, 0.0)))
         return torch.as_tensor(base.interface.encode(np.r_[v_xy, v_z]), dtype=torch.float32)
-
-
-def make_policy(name: str) -> ScriptedPolicy:
-    if name == "apf":
-        return ScriptedAPF()
-    if name == "tcp_vel":
-        return ScriptedTCPVel()
-    if name == "tcp_pose":
-        return ScriptedTCPPose()
-    if name == "tcp_pose_full":
-        return ScriptedTCPPose(speed=None)
-    if name == "apf_direct":
-        return ScriptedAPF(approach_height=0.0)
-    if name == "tcp_vel_direct":
-        return ScriptedTCPVel(approach_height=0.0)
-    if name == "apf_hover":
-        return ScriptedAPFHover(approach_height=0.015)
-    if name == "tcp_vel_force":
-        return ScriptedTCPVelForce()
-    raise ValueError(f"policy={name!r}: allowed: {list(POLICIES)}")
 
 
 @dataclass
@@ -398,7 +435,7 @@ def task_names() -> list[str]:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m parl.replay.scripted", description=__doc__.split("\n\n")[0])
-    p.add_argument("--policy", choices=POLICIES, default="apf")
+    p.add_argument("--policy", choices=tuple(SCRIPTED), default="apf")
     p.add_argument("--estimate-error-std", type=float, default=0.0, help="goal estimate error std per axis, m")
     p.add_argument("--trials", type=int, default=1, help="episodes per grid cell")
     p.add_argument("--seed", type=int, default=0)
