@@ -5,6 +5,7 @@ uses. It makes `import parl` enough for `gymnasium.make("parl/PegInHole-v0")` wi
 gymnasium itself: if gymnasium is loaded already, the id is registered now; otherwise a finder on
 sys.meta_path registers it right after gymnasium's first import finishes (by entry-point string,
 so torch, TorchRL and MuJoCo load only when an env is made; parl.envs.gym)."""
+import importlib.util as _importlib_util
 import sys as _sys
 
 GYM_ENV_ID = "parl/PegInHole-v0"
@@ -28,8 +29,7 @@ class _RegisterAfterGymnasiumImport:
         if name != "gymnasium":
             return None
         _remove_hook()
-        import importlib.util
-        spec = importlib.util.find_spec(name)   # the remaining finders, as a plain import would
+        spec = _importlib_util.find_spec(name)   # the remaining finders, as a plain import would
         if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
             return spec
         run = spec.loader.exec_module

@@ -45,9 +45,13 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from omegaconf import OmegaConf
+from tensordict import TensorDict
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from parl import code_trust
 from parl.agents.deterministic import build_deterministic_policy, network_description
+from parl.config import env_kwargs, interface_kwargs
 from parl.deploy.runtime import POLICY_FILE, SPEC_FILE, SPEC_FORMAT, SPEC_HASH_KEY, WEIGHTS_FILE
 from parl.deploy.weights import write_weights
 from parl.provenance import versions
@@ -77,9 +81,6 @@ def checkpoint_source(run_dir, checkpoint: str, ck: dict) -> dict:
 
 def actor_deterministic(actor, obs: torch.Tensor) -> torch.Tensor:
     """A TorchRL policy's action under ExplorationType.DETERMINISTIC (TorchRL's own path)."""
-    from tensordict import TensorDict
-    from torchrl.envs.utils import ExplorationType, set_exploration_type
-
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         td = TensorDict({"observation": obs}, batch_size=obs.shape[:-1])
         return actor(td)["action"]
@@ -115,18 +116,12 @@ def task_block(cfg, name: str, task_cfg) -> dict:
     """policy.json "task": the task's name, the class a task defined outside parl was imported from
     (env.task.cls; the runtime imports it only where the user allows it, parl.code_trust) and its
     parameters (the config's fields)."""
-    from omegaconf import OmegaConf
-
     cls = OmegaConf.select(cfg, "env.task.cls", default=None)
     return {"name": name, **({"cls": str(cls)} if cls else {}), **dataclasses.asdict(task_cfg)}
 
 
 def policy_spec(cfg, env, description: dict, source: dict) -> dict:
     """Everything the runtime needs, as plain JSON (see the module docstring)."""
-    from omegaconf import OmegaConf
-
-    from parl.config import env_kwargs, interface_kwargs
-
     base = env.base_env
     iface, sim, bounds, sc = base.interface, base.sim, base.bounds, base.obs_scale
     gains = sim.controller.gains

@@ -1,6 +1,9 @@
 """parl's layers, lowest first: a module may import modules of its own layer or of a layer below,
 never one above, and no import cycle joins parl modules (tests/test_layers.py checks both on every
-module, imports inside functions included).
+module, imports inside functions included). Imports sit at a module's head; one that waits inside
+a function (an optional or heavy dependency a lighter module must not load, an import-order
+constraint, a plugin loaded when named) is listed with its reason in tests/test_layers.py's
+DEFERRED.
 
 A module belongs to the layer of the longest prefix below that names it; the bare package name
 names only the package's __init__. A new package or top-level module gets an entry here; one that

@@ -15,6 +15,8 @@ from __future__ import annotations
 import inspect
 from typing import Any, Callable
 
+from parl.code_trust import import_object
+
 # How a kind's plugin is called, where it may be a plain function: a learner factory as
 # factory(algo, env, device) (parl.agents.learner.build_learner). Interfaces and tasks are
 # subclasses of their base classes (their Registry's `accepts`).
@@ -63,8 +65,6 @@ class Registry:
         """The object `<group>.cls` names: imported through parl.code_trust, checked to be of the
         kind (check_kind). field: the name messages give the path (default `<group>.cls`); name:
         the `<group>.name` it is for, checked first (check_name), when given."""
-        from parl.code_trust import import_object
-
         field = field or f"{self.group}.cls"
         obj = import_object(field, str(path))
         if name is not None:

@@ -3,7 +3,12 @@
 The import graph is read statically (ast) from every module under parl/, imports inside functions
 included: a lazy import is still an arrow, it only hides a cycle until the call. Importing
 `parl.a.b` also runs `parl.a`, so for the layer check a module depends on its target's packages and
-on its own. Both detectors run on a planted package too, so each can fail."""
+on its own. Both detectors run on a planted package too, so each can fail.
+
+A module's head shows what it needs: every import inside a function body (parl's own modules and
+third-party ones alike, the standard library included) is listed in DEFERRED with its reason, and
+an import the table does not list fails, as does an entry no import matches any more (that
+detector runs on a planted package too)."""
 from __future__ import annotations
 
 import ast
@@ -181,3 +186,188 @@ def test_the_detectors_find_planted_violations(tmp_path):
     layers = (("base", ("pkg", "pkg.stray")), *layers[1:])
     g = import_graph(pkg)
     assert cycles(g) == [] and layer_violations(g, layers) == []
+
+
+# -- imports inside functions ---------------------------------------------------------------------
+# (module, what it imports) -> why the import waits for the call. "What it imports" is the module
+# an import statement names: `import a.b` -> "a.b"; `from a.b import c` -> "a.b", or "a.b.c" where
+# that is a module of parl (`from parl.evaluation import registry`); relative imports resolved.
+# Every import inside a function body is listed, parl's own and third-party alike: a module's head
+# shows what it needs, and what waits says why. The standard library never waits (it costs nothing
+# at the head), so no entry names it. Kept reasons: an optional or heavy dependency that a lighter
+# module must not pull in at import, an import-order constraint, or a plugin loaded when named.
+_NUMPY_GYM = "`import parl.envs` (what gymnasium users import) loads numpy and gymnasium only; "
+_GL = ("MuJoCo reads $MUJOCO_GL when it is imported: main picks the GL backend (pick_gl_backend) "
+       "before anything imports mujoco (TorchRL does)")
+_CONFIG_REWRITE = "config rewrite (#49) pending"
+DEFERRED: dict[tuple[str, str], str] = {
+    ("parl", "gymnasium"):
+        "`import parl` imports nothing else: the gym id registers when gymnasium itself loads",
+    ("parl.agents.cpu_bf16", "parl.agents.learner"):
+        "torch: the CPU-flag reader (cpu_flags, has_native_bf16; parl_bench's header) loads without it",
+    ("parl.agents.deterministic", "tensordict.nn.distributions"):
+        "TensorDict: the robot runtime builds its network here with torch alone (tests/test_export.py)",
+    ("parl.agents.deterministic", "torchrl.modules.distributions"):
+        "TorchRL: the robot runtime builds its network here with torch alone (tests/test_export.py)",
+    ("parl.agents.learner", "parl.agents.sac_learner"):
+        "plugin: parl's own learners register on import, once a learner is looked up",
+    ("parl.deploy.franky_cell", "franky_sim"): "optional: franky-sim (the robot extra)",
+    ("parl.deploy.franky_cell", "franky_sim.mujoco_simulator"): "optional: franky-sim (the robot extra)",
+    ("parl.deploy.franky_cell", "franky_sim.franka_robot_protocol"): "optional: franky-sim (the robot extra)",
+    ("parl.deploy.franky_robot", "franky"): "optional: franky (the robot extra)",
+    ("parl.deploy.franky_robot", "parl.sim.impedance"):
+        "MuJoCo, numba: only law='parl' runs parl's impedance kernel; franky's own law needs neither",
+    ("parl.envs", "parl.envs.factory"): "torch, TorchRL, MuJoCo: " + _NUMPY_GYM + "make_env on first use",
+    ("parl.envs.gym", "parl.config_fields"): "omegaconf: " + _NUMPY_GYM + "dict configs are built with the env",
+    ("parl.envs.gym", "parl.envs.factory"): "torch, TorchRL, MuJoCo: " + _NUMPY_GYM + "loaded with the env",
+    ("parl.envs.gym", "parl.control.reference"): "numba: " + _NUMPY_GYM + "loaded with the env",
+    ("parl.envs.gym", "parl.tasks.peg_in_hole"): "numba: " + _NUMPY_GYM + "loaded with the env",
+    ("parl.envs.gym", "parl.sim.impedance"): "MuJoCo, numba: " + _NUMPY_GYM + "loaded with the env",
+    ("parl.envs.gym", "parl.sim.camera"): "MuJoCo: " + _NUMPY_GYM + "loaded when a frame is rendered",
+    ("parl.envs.gym", "mujoco"): "MuJoCo: " + _NUMPY_GYM + "loaded when a frame is rendered",
+    ("parl.envs.gym", "mujoco.egl"): "the GL backend found at run time: only the chosen one is imported",
+    ("parl.envs.gym", "mujoco.osmesa"): "the GL backend found at run time: only the chosen one is imported",
+    ("parl.interfaces", "parl.interfaces.transform"):
+        "TorchRL: the numpy reference laws (the robot runtime's) import without it; InterfaceTransform on first use",
+    ("parl.replay.critic", "torch"): "torch: the default bound check reads run dirs only; --returns loads the learner",
+    ("parl.replay.critic", "tensordict"): "TensorDict: the default bound check reads run dirs only; --returns needs it",
+    ("parl.replay.critic", "parl.training.checkpoint"):
+        "torch: the default bound check reads run dirs only; --returns loads the learner",
+    ("parl.replay.video", "torchrl.envs.utils"): _GL,
+    ("parl.replay.video", "mujoco"): _GL,
+    ("parl.replay.video", "parl.sim.camera"): _GL,
+    ("parl.replay.video", "imageio.v2"): "optional: MP4 through imageio (a PNG sequence without it)",
+    ("parl.replay.video", "imageio_ffmpeg"): "optional: MP4 through imageio-ffmpeg (a PNG sequence without it)",
+    ("parl.replay.video", "matplotlib.image"): "the PNG-sequence fallback only (imageio missing)",
+    ("parl.report.__main__", "parl.report.statistics"):
+        "pandas, rliable: the report core imports neither (tests/test_statistics.py); statistics are skipped without them",
+    ("parl.report.critic_bound", "parl.interfaces"):
+        "torch (parl.interfaces.base): the report layer loads no torch (test_the_report_loads_no_...)",
+    ("parl.report.summary", "scipy.stats"):
+        "scipy.stats: about 1 s to import, more than the rest of the report core; one statistic uses it",
+    ("parl.tasks.base", "parl.sim.world"):
+        "MuJoCo: the task contract is numpy only (the robot runtime imports it); a task's simulator on demand",
+    ("parl.tasks.base", "parl.evaluation.registry"):
+        "numba (parl.evaluation.metrics' kernels): the task contract is numpy only; metrics register with a task",
+    ("parl.tasks.registry", "parl.tasks.peg_in_hole.task"):
+        "plugin: parl's own task registers when a task is looked up (its MuJoCo side stays out of the registry)",
+    ("parl.tasks.registry", "parl.tasks.peg_in_hole.rules"):
+        "plugin: peg-in-hole's observer (numpy only) registers when an observer is looked up",
+    ("parl.training.checkpoint", "parl.config"):
+        "MuJoCo, numba: checkpoint files are read, written and converted with torch alone; build_policy builds the env",
+    ("parl.training.checkpoint", "parl.envs.factory"):
+        "TorchRL, MuJoCo: checkpoint files are read, written and converted with torch alone; build_policy builds the env",
+    ("parl.training.loggers", "torchrl.record.loggers"):
+        "TorchRL: parl.config reads the backend names (BACKENDS, WANDB_MODES) without it",
+    ("parl.training.sweep_stop", "joblib.externals.loky"):
+        "optional: joblib comes with Hydra's joblib launcher; the basic launcher has no workers",
+    ("parl.viz.field", "matplotlib.backends.backend_agg"): "matplotlib: the field arithmetic is numpy; plot_apf_field draws",
+    ("parl.viz.field", "matplotlib.colors"): "matplotlib: the field arithmetic is numpy; plot_apf_field draws",
+    ("parl.viz.field", "matplotlib.figure"): "matplotlib: the field arithmetic is numpy; plot_apf_field draws",
+    ("parl.viz.field", "matplotlib.patches"): "matplotlib: the field arithmetic is numpy; plot_apf_field draws",
+    # the configuration modules another change rewrites (#49): their imports as they stand
+    ("parl.config", "difflib"): _CONFIG_REWRITE,
+    ("parl.config", "hydra"): _CONFIG_REWRITE,
+    ("parl.config", "hydra.core.global_hydra"): _CONFIG_REWRITE,
+    ("parl.config", "hydra.core.override_parser.overrides_parser"): _CONFIG_REWRITE,
+    ("parl.config", "inspect"): _CONFIG_REWRITE,
+    ("parl.config", "itertools"): _CONFIG_REWRITE,
+    ("parl.config", "math"): _CONFIG_REWRITE,
+    ("parl.config", "os"): _CONFIG_REWRITE,
+    ("parl.config", "parl.agents.learner"): _CONFIG_REWRITE,
+    ("parl.config", "parl.agents.sac"): _CONFIG_REWRITE,
+    ("parl.config", "parl.code_trust"): _CONFIG_REWRITE,
+    ("parl.config", "parl.config_schema"): _CONFIG_REWRITE,
+    ("parl.config", "parl.paths"): _CONFIG_REWRITE,
+    ("parl.config", "parl.training.loggers"): _CONFIG_REWRITE,
+    ("parl.config", "parl.training.success_value"): _CONFIG_REWRITE,
+    ("parl.config", "torch"): _CONFIG_REWRITE,
+    ("parl.config_schema", "typing"): _CONFIG_REWRITE,
+    ("parl.main", "hydra.core.override_parser.overrides_parser"): _CONFIG_REWRITE,
+    ("parl.main", "hydra.types"): _CONFIG_REWRITE,
+    ("parl.main", "parl.code_trust"): _CONFIG_REWRITE,
+    ("parl.main", "parl.config"): _CONFIG_REWRITE,
+    ("parl.main", "parl.training.checkpoint"): _CONFIG_REWRITE,
+    ("parl.main", "parl.training.loop"): _CONFIG_REWRITE,
+    ("parl.main", "parl.training.resume"): _CONFIG_REWRITE,
+    ("parl.main", "parl.training.run_lock"): _CONFIG_REWRITE,
+    ("parl.main", "parl.training.sweep_stop"): _CONFIG_REWRITE,
+    ("parl.main", "traceback"): _CONFIG_REWRITE,
+    ("parl.training.loop", "tqdm"): _CONFIG_REWRITE,
+    ("parl.training.plan", "os"): _CONFIG_REWRITE,
+}
+
+
+def deferred_imports(pkg_dir: Path) -> dict[tuple[str, str], int]:
+    """(module, what it imports) -> first line, for every import statement inside a function body
+    (DEFERRED's key); imports at module level (in a try or an if included) are not deferred."""
+    mods = modules(pkg_dir)
+    root = pkg_dir.name
+    out: dict[tuple[str, str], int] = {}
+    for mod, f in mods.items():
+        package = mod if f.name == "__init__.py" else mod.rpartition(".")[0]
+
+        def visit(node, in_function: bool):
+            for child in ast.iter_child_nodes(node):
+                inside = in_function or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda))
+                if in_function and isinstance(child, ast.Import):
+                    for a in child.names:
+                        out.setdefault((mod, a.name), child.lineno)
+                elif in_function and isinstance(child, ast.ImportFrom):
+                    if child.level:
+                        up = package.split(".")[: len(package.split(".")) - child.level + 1]
+                        base = ".".join(up + ([child.module] if child.module else []))
+                    else:
+                        base = child.module or ""
+                    for a in child.names:
+                        sub = f"{base}.{a.name}"
+                        internal = base == root or base.startswith(root + ".")
+                        out.setdefault((mod, sub if internal and sub in mods else base), child.lineno)
+                visit(child, inside)
+
+        visit(ast.parse(f.read_text(), str(f)), False)
+    return out
+
+
+def deferred_table_problems(found: dict[tuple[str, str], int], table: dict[tuple[str, str], str]) -> list[str]:
+    """What is wrong with `table` against the deferred imports `found`: an import it does not list,
+    an entry no import matches, an entry without a reason."""
+    out = [f"{m} line {line}: `{name}` is imported inside a function; move it to the module's head or "
+           f"list ({m!r}, {name!r}) in DEFERRED with why it waits" for (m, name), line in sorted(found.items())
+           if (m, name) not in table]
+    out += [f"DEFERRED lists ({m!r}, {name!r}), which no function imports any more" for m, name in sorted(table)
+            if (m, name) not in found]
+    out += [f"DEFERRED ({m!r}, {name!r}) has no reason" for (m, name), why in sorted(table.items())
+            if not (isinstance(why, str) and why.strip())]
+    return out
+
+
+def test_every_import_inside_a_function_is_listed_with_its_reason():
+    assert deferred_table_problems(deferred_imports(ROOT / "parl"), DEFERRED) == []
+
+
+def test_the_deferred_import_detector_finds_a_planted_one(tmp_path):
+    pkg = tmp_path / "pkg"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("import json\n")                       # at the head: not deferred
+    (pkg / "sub" / "__init__.py").write_text("")
+    (pkg / "sub" / "leaf.py").write_text("try:\n    import numpy\nexcept ImportError:\n    numpy = None\n")
+    (pkg / "sub" / "user.py").write_text(
+        "import os\n\n"
+        "def f():\n    from . import leaf\n    import numpy.linalg\n    return leaf\n\n"
+        "class C:\n    def g(self):\n        from pkg.sub.leaf import numpy\n        from os.path import join\n")
+    found = deferred_imports(pkg)
+    assert found == {("pkg.sub.user", "pkg.sub.leaf"): 4, ("pkg.sub.user", "numpy.linalg"): 5,
+                     ("pkg.sub.user", "os.path"): 11}
+    table = {("pkg.sub.user", "pkg.sub.leaf"): "a reason", ("pkg.sub.user", "numpy.linalg"): "a reason",
+             ("pkg.sub.user", "os.path"): "a reason"}
+    assert deferred_table_problems(found, table) == []
+    # an unlisted one, a stale entry and an entry without a reason each fail
+    del table[("pkg.sub.user", "os.path")]
+    table[("pkg.sub.user", "json")] = "gone"
+    table[("pkg.sub.user", "numpy.linalg")] = " "
+    assert deferred_table_problems(found, table) == [
+        "pkg.sub.user line 11: `os.path` is imported inside a function; move it to the module's head or "
+        "list ('pkg.sub.user', 'os.path') in DEFERRED with why it waits",
+        "DEFERRED lists ('pkg.sub.user', 'json'), which no function imports any more",
+        "DEFERRED ('pkg.sub.user', 'numpy.linalg') has no reason"]

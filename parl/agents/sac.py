@@ -8,9 +8,10 @@ losses and gradients from the same weights, batch and seed (tests/test_fast_sac.
 from __future__ import annotations
 
 import torch
-from tensordict.nn import InteractionType, TensorDictModuleBase
+from tensordict.nn import CudaGraphModule, InteractionType, TensorDictModuleBase
 from tensordict.nn.distributions import NormalParamExtractor
 from torch import nn
+from torchrl._utils import compile_with_warmup
 from torchrl.envs.utils import ExplorationType, exploration_type, set_exploration_type
 from torchrl.modules import MLP, ProbabilisticActor
 from torchrl.modules.distributions import TanhNormal
@@ -90,10 +91,8 @@ def make_sac(actor, qvalue, gamma: float, tau: float, lr: float, alpha_init: flo
     if compile or cudagraphs:
         step = _make_step(mod, target_updater, optimizer)
         if compile:
-            from torchrl._utils import compile_with_warmup
             step = compile_with_warmup(step, mode="default" if cudagraphs else "reduce-overhead", warmup=1)
         if cudagraphs:
-            from tensordict.nn import CudaGraphModule
             step = CudaGraphModule(step, in_keys=[], out_keys=[], warmup=5)
         mod.__dict__["_parl_update_step"] = step   # plain attribute: not a submodule, not in state_dict
     return mod, target_updater, optimizer

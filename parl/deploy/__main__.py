@@ -34,6 +34,10 @@ from pathlib import Path
 import numpy as np
 
 from parl import code_trust
+from parl.deploy import franky_robot
+from parl.deploy.robot import COMMAND_PERIOD, SafetyStop
+from parl.deploy.runtime import PolicyRuntime, check_robot, hold_robot, one_line, run_robot_episode
+from parl.deploy.safety import load_safety
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -99,9 +103,6 @@ def run_episodes(robot, rt, episodes: int, seconds: float, out: Path) -> int:
     """`episodes` episodes of `seconds` (robot clock, converted with the robot's period) on a
     checked robot; exit status. Every exit after `robot.start()` -- a stop, any exception, Ctrl-C --
     holds the robot first and prints one line."""
-    from parl.deploy.robot import SafetyStop
-    from parl.deploy.runtime import hold_robot, one_line, run_robot_episode
-
     ticks = int(round(seconds / robot.command_period))
     started = False
     try:
@@ -128,10 +129,6 @@ def run_episodes(robot, rt, episodes: int, seconds: float, out: Path) -> int:
 def main(argv=None) -> int:
     a = _parser().parse_args(argv)
     code_trust.apply_arguments(a)
-    from parl.deploy.robot import COMMAND_PERIOD
-    from parl.deploy.runtime import PolicyRuntime, check_robot, one_line
-    from parl.deploy.safety import load_safety
-
     if a.episodes < 1 or not (math.isfinite(a.seconds) and a.seconds > 0):
         print(f"parl.deploy: --episodes {a.episodes} --seconds {a.seconds}: allowed: episodes >= 1, "
               "seconds a finite number > 0", file=sys.stderr)
@@ -147,8 +144,6 @@ def main(argv=None) -> int:
     print(f"parl.deploy: task {rt.task_name!r}, interface {rt.spec['interface']['name']!r}")
     for note in rt.notes:
         print(f"parl.deploy: note: {note}")
-    from parl.deploy import franky_robot
-
     try:
         robot = franky_robot.FrankyRobot(a.host, tool=a.tool, nominal_gains=rt.nominal_gains, realtime=a.realtime,
                                          state_timeout=safety.command_timeout, period=period)

@@ -30,17 +30,26 @@ Network: the server binds 127.0.0.1 only.
 """
 from __future__ import annotations
 
+import argparse
 import copy
+import json
+import signal
 import sys
 import threading
 import time
 import xml.etree.ElementTree as ET
 
+import mujoco
 import numpy as np
 
+from parl.config_fields import build_dataclass
+from parl.deploy.franky_robot import FrankyRobot
+from parl.deploy.runtime import _task_of, load_spec
+from parl.deploy.safety import DeploymentSafety
 from parl.sim.ft_sensor import FTSensor
 from parl.tasks.peg_in_hole.rules import TaskConfig
 from parl.tasks.peg_in_hole.scene import ASSET_PATH, PAPER, BlockGeometry, scene_xml
+from parl.tasks.peg_in_hole.task import geometry
 
 HOST = "127.0.0.1"
 TOOL = (0.0, 0.0, 0.135)          # peg tip in franky's EE frame: F/T body 0.035 m + peg 0.1 m
@@ -56,9 +65,6 @@ def _parl_scene(g: BlockGeometry = PAPER):
 def cell_task(spec: dict) -> TaskConfig:
     """The peg-in-hole config of a policy.json (parl.deploy.runtime.load_spec): the cell builds
     the block and the start of the task the policy was trained on. ValueError for another task."""
-    from parl.config_fields import build_dataclass
-    from parl.deploy.runtime import _task_of
-
     name, cls_path, params, _ = _task_of(spec)
     if name != "peg_in_hole" or cls_path is not None:
         raise ValueError(f"policy.json task={name!r}: the franky-sim cell builds peg-in-hole's block only")
@@ -118,7 +124,6 @@ class FrankySimCell:
     def __init__(self, hole_top=None, realtime: bool | float = True, task: TaskConfig | None = None):
         import franky_sim
         from franky_sim.mujoco_simulator import MujocoSimulator
-        from parl.tasks.peg_in_hole.task import geometry
 
         self.task = task or TaskConfig()
         self.geometry = geometry(self.task)
@@ -148,8 +153,6 @@ class FrankySimCell:
         self.close()
 
     def start(self) -> None:
-        import mujoco
-
         if self._hole_top0 is None:
             # the tip of the FR3's default pose (EE 0.554 m, 0.521 m) minus the start height
             self._hole_top0 = np.array([*HOLE_XY, 0.521 - TOOL[2] - self.task.start_height])
@@ -262,8 +265,6 @@ class FrankySimCell:
         to 2000 N/m and 500 N s/m, 10 mm per state, states at most 200 ms apart (robot clock:
         a real cell uses 50 ms; this one runs on whatever machine runs the tests, a non-RT kernel
         with busy cores where the server itself keeps ~0.4x real time and a reader can lag)."""
-        from parl.deploy.safety import DeploymentSafety
-
         top = self.nominal_hole_top
         return DeploymentSafety(v_max=0.05, l_max=0.015, workspace_low=top + [-0.075, -0.075, -0.025],
                                 workspace_high=top + [0.075, 0.075, 0.08], k_max=np.full(3, 2000.0),
@@ -275,8 +276,6 @@ class FrankySimCell:
         adapter's wall-clock watchdog defaults to 1 s here (a real cell: 50 ms; see safety()): the
         server is a Python thread of this process, so a long GIL hold (a garbage collection of a
         big heap) stalls it."""
-        from parl.deploy.franky_robot import FrankyRobot
-
         com = np.array([0.0, 0.0, 0.1034 + (FT_MASS * 0.0175 + PEG_MASS * 0.085) / (FT_MASS + PEG_MASS)])
         inertia = np.diag([0.002, 0.002, 0.0002])
         robot = FrankyRobot(HOST, tool=TOOL, nominal_gains=nominal_gains, wrench_source=self.wrench,
@@ -322,10 +321,6 @@ def main(argv=None) -> int:
     """Serve the cell on 127.0.0.1 until interrupted (what `python -m parl.deploy --host 127.0.0.1`
     connects to). Over this path the wrench is franky-sim's external-wrench estimate, always 0:
     the simulated F/T sensor is read in-process only (FrankySimCell.connect)."""
-    import argparse
-    import json
-    import signal
-
     ap = argparse.ArgumentParser(prog="python -m parl.deploy.franky_cell", description=main.__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=None, help="stop after this long (default: until Ctrl-C)")
     ap.add_argument("--safety-out", default=None, help="write this cell's safety config (JSON) here")
@@ -334,7 +329,6 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     task = None
     if a.policy:
-        from parl.deploy.runtime import load_spec
         try:
             task = cell_task(load_spec(a.policy))
         except (OSError, ValueError) as e:   # no policy.json, not one, another task, a field out of range

@@ -48,6 +48,7 @@ CI); a real cell runs "enforce" on a PREEMPT_RT kernel (docs/deploy.md).
 from __future__ import annotations
 
 import math
+import threading
 import time
 
 import numpy as np
@@ -179,8 +180,6 @@ class FrankyRobot:
 
     # -- parl's law in a torque motion --------------------------------------------------------
     def _start_torque_law(self, s) -> None:
-        import threading
-
         self._segment = (float(s.time.to_sec()), self._x_e.copy(), self._x_e.copy())
         self._q_null = np.asarray(s.q, dtype=np.float64).copy()
         self._lock = threading.Lock()

@@ -88,12 +88,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from parl.agents.deterministic import build_deterministic_policy
 from parl.control.gains import TranslationalGains
 from parl.control.reference import BoundedReference
 from parl.deploy.robot import COMMAND_PERIOD, RobotState, SafetyStop
 from parl.deploy.safety import DeploymentSafety, effective_limits, implausible
+from parl.deploy.weights import read_weights
 from parl.interfaces import LawContext, get_interface
-from parl.interfaces.base import check_reference_bounds
+from parl.interfaces.base import INTERFACES, _path, check_reference_bounds
 from parl.tasks.base import ObsScale
 from parl.tasks.registry import DEFAULT_TASK, task_observer
 
@@ -161,9 +163,6 @@ def load_artifact(artifact_dir) -> tuple[dict, torch.nn.Module]:
     architecture the spec describes (parl.agents.deterministic.build_deterministic_policy, built
     from a fixed set of layer kinds). Refuses (ValueError) a weights file or a policy.pt2 whose
     policy.json copy differs from the one beside it: the three files must be one export."""
-    from parl.agents.deterministic import build_deterministic_policy
-    from parl.deploy.weights import read_weights
-
     d = Path(artifact_dir)
     raw = _spec_bytes(d)
     spec = _parse_spec(raw, d / SPEC_FILE)
@@ -212,8 +211,6 @@ def _registered_interface(it: dict):
     """The interface policy.json names, built only from the registry: a name read from a file
     never imports a module (interface.kwargs.cls must be absent or the class registered under
     that name in this process, e.g. by the owner's own import or pytest --interface)."""
-    from parl.interfaces.base import INTERFACES, _path
-
     name = it.get("name")
     kwargs = dict(it.get("kwargs") or {})
     cls = kwargs.pop("cls", None)

@@ -21,6 +21,7 @@ import numpy as np
 
 from parl.control.reference import BoundedReference
 from parl.deploy.robot import COMMAND_PERIOD, RobotState
+from parl.deploy.safety import simulation_cell
 from parl.sim.model import NJ
 from parl.sim.impedance import ImpedanceGains
 from parl.sim.world import AdvanceResult
@@ -65,7 +66,6 @@ class SimRobot:
     def safety(self):
         """The simulated cell's own bounds (parl.deploy.safety.simulation_cell): its workspace box
         and limits wide enough that the policy's trained bounds are the ones that bind."""
-        from parl.deploy.safety import simulation_cell
         return simulation_cell(self.sim.ws_low, self.sim.ws_high)
 
     @property

@@ -46,6 +46,8 @@ Only numpy and gymnasium are imported here at module level, so `import parl.envs
 """
 from __future__ import annotations
 
+import os
+import sys
 from typing import Any
 
 import gymnasium
@@ -54,6 +56,7 @@ from gymnasium import spaces
 
 from parl import GYM_ENV_ID as ENV_ID
 from parl import register_gym_envs as register_envs   # noqa: F401 - `import parl` registers already
+from parl.sim.gl_backend import RenderUnavailable, pick_gl_backend
 
 
 def _config(cls, value, name: str):
@@ -213,13 +216,9 @@ _BACKEND: list[str] = []   # the GL backend found for this process (the probe co
 def _offscreen_renderer(model, height: int, width: int):
     """A mujoco.Renderer whose GL context renders offscreen, in whatever order envs were made
     (module docstring: GL). RuntimeError naming the backends tried if none renders."""
-    import os
-    import sys
-
     import mujoco
 
     from parl.sim.camera import allow_offscreen_size
-    from parl.sim.gl_backend import RenderUnavailable, pick_gl_backend
     allow_offscreen_size(model, width, height)
     try:
         if os.environ.get("MUJOCO_GL"):

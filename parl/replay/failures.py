@@ -16,20 +16,18 @@ import argparse
 import sys
 
 import numpy as np
+from omegaconf import DictConfig, OmegaConf
 
 from parl import code_trust
+from parl.config import env_kwargs, upgrade_config
+from parl.envs.factory import make_env
 from parl.report.load import ReportError, label, load
+from parl.rollout.grid import grid_episodes
 
 
 def estimate_errors_mm(cfg) -> np.ndarray:
     """(27, 2) goal-estimate error (goal_hat - goal, x-y, mm) of each evaluation episode, drawn
     as the evaluation draws it (env seeded with the episode seed, reset with its hole offset)."""
-    from omegaconf import DictConfig, OmegaConf
-
-    from parl.config import env_kwargs, upgrade_config
-    from parl.envs.factory import make_env
-    from parl.rollout.grid import grid_episodes
-
     cfg = cfg if isinstance(cfg, DictConfig) else upgrade_config(OmegaConf.create(cfg))
     env = make_env(**env_kwargs(cfg), seed=0)
     base, e = env.base_env, cfg.eval
@@ -66,11 +64,6 @@ def episode_failures(ev, steps, episodes) -> np.ndarray:
 def failure_table(groups, last: int, bins: list[float]) -> str:
     """Markdown: per run, failure rates by goal-estimate error bin (the last bin also takes errors
     above its upper edge) and by grid cell, over the run's last `last` whole evaluations."""
-    from omegaconf import OmegaConf
-
-    from parl.config import env_kwargs, upgrade_config
-    from parl.rollout.grid import grid_episodes
-
     edges = list(bins)
     names = [f"{a:g}-{b:g} mm" for a, b in zip(edges[:-2], edges[1:-1])] + [f">= {edges[-2]:g} mm"]
     head = ["Method", "Seed", "Evaluations", "fail, all episodes", *(f"fail, error {n}" for n in names),

@@ -41,15 +41,28 @@ the offset the task drew.
 from __future__ import annotations
 
 import argparse
-
-from parl import code_trust
 import csv
 import json
 import math
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
+from omegaconf import OmegaConf
+
+from parl import code_trust
+from parl.deploy.runtime import POLICY_FILE, SPEC_FILE, WEIGHTS_FILE, load_spec
+from parl.evaluation.metrics import torque_variation_at_decisions
+from parl.evaluation.phases import phase_metrics, success_by_time_limit
+from parl.evaluation.selection import checkpoint_score, is_better
+from parl.export import NotExportable
+from parl.export import export as export_policy
+from parl.replay.policies import open_policy
+from parl.report.load import ReportError, find_run_dirs
+from parl.rollout.grid import drawn_episodes, evaluate_episodes, grid_episodes
+from parl.tasks.registry import task_class
+from parl.training.loop import CANDIDATES_DIR
 
 HELDOUT_SEED = 7_000_000   # base seed of the held-out episodes: far from eval.seed (12345) and run seeds
 HELDOUT_TRIALS = 5         # episodes per grid cell (45 on the 3x3 grid)
@@ -111,8 +124,6 @@ def evaluations(eval_rows: list[dict]) -> list[dict]:
 
 def picks(evals: list[dict]) -> dict[str, int]:
     """Physics step of each pick (see the module doc; ``last`` is the last evaluation)."""
-    from parl.evaluation.selection import checkpoint_score, is_better
-
     if not evals:
         raise HeldoutError("no evaluation rows")
     best = None
@@ -132,8 +143,6 @@ def selection_free(evals: list[dict], last_n: int = LAST_N) -> dict:
 
 
 def pick_files(run_dir: Path, steps: dict[str, int]) -> dict[str, Path]:
-    from parl.training.loop import CANDIDATES_DIR
-
     out = {}
     for pick, step in steps.items():
         f = run_dir / CANDIDATES_DIR / f"eval_{step:09d}.pt"
@@ -155,8 +164,6 @@ def read_rows(path: Path) -> list[dict]:
 def held_episodes(grid_mm, trials: int, seed: int, offgrid: bool = False) -> list[tuple]:
     """The held-out episodes as (episode seed, grid offset mm or None, trial): the grid's cells with
     `trials` each, or (offgrid) as many drawn by the task (parl.rollout.grid.drawn_episodes)."""
-    from parl.rollout.grid import drawn_episodes, grid_episodes
-
     if offgrid:
         return drawn_episodes(len(grid_mm) ** 2 * int(trials), seed)
     return grid_episodes(grid_mm, trials, seed)
@@ -169,11 +176,6 @@ def evaluate_pick(run_dir: Path, weights, grid_mm, trials: int, seed: int, episo
     (parl.replay.policies.open_policy: the same env and deterministic module either way);
     `episodes`: indices k of the held-out episodes to run, in that order (default: all; each is
     seeded and reset on its own, parl.rollout.grid.evaluate)."""
-    from parl.rollout.grid import evaluate_episodes
-    from parl.evaluation.metrics import torque_variation_at_decisions
-    from parl.evaluation.phases import phase_metrics
-    from parl.replay.policies import open_policy
-
     held = held_episodes(grid_mm, trials, seed, offgrid)
     chosen = held if episodes is None else [held[k] for k in episodes]
     rp = open_policy(weights, run_dir, seed=seed)
@@ -206,8 +208,6 @@ def export_sources(run_dir: Path, steps: dict[str, int]) -> tuple[dict[str, Path
     run record's export_selected/ and export_last/ (EXPORTED_PICKS), each checked to hold the
     weights of its pick's step (policy.json source.physics_step); any other pick (earliest) takes
     the export of its step where there is one (the same weights)."""
-    from parl.deploy.runtime import load_spec
-
     dirs, at = {}, {}
     for pick in EXPORTED_PICKS:
         d = run_dir / f"export_{pick}"
@@ -247,10 +247,6 @@ def heldout_run(run_dir, trials: int = HELDOUT_TRIALS, seed: int | None = None, 
     run dir). episodes: indices of the held-out episodes to run (default all; a spot check).
     offgrid: the off-grid set (module doc) into heldout_offgrid.csv / .json; seed None: the set's
     base seed (HELDOUT_SEED, OFFGRID_SEED)."""
-    from omegaconf import OmegaConf
-
-    from parl.evaluation.phases import success_by_time_limit
-
     run_dir = Path(run_dir)
     out_dir = run_dir if out_dir is None else Path(out_dir)
     summary = json.loads((run_dir / "summary.json").read_text())
@@ -313,8 +309,6 @@ def heldout_run(run_dir, trials: int = HELDOUT_TRIALS, seed: int | None = None, 
 def task_protocol(cfg) -> dict:
     """The run's task and its phases (name -> what it is), so the page can name its phase columns
     from the files alone."""
-    from parl.tasks.registry import task_class
-
     t = cfg.env.task
     cls = task_class(t.get("name"), t.get("cls"))
     return {"task": cls.name, "phases": dict(cls.phases)}
@@ -323,8 +317,6 @@ def task_protocol(cfg) -> dict:
 def refresh_protocol(run_dir: Path) -> bool:
     """Add the task fields (task_protocol) to a heldout.json written before parl recorded them;
     they follow from the run's config, not from its episodes. True if the file changed."""
-    from omegaconf import OmegaConf
-
     f = run_dir / "heldout.json"
     h = json.loads(f.read_text())
     if all(k in h["protocol"] for k in ("task", "phases")):
@@ -337,8 +329,6 @@ def refresh_protocol(run_dir: Path) -> bool:
 def exports_or_why_not(run_dir: Path, files: dict[str, Path], only_stale: bool = False) -> tuple[list[str], str]:
     """export_picks: (the picks exported, ""), or ([], why the run's task cannot be exported: a
     task without a robot-state observer has no policy a robot could run)."""
-    from parl.export import NotExportable
-
     try:
         return export_picks(run_dir, files, only_stale), ""
     except NotExportable as e:
@@ -352,8 +342,6 @@ def export_picks(run_dir: Path, files: dict[str, Path], only_stale: bool = False
     """Export the selected and last policies to <run>/export_<pick>/ (parl.export); with
     only_stale, only those whose dir lacks a file today's export writes (an artifact of an older
     parl). Returns the picks exported."""
-    from parl.export import export as export_policy
-
     done = []
     for pick in EXPORTED_PICKS:
         if only_stale and exported(run_dir, pick):
@@ -366,8 +354,6 @@ def export_picks(run_dir: Path, files: dict[str, Path], only_stale: bool = False
 
 def exported(run_dir: Path, pick: str) -> bool:
     """Whether <run>/export_<pick>/ holds every file today's export writes."""
-    from parl.deploy.runtime import POLICY_FILE, SPEC_FILE, WEIGHTS_FILE
-
     return all((run_dir / f"export_{pick}" / f).is_file() for f in (SPEC_FILE, WEIGHTS_FILE, POLICY_FILE))
 
 
@@ -408,8 +394,6 @@ def refresh_record(run_dir: Path, log=print, episodes=None) -> list[str]:
     HeldoutError and nothing is written), and the columns it lacks are added (NaN on the rows of a
     pick without an export, and of the episodes left out where `episodes`, indices of the held-out
     episodes, names a subset). Returns the added columns."""
-    import tempfile
-
     run_dir = Path(run_dir)
     h = json.loads((run_dir / "heldout.json").read_text())
     old = read_rows(run_dir / "heldout.csv")
@@ -443,8 +427,6 @@ def refresh_record(run_dir: Path, log=print, episodes=None) -> list[str]:
 
 
 def finished_runs(paths) -> list[Path]:
-    from parl.report.load import find_run_dirs
-
     runs = []
     for d in find_run_dirs(paths):
         s = d / "summary.json"
@@ -480,7 +462,6 @@ def main(argv=None) -> int:
     if args.from_exports and args.out is None:
         p.error("--from-exports needs --out (the run records' own heldout.csv is the evidence it is checked against; "
                 "pass their parent dir as --out to replace them)")
-    from parl.report.load import ReportError
     try:
         runs = finished_runs(args.paths)
     except (ReportError, ValueError, OSError) as e:   # no run dir there, an unreadable summary.json

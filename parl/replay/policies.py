@@ -21,6 +21,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from omegaconf import OmegaConf
+
+from parl.config import env_kwargs, upgrade_config
+from parl.deploy.runtime import SPEC_FILE, load_artifact, load_spec
+from parl.envs.factory import make_env
+from parl.training.checkpoint import load_run_policy
+
 
 class PolicySourceError(ValueError):
     """Weights that cannot be replayed; the message names the file."""
@@ -42,19 +49,12 @@ class ReplayPolicy:
 
 def is_export(weights) -> bool:
     """Whether `weights` names an exported policy dir (it holds policy.json)."""
-    from parl.deploy.runtime import SPEC_FILE
-
     p = Path(str(weights))
     return p.is_dir() and (p / SPEC_FILE).is_file()
 
 
 def export_config(export_dir):
     """The run config an export was written from (policy.json "run_config"), as a DictConfig."""
-    from omegaconf import OmegaConf
-
-    from parl.config import upgrade_config
-    from parl.deploy.runtime import SPEC_FILE, load_spec
-
     spec = load_spec(export_dir)
     rc = spec.get("run_config")
     if not isinstance(rc, dict):
@@ -84,10 +84,6 @@ RESUME_KEYS = ("resume", "resume_allow")
 def check_same_config(export_dir, run_dir) -> None:
     """Refuse an export whose run config is not the run dir's config.yaml (mixed-up files); the
     resume bookkeeping (RESUME_KEYS) is not compared."""
-    from omegaconf import OmegaConf
-
-    from parl.config import upgrade_config
-
     f = Path(run_dir) / "config.yaml"
     if not f.is_file():
         return
@@ -111,7 +107,6 @@ def open_policy(weights, run_dir=None, seed: int | None = None) -> ReplayPolicy:
     if run_dir is None:
         raise PolicySourceError(f"{weights}: neither an export dir (no policy.json there) nor a checkpoint "
                                 "with its run dir")
-    from parl.training.checkpoint import load_run_policy
 
     rp = load_run_policy(run_dir, str(weights), seed=seed)
     ck = rp.ck
@@ -121,10 +116,6 @@ def open_policy(weights, run_dir=None, seed: int | None = None) -> ReplayPolicy:
 
 
 def _open_export(export_dir: Path, run_dir, seed) -> ReplayPolicy:
-    from parl.config import env_kwargs
-    from parl.deploy.runtime import load_artifact
-    from parl.envs.factory import make_env
-
     if run_dir is not None:
         check_same_config(export_dir, run_dir)
     try:

@@ -49,14 +49,25 @@ from __future__ import annotations
 
 import abc
 import argparse
+import dataclasses
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import torch
+from torchrl.envs.utils import step_mdp
 
+from parl.config import compose, task_config, task_type
+from parl.control.apf import APFParams
+from parl.control.reference import ReferenceBounds, sat_norm
+from parl.envs.factory import make_env
+from parl.evaluation.registry import episode_metrics
+from parl.paths import CONF_DIR
 from parl.plugins import Registry
+from parl.tasks.peg_in_hole import TaskConfig
+from parl.tasks.registry import DEFAULT_TASK
 
 GRID_MM = (-50.0, 0.0, 50.0)
 # name -> class, in registration order: the `--policy` choices (register, make_policy)
@@ -131,8 +142,6 @@ class ScriptedAPF(ScriptedPolicy):
         self.linear_weight = float(linear_weight)
 
     def params(self, offset: np.ndarray):
-        from parl.control.apf import APFParams
-
         dec = self.env.base_env.interface.decoder
         n = dec.num_gaussians
         offsets = np.zeros((n + 1, 3))
@@ -141,8 +150,6 @@ class ScriptedAPF(ScriptedPolicy):
         return APFParams(offsets=offsets, weights=np.r_[self.linear_weight, np.zeros(n)], sigmas=sig)
 
     def __call__(self, td):
-        import torch
-
         self.target_rel(td)   # updates the phase from the observation
         offset = np.zeros(3) if self.descending else np.array([0.0, 0.0, self.approach_height])
         a = self.env.base_env.interface.decoder.encode(self.params(offset))
@@ -162,10 +169,6 @@ class ScriptedTCPVel(ScriptedPolicy):
         self.gain = float(gain)
 
     def __call__(self, td):
-        import torch
-
-        from parl.control.reference import sat_norm
-
         base = self.env.base_env
         v = sat_norm(self.gain * self.target_rel(td), base.bounds.v_max)
         return torch.as_tensor(base.interface.encode(v), dtype=torch.float32)
@@ -187,10 +190,6 @@ class ScriptedTCPPose(ScriptedPolicy):
         self.speed = float("inf") if speed is None else float(speed)
 
     def __call__(self, td):
-        import torch
-
-        from parl.control.reference import sat_norm
-
         itf = self.env.base_env.interface
         delta = itf.decision_period * sat_norm(self.gain * self.target_rel(td), self.speed)
         return torch.as_tensor(itf.encode(np.clip(delta, itf.low, itf.high)), dtype=torch.float32)
@@ -249,10 +248,6 @@ class ScriptedTCPVelForce(ScriptedPolicy):
         self.force, self.gain, self.admittance = float(force), float(gain), float(admittance)
 
     def __call__(self, td):
-        import torch
-
-        from parl.control.reference import sat_norm
-
         base = self.env.base_env
         f_z = float(td["wrench"][2]) * base.obs_scale.force
         g = self.target_rel(td)
@@ -284,8 +279,6 @@ def run_scripted_episode(env, policy: ScriptedPolicy, hole_offset=None, estimate
     """One episode on `env` with the hole at `hole_offset` (m, x-y) and goal estimate error (m);
     `episode`: any other reset keywords of the env's task (for another task, its own instead of
     hole_offset). The result's "metrics" has every registered metric of the episode."""
-    from torchrl.envs.utils import step_mdp
-
     base = env.base_env
     if hole_offset is not None:
         episode["hole_offset"] = hole_offset
@@ -303,7 +296,6 @@ def run_scripted_episode(env, policy: ScriptedPolicy, hole_offset=None, estimate
         if bool(nxt.get("done").item()):
             break
         td = step_mdp(td)
-    from parl.evaluation.registry import episode_metrics
 
     s = base.sim
     tr = base.episode_trajectory()
@@ -329,10 +321,6 @@ def run_grid(policy_name: str, estimate_error_std: float = 0.0, trials: int = 1,
     set the noise (estimate_error_std and frozen_noise still draw and check the estimate errors)
     and its grid_episode says what a grid position means.
     """
-    from parl.envs.factory import make_env
-    from parl.control.reference import ReferenceBounds
-    from parl.tasks.peg_in_hole import TaskConfig
-
     if reference_bounds not in ("paper", "shared"):
         raise ValueError(f"reference_bounds={reference_bounds!r}: allowed: paper, shared")
 
@@ -414,10 +402,6 @@ def task_for_cli(name: str, estimate_error_std: float, frozen_noise: bool):
     """The config dataclass of conf/task/<name>.yaml with the CLI's noise (for peg_in_hole the
     config run_grid builds without one), its radial clearance in mm (None if it has none) and its
     own metrics' names."""
-    import dataclasses
-
-    from parl.config import compose, task_config, task_type
-
     cfg = compose([f"task={name}"], check=False)
     task = dataclasses.replace(task_config(cfg), goal_estimate_std=float(estimate_error_std),
                                frozen_noise=bool(frozen_noise))
@@ -428,8 +412,6 @@ def task_for_cli(name: str, estimate_error_std: float, frozen_noise: bool):
 
 def task_names() -> list[str]:
     """The task presets the CLI offers: the files of conf/task."""
-    from parl.paths import CONF_DIR
-
     return sorted(f.stem for f in Path(CONF_DIR, "task").glob("*.yaml"))
 
 
@@ -444,7 +426,6 @@ def main(argv=None) -> int:
                    help="paper: each interface its own bounds; shared: PA-RL's bounded reference for all")
     p.add_argument("--integration", choices=("tick", "update"), default="tick",
                    help="target integrated at every 1 ms tick, or one jump per reference update")
-    from parl.tasks.registry import DEFAULT_TASK
 
     p.add_argument("--task", choices=task_names(), default=DEFAULT_TASK,
                    help="the task (conf/task/<name>.yaml, its defaults; the noise flags above still apply)")

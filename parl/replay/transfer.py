@@ -53,15 +53,27 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import multiprocessing as mp
 import sys
 import time
 from pathlib import Path
 
+import mujoco
 import numpy as np
+import torch
+from omegaconf import OmegaConf
 
 from parl import code_trust
-from parl.deploy.robot import RobotState
-from parl.evaluation.registry import aggregate
+from parl.config import env_kwargs, upgrade_config
+from parl.deploy.franky_cell import FrankySimCell
+from parl.deploy.robot import RobotState, SafetyStop
+from parl.deploy.runtime import PolicyRuntime, load_spec, run_robot_episode
+from parl.deploy.sim_robot import SimRobot
+from parl.evaluation.registry import aggregate, episode_metrics
+from parl.export import export
+from parl.report.best import best_run_dir
+from parl.report.load import ReportError
+from parl.training.checkpoint import read_checkpoint
 
 PERTURBATIONS = ("friction_0.5", "friction_1.5", "ft_bias", "latency", "tilt")
 # franky_fr3: the other robot -- the same trial over libfranka's protocol on franky-sim's FR3
@@ -131,7 +143,6 @@ class LatentRobot:
 
 def perturb_sim(robot, p: dict) -> None:
     """Scale the contact friction and tilt the hole of a SimRobot's model (persistent across resets)."""
-    import mujoco
     m = robot.sim.m
     peg = (m.geom_contype == 2)          # class "peg" (assets/peg_in_hole.xml)
     env = (m.geom_conaffinity == 2)      # class "env": the hole block
@@ -162,7 +173,6 @@ class SortedObsPolicy:
         off, o = {}, 0
         for k in keys:
             off[k], o = o, o + dims[k]
-        import torch
         self.perm = torch.tensor([i for k in sorted(keys) for i in range(off[k], off[k] + dims[k])])
         self.policy = policy
 
@@ -177,11 +187,6 @@ def run_franky_trial(art, task, gains, start_mm, seed: int, sorted_obs: bool = F
     success_depth_tol / success_lateral_tol of the true goal, held success_hold) from the
     simulator's tip, forces from the cell's F/T sensor (noise-free: peak_force = peak_force_true),
     metrics at the 100 Hz command rate (SimRobot trials: 1 kHz)."""
-    from parl.deploy.franky_cell import FrankySimCell
-    from parl.deploy.robot import SafetyStop
-    from parl.deploy.runtime import PolicyRuntime, run_robot_episode
-    from parl.deploy.sim_robot import SimRobot
-
     ref = SimRobot(task, gains, seed=seed)                 # the paired trial's goal-estimate error
     ref.reset(hole_offset=-np.asarray(start_mm, float) / 1000.0)
     est_err = ref.goal_hat - ref.sim.goal
@@ -232,9 +237,6 @@ def run_franky_trial(art, task, gains, start_mm, seed: int, sorted_obs: bool = F
 def run_trial(art, task, gains, p: dict, start_mm, seed: int, sorted_obs: bool = False) -> dict:
     if p.get("robot") == "franky_fr3":
         return run_franky_trial(art, task, gains, start_mm, seed, sorted_obs)
-    from parl.deploy.runtime import PolicyRuntime, load_spec, run_robot_episode
-    from parl.deploy.sim_robot import SimRobot
-    from parl.evaluation.registry import episode_metrics
 
     # the robot follows the policy's target integration rule (policy.json reference.integration)
     integration = load_spec(art)["reference"].get("integration", "update")
@@ -269,7 +271,6 @@ def run_trial(art, task, gains, p: dict, start_mm, seed: int, sorted_obs: bool =
 
 def _job(args):
     art, task, gains, cond, k, start, seed, sorted_obs = args
-    import torch
     torch.set_num_threads(1)
     r = run_trial(art, task, gains, perturbations_of(cond), start, seed, sorted_obs)
     return {"condition": cond, "trial": k, "start_dx_mm": start[0], "start_dy_mm": start[1], **r}
@@ -326,10 +327,6 @@ def main(argv=None) -> int:
     code_trust.add_argument(ap)
     a = ap.parse_args(argv)
     code_trust.apply_arguments(a)
-    from parl.config import env_kwargs
-    from parl.export import export
-    from parl.report.load import ReportError
-    from parl.training.checkpoint import read_checkpoint
 
     conds = [c.strip() for c in a.conditions.split(",") if c.strip()]
     try:
@@ -339,15 +336,11 @@ def main(argv=None) -> int:
             raise ValueError(f"--grid={a.grid}: must be >= 1")
         run_dir = Path(a.run_dir)
         if a.action is not None:
-            from parl.report.best import best_run_dir
             run_dir, best = best_run_dir([run_dir], a.action)
             print(f"parl.replay.transfer: best {a.action} run: {run_dir} (eval success {best['success_rate']:.3f}, "
                   f"final distance {1000 * best['final_distance']:.1f} mm at step {best['step']})", file=sys.stderr)
         out = Path(a.out) if a.out else run_dir / "transfer"
         if a.artifact is not None:
-            from omegaconf import OmegaConf
-
-            from parl.config import upgrade_config
             cfg, art = upgrade_config(OmegaConf.load(run_dir / "config.yaml")), Path(a.artifact)
             if not (art / "policy.json").is_file():
                 raise FileNotFoundError(f"--artifact={art}: no policy.json there (a parl.export output dir)")
@@ -366,7 +359,6 @@ def main(argv=None) -> int:
     on_cell = [j for j in jobs if j[3] == "franky_fr3"]    # one franky-sim server at a time: serial
     jobs = [j for j in jobs if j[3] != "franky_fr3"]
     if a.workers > 1 and jobs:
-        import multiprocessing as mp
         with mp.get_context("spawn").Pool(a.workers) as pool:
             rows = pool.map(_job, jobs, chunksize=1)
     else:

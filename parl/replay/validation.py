@@ -44,13 +44,16 @@ and so do the contact-fidelity checks (issue #13); the exit status is 1 if any f
 """
 from __future__ import annotations
 
+import argparse
 import time
 
 import mujoco
 import numpy as np
 
+from parl.evaluation.metrics import peak_force_filtered, rms_acceleration, rms_acceleration_coarse
 from parl.evaluation.phases import FIRST_CONTACT_WINDOW_S, sliding_landing_speed
 from parl.tasks.peg_in_hole.rules import TaskConfig
+from parl.tasks.peg_in_hole.scene import hole_vertex_radius
 from parl.tasks.peg_in_hole.task import PegInHoleSim
 
 LEAD = 0.010
@@ -127,8 +130,6 @@ def press_and_slide(sim: PegInHoleSim, start_off, end_off, into_hole: bool = Fal
     slide (noise-free sensor), the top-face contacts with a tilted normal, A_RMS of the slide
     phase at 1 kHz and from 100 Hz samples, the ticks of the slide without any contact, and where
     the peg ended."""
-    from parl.evaluation.metrics import peak_force_filtered, rms_acceleration, rms_acceleration_coarse
-
     sim.reset(hole_offset=np.zeros(2), estimate_error=np.zeros(2))
     top = sim.hole_top.copy()
     a = top[:2] + np.asarray(start_off, dtype=float)
@@ -196,7 +197,6 @@ def press_and_slide(sim: PegInHoleSim, start_off, end_off, into_hole: bool = Fal
 
 def opening_radius(sim: PegInHoleSim) -> float:
     """Corner radius of the opening polygon plus the rim chamfer's width (the sim's block)."""
-    from parl.tasks.peg_in_hole.scene import hole_vertex_radius
     g = sim.task.geometry
     return hole_vertex_radius(g) + g.chamfer
 
@@ -520,7 +520,6 @@ def basic_checks(m: dict) -> list[tuple[str, bool, str]]:
 
 
 def main(argv=None) -> int:
-    import argparse
     argparse.ArgumentParser(prog="python -m parl.replay.validation",
                             description=__doc__.split("\n\n")[0].split(": ", 1)[1],
                             epilog="Takes no options.").parse_args(argv)

@@ -15,21 +15,22 @@ no traceback). The GL backend: $MUJOCO_GL if set, else the first of egl, osmesa 
 from __future__ import annotations
 
 import argparse
-
-from parl import code_trust
 import os
 import sys
 from pathlib import Path
 
+import numpy as np
+import torch
+
+from parl import code_trust
 from parl.sim.gl_backend import RenderUnavailable, pick_gl_backend
+from parl.training.checkpoint import CheckpointError, checkpoint_path, load_run_policy
 
 EXIT_NO_RENDER = 3
 
 
 def record_episode(env, actor, seed: int, hole_offset_m):
     """One deterministic episode; (times s, qpos per record, success, final distance m)."""
-    import numpy as np
-    import torch
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
     base = env.base_env
@@ -52,7 +53,6 @@ def record_episode(env, actor, seed: int, hole_offset_m):
 def render_frames(sim, ts, qs, fps: float, width: int, height: int):
     """Frames (H, W, 3 uint8) at ``fps``: each shows the last recorded qpos at or before its time."""
     import mujoco
-    import numpy as np
 
     from parl.sim.camera import allow_offscreen_size, overview_camera
 
@@ -106,7 +106,6 @@ def main(argv=None) -> int:
     code_trust.add_argument(p)
     a = p.parse_args(argv)
     code_trust.apply_arguments(a)
-    from parl.training.checkpoint import CheckpointError, checkpoint_path, load_run_policy
 
     run = Path(a.run)
     out = Path(a.out) if a.out else run / f"video_{Path(a.checkpoint).stem}.mp4"

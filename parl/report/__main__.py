@@ -19,7 +19,7 @@ matplotlib.use("Agg")
 
 from parl.report import figures as F  # noqa: E402
 from parl.report import tables as T  # noqa: E402
-from parl.report.load import ReportError, label, load  # noqa: E402
+from parl.report.load import ReportError, budget_warnings, label, load  # noqa: E402
 
 
 def write_statistics(groups, out, reps: int, seed: int, points: int = 50) -> str | None:
@@ -83,7 +83,6 @@ def build_report(paths, out, seed: int | None = None, window: int = 10, duplicat
             notes.append(skipped)
 
     runs_all = [r for rs in groups.values() for r in rs]
-    from parl.report.load import budget_warnings
     warn = budget_warnings(groups)
     for w in warn:
         print(f"parl.report: warning: {w}", file=sys.stderr)

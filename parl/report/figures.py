@@ -10,11 +10,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib import colormaps
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.patches import Circle
 from matplotlib.ticker import MaxNLocator, ScalarFormatter
 
-from parl.report.load import METHOD_ORDER, ReportError, Run, label
+from parl.report.load import METHOD_ORDER, ReportError, Run, budget_warnings, label
 from parl.report.summary import (MOTION_METRICS, best_checkpoint, cumulative_success_curves, eval_curves, mean_std,
                                  return_curves)
 
@@ -52,7 +54,6 @@ def _band(ax, curve, action, groups, scale=1.0, marker=None, bounds=(-np.inf, np
 def _budget_note(fig: Figure, groups) -> Figure:
     """The figure says itself when it pools budgets or compares methods at different ones
     (parl.report.load.budget_warnings), in red under its plots."""
-    from parl.report.load import budget_warnings
     warn = budget_warnings(groups)
     if warn:
         fig.text(0.005, 0.002, "Warning: " + " | ".join(warn), fontsize=7, color="red", ha="left", va="bottom",
@@ -138,7 +139,6 @@ def fig_endpoint_scatter(groups: dict[str, list[Run]]) -> Figure:
 
 
 def _circle(r_mm: float):
-    from matplotlib.patches import Circle
     return Circle((0, 0), r_mm, fill=False, ls="--", color="k", lw=0.9)
 
 
@@ -268,7 +268,6 @@ def fig_trajectories(run: Run, step: int | None = None) -> Figure:
 
 
 def _grid_colors(n: int):
-    from matplotlib import colormaps
     cm = colormaps["tab10"] if n <= 10 else colormaps["turbo"]
     return [cm(i) if n <= 10 else cm(i / max(1, n - 1)) for i in range(n)]
 

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import yaml
 from matplotlib.figure import Figure
 from rliable import metrics as rlm
 
@@ -92,8 +93,6 @@ def _mean(x) -> float:
 
 def identity(run_dir: Path) -> dict:
     """The run's name, condition, seed and task (from its config.yaml)."""
-    import yaml
-
     config = yaml.safe_load((run_dir / "config.yaml").read_text())
     # a config naming no task is peg-in-hole's (parl.tasks.registry.DEFAULT_TASK, a layer above)
     task = ((config.get("env") or {}).get("task") or {}).get("name") or PAPER_TASK

@@ -23,8 +23,10 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from matplotlib.figure import Figure
 
-from parl.report.load import ReportError, label, load
+from parl.report.figures import _steps_axis, color, save
+from parl.report.load import ReportError, label, load, method_sort_key
 from parl.report.statistics import curve_grid, interpolate_onto, run_checkpoints
 
 DEFAULT_POINTS = 41
@@ -106,11 +108,6 @@ def figure(ref: dict, cand: dict, names=("reference", "candidate"), grid_points:
     """One panel per method found on both sides (runs as parl.report.load.load gives them): every
     full-length reference seed's success curve (thin), their mean (dashed) and each candidate run
     (thick), on the grid the deviations use."""
-    from matplotlib.figure import Figure
-
-    from parl.report.figures import _steps_axis, color
-    from parl.report.load import method_sort_key
-
     methods = sorted((a for a in ref if a in cand), key=method_sort_key)
     if not methods:
         raise ReportError("no method has runs on both sides")
@@ -187,7 +184,6 @@ def main(argv=None) -> int:
     else:
         print(text, end="")
     if args.figure:
-        from parl.report.figures import save
         save(figure(ref, cand, names, args.points), args.figure)
     return 0
 

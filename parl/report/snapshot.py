@@ -17,7 +17,9 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-from parl.report.load import ReportError, find_run_dirs
+from parl.report.conditions import condition
+from parl.report.load import ReportError, find_run_dirs, load_run
+from parl.report.summary import best_checkpoint
 
 SMALL_FILES = ("config.yaml", "train.csv", "eval.csv", "summary.json")
 # What parl.replay.heldout adds to a run: its rows and figures, and the exported policies of
@@ -35,7 +37,6 @@ def snapshot_name(run_dir: Path, by_condition: bool = False) -> str:
     cfg = OmegaConf.load(run_dir / "config.yaml")
     if not by_condition:
         return f"{cfg.action.name}_s{cfg.seed}"
-    from parl.report.conditions import condition
     name = condition(OmegaConf.to_container(cfg, resolve=True))
     return "".join(c if c.isalnum() or c in "+-." else "_" for c in name).replace("__", "_") + f"_s{cfg.seed}"
 
@@ -43,9 +44,6 @@ def snapshot_name(run_dir: Path, by_condition: bool = False) -> str:
 def copy_best_trajectory(run_dir: Path, dest: Path) -> list[str]:
     """The saved evaluation trajectories of the run's best checkpoint (best.pt's rule), ~1-2 MB:
     what the notebooks' trajectory cells draw."""
-    from parl.report.load import load_run
-    from parl.report.summary import best_checkpoint
-
     best = best_checkpoint(load_run(run_dir))
     src = run_dir / "trajectories" / f"eval_{int(best['step']):09d}.npz" if best else None
     if src is None or not src.is_file():

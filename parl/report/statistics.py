@@ -38,7 +38,9 @@ from rliable import metrics as rlm
 
 from parl.evaluation import registry
 from parl.evaluation.selection import select_best_checkpoint
+from parl.report.figures import color, save
 from parl.report.load import METHOD_ORDER, PA_RL, Run, label, load
+from parl.report.summary import pick_best_baseline
 
 
 
@@ -414,8 +416,6 @@ def aggregate_table(groups, ckpt: pd.DataFrame, bs: Bootstrap) -> pd.DataFrame:
 def best_baseline(agg: pd.DataFrame) -> str | None:
     """The best baseline by parl.report.summary.pick_best_baseline (the one rule), from the IQM
     best-checkpoint success rate and mean best-checkpoint final distance rows of `agg`."""
-    from parl.report.summary import pick_best_baseline
-
     t = agg[(agg["checkpoint"] == "best") & (agg["statistic"] == "IQM") & (agg["n_seeds"] > 0)]
     return pick_best_baseline((r.method, r.success_pct, r.final_distance_mm) for r in t.itertuples())
 
@@ -649,8 +649,6 @@ def wide_span(curves: pd.DataFrame) -> bool:
 def fig_curves(st: Statistics, statistic: str = "iqm") -> Figure:
     """Success rate (%) against decisions, physics steps, gradient steps and wall clock: the
     across-seed IQM (or mean) and its bootstrap CI band per method."""
-    from parl.report.figures import color
-
     if statistic not in ("iqm", "mean"):
         raise ValueError("statistic must be 'iqm' or 'mean'")
     fig = Figure(figsize=(16, 4.0), layout="constrained")
@@ -818,8 +816,6 @@ def markdown(st: Statistics, figure: str | None = "success_curves.png") -> str:
 def write(st: Statistics, out) -> Path:
     """statistics.md, aggregate.csv, improvement.csv, first_100.csv, motion_quality.csv,
     checkpoints.csv, curves_<x>.csv and success_curves.png into ``out``; returns statistics.md."""
-    from parl.report.figures import save
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     st.aggregate.to_csv(out / "aggregate.csv", index=False)

@@ -9,8 +9,11 @@ import itertools
 import numpy as np
 import torch
 from tensordict import TensorDict
+from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.modules import ProbabilisticActor
 
+from parl.agents.deterministic import plain_policy
 from parl.envs.factory import interface_transform
 from parl.envs.impedance import ImpedanceEnv
 from parl.evaluation.registry import episode_metrics
@@ -43,11 +46,7 @@ def observation_policy(policy):
     DETERMINISTIC path, without building a distribution and a TensorDict per decision); any other
     TensorDict policy is called on {"observation": obs} under DETERMINISTIC exploration; anything
     else is taken to map observations to actions already."""
-    from tensordict.nn import TensorDictModuleBase
-    from torchrl.modules import ProbabilisticActor
-
     if isinstance(policy, ProbabilisticActor):
-        from parl.agents.deterministic import plain_policy
         return plain_policy(policy)
     if not isinstance(policy, TensorDictModuleBase):
         return policy

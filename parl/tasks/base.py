@@ -54,7 +54,7 @@ from __future__ import annotations
 
 import dataclasses
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, ClassVar
 
 import numpy as np
@@ -298,8 +298,6 @@ def register(cls: type[Task]) -> type[Task]:
     if cls.observer is not None:
         OBSERVERS.setdefault(cls.name, cls.observer)
     if cls.metrics:
-        from dataclasses import replace
-
         from parl.evaluation import registry
         for m in cls.metrics:   # columns of this task's runs only (Metric.task)
             if m.name not in registry.names():

@@ -5,6 +5,9 @@ a policy file names (task_observer, for the robot runtime). Apart from parl.task
 the contract imports none of the tasks it describes."""
 from __future__ import annotations
 
+import importlib
+import sys
+
 from parl.plugins import Registry
 from parl.tasks.base import OBSERVERS, TASKS, StateObserver, Task, register
 
@@ -43,7 +46,6 @@ def task_for_config(cfg) -> type[Task]:
     for cls in TASKS.values():
         if type(cfg) is cls.config_cls:
             return cls
-    import sys
     mod = sys.modules.get(type(cfg).__module__)
     for obj in vars(mod).values() if mod is not None else ():
         if isinstance(obj, type) and issubclass(obj, Task) and getattr(obj, "config_cls", None) is type(cfg):
@@ -93,8 +95,6 @@ def _builtin_of(module: str) -> str | None:
 
 
 def _builtin(name: str | None = None) -> None:
-    import importlib
-
     import parl.tasks.peg_in_hole.task  # noqa: F401 - registers peg_in_hole
     if name in BUILTIN:
         importlib.import_module(BUILTIN[name])

@@ -28,6 +28,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import torch
+from omegaconf import OmegaConf
+
+from parl.agents.learner import build_learner
 
 # The checkpoint names of the CLIs (--checkpoint best|last) and the files they read.
 CHECKPOINTS = {"best": "best.pt", "last": "checkpoint.pt"}
@@ -166,8 +169,6 @@ def read_checkpoint(run_dir, checkpoint: str = "best"):
     :func:`checkpoint_path`). The config is the one saved in the checkpoint, else the run's
     config.yaml. CheckpointError naming the file when the checkpoint is missing or unreadable, or
     there is no config."""
-    from omegaconf import OmegaConf
-
     run_dir = Path(run_dir)
     path = checkpoint_path(run_dir, checkpoint)
     if not path.is_file():
@@ -200,7 +201,6 @@ def build_policy(cfg, ck: dict, path="checkpoint", seed: int | None = None):
     "actor" state dict (best.pt) or, without one, the whole learner state (checkpoint.pt). The
     learner's policy is in eval mode. CheckpointError naming ``path`` when the config builds no env
     or learner, or the weights do not match the networks the config describes."""
-    from parl.agents.learner import build_learner
     from parl.config import env_kwargs
     from parl.envs.factory import make_env
 

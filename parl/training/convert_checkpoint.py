@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from omegaconf import OmegaConf
 
 from parl.training.checkpoint import CheckpointError, UnsafeCheckpoint, check_plain, load, save_atomic
 
@@ -37,7 +38,6 @@ def files_of(target: Path) -> list[Path]:
 
 def to_data(obj):
     """obj with every numpy array, numpy scalar, numpy RNG state tuple and OmegaConf node made data."""
-    from omegaconf import OmegaConf
     if OmegaConf.is_config(obj):
         return OmegaConf.to_container(obj, resolve=True)
     if isinstance(obj, tuple) and len(obj) == 5 and obj[0] == "MT19937" and isinstance(obj[1], np.ndarray):

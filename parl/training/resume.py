@@ -11,6 +11,7 @@ import json
 import time
 from pathlib import Path
 
+from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import DictConfig, OmegaConf
 
 # Top-level fields that do not change what a run computes: a run dir may be continued with other
@@ -83,7 +84,6 @@ def command_line_fields(cli_cfg: DictConfig, overrides) -> dict:
     composed. hydra.* and NON_IDENTITY keys are left out. An override that selects a preset
     (experiment=..., tuned_set=...: no key of its own) makes the whole composed config the
     command line's: `resume=<dir>` with the run's original command line compares it all."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
     out, whole = {}, False
     for o in OverridesParser.create().parse_overrides(list(overrides)):
         key = o.key_or_group

@@ -10,11 +10,10 @@ import argparse
 import sys
 
 from parl.control.apf import DEFAULT_EPS, DEFAULT_LENGTH_SCALE, APFDecoder
+from parl.viz.field import plot_apf_field, representative_params
 
 
 def _field(args: argparse.Namespace) -> int:
-    from parl.viz.field import plot_apf_field, representative_params
-
     if args.action is None:
         params = representative_params()
     else:

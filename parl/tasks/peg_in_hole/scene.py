@@ -27,6 +27,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from parl.sim.robot_scene import robot_scene_xml
+
 # The paper's scene as written by assets/make_scene.py (for tools that read an MJCF file);
 # resolved from the package location, not the cwd: Hydra may chdir into the run dir.
 ASSET_PATH = Path(__file__).resolve().parents[3] / "assets" / "peg_in_hole.xml"
@@ -315,6 +317,5 @@ def tool_lines(g: BlockGeometry = PAPER) -> list[str]:
 
 def scene_xml(g: BlockGeometry = PAPER) -> str:
     """The whole MJCF: the robot (parl.sim.robot_scene) with this peg and block."""
-    from parl.sim.robot_scene import robot_scene_xml
     return robot_scene_xml("panda_peg_in_hole", "assets/make_scene.py" if g == PAPER else "parl.tasks.peg_in_hole.scene",
                            mesh_assets(g), contact_classes(), world_xml(g), "peg", tool_lines(g))

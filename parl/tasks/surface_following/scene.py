@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from parl.sim.robot_scene import robot_scene_xml
+
 PLATE_TOP = np.array([0.5, 0.0, 0.20])   # nominal centre of the plate's top face (the path's centre), m
 PLATE_THICKNESS = 0.02
 # the plate reaches this far beyond the farthest path (x) and offset (y): the tip starts and
@@ -48,6 +50,5 @@ def tool_lines() -> list[str]:
 
 def scene_xml(path_length: float, offset_range: float) -> str:
     """The whole MJCF: the robot (parl.sim.robot_scene) with the probe and a plate sized for the path."""
-    from parl.sim.robot_scene import robot_scene_xml
     return robot_scene_xml("panda_surface_following", "parl.tasks.surface_following.scene", "", contact_classes(),
                            world_xml(path_length, offset_range), "probe", tool_lines())
