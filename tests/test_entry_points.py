@@ -1,5 +1,5 @@
-"""Entry points: every console script of pyproject.toml and every module or script with a
-`__main__` answers --help with its usage and exit status 0 without starting any work, and
+"""Entry points: every console script of pyproject.toml and every module or script (scripts/, and
+the study scripts kept beside their results under docs/results/) with a `__main__` answers --help with its usage and exit status 0 without starting any work, and
 parl-train's Hydra tab completion works.
 
 The console scripts are written here as pip writes them (shebang to this interpreter, import the
@@ -31,12 +31,12 @@ HELP_CPU_S = 20.0
 def _mains() -> list[str]:
     """Modules (dotted) and scripts (paths) that run something under `if __name__ == "__main__"`."""
     found = []
-    for base in ("parl", "parl_bench", "scripts"):
+    for base in ("parl", "parl_bench", "scripts", "docs/results"):
         for f in sorted((ROOT / base).rglob("*.py")):
             if re.search(r'^if __name__ == "__main__":', f.read_text(), re.M) is None:
                 continue
             rel = f.relative_to(ROOT)
-            if base == "scripts":
+            if base in ("scripts", "docs/results"):
                 found.append(str(rel))
             else:
                 found.append(".".join(rel.with_suffix("").parts).removesuffix(".__main__"))

@@ -1,4 +1,4 @@
-"""scripts/landing_touches.py: the slide-direction classes, the per-run summary, the refusal of
+"""docs/results/confirmatory/landing_touches.py: the slide-direction classes, the per-run summary, the refusal of
 a run without a held-out evaluation or of a pick without weights, and the replay of a committed
 export reproducing the committed per-episode rows."""
 from __future__ import annotations
@@ -10,7 +10,8 @@ import pandas as pd
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-spec = importlib.util.spec_from_file_location("landing_touches", ROOT / "scripts" / "landing_touches.py")
+SCRIPT = ROOT / "docs" / "results" / "confirmatory" / "landing_touches.py"   # beside the study's page
+spec = importlib.util.spec_from_file_location("landing_touches", SCRIPT)
 L = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(L)
 

@@ -1,6 +1,6 @@
 """Which impedance law should FrankyRobot run? One commanded trajectory, three robots.
 
-    PYTHONPATH=$PWD .venv/bin/python scripts/franky_law_comparison.py [--out docs/results/franky/law_comparison.json]
+    PYTHONPATH=$PWD .venv/bin/python docs/results/franky/franky_law_comparison.py [--out docs/results/franky/law_comparison.json]
 
 The same 100 Hz equilibrium trajectory (relative to each robot's start tip: 0.5 s hold, 20 mm
 along +x at 20 mm/s, 20 mm down at 20 mm/s, 0.5 s hold; free space, no contact), nominal gains

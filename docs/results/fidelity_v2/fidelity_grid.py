@@ -3,7 +3,7 @@
 motion-quality metrics of parl.evaluation.metrics: the scripted-policy figures of docs/design.md,
 "Metrics" (what the tiled block moved).
 
-    PYTHONPATH=. OMP_NUM_THREADS=1 python scripts/fidelity_grid.py [--policies apf tcp_vel] [--label txt] [--xml scene.xml]
+    PYTHONPATH=. OMP_NUM_THREADS=1 python docs/results/fidelity_v2/fidelity_grid.py [--policies apf tcp_vel] [--label txt] [--xml scene.xml]
 """
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 estimated goal, no search) on two task presets' blocks: how much of a grid they insert when the
 goal estimate is exact and when it carries Table I's 1.5 mm error.
 
-    python scripts/tight_clearance_scripted.py [--presets peg_in_hole peg_in_hole_tight]
+    python docs/results/tight_clearance/tight_clearance_scripted.py [--presets peg_in_hole peg_in_hole_tight]
         [--policies apf tcp_vel tcp_pose] [--errors 0 0.0015] [--seed 0] [--json out.json]
 """
 from __future__ import annotations

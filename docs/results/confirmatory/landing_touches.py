@@ -1,6 +1,6 @@
 """Where and how does a held-out episode first touch the block?
 
-  python scripts/landing_touches.py RUN_DIR [RUN_DIR ...] [--pick selected|last|earliest] [--from-exports] [--csv out.csv]
+  python docs/results/confirmatory/landing_touches.py RUN_DIR [RUN_DIR ...] [--pick selected|last|earliest] [--from-exports] [--csv out.csv]
 
 Replays the held-out episodes of a run's pick (the seeds and hole offsets of its heldout.json,
 parl.rollout.grid) with the policy's deterministic actions and classifies each first touch

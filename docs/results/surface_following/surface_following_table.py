@@ -2,7 +2,7 @@
 evaluation's means (eval.csv) and the training episodes (train.csv) of every run dir under the
 sweep dirs given.
 
-    python scripts/surface_following_table.py outputs/multirun/surface_following_small [...] --out runs.csv
+    python docs/results/surface_following/surface_following_table.py outputs/multirun/surface_following_small [...] --out runs.csv
 """
 from __future__ import annotations
 

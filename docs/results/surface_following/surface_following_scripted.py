@@ -3,7 +3,7 @@ path offsets (-50, 0, 50 mm), one episode per cell, on the nominal flat plate wi
 estimate (frozen noise) and on drawn plates (height, tilt, the 1 mm estimate error, observation
 and F/T noise: the task's defaults), through parl.replay.scripted.run_grid.
 
-    python scripts/surface_following_scripted.py [--policies apf_direct tcp_vel_force apf_hover tcp_vel_direct]
+    python docs/results/surface_following/surface_following_scripted.py [--policies apf_direct tcp_vel_force apf_hover tcp_vel_direct]
         [--seed 0] [--json out.json]
 """
 from __future__ import annotations

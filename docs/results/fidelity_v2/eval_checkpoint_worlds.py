@@ -1,7 +1,7 @@
 """Evaluate one trained checkpoint on the 27-episode grid in several simulated worlds (issue #13):
 the scene file and the APF eps are swapped, the policy and the evaluation seeds are not.
 
-    PYTHONPATH=. OMP_NUM_THREADS=1 python scripts/eval_checkpoint_worlds.py RUN_DIR \
+    PYTHONPATH=. OMP_NUM_THREADS=1 python docs/results/fidelity_v2/eval_checkpoint_worlds.py RUN_DIR \
         [--xml label=path ...] [--eps-mm label=mm ...]
 
 Each --xml runs the grid with the run's own action config (its eps, e.g. the pre-#13 1e-6
