@@ -2,7 +2,9 @@
 3x3 grid evaluation of hole offsets (a task's grid positions: its grid_episode).
 
 Hand-written controllers, each driving the real TorchRL env through its normalized action
-(the same path a learned policy takes):
+(the same path a learned policy takes), each a ScriptedPolicy registered under its name
+(`@register(name)`; `make_policy(name)` builds it with its defaults, `--policy name` runs it; a
+policy from outside parl registers the same way from its own module):
 
 * ``apf``: a hand-set potential field. One linear attractor (weight 0.5), both Gaussian
   attractors switched off (weight 0), mapped to the normalized action with the interface's
@@ -47,16 +49,50 @@ from __future__ import annotations
 
 import abc
 import argparse
+import dataclasses
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import torch
+from torchrl.envs.utils import step_mdp
+
+from parl.config import compose, task_config, task_type
+from parl.control.apf import APFParams
+from parl.control.reference import ReferenceBounds, sat_norm
+from parl.envs.factory import make_env
+from parl.evaluation.registry import episode_metrics
+from parl.paths import CONF_DIR
+from parl.plugins import Registry
+from parl.tasks.peg_in_hole import TaskConfig
+from parl.tasks.registry import DEFAULT_TASK
 
 GRID_MM = (-50.0, 0.0, 50.0)
-POLICIES = ("apf", "tcp_vel", "tcp_pose", "tcp_pose_full", "apf_direct", "tcp_vel_direct", "apf_hover",
-            "tcp_vel_force")
+# name -> class, in registration order: the `--policy` choices (register, make_policy)
+SCRIPTED: dict[str, type["ScriptedPolicy"]] = {}
+_PLUGINS = Registry("policy", "scripted policy",
+                    lambda obj: isinstance(obj, type) and issubclass(obj, ScriptedPolicy),
+                    "a subclass of parl.replay.scripted.ScriptedPolicy", SCRIPTED, named_only=True)
+
+
+def register(name: str):
+    """Class decorator: `make_policy(name)` (and `--policy name`) builds the class with its
+    defaults. parl's own policies register below; one from outside registers from its own module,
+    imported before make_policy or main is called. TypeError for a class that is no ScriptedPolicy;
+    ValueError for a name another class has."""
+    def deco(cls):
+        if not _PLUGINS.accepts(cls):
+            raise TypeError(f"register({name!r}): {cls!r} is not {_PLUGINS.requirement}")
+        return _PLUGINS.add(name, cls)
+    return deco
+
+
+def make_policy(name: str) -> "ScriptedPolicy":
+    """The scripted policy registered as `name`, with its defaults; ValueError naming the
+    registered names for an unknown one."""
+    return _PLUGINS.get(name)()
 
 
 class ScriptedPolicy(abc.ABC):
@@ -95,6 +131,7 @@ class ScriptedPolicy(abc.ABC):
         """Write the normalized action for the observation in `td` (TorchRL policy call)."""
 
 
+@register("apf")
 class ScriptedAPF(ScriptedPolicy):
     """Linear attractor at the waypoint (offset relative to the estimated goal), Gaussians off."""
 
@@ -105,8 +142,6 @@ class ScriptedAPF(ScriptedPolicy):
         self.linear_weight = float(linear_weight)
 
     def params(self, offset: np.ndarray):
-        from parl.control.apf import APFParams
-
         dec = self.env.base_env.interface.decoder
         n = dec.num_gaussians
         offsets = np.zeros((n + 1, 3))
@@ -115,22 +150,13 @@ class ScriptedAPF(ScriptedPolicy):
         return APFParams(offsets=offsets, weights=np.r_[self.linear_weight, np.zeros(n)], sigmas=sig)
 
     def __call__(self, td):
-        import torch
-
         self.target_rel(td)   # updates the phase from the observation
         offset = np.zeros(3) if self.descending else np.array([0.0, 0.0, self.approach_height])
         a = self.env.base_env.interface.decoder.encode(self.params(offset))
         return torch.as_tensor(a, dtype=torch.float32)
 
 
-class ScriptedAPFHover(ScriptedAPF):
-    """The linear attractor held approach_height above the estimated goal for the whole episode:
-    it never descends (a policy that stays in the air)."""
-
-    def target_rel(self, td) -> np.ndarray:
-        return self.goal_rel(td) + np.array([0.0, 0.0, self.approach_height])
-
-
+@register("tcp_vel")
 class ScriptedTCPVel(ScriptedPolicy):
     """Proportional velocity towards the waypoint, saturated to the interface's norm bound."""
 
@@ -143,15 +169,12 @@ class ScriptedTCPVel(ScriptedPolicy):
         self.gain = float(gain)
 
     def __call__(self, td):
-        import torch
-
-        from parl.control.reference import sat_norm
-
         base = self.env.base_env
         v = sat_norm(self.gain * self.target_rel(td), base.bounds.v_max)
         return torch.as_tensor(base.interface.encode(v), dtype=torch.float32)
 
 
+@register("tcp_pose")
 class ScriptedTCPPose(ScriptedPolicy):
     """Target increment towards the waypoint: T * sat_speed(gain * (target - tip)), clipped to
     +-2 mm (speed None: no pace of its own, only the clip)."""
@@ -167,15 +190,48 @@ class ScriptedTCPPose(ScriptedPolicy):
         self.speed = float("inf") if speed is None else float(speed)
 
     def __call__(self, td):
-        import torch
-
-        from parl.control.reference import sat_norm
-
         itf = self.env.base_env.interface
         delta = itf.decision_period * sat_norm(self.gain * self.target_rel(td), self.speed)
         return torch.as_tensor(itf.encode(np.clip(delta, itf.low, itf.high)), dtype=torch.float32)
 
 
+@register("tcp_pose_full")
+class ScriptedTCPPoseFull(ScriptedTCPPose):
+    """``tcp_pose`` without a pace of its own: TCP-Pose's whole +-2 mm per decision."""
+
+    def __init__(self, speed: float | None = None, **kw):
+        super().__init__(speed=speed, **kw)
+
+
+@register("apf_direct")
+class ScriptedAPFDirect(ScriptedAPF):
+    """``apf`` with its attractor at the estimated goal from the start (no approach waypoint)."""
+
+    def __init__(self, approach_height: float = 0.0, **kw):
+        super().__init__(approach_height=approach_height, **kw)
+
+
+@register("tcp_vel_direct")
+class ScriptedTCPVelDirect(ScriptedTCPVel):
+    """``tcp_vel`` towards the estimated goal from the start (no approach waypoint)."""
+
+    def __init__(self, approach_height: float = 0.0, **kw):
+        super().__init__(approach_height=approach_height, **kw)
+
+
+@register("apf_hover")
+class ScriptedAPFHover(ScriptedAPF):
+    """The linear attractor held approach_height (15 mm) above the estimated goal for the whole
+    episode: it never descends (a policy that stays in the air)."""
+
+    def __init__(self, approach_height: float = 0.015, **kw):
+        super().__init__(approach_height=approach_height, **kw)
+
+    def target_rel(self, td) -> np.ndarray:
+        return self.goal_rel(td) + np.array([0.0, 0.0, self.approach_height])
+
+
+@register("tcp_vel_force")
 class ScriptedTCPVelForce(ScriptedPolicy):
     """Force-controlled velocity for a task whose goal lies below a surface: v_z = admittance (f_z -
     force) from the measured force along the tool (+f_z: the push), saturated to v_max first, and
@@ -192,10 +248,6 @@ class ScriptedTCPVelForce(ScriptedPolicy):
         self.force, self.gain, self.admittance = float(force), float(gain), float(admittance)
 
     def __call__(self, td):
-        import torch
-
-        from parl.control.reference import sat_norm
-
         base = self.env.base_env
         f_z = float(td["wrench"][2]) * base.obs_scale.force
         g = self.target_rel(td)
@@ -203,26 +255,6 @@ class ScriptedTCPVelForce(ScriptedPolicy):
         v_z = float(np.clip(self.admittance * (f_z - self.force), -v_max, v_max))
         v_xy = sat_norm(self.gain * g[:2], np.sqrt(max(v_max * v_max - v_z * v_z, 0.0)))
         return torch.as_tensor(base.interface.encode(np.r_[v_xy, v_z]), dtype=torch.float32)
-
-
-def make_policy(name: str) -> ScriptedPolicy:
-    if name == "apf":
-        return ScriptedAPF()
-    if name == "tcp_vel":
-        return ScriptedTCPVel()
-    if name == "tcp_pose":
-        return ScriptedTCPPose()
-    if name == "tcp_pose_full":
-        return ScriptedTCPPose(speed=None)
-    if name == "apf_direct":
-        return ScriptedAPF(approach_height=0.0)
-    if name == "tcp_vel_direct":
-        return ScriptedTCPVel(approach_height=0.0)
-    if name == "apf_hover":
-        return ScriptedAPFHover(approach_height=0.015)
-    if name == "tcp_vel_force":
-        return ScriptedTCPVelForce()
-    raise ValueError(f"policy={name!r}: allowed: {list(POLICIES)}")
 
 
 @dataclass
@@ -247,8 +279,6 @@ def run_scripted_episode(env, policy: ScriptedPolicy, hole_offset=None, estimate
     """One episode on `env` with the hole at `hole_offset` (m, x-y) and goal estimate error (m);
     `episode`: any other reset keywords of the env's task (for another task, its own instead of
     hole_offset). The result's "metrics" has every registered metric of the episode."""
-    from torchrl.envs.utils import step_mdp
-
     base = env.base_env
     if hole_offset is not None:
         episode["hole_offset"] = hole_offset
@@ -266,7 +296,6 @@ def run_scripted_episode(env, policy: ScriptedPolicy, hole_offset=None, estimate
         if bool(nxt.get("done").item()):
             break
         td = step_mdp(td)
-    from parl.evaluation.registry import episode_metrics
 
     s = base.sim
     tr = base.episode_trajectory()
@@ -292,10 +321,6 @@ def run_grid(policy_name: str, estimate_error_std: float = 0.0, trials: int = 1,
     set the noise (estimate_error_std and frozen_noise still draw and check the estimate errors)
     and its grid_episode says what a grid position means.
     """
-    from parl.envs.factory import make_env
-    from parl.control.reference import ReferenceBounds
-    from parl.tasks.peg_in_hole import TaskConfig
-
     if reference_bounds not in ("paper", "shared"):
         raise ValueError(f"reference_bounds={reference_bounds!r}: allowed: paper, shared")
 
@@ -377,10 +402,6 @@ def task_for_cli(name: str, estimate_error_std: float, frozen_noise: bool):
     """The config dataclass of conf/task/<name>.yaml with the CLI's noise (for peg_in_hole the
     config run_grid builds without one), its radial clearance in mm (None if it has none) and its
     own metrics' names."""
-    import dataclasses
-
-    from parl.config import compose, task_config, task_type
-
     cfg = compose([f"task={name}"], check=False)
     task = dataclasses.replace(task_config(cfg), goal_estimate_std=float(estimate_error_std),
                                frozen_noise=bool(frozen_noise))
@@ -391,14 +412,12 @@ def task_for_cli(name: str, estimate_error_std: float, frozen_noise: bool):
 
 def task_names() -> list[str]:
     """The task presets the CLI offers: the files of conf/task."""
-    from parl.paths import CONF_DIR
-
     return sorted(f.stem for f in Path(CONF_DIR, "task").glob("*.yaml"))
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m parl.replay.scripted", description=__doc__.split("\n\n")[0])
-    p.add_argument("--policy", choices=POLICIES, default="apf")
+    p.add_argument("--policy", choices=tuple(SCRIPTED), default="apf")
     p.add_argument("--estimate-error-std", type=float, default=0.0, help="goal estimate error std per axis, m")
     p.add_argument("--trials", type=int, default=1, help="episodes per grid cell")
     p.add_argument("--seed", type=int, default=0)
@@ -407,7 +426,6 @@ def main(argv=None) -> int:
                    help="paper: each interface its own bounds; shared: PA-RL's bounded reference for all")
     p.add_argument("--integration", choices=("tick", "update"), default="tick",
                    help="target integrated at every 1 ms tick, or one jump per reference update")
-    from parl.tasks.registry import DEFAULT_TASK
 
     p.add_argument("--task", choices=task_names(), default=DEFAULT_TASK,
                    help="the task (conf/task/<name>.yaml, its defaults; the noise flags above still apply)")
