@@ -18,7 +18,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from parl.agents.learner import algo_config
 from parl.config_fields import ConfigError, build_dataclass
-from parl.config_schema import BUDGET_UNITS, TopConfig, store_defaults, top_fields
+from parl.config_schema import BUDGET_UNITS, TopConfig, parl_defaults, store_defaults, top_fields
 from parl.evaluation.config import EvalConfig
 from parl.training.loggers import LoggerConfig
 from parl.control.reference import ReferenceBounds
@@ -455,8 +455,29 @@ def run_config(cfg) -> RunConfig:
     return RunConfig(top=top, algo=a, eval=e, logger=logger, env=env, tree=tree)
 
 
+_ABSENT = object()
+
+
+def check_complete(cfg) -> None:
+    """ConfigError naming the first declared field a composed config lacks: one deleted on the
+    command line (`~algo.lr`, `~budget`) is refused rather than run with its default unseen
+    (a stored config of an older parl lacks fields on purpose: run_config fills them)."""
+    def walk(node, prefix):
+        for k, v in node.items():
+            if k == "cls":
+                continue
+            key = f"{prefix}{k}"
+            if OmegaConf.select(cfg, key, default=_ABSENT, throw_on_missing=False) is _ABSENT:
+                raise ConfigError(f"{key}: missing (deleted); the run needs it: give it a value (parl-train --help "
+                                  "lists each field's default)")
+            if isinstance(v, dict):
+                walk(v, key + ".")
+    walk(parl_defaults(), "")
+
+
 def validate(cfg) -> RunConfig:
-    """run_config(cfg): ConfigError naming the field unless every check passes."""
+    """A composed config's checks: every declared field present (check_complete), then run_config."""
+    check_complete(cfg)
     return run_config(cfg)
 
 

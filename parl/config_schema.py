@@ -14,10 +14,20 @@ add fields of its own, which its own dataclass then checks (parl.config.run_conf
 """
 from __future__ import annotations
 
+import textwrap
 from dataclasses import dataclass, field
 from typing import Any, List, Optional
 
-from parl.config_fields import AT_LEAST_1, NON_NEGATIVE, SEED, Range, defaults_of, setting
+from hydra.core.config_store import ConfigStore
+
+from parl.agents.sac_config import SACConfig
+from parl.config_fields import AT_LEAST_1, NON_NEGATIVE, SEED, Range, defaults_of, docs_of, legacy_of, setting
+from parl.control.reference import ReferenceBounds
+from parl.evaluation.config import EvalConfig
+from parl.sim.impedance import ImpedanceGains
+from parl.tasks.base import ObsScale
+from parl.tasks.registry import BUILTIN, task_class
+from parl.training.loggers import LoggerConfig
 
 BUDGET_UNITS = ("decisions", "physics_steps")
 DEVICES = ("cpu", "cuda", "auto")
@@ -73,12 +83,6 @@ def top_fields(cfg) -> dict:
 
 def parl_defaults() -> dict:
     """Every default parl declares outside the action and task groups, as one tree."""
-    from parl.agents.sac_config import SACConfig
-    from parl.control.reference import ReferenceBounds
-    from parl.evaluation.config import EvalConfig
-    from parl.sim.impedance import ImpedanceGains
-    from parl.tasks.base import ObsScale
-    from parl.training.loggers import LoggerConfig
     top = {k: v for k, v in defaults_of(TopConfig).items() if k not in GROUPS}
     # algo.cls, like env.task's name and cls, chooses code rather than configuring it: a learner
     # file sets it where it needs it (an unset one stays out of the stored config, as before)
@@ -90,19 +94,12 @@ def parl_defaults() -> dict:
 
 def task_defaults() -> dict[str, dict]:
     """name -> the defaults of each task parl ships (its config class)."""
-    from parl.tasks.registry import BUILTIN, task_class
     return {name: defaults_of(task_class(name).config_cls) for name in BUILTIN}
 
 
 def fields_help(width: int = 110) -> str:
     """One line per documented field (`group.field=default  doc`), from the same dataclasses that
     declare them: the fields section of `parl-train --help` ($ doubled: the help is a string.Template)."""
-    import textwrap
-
-    from parl.agents.sac_config import SACConfig
-    from parl.config_fields import docs_of
-    from parl.evaluation.config import EvalConfig
-    from parl.training.loggers import LoggerConfig
 
     def shown(v) -> str:
         return "null" if v is None else str(v).lower() if isinstance(v, bool) else \
@@ -127,11 +124,6 @@ def implied_values(tree: dict) -> dict[str, object]:
     names (env.task.name, default peg_in_hole): what a config that lacks the field runs with (its
     legacy value where its setting declares one, else its default). A stored config of an older
     parl is compared with today's through it (parl.training.resume)."""
-    from parl.config_fields import legacy_of
-
-    from parl.agents.sac_config import SACConfig
-    from parl.evaluation.config import EvalConfig
-    from parl.training.loggers import LoggerConfig
 
     def flat(d, prefix=""):
         out = {}
@@ -156,7 +148,6 @@ def store_defaults() -> None:
     global _STORED
     if _STORED:
         return
-    from hydra.core.config_store import ConfigStore
     cs = ConfigStore.instance()
     cs.store(name="parl_defaults", node=parl_defaults())
     for name, values in task_defaults().items():

@@ -207,7 +207,7 @@ def _continued_config(cfg: DictConfig, run_dir: Path):
     the run dir's checkpoint config is the truth (parl.training.resume). Exits 2 with one line
     when the checkpoint does not read, a field differs that resume_allow does not list, the config
     is invalid, or the CSVs hold fewer rows than the checkpoint counts."""
-    from parl.config import ConfigError, upgrade_config, validate
+    from parl.config import ConfigError, run_config, upgrade_config
     from parl.training import resume
     from parl.training.checkpoint import CheckpointError
     from parl.training.loop import check_resume_rows
@@ -233,7 +233,7 @@ def _continued_config(cfg: DictConfig, run_dir: Path):
         else:
             _, changes = resume.merge_allowed(stored, OmegaConf.to_container(cfg, resolve=True), allow)
             out = cfg
-        validate(out)
+        run_config(out)   # a stored config: the fields an older parl lacked take the values it ran with
         check_resume_rows(run_dir, ck["counters"])
     except resume.ResumeRefused as e:
         _fail(f"{run_dir} holds a checkpoint of a different config; differing fields: {e}. Use another run dir "

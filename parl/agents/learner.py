@@ -15,10 +15,14 @@ parl.config.upgrade_config rewrites them so.
 """
 from __future__ import annotations
 
+import dataclasses
 from typing import Protocol
 
 import torch
+from omegaconf import DictConfig, OmegaConf
 from torch import nn
+
+from parl.config_fields import build_dataclass
 
 from parl.agents.device import DEVICES, resolve_device  # noqa: F401 - the seam's public names
 from parl.agents.registry import LEARNERS, PLUGINS, config_class, register  # noqa: F401
@@ -72,11 +76,6 @@ def algo_config(algo):
     ranges and choices, each error a ConfigError naming algo.<field>. A field the group lacks (a
     config of an older parl) takes the value such runs had (parl.config_fields.setting's legacy),
     else its default."""
-    import dataclasses
-
-    from omegaconf import DictConfig, OmegaConf
-
-    from parl.config_fields import build_dataclass
     if dataclasses.is_dataclass(algo):
         return algo
     learner_factory(algo)   # imports (algo.cls) and registers it, so its config class is known

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from typing import Callable
 
+from parl.agents.sac_config import SACConfig
 from parl.plugins import Registry
 
 LEARNERS: dict[str, Callable] = {}
@@ -30,5 +31,4 @@ def register(name: str, config: type | None = None):
 
 def config_class(name: str) -> type:
     """The dataclass of the `algo` fields of the learner registered as `name`."""
-    from parl.agents.sac_config import SACConfig   # deferred: torch, only once a config is read
     return CONFIGS.get(name, SACConfig)
