@@ -22,6 +22,8 @@ BUILTIN = "parl"          # parl's own modules are always allowed
 # config paths that name code (a stored config of an older run may name its learner by
 # algo._target_ instead: parl.agents.learner.learner_choice reads it as algo.cls, checked alike)
 CODE_FIELDS = ("action.cls", "algo.cls", "env.task.cls")
+# list fields whose dotted entries name code: eval.metrics (a metric outside parl; a bare name is a registered one)
+CODE_LISTS = ("eval.metrics",)
 
 
 class UntrustedCode(ValueError):
@@ -52,6 +54,13 @@ def code_names(cfg) -> dict[str, str]:
             node = node.get(key, None) if hasattr(node, "get") else None
         if node:
             out[path] = str(node)
+    for path in CODE_LISTS:
+        node = cfg
+        for key in path.split("."):
+            node = node.get(key, None) if hasattr(node, "get") else None
+        for i, entry in enumerate(node or ()):
+            if "." in str(entry):
+                out[f"{path}[{i}]"] = str(entry)
     return out
 
 

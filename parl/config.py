@@ -20,6 +20,7 @@ from parl.agents.learner import algo_config
 from parl.config_fields import ConfigError, build_dataclass
 from parl.config_schema import BUDGET_UNITS, TopConfig, parl_defaults, store_defaults, top_fields
 from parl.evaluation.config import EvalConfig
+from parl.evaluation.registry import use as use_metrics
 from parl.training.loggers import LoggerConfig
 from parl.control.reference import ReferenceBounds
 from parl.interfaces import get_interface, interface_class
@@ -65,7 +66,7 @@ def reference_bounds(cfg) -> ReferenceBounds:
 
 def obs_scale(cfg) -> ObsScale:
     s = build_dataclass("env.obs_scale", ObsScale, _plain(cfg.env.obs_scale))
-    for name in ("length", "force", "torque"):
+    for name in ("length", "force", "torque") + (("velocity",) if s.velocity is not None else ()):
         if not (0 < getattr(s, name) < float("inf")):
             raise ConfigError(f"env.obs_scale.{name}={getattr(s, name)}: allowed range (0, inf) (finite)")
     return s
@@ -415,6 +416,10 @@ def run_config(cfg) -> RunConfig:
     except ValueError as e:
         raise ConfigError(str(e)) from None
     e = build_dataclass("eval", EvalConfig, cfg.get("eval", None) or {})
+    try:
+        use_metrics(e.metrics)   # imported and registered now: a bad entry fails before anything is written
+    except ValueError as err:
+        raise ConfigError(str(err)) from None
     logger = build_dataclass("logger", LoggerConfig, cfg.get("logger", None) or {})
     if cfg.get("env", None) is None or cfg.get("action", None) is None:
         raise ConfigError(f"{'env' if cfg.get('env', None) is None else 'action'}: missing (deleted, or null); "

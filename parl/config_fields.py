@@ -3,7 +3,8 @@ field's default, type, allowed range or choices and one-line doc (`setting`), an
 turns a dict (a Hydra group, a run dir's config.yaml, the gymnasium env's arguments) into that
 dataclass, keys, types, ranges and choices checked, each error a ConfigError naming the field.
 `defaults_of` gives the defaults Hydra composes from (parl.config_schema stores them), `docs_of`
-the docs `parl-train --help` lists. Imports only OmegaConf, so any layer may use it."""
+the docs `parl-train --help` lists. Imports OmegaConf only in build_dataclass, so any layer, the
+robot runtime's included, may declare fields with it."""
 from __future__ import annotations
 
 import dataclasses
@@ -11,8 +12,6 @@ import math
 import re
 import typing
 
-from omegaconf import OmegaConf
-from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
 
 
 class ConfigError(ValueError):
@@ -144,6 +143,11 @@ def build_dataclass(prefix: str, cls, values: dict):
     (a config written before the field existed), else its default. Tuple fields are ListConfigs to OmegaConf (any length; validate() checks it)
     and become tuples again here, so the object is the one cls(...) builds (OmegaConf.to_object
     would leave lists)."""
+    # deferred: the field declarations (setting, Range) are imported by the robot runtime's
+    # dataclasses (parl.tasks.base.ObsScale), which loads no OmegaConf
+    from omegaconf import OmegaConf
+    from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
+
     types = typing.get_type_hints(cls)
     hints = {f.name: types[f.name] for f in dataclasses.fields(cls)}
     groups = {k: h for k, h in hints.items() if isinstance(h, type) and dataclasses.is_dataclass(h)}

@@ -135,7 +135,7 @@ def policy_spec(cfg, env, description: dict, source: dict) -> dict:
     if observer is None:
         raise NotExportable(f"task {base.task.name!r} has no robot-state observer (Task.observer): the robot "
                          "runtime could not build its observation; nothing exported")
-    scales = observer.scales(sc, bounds.v_max)
+    scales = observer.scales(sc, sc.velocity_scale(bounds.v_max))
     state_keys = {e.key: (e.dim, e.definition, scales[e.key], e.unit) for e in base.task.state_observations}
     state_keys["last_action"] = (iface.action_dim, "the physical action now applied", None, "physical")
     layout, off = [], 0
@@ -178,7 +178,8 @@ def policy_spec(cfg, env, description: dict, source: dict) -> dict:
         },
         "observation": {
             "dim": obs_dim, "dtype": "float32", "keys": layout,
-            "scales": {"length": sc.length, "force": sc.force, "torque": sc.torque, "v_max": bounds.v_max},
+            "scales": {"length": sc.length, "force": sc.force, "torque": sc.torque,
+                       "velocity": sc.velocity_scale(bounds.v_max)},
         },
         "reference": {
             "v_max": bounds.v_max, "l_max": bounds.l_max,

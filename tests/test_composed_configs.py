@@ -3,7 +3,10 @@ learner values moved into one folder per method (conf/tuned/<action>/) and the l
 registered plugin (algo.name / algo.cls, parl.plugins): every action x experiment x tuned_set
 (and each algo group) composes to the recorded config, up to parl.config.upgrade_config, the
 mapping a stored config of an older run goes through when it is resumed. So every old run dir
-still resumes, and no run changes.
+still resumes, and no run changes. Since every default is declared once in its dataclass (issue
+#49), a composed config also writes out the fields the group files left to their defaults (the
+task's geometry and noise, the logger's project and mode): each must be the value the record's run
+had (parl.config_schema.implied_values), and nothing recorded may change.
 
 tests/data/composed_configs.json was written from the tree before that change by
 `python tests/test_composed_configs.py --record tests/data/composed_configs.json` (as it
@@ -84,11 +87,19 @@ def test_every_combination_was_recorded(composed):
 def test_each_composes_to_the_recorded_config_up_to_the_upgrade(composed):
     from parl.config import upgrade_config
 
+    from parl.config_schema import implied_values
+    from parl.training.resume import flat
+
     recorded_configs = recorded()
     for key, cfg in composed.items():
         old = OmegaConf.to_container(upgrade_config(OmegaConf.create(recorded_configs[key])), resolve=True)
-        assert cfg == old, key
-        assert cfg["algo"] == old["algo"], key
+        fo, fn = flat(old), flat(cfg)
+        assert {k: fn.get(k, "<absent>") for k in fo} == fo, key   # every recorded value, unchanged
+        # fields the record lacks are ones the dataclasses declare now (issue #49: the task's and the
+        # logger's defaults are written out), each at the value those runs had
+        implied = implied_values(old)
+        added = {k: v for k, v in fn.items() if k not in fo}
+        assert {k: implied.get(k, "<undeclared>") for k in added} == added, key
 
 
 if __name__ == "__main__":

@@ -98,7 +98,9 @@ def test_parl_train_help_lists_groups_presets_and_fields(tmp_path):
         assert re.search(rf"\b{preset}\b", out), preset
     for field in ("seed=", "budget.unit=", "budget.amount=", "eval.every=", "resume="):
         assert field in out, field
-    assert len(out.splitlines()) < 70   # one page, not the whole config
+    # one page of what to type, then the reference of every field (from the dataclasses that declare them)
+    page, _, fields = out.partition("Every field, its default and what it does")
+    assert len(page.splitlines()) < 70 and "algo.lr=" in fields and "eval.grid_mm=" in fields
 
 
 def test_parl_train_tab_completion(tmp_path):

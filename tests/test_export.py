@@ -119,7 +119,7 @@ def test_policy_json_describes_runtime_inputs(runs, artifacts, action):
     for e in spec["observation"]["keys"]:
         torch.testing.assert_close(flat[e["offset"]:e["offset"] + e["dim"]], td[e["key"]], atol=0, rtol=0)
     sc = spec["observation"]["scales"]
-    assert (sc["length"], sc["force"], sc["torque"], sc["v_max"]) == (0.05, 10.0, 1.0, 0.03)
+    assert (sc["length"], sc["force"], sc["torque"], sc["velocity"]) == (0.05, 10.0, 1.0, 0.03)
     # Reference bounds with the numbers of conf/env/peg_in_hole.yaml (the robot side of the world).
     ref = spec["reference"]
     assert (ref["v_max"], ref["l_max"]) == (0.03, 0.010)

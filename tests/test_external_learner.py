@@ -55,7 +55,8 @@ def test_its_own_field_reaches_the_run_and_its_factory(trained):
     run_dir, _, _ = trained
     cfg = OmegaConf.load(run_dir / "config.yaml")
     assert list(cfg.algo.counted) == ["update", "sync_policy", "deterministic_policy", "export_description"]
-    assert not any("counted" in f.read_text() for f in (ROOT / "parl").rglob("*.py"))   # no parl file declares it
+    assert not any("algo.counted" in f.read_text() or "counted:" in f.read_text()
+                   for f in (ROOT / "parl").rglob("*.py"))   # no parl file declares it
 
 
 def test_its_own_field_is_checked_by_its_own_class():

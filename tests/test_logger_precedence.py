@@ -30,7 +30,9 @@ def test_no_preset_sets_logger_fields(preset):
 @pytest.mark.parametrize("preset", ["smoke", "quick", "equal_time", "paper"])
 def test_an_explicit_logger_wins_over_the_preset(preset, logger):
     cfg = compose([f"experiment={preset}", f"logger={logger}"], check=False)
-    assert cfg.logger.backend == OmegaConf.load(Path(CONF_DIR) / "logger" / f"{logger}.yaml").backend
+    # the group file sets its backend, or keeps LoggerConfig's default (wandb)
+    assert cfg.logger.backend == OmegaConf.load(Path(CONF_DIR) / "logger" / f"{logger}.yaml").get("backend", "wandb") \
+        == logger
 
 
 def test_tensorboard_logger_writes_readable_event_files(tmp_path):

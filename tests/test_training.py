@@ -140,8 +140,10 @@ def test_env_key_and_type_errors_name_the_path_and_what_is_allowed(hydra_conf):
     still one ConfigError line naming the full path and the allowed fields / expected type."""
     from parl.config import ConfigError
     cases = [("+env.controller.stiffnes=[1,2,3]",
-              r"^env\.controller\.stiffnes: unknown field; allowed fields: stiffness, damping_ratio, effective_mass,"),
-             ("+env.obs_scale.len=1", r"^env\.obs_scale\.len: unknown field; allowed fields: length, force, torque$"),
+              r"^env\.controller\.stiffnes: unknown field of env\.controller; allowed fields: stiffness, damping_ratio, "
+              r"effective_mass,"),
+             ("+env.obs_scale.len=1", r"^env\.obs_scale\.len: unknown field of env\.obs_scale; allowed fields: length, force, torque, "
+                                                "velocity$"),
              ("env.controller.damping_ratio=abc", r"^env\.controller\.damping_ratio='abc': expected float \("),
              ("env.controller.stiffness=5", r"^env\.controller\.stiffness=5: expected tuple\[float, float, float\]"),
              ("env.task.goal_obs_noise_std=[0.1,a,0.1]", r"^env\.task\.goal_obs_noise_std\[1\]='a': expected tuple\[float, float, float\] \(Value 'a'")]

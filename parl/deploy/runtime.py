@@ -324,7 +324,9 @@ class PolicyRuntime:
             raise ValueError(f"{SPEC_FILE}: observation.dim {self.obs_dim} != policy.input_dim {spec['policy']['input_dim']}")
         sc = obs["scales"]
         self._scale = ObsScale(*(_bound(f"observation.scales.{k}", sc[k]) for k in ("length", "force", "torque")))
-        self._v_scale = _bound("observation.scales.v_max", sc["v_max"])
+        # the tcp_vel divisor: "velocity"; artifacts exported before it was a field of its own call it "v_max"
+        key = "velocity" if "velocity" in sc else "v_max"
+        self._v_scale = _bound(f"observation.scales.{key}", sc[key])
 
         ref = spec["reference"]
         applies = check_reference_bounds(ref["applies"])

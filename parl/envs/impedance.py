@@ -11,7 +11,7 @@ Observations (float32, scaled to O(1) for a network): first the task's robot-sta
 (task.state_observations, written by task.write_state_observation; peg-in-hole's:
   goal_rel  (3)  (estimated goal - peg tip, noisy) / obs_scale.length  (default 0.05 m)
   wrench    (6)  tared F/T, noisy; force / obs_scale.force (10 N), torque / obs_scale.torque (1 N m)
-  tcp_vel   (3)  peg-tip velocity / bounds.v_max), then
+  tcp_vel   (3)  peg-tip velocity / obs_scale.velocity (0.03 m/s; null: bounds.v_max)), then
   last_action (A) the physical action now applied (interfaces derive their observations from it)
 Info entries (not for the policy; logging and evaluation): success, distance (m), goal_err_xy (m),
 sim_error, physics_steps, episode_reward (running return of the episode). The first three are
@@ -150,7 +150,7 @@ class ImpedanceEnv(EnvBase):
         s = self.sim
         at = self._layout
         buf = np.empty(self._buffer_size, dtype=np.float32)
-        self.task.write_state_observation(buf, s, self.obs_scale, self.bounds.v_max)
+        self.task.write_state_observation(buf, s, self.obs_scale, self.obs_scale.velocity_scale(self.bounds.v_max))
         buf[at["last_action"]] = self.interface.action
         buf[at["distance"]] = s.distance()
         buf[at["goal_err_xy"]] = s.tip_pos[:2] - s.goal[:2]

@@ -4,9 +4,12 @@ reads it from here: the evaluation (:func:`episode_metrics`, :func:`aggregate`),
 (parl.csv_schema), the training log (``logged``), the report's summary, tables, figures and
 statistics (``motion``, ``paper_rank``).
 
-Adding a metric is one :func:`register` call (a module of your own, imported before training and
-before the report): it is computed for every evaluation episode, written to eval.csv after the
-built-in columns, averaged by :func:`aggregate` and listed in the report's motion tables.
+Adding a metric is one :func:`register` call, or, with no code of parl's touched and nothing to
+import by hand, one entry of the run config's `eval.metrics` naming a Metric by its dotted path
+(:func:`use`: the fourth plugin kind beside interfaces, learners and tasks, through the same trust
+check): it is computed for every evaluation episode, written to eval.csv after the built-in
+columns, averaged by :func:`aggregate` and listed in the report's motion tables (the report loads
+the metrics a run's config.yaml names).
 
 Trajectory channels (1 kHz, ``T`` samples; parl.evaluation.metrics): ``t`` (T,), ``pos``, ``vel``,
 ``force``, ``force_true`` (T, 3), ``tau`` (T, J), ``contact_force`` (T,) the net contact force on
@@ -21,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from parl.code_trust import import_object
 from parl.evaluation import metrics as M
 
 
@@ -89,6 +93,32 @@ def register(metric: Metric) -> Metric:
         raise ValueError(f"a metric named {metric.name!r} is already registered")
     METRICS.append(metric)
     return metric
+
+
+def use(entries, field: str = "eval.metrics") -> list[str]:
+    """The metric plugins a config names (eval.metrics), ready: a registered name (parl's own, a
+    task's) is looked up; a dotted path ("package.module.NAME" of a Metric outside parl) is imported
+    through parl.code_trust (a config read from a file imports outside code only once allowed) and
+    registered, once. ValueError naming the entry otherwise. Returns their names."""
+    out = []
+    for i, entry in enumerate(entries or ()):
+        where, entry = f"{field}[{i}]", str(entry)
+        if "." not in entry:
+            if entry not in names():
+                raise ValueError(f"{where}={entry!r}: unknown metric; allowed: {', '.join(names())}, or a dotted "
+                                 "path package.module.NAME of a parl.evaluation.registry.Metric")
+            out.append(entry)
+            continue
+        metric = import_object(where, entry)
+        if not isinstance(metric, Metric):
+            raise ValueError(f"{where}={entry!r}: {metric!r} is not a parl.evaluation.registry.Metric")
+        have = next((m for m in METRICS if m.name == metric.name), None)
+        if have is None:
+            register(metric)
+        elif have is not metric:
+            raise ValueError(f"{where}={entry!r}: a metric named {metric.name!r} is already registered")
+        out.append(metric.name)
+    return out
 
 
 def unregister(name: str) -> None:

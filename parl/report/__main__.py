@@ -17,6 +17,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+from parl import code_trust  # noqa: E402
 from parl.report import figures as F  # noqa: E402
 from parl.report import tables as T  # noqa: E402
 from parl.report.load import ReportError, budget_warnings, label, load  # noqa: E402
@@ -137,7 +138,9 @@ def main(argv=None) -> int:
                    help="seed of the RandomState every bootstrap estimate starts from (default 0)")
     p.add_argument("--curve-points", type=int, default=50,
                    help="grid points of each success-rate curve of statistics.md (default 50)")
+    code_trust.add_argument(p)   # a run's eval.metrics may name a metric outside parl
     a = p.parse_args(argv)
+    code_trust.apply_arguments(a)
     if a.bootstrap_reps < 1 or a.curve_points < 1:
         p.error("--bootstrap-reps and --curve-points must be at least 1")
     variants = {}

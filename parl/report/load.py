@@ -22,6 +22,7 @@ import numpy as np
 import yaml
 
 from parl.csv_schema import REQUIRED_EVAL_COLUMNS, REQUIRED_TRAIN_COLUMNS
+from parl.evaluation.registry import use as use_metrics
 
 # The paper's methods, in its order, with its labels; any other action name sorts after them.
 METHOD_ORDER = ("apf", "tcp_vel", "tcp_pose", "vices")
@@ -229,6 +230,10 @@ def load_run(path) -> Run:
     if "seed" not in cfg:
         raise ReportError(f"{cfg_path}: no seed")
     seed = int(cfg["seed"])
+    try:   # the metric plugins the run computed (eval.metrics): registered, so their columns are read
+        use_metrics((cfg.get("eval") or {}).get("metrics") or [], field=f"{cfg_path}: eval.metrics")
+    except ValueError as e:
+        raise ReportError(str(e)) from None
     train = read_csv(path / "train.csv", REQUIRED_TRAIN_COLUMNS)
     ev_path = path / "eval.csv"
     if ev_path.is_file():

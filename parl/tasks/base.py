@@ -55,9 +55,11 @@ from __future__ import annotations
 import dataclasses
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, replace
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Optional
 
 import numpy as np
+
+from parl.config_fields import setting
 
 
 @dataclass(frozen=True)
@@ -77,6 +79,14 @@ class ObsScale:
     length: float = 0.05   # m, goal_rel
     force: float = 10.0    # N, wrench[0:3]
     torque: float = 1.0    # N m, wrench[3:6]
+    # m/s, tcp_vel: its own field, no longer env.bounds.v_max (a safety bound), whose value it keeps
+    # by default so results do not move; null: env.bounds.v_max, what configs before it ran with
+    velocity: Optional[float] = setting(0.03, "m/s, divisor of the tcp_vel observation; null: env.bounds.v_max",
+                                        legacy=None)
+
+    def velocity_scale(self, v_max: float) -> float:
+        """The tcp_vel divisor: `velocity`, or the reference's v_max where it is null."""
+        return float(v_max) if self.velocity is None else float(self.velocity)
 
 
 class StateObserver(ABC):

@@ -55,6 +55,7 @@ from parl.config import env_kwargs, min_decisions, updates_per_batch, warmup_dec
 from parl.envs.factory import make_env
 from parl.rollout.grid import evaluate, pack_trajectories
 from parl.evaluation.registry import aggregate
+from parl.evaluation.registry import use as use_metrics
 from parl.evaluation.registry import logged as logged_metrics
 from parl.evaluation.schedule import EvalSchedule
 from parl.evaluation.selection import checkpoint_score, is_better
@@ -399,6 +400,7 @@ def train(cfg, run_dir: Path, timer=None, resume_from: tuple[dict, Path] | None 
     torch.manual_seed(int(cfg.seed))
     np.random.seed(int(cfg.seed))
     a, e = cfg.algo, cfg.eval
+    use_metrics(list(e.get("metrics", None) or []))   # the metric plugins eval.metrics names (parl.config checked them)
 
     # envs: training (maybe batched) and one evaluation env
     kw = env_kwargs(cfg)
