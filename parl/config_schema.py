@@ -26,7 +26,7 @@ from parl.control.reference import ReferenceBounds
 from parl.evaluation.config import EvalConfig
 from parl.sim.impedance import ImpedanceGains
 from parl.tasks.base import ObsScale
-from parl.tasks.registry import BUILTIN, task_class
+from parl.tasks.registry import BUILTIN, builtin_config_class
 from parl.training.loggers import LoggerConfig
 
 BUDGET_UNITS = ("decisions", "physics_steps")
@@ -94,7 +94,7 @@ def parl_defaults() -> dict:
 
 def task_defaults() -> dict[str, dict]:
     """name -> the defaults of each task parl ships (its config class)."""
-    return {name: defaults_of(task_class(name).config_cls) for name in BUILTIN}
+    return {name: defaults_of(builtin_config_class(name)) for name in BUILTIN}
 
 
 def fields_help(width: int = 110) -> str:

@@ -77,21 +77,20 @@ def test_the_composed_defaults_are_the_dataclasses():
     assert OmegaConf.to_container(cfg.env.task) == task_defaults()["peg_in_hole"]
 
 
-def test_help_lists_every_field_with_the_doc_its_dataclass_declares():
-    import subprocess
-    import sys
-
+def help_fields() -> list[tuple[str, object, str]]:
+    """(field, default, doc) of every field `parl-train --help` must list (tests/test_entry_points.py
+    runs it and checks each)."""
     from parl.agents.sac_config import SACConfig
     from parl.config_fields import docs_of
     from parl.config_schema import TopConfig
     from parl.evaluation.config import EvalConfig
     from parl.training.loggers import LoggerConfig
-    p = subprocess.run([sys.executable, "-m", "parl.main", "--help"], capture_output=True, text=True, cwd=ROOT,
-                       timeout=300)
-    assert p.returncode == 0, p.stderr[-2000:]
-    text = " ".join(p.stdout.split())   # the help wraps docs over lines
-    fields = docs_of(TopConfig) + docs_of(SACConfig, "algo.") + docs_of(EvalConfig, "eval.") + \
+    return docs_of(TopConfig) + docs_of(SACConfig, "algo.") + docs_of(EvalConfig, "eval.") + \
         docs_of(LoggerConfig, "logger.")
-    assert len(fields) > 40
-    for key, _, doc in fields:
-        assert f" {key}=" in text and " ".join(doc.split()) in text, key
+
+
+def test_the_shipped_tasks_config_classes_are_known_without_their_simulator():
+    from parl.tasks.registry import BUILTIN, builtin_config_class, task_class
+    for name in BUILTIN:
+        assert builtin_config_class(name) is task_class(name).config_cls, name
+

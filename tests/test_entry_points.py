@@ -100,7 +100,13 @@ def test_parl_train_help_lists_groups_presets_and_fields(tmp_path):
         assert field in out, field
     # one page of what to type, then the reference of every field (from the dataclasses that declare them)
     page, _, fields = out.partition("Every field, its default and what it does")
-    assert len(page.splitlines()) < 70 and "algo.lr=" in fields and "eval.grid_mm=" in fields
+    assert len(page.splitlines()) < 70
+    from test_config_defaults_once import help_fields
+    text = " ".join(fields.split())   # the help wraps docs over lines
+    declared = help_fields()
+    assert len(declared) > 40
+    for key, _, doc in declared:   # each field with the doc its dataclass declares
+        assert f" {key}=" in text and " ".join(doc.split()) in text, key
 
 
 def test_parl_train_tab_completion(tmp_path):

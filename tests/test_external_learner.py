@@ -59,12 +59,18 @@ def test_its_own_field_reaches_the_run_and_its_factory(trained):
                    for f in (ROOT / "parl").rglob("*.py"))   # no parl file declares it
 
 
-def test_its_own_field_is_checked_by_its_own_class():
-    # the learner's dataclass (CountingSACConfig) checks the field it declares: type and its own rule
-    for value, says in (("[nap]", "algo.counted=['nap']: 'nap' is no seam method"),
-                        ("7", "algo.counted=7: expected List[str]")):
-        p = subprocess.run([sys.executable, "-m", "parl.main", f"algo={NAME}", "action=tcp_vel", "experiment=smoke",
-                            f"algo.counted={value}", f"hydra.searchpath=[file://{EXT / 'conf'}]"],
-                           capture_output=True, text=True, cwd=ROOT, timeout=300,
-                           env={**os.environ, "PYTHONPATH": f"{EXT}{os.pathsep}{ROOT}"})
-        assert p.returncode == 2 and says in p.stderr and "Traceback" not in p.stderr, p.stderr[-2000:]
+def test_its_own_field_is_checked_by_its_own_class(monkeypatch):
+    # the learner's dataclass (CountingSACConfig) checks the field it declares: its type, and its rule
+    from parl.agents.learner import algo_config
+    from parl.config_fields import ConfigError
+    monkeypatch.syspath_prepend(str(EXT))
+    monkeypatch.setenv("PARL_ALLOW_CODE", "counting_sac")
+    with pytest.raises(ConfigError, match=r"^algo\.counted=7: expected List\[str\]"):
+        algo_config({"name": NAME, "cls": CLS, "counted": 7})
+    # through the command line: one line, exit 2, nothing written
+    p = subprocess.run([sys.executable, "-m", "parl.main", f"algo={NAME}", "action=tcp_vel", "experiment=smoke",
+                        "algo.counted=[nap]", f"hydra.searchpath=[file://{EXT / 'conf'}]"],
+                       capture_output=True, text=True, cwd=ROOT, timeout=300,
+                       env={**os.environ, "PYTHONPATH": f"{EXT}{os.pathsep}{ROOT}"})
+    assert p.returncode == 2 and "algo.counted=['nap']: 'nap' is no seam method" in p.stderr, p.stderr[-2000:]
+    assert "Traceback" not in p.stderr

@@ -5,9 +5,7 @@ it from the run's config.yaml only once allowed. No parl file is touched."""
 from __future__ import annotations
 
 import csv
-import math
-import subprocess
-import sys
+import re
 from pathlib import Path
 
 import pytest
@@ -46,8 +44,18 @@ def test_the_report_shows_it_once_allowed(run, tmp_path):
 
 @pytest.mark.parametrize("entry, says", [("nope", "eval.metrics[0]='nope': unknown metric"),
                                          ("tip_speed.NOT_A_METRIC", "is not a parl.evaluation.registry.Metric"),
-                                         ("tip_speed.GONE", "cannot import it")])
-def test_a_bad_entry_is_refused_in_one_line(entry, says, tmp_path):
-    p = run_outside(EXT, "-m", "parl.main", "action=tcp_vel", "experiment=smoke", f"eval.metrics=[{entry}]",
+                                         ("tip_speed.GONE", "cannot import it"),
+                                         ("elsewhere.METRIC", "--allow-code elsewhere")])
+def test_a_bad_entry_is_refused_naming_it(entry, says, monkeypatch):
+    from parl.evaluation.registry import use
+    monkeypatch.syspath_prepend(str(EXT))
+    monkeypatch.setenv("PARL_ALLOW_CODE", "tip_speed")   # what the user's own command line trusts
+    with pytest.raises(ValueError, match=re.escape(says)):
+        use([entry])
+
+
+def test_the_command_line_refuses_a_bad_entry_in_one_line(tmp_path):
+    p = run_outside(EXT, "-m", "parl.main", "action=tcp_vel", "experiment=smoke", "eval.metrics=[tip_speed.GONE]",
                     f"hydra.run.dir={tmp_path / 'run'}", rc=2)
-    assert says in p.stderr and "Traceback" not in p.stderr and not (tmp_path / "run").exists(), p.stderr[-2000:]
+    assert "eval.metrics[0]='tip_speed.GONE': cannot import it" in p.stderr and "Traceback" not in p.stderr
+    assert not (tmp_path / "run").exists()

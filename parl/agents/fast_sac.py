@@ -44,10 +44,11 @@ import torch
 import torch.nn.functional as F
 from tensordict import TensorDict, TensorDictBase
 from torch import nn
+
+from parl.agents.sac_config import MATMUL_PRECISIONS
 from torchrl.objectives import SACLoss, SoftUpdate
 from torchrl.objectives.value import TD0Estimator
 
-MATMUL_PRECISIONS = ("fp32", "bf16")
 _HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
 _LOG2 = math.log(2.0)
 _TANH_LIM = 1.0 - torch.finfo(torch.float32).resolution   # torchrl's safetanh_noeps clamp

@@ -17,13 +17,16 @@ from torchrl.modules import MLP, ProbabilisticActor
 from torchrl.modules.distributions import TanhNormal
 from torchrl.objectives import SACLoss, SoftUpdate, group_optimizers
 
-from parl.agents.fast_sac import MATMUL_PRECISIONS, FastSACLoss, FusedSoftUpdate
+from parl.agents.fast_sac import FastSACLoss, FusedSoftUpdate
+from parl.agents.sac_config import ACTIVATIONS as ACTIVATION_NAMES
+from parl.agents.sac_config import LOSSES, MATMUL_PRECISIONS  # noqa: F401 - the loss choices, used below
 from parl.agents.device import DEVICES, resolve_device  # noqa: F401  (re-exported: the device is any learner's)
 from parl.agents.tensor_outputs import TensorOutputModule, TensorOutputValueOperator
 
-LOSSES = ("fast", "torchrl")
-# algo.activation: the hidden-layer nonlinearity of the actor and the critics.
+# algo.activation: the hidden-layer nonlinearity of the actor and the critics (the names: sac_config)
 ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
+if tuple(ACTIVATIONS) != ACTIVATION_NAMES:   # the config's choices and the modules built for them
+    raise ImportError("parl.agents.sac_config.ACTIVATIONS must name parl.agents.sac.ACTIVATIONS' modules")
 
 
 def activation_class(name: str) -> type[nn.Module]:

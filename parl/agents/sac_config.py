@@ -9,9 +9,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import List, Optional
 
-from parl.agents.fast_sac import MATMUL_PRECISIONS
-from parl.agents.sac import ACTIVATIONS, LOSSES
 from parl.config_fields import AT_LEAST_1, NON_NEGATIVE, POSITIVE, ConfigError, Range, setting
+
+# The choices of the learner's fields, declared here (no torch: composing a config stays light);
+# parl.agents.sac and parl.agents.fast_sac build from them.
+LOSSES = ("fast", "torchrl")
+MATMUL_PRECISIONS = ("fp32", "bf16")
+ACTIVATIONS = ("relu", "tanh", "elu")
 
 # What the learner takes a success to be worth after it ends the episode (parl.training.success_value).
 SUCCESS_VALUES = ("absorbing", "terminal")
@@ -32,7 +36,7 @@ class SACConfig:
     cudagraphs: bool = setting(False, "CUDA graphs of the update step (device=cuda only)")
     hidden_sizes: List[int] = setting([256, 256], "hidden units per layer of the actor and of each critic",
                                       Range(1, 1_000_000))
-    activation: str = setting("relu", "hidden-layer nonlinearity of actor and critics", choices=tuple(ACTIVATIONS))
+    activation: str = setting("relu", "hidden-layer nonlinearity of actor and critics", choices=ACTIVATIONS)
     critic_layer_norm: bool = setting(True, "LayerNorm after each hidden Linear of both critics (the paper's have none; "
                                       "docs/design.md \"Critic divergence\")", legacy=False)
     success_value: str = setting("absorbing", "what a success is worth after it ends the episode: absorbing (the final "

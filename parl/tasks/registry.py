@@ -18,6 +18,15 @@ DEFAULT_TASK = "peg_in_hole"   # the task of a config, or of a policy file, that
 # so a process imports only the task it runs (peg-in-hole's eval.csv stays as it was).
 BUILTIN = {"peg_in_hole": "parl.tasks.peg_in_hole.task",
            "surface_following": "parl.tasks.surface_following.task"}
+# each shipped task's config class, in its numpy-only rules module (composing a config imports no simulator)
+BUILTIN_CONFIGS = {"peg_in_hole": ("parl.tasks.peg_in_hole.rules", "TaskConfig"),
+                   "surface_following": ("parl.tasks.surface_following.rules", "SurfaceFollowingConfig")}
+
+
+def builtin_config_class(name: str) -> type:
+    """The config class of a task parl ships (its task class's config_cls), without importing the task."""
+    module, attr = BUILTIN_CONFIGS[name]
+    return getattr(importlib.import_module(module), attr)
 
 
 # `env.task.name` / `env.task.cls`, the plugin mechanism shared with interfaces and learners (parl.plugins)
