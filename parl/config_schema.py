@@ -5,15 +5,17 @@ choices and doc (parl.config_fields.setting): the top level and `budget` here, `
 parl.evaluation.config, `logger` in parl.training.loggers, `algo` by the learner it names
 (parl.agents.registry.register(name, config=...); SAC's: parl.agents.sac_config), `env.controller`,
 `env.bounds` and `env.obs_scale` in parl.sim.impedance, parl.control.reference and parl.tasks.base,
-`env.task` by the task's config class. `store_defaults()` puts those defaults in Hydra's
-ConfigStore (`parl_defaults`, first in conf/config.yaml's defaults list; `task/<name>_defaults` for
-each task parl ships, first in its conf/task/<name>.yaml), so the YAML files hold presets and
+`env.task` by the task's config class, `action` by the interface's constructor. `store_defaults()`
+puts those defaults in Hydra's ConfigStore (`parl_defaults`, first in conf/config.yaml's defaults
+list; `task/<name>_defaults` and `action/<name>_defaults` for each task and interface parl ships,
+first in its conf/task/<name>.yaml or conf/action/<name>.yaml), so the YAML files hold presets and
 overrides only (tests/test_config_defaults_once.py fails on a YAML value that repeats a default).
 The defaults are stored as plain dicts, not typed nodes: a learner or task from outside parl may
 add fields of its own, which its own dataclass then checks (parl.config.run_config).
 """
 from __future__ import annotations
 
+import inspect
 import textwrap
 from dataclasses import dataclass, field
 from typing import Any, List, Optional
@@ -92,6 +94,27 @@ def parl_defaults() -> dict:
                     "obs_scale": defaults_of(ObsScale)}}
 
 
+# interface constructor parameters that are no config field: the simulator's step (the env passes
+# it) and APF's pre-issue-13 normalized eps (eps_mm replaced it)
+NOT_ACTION_FIELDS = ("self", "physics_dt", "eps")
+
+
+def action_defaults() -> dict[str, dict]:
+    """name -> the `action` defaults of each interface parl ships: its constructor's parameter
+    defaults (the interface's single source of them; None-defaulted ones are computed by the
+    interface and left to its file), its name and its reference bounds (the class's)."""
+    from parl.interfaces import INTERFACES   # deferred: torch (parl.interfaces.base); import parl.main stays light
+    out = {}
+    for name, cls in sorted(INTERFACES.items()):
+        if not cls.__module__.startswith("parl."):
+            continue
+        params = inspect.signature(cls.__init__).parameters
+        values = {k: (list(p.default) if isinstance(p.default, tuple) else p.default) for k, p in params.items()
+                  if k not in NOT_ACTION_FIELDS and p.default is not inspect.Parameter.empty and p.default is not None}
+        out[name] = {"name": name, **values, "reference_bounds": list(cls.reference_bounds)}
+    return out
+
+
 def task_defaults() -> dict[str, dict]:
     """name -> the defaults of each task parl ships (its config class)."""
     return {name: defaults_of(builtin_config_class(name)) for name in BUILTIN}
@@ -132,11 +155,17 @@ def implied_values(tree: dict) -> dict[str, object]:
         return out
 
     values = flat(parl_defaults())
+    action = (tree.get("action") or {}).get("name")
+    if action in action_defaults():
+        values.update(flat(action_defaults()[action], "action."))
     task = ((tree.get("env") or {}).get("task") or {}).get("name") or "peg_in_hole"
     if task in task_defaults():
         values.update(flat(task_defaults()[task], "env.task."))
     for prefix, cls in (("", TopConfig), ("algo.", SACConfig), ("eval.", EvalConfig), ("logger.", LoggerConfig)):
         values.update({f"{prefix}{k}": v for k, v in legacy_of(cls).items()})
+    # a config from before env.obs_scale.velocity divided tcp_vel by its env.bounds.v_max: that value
+    v_max = ((tree.get("env") or {}).get("bounds") or {}).get("v_max")
+    values["env.obs_scale.velocity"] = values["env.bounds.v_max"] if v_max is None else v_max
     return values
 
 
@@ -152,4 +181,6 @@ def store_defaults() -> None:
     cs.store(name="parl_defaults", node=parl_defaults())
     for name, values in task_defaults().items():
         cs.store(group="task", name=f"{name}_defaults", node=values)
+    for name, values in action_defaults().items():
+        cs.store(group="action", name=f"{name}_defaults", node=values)
     _STORED = True

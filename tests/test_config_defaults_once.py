@@ -8,7 +8,7 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-from parl.config_schema import parl_defaults, task_defaults
+from parl.config_schema import action_defaults, parl_defaults, task_defaults
 
 ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
@@ -23,6 +23,8 @@ def references() -> dict[str, dict]:
     refs.update({f"algo/{f.name}": d["algo"] for f in (CONF / "algo").glob("*.yaml")})
     refs.update({f"eval/{f.name}": d["eval"] for f in (CONF / "eval").glob("*.yaml")})
     refs.update({f"logger/{f.name}": d["logger"] for f in (CONF / "logger").glob("*.yaml")})
+    for f in (CONF / "action").glob("*.yaml"):   # @package _global_: the values sit under `action`
+        refs[f"action/{f.name}"] = {"action": action_defaults()[f.stem]}
     for f in (CONF / "task").glob("*.yaml"):
         name = OmegaConf.load(f).get("name", None) or "peg_in_hole"
         refs[f"task/{f.name}"] = t[name]
@@ -33,7 +35,7 @@ def repeats(node: dict, ref: dict, prefix: str = "") -> list[str]:
     """Dotted keys of `node` whose value equals the default in `ref`."""
     out = []
     for k, v in node.items():
-        if k in ("defaults", "hydra", *TASK_SELECTORS) or k not in ref:
+        if k in ("defaults", "hydra", *TASK_SELECTORS) and prefix in ("", "action.") or k not in ref:
             continue
         if isinstance(v, dict) and isinstance(ref[k], dict):
             out += repeats(v, ref[k], f"{prefix}{k}.")
@@ -61,6 +63,20 @@ def test_a_planted_repeat_is_found(tmp_path):
     assert repeats({"tau": 0.005}, ref) == ["tau"] and repeats({"batch_size": 256.0}, ref) == ["batch_size"]
     assert repeats({"controller": {"damping_ratio": 1.0, "rot_damping": 3.0}}, parl_defaults()["env"]) == \
         ["controller.damping_ratio"]
+
+
+def test_an_interfaces_defaults_are_its_constructors():
+    import inspect
+
+    from parl.interfaces import interface_class
+    for name, node in action_defaults().items():
+        params = inspect.signature(interface_class(name, None).__init__).parameters
+        for k, v in node.items():
+            if k not in ("name", "reference_bounds"):
+                d = params[k].default
+                assert (list(d) if isinstance(d, tuple) else d) == v, (name, k)
+    assert repeats({"action": {"max_speed": 0.03, "decision_period": 0.02}}, {"action": action_defaults()["tcp_vel"]}) \
+        == ["action.max_speed"]
 
 
 def test_the_composed_defaults_are_the_dataclasses():

@@ -201,6 +201,8 @@ _GL = ("MuJoCo reads $MUJOCO_GL when it is imported: main picks the GL backend (
        "before anything imports mujoco (TorchRL does)")
 _CONFIG_REWRITE = "config rewrite (#49) pending"
 DEFERRED: dict[tuple[str, str], str] = {
+    ("parl.config_schema", "parl.interfaces"): "torch (parl.interfaces.base): `import parl.main` and --help stay "
+                                                "light; only composing a config reads the constructors",
     ("parl.config_fields", "omegaconf"): "the field declarations are imported by the robot runtime's dataclasses "
                                          "(ObsScale), which loads no OmegaConf",
     ("parl.config_fields", "omegaconf.errors"): "the same: only build_dataclass needs OmegaConf",

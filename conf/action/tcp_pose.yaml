@@ -1,8 +1,7 @@
 # @package _global_
-# TCP-Pose baseline: Cartesian position increment at 62.5 Hz (parl/interfaces/tcp_pose.py).
-action:
-  name: tcp_pose
-  max_increment: 0.002     # m per component per decision (paper: [-2, 2] mm)
-  reference_bounds: []     # only its own +-2 mm per decision (the action box) + workspace X (paper);
-                           # [v_max, l_max] routes it through PA-RL's bounded reference (experiment=shared_reference)
-  decision_period: 0.016   # s (62.5 Hz)
+# TCP-Pose baseline: Cartesian position increment at 62.5 Hz (parl/interfaces/tcp_pose.py). Its
+# fields and defaults are its constructor's: +-2 mm per component per decision (paper), its own
+# bounds only (the action box and the workspace X), 16 ms decisions.
+defaults:
+  - tcp_pose_defaults@action
+  - _self_

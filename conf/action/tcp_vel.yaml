@@ -1,7 +1,7 @@
 # @package _global_
-# TCP-Vel baseline: peg-tip velocity command at 62.5 Hz (parl/interfaces/tcp_vel.py).
-action:
-  name: tcp_vel
-  max_speed: 0.03          # m/s per component; the reference also bounds the norm by env.bounds.v_max
-  reference_bounds: [v_max]  # ||v|| <= env.bounds.v_max = 0.03 m/s (paper) + workspace X; no lead bound
-  decision_period: 0.016   # s (62.5 Hz)
+# TCP-Vel baseline: peg-tip velocity command at 62.5 Hz (parl/interfaces/tcp_vel.py). Its fields
+# and defaults are TCPVelInterface's constructor's: 0.03 m/s per component, ||v|| <= env.bounds.v_max
+# (the paper's bound) + workspace X, no lead bound, 16 ms decisions.
+defaults:
+  - tcp_vel_defaults@action
+  - _self_

@@ -1,11 +1,8 @@
 # @package _global_
-# VICES-style variable impedance at 62.5 Hz (parl/interfaces/vices.py).
-action:
-  name: vices
-  max_increment: 0.002               # m per component per decision
-  stiffness_low: [200.0, 200.0, 250.0]   # N/m (paper)
-  stiffness_high: [800.0, 800.0, 900.0]
-  damping_low: [0.70, 0.70, 0.80]        # damping ratio (paper)
-  damping_high: [1.60, 1.60, 1.85]
-  reference_bounds: []               # only its own +-2 mm per decision + workspace X (paper): no v_max, no l_max
-  decision_period: 0.016             # s (62.5 Hz)
+# VICES-style variable impedance at 62.5 Hz (parl/interfaces/vices.py). Its fields and defaults
+# are its constructor's: +-2 mm per component per decision, stiffness [200, 800] x [200, 800] x
+# [250, 900] N/m and damping ratio [0.70, 1.60] x [0.70, 1.60] x [0.80, 1.85] (paper), its own
+# bounds only (no v_max, no l_max) + workspace X, 16 ms decisions.
+defaults:
+  - vices_defaults@action
+  - _self_
