@@ -21,6 +21,7 @@ from parl.config_fields import ConfigError, build_dataclass
 from parl.config_schema import BUDGET_UNITS, TopConfig, parl_defaults, store_defaults, top_fields
 from parl.evaluation.config import EvalConfig
 from parl.evaluation.registry import use as use_metrics
+from parl.evaluation.schedule import EvalSchedule
 from parl.training.loggers import LoggerConfig
 from parl.control.reference import ReferenceBounds
 from parl.interfaces import get_interface, interface_class
@@ -397,6 +398,21 @@ class RunConfig:
     logger: LoggerConfig
     env: dict               # parl.envs.factory.make_env's keyword arguments (typed task, gains, bounds, scales)
     tree: dict              # the whole config as plain data, resolved: what run dirs and checkpoints store
+
+    @property
+    def budget(self):
+        return self.top.budget
+
+    @property
+    def schedule(self) -> EvalSchedule:
+        """When this run evaluates, how often, at what cost (parl.evaluation.schedule)."""
+        e = self.eval
+        return EvalSchedule.of(self.top.budget.amount, e.every, e.at_start, e.grid_mm, e.trials, self.env["task"].timeout)
+
+
+def typed(cfg) -> RunConfig:
+    """`cfg` as its RunConfig: itself when it is one (validated at the entry point), else run_config(cfg)."""
+    return cfg if isinstance(cfg, RunConfig) else run_config(cfg)
 
 
 def run_config(cfg) -> RunConfig:

@@ -33,12 +33,12 @@ def has_native_bf16(flags: set[str] | None = None) -> bool | None:
     return any(f in flags for f in NATIVE_FLAGS)
 
 
-def bf16_warning(cfg, flags: set[str] | None = None) -> str | None:
-    """A warning for algo.matmul_precision=bf16 on a CPU learner without native bf16; else None."""
-    if str(cfg.algo.get("matmul_precision", "fp32")) != "bf16":
+def bf16_warning(algo, device: str, flags: set[str] | None = None) -> str | None:
+    """A warning for algo.matmul_precision=bf16 on a CPU learner (`device`) without native bf16; else None."""
+    if algo.matmul_precision != "bf16":
         return None
     from parl.agents.learner import resolve_device
-    if resolve_device(str(cfg.get("device", "cpu"))).type != "cpu":
+    if resolve_device(device).type != "cpu":
         return None
     native = has_native_bf16(flags)
     if native:

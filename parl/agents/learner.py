@@ -90,6 +90,8 @@ def learner_choice(algo) -> dict:
     `algo._target_` (without algo.name) reads as parl's learner of that factory (LEGACY_TARGETS),
     any other dotted path as algo.cls under that path as its name; no learner named at all is
     DEFAULT_LEARNER."""
+    if dataclasses.is_dataclass(algo):   # already the learner's config (algo_config)
+        return {"name": algo.name, **({"cls": str(algo.cls)} if getattr(algo, "cls", None) else {})}
     name, cls, target = algo.get("name", None), algo.get("cls", None), algo.get("_target_", None)
     if name is None and target is not None:
         target = str(target)

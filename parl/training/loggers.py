@@ -42,7 +42,7 @@ def make_logger(logger_cfg, run_dir: Path, run_name: str, config: dict | None = 
         return get_logger("csv", logger_name=str(Path(run_dir) / "logs"), experiment_name=run_name)
     if backend == "tensorboard":
         return get_logger("tensorboard", logger_name=str(Path(run_dir) / "tensorboard"), experiment_name=run_name)
-    mode = str(logger_cfg.get("mode", "offline"))
+    mode = logger_cfg.mode
     if mode not in WANDB_MODES:
         raise ValueError(f"logger.mode={mode!r}: allowed: {', '.join(WANDB_MODES)}")
     # offline: no account, no network; `wandb sync <run>/wandb/offline-run-*` uploads later.
@@ -50,5 +50,5 @@ def make_logger(logger_cfg, run_dir: Path, run_name: str, config: dict | None = 
     os.environ.setdefault("WANDB_SILENT", "true")
     os.environ.setdefault("WANDB_CONSOLE", "off")
     return get_logger("wandb", logger_name=str(run_dir), experiment_name=run_name,
-                      wandb_kwargs={"offline": mode == "offline", "project": str(logger_cfg.get("project", "parl")),
+                      wandb_kwargs={"offline": mode == "offline", "project": logger_cfg.project,
                                     "log_env_packages": False, "config": config or {}})

@@ -44,20 +44,18 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from omegaconf import OmegaConf
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import ParallelEnv, SerialEnv
 
 from parl.agents.cpu_bf16 import bf16_warning
 from parl.agents.learner import build_learner, resolve_device
-from parl.config import env_kwargs, min_decisions, updates_per_batch, warmup_decisions
+from parl.config import RunConfig, min_decisions, typed, updates_per_batch, warmup_decisions
 from parl.envs.factory import make_env
 from parl.rollout.grid import evaluate, pack_trajectories
 from parl.evaluation.registry import aggregate
 from parl.evaluation.registry import use as use_metrics
 from parl.evaluation.registry import logged as logged_metrics
-from parl.evaluation.schedule import EvalSchedule
 from parl.evaluation.selection import checkpoint_score, is_better
 from parl.provenance import versions
 from parl.training.checkpoint import CheckpointError, load_resume_checkpoint, save_atomic
@@ -145,21 +143,21 @@ def episode_rows(batch, st: RunState, t0: float) -> list[dict]:
 class Training:
     """One run's parts (built by `train`) and the steps of its loop."""
 
-    def __init__(self, cfg, run_dir: Path, train_env, eval_env, learner, rb, st: RunState, logger, timer):
+    def __init__(self, cfg: RunConfig, run_dir: Path, train_env, eval_env, learner, rb, st: RunState, logger, timer):
         self.cfg, self.run_dir = cfg, run_dir
         self.train_env, self.eval_env = train_env, eval_env
         self.learner, self.rb, self.st, self.logger, self.timer = learner, rb, st, logger, timer
         a = cfg.algo
-        self.unit, self.budget = str(cfg.budget.unit), int(cfg.budget.amount)
-        self.schedule = EvalSchedule.of_config(cfg)
+        self.unit, self.budget = cfg.budget.unit, cfg.budget.amount
+        self.schedule = cfg.schedule
         self.batch_size, self.n_upd = int(a.batch_size), updates_per_batch(a)
         self.interface = eval_env.base_env.interface
         self.dt = eval_env.base_env.sim.dt
         self.gamma, self.success_bonus = float(a.gamma), float(eval_env.base_env.task.success_bonus)
-        self.success_value = str(a.get("success_value", "terminal"))   # configs before it: the literal reading
+        self.success_value = a.success_value
         self.warm = warmup_decisions(a, min_decisions(cfg, self.interface.decision_steps))
-        self.ckpt_every = float(cfg.get("checkpoint_every_s", 0) or 0)
-        self.config = OmegaConf.to_container(cfg, resolve=True)
+        self.ckpt_every = float(cfg.top.checkpoint_every_s)
+        self.config = cfg.tree
         self.train_rows = RowWriter(run_dir / "train.csv", TRAIN_COLUMNS)
         self.eval_rows = RowWriter(run_dir / "eval.csv", eval_columns(eval_env.base_env.task.name))
         (run_dir / "trajectories").mkdir(exist_ok=True)
@@ -334,7 +332,7 @@ class Training:
         st = self.st
         finished = self.progress() >= self.budget
         single = self.train_env.batch_size.numel() == 1
-        return {"run_dir": str(self.run_dir), "action": self.interface.name, "seed": int(self.cfg.seed),
+        return {"run_dir": str(self.run_dir), "action": self.interface.name, "seed": self.cfg.top.seed,
                 "budget": {"unit": self.unit, "amount": self.budget}, "finished": finished,
                 "physics_steps": st.physics, "decisions": st.decisions, "episodes": st.episodes,
                 "updates": st.updates, "wall_time_s": round(time.perf_counter() - self.t0, 2),
@@ -350,21 +348,21 @@ def _shares(seconds: dict[str, float], wall: float) -> dict:
             "share": {k: round(v / wall, 4) for k, v in {**seconds, "other": other}.items()} if wall > 0 else {}}
 
 
-def progress_bar(cfg, st: RunState, interface):
+def progress_bar(cfg: RunConfig, st: RunState, interface):
     """tqdm's rate and ETA in budget.unit, over this session (the bar starts at the resumed count)."""
     from tqdm import tqdm
-    unit, budget = str(cfg.budget.unit), int(cfg.budget.amount)
+    unit, budget = cfg.budget.unit, cfg.budget.amount
     return tqdm(total=budget, initial=min(st.progress(unit), budget),
                 unit=" decisions" if unit == "decisions" else " physics steps", unit_scale=True,
-                desc=f"{interface.name} s{cfg.seed}", **progress_bar_options())
+                desc=f"{interface.name} s{cfg.top.seed}", **progress_bar_options())
 
 
-def announce_plan(cfg, interface, resumed_at: int = 0) -> Pace:
+def announce_plan(cfg: RunConfig, interface, resumed_at: int = 0) -> Pace:
     """Print the run plan (parl.training.plan) on stderr, and the bf16-on-this-CPU warning where it
     applies (parl.agents.cpu_bf16); the Pace that reports the measured rates."""
     plan = plan_of(cfg, interface)
-    print(describe(plan, int(cfg.seed), resumed_at), file=sys.stderr, flush=True)
-    warning = bf16_warning(cfg)
+    print(describe(plan, cfg.top.seed, resumed_at), file=sys.stderr, flush=True)
+    warning = bf16_warning(cfg.algo, cfg.top.device)
     if warning:
         print(warning, file=sys.stderr, flush=True)
     return Pace(plan)
@@ -386,7 +384,8 @@ def _warn(msg: str) -> None:
 
 
 def train(cfg, run_dir: Path, timer=None, resume_from: tuple[dict, Path] | None = None) -> dict:
-    """Train (or continue, if run_dir holds a checkpoint.pt) the run of `cfg`; returns the summary
+    """Train (or continue, if run_dir holds a checkpoint.pt) the run of `cfg` (its RunConfig, built
+    once at the entry point, or a composed config, validated here); returns the summary
     also written to summary.json (with "time_s": where the wall clock went, over all sessions).
     `timer`: the parl.training.timing.LoopTimer that times the blocks (default: a new one).
     `resume_from`: the (checkpoint, file) of load_resume_checkpoint, when the caller read it
@@ -396,25 +395,26 @@ def train(cfg, run_dir: Path, timer=None, resume_from: tuple[dict, Path] | None 
     timer = timer if timer is not None else LoopTimer()   # ~1 us per block: always on (summary.json "time_s")
     quiet_torchrl()
     code_versions = versions()   # at the start: the code this run imported, not HEAD when it ends
-    torch.set_num_threads(int(cfg.torch_threads))
-    torch.manual_seed(int(cfg.seed))
-    np.random.seed(int(cfg.seed))
-    a, e = cfg.algo, cfg.eval
-    use_metrics(list(e.get("metrics", None) or []))   # the metric plugins eval.metrics names (parl.config checked them)
+    cfg = typed(cfg)   # the typed parts: cfg.top, cfg.algo, cfg.eval, cfg.logger, cfg.env; cfg.tree is stored
+    top, a, e = cfg.top, cfg.algo, cfg.eval
+    torch.set_num_threads(top.torch_threads)
+    torch.manual_seed(top.seed)
+    np.random.seed(top.seed)
+    use_metrics(e.metrics)   # the metric plugins eval.metrics names (registered when validated; again for callers)
 
     # envs: training (maybe batched) and one evaluation env
-    kw = env_kwargs(cfg)
-    num_envs = int(a.get("num_envs", 1))
-    train_env = make_train_env(kw, int(cfg.seed), num_envs, str(a.get("collector_backend", "serial")))
-    eval_env = make_env(**kw, seed=int(e.seed))
+    kw = cfg.env
+    num_envs = a.num_envs
+    train_env = make_train_env(kw, top.seed, num_envs, a.collector_backend)
+    eval_env = make_env(**kw, seed=e.seed)
 
     # learner (algo.name, parl.agents.learner) and replay buffer, on the learner device
-    device = resolve_device(str(cfg.get("device", "cpu")))
+    device = resolve_device(top.device)
     learner = build_learner(a, train_env if num_envs == 1 else eval_env, device)
     rb = make_replay_buffer(a, device)
 
     # run state: fresh, or restored from checkpoint.pt (learner, buffer, counters, CSV rows)
-    st = RunState(next_eval=EvalSchedule.of_config(cfg).first_due)
+    st = RunState(next_eval=cfg.schedule.first_due)
     if resume_from is None:
         resume_from = load_resume_checkpoint(run_dir, warn=_warn)
     resumed = resume_from is not None
@@ -434,19 +434,19 @@ def train(cfg, run_dir: Path, timer=None, resume_from: tuple[dict, Path] | None 
         drop_candidates_after(run_dir, st.physics)   # written after the checkpoint: evaluated again
 
     # CSV writers and logger
-    logger = make_logger(cfg.logger, run_dir, cfg.run_name, OmegaConf.to_container(cfg, resolve=True))
+    logger = make_logger(cfg.logger, run_dir, top.run_name, cfg.tree)
     training = Training(cfg, run_dir, train_env, eval_env, learner, rb, st, logger, timer)
-    training.pace = announce_plan(cfg, training.interface, st.progress(str(cfg.budget.unit)) if resumed else 0)
+    training.pace = announce_plan(cfg, training.interface, st.progress(cfg.budget.unit) if resumed else 0)
 
     # collector: random actions for the rest of the warm-up (whole batches), then the policy
-    F = int(a.frames_per_batch)
+    F = a.frames_per_batch
     warm_left = -(-max(0, training.warm - st.decisions) // F) * F
     collector = make_collector(train_env, learner.collection_policy, F, warm_left)
     if resumed:
         set_rng_state(train_env, ck["rng"])
     collector.reset()
 
-    pbar = progress_bar(cfg, st, training.interface) if cfg.progress else None
+    pbar = progress_bar(cfg, st, training.interface) if top.progress else None
     with StopRequested() as stop:
         training.run(collector, resumed, stop, pbar)
     collector.shutdown()

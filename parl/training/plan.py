@@ -14,8 +14,7 @@ import math
 import time
 from dataclasses import dataclass
 
-from parl.config import min_decisions, updates_per_batch, warmup_decisions
-from parl.evaluation.schedule import EvalSchedule
+from parl.config import min_decisions, typed, updates_per_batch, warmup_decisions
 
 # Seconds per unit of work, one free core of the 2-core development machine, fp32, 2x256 networks
 # with LayerNorm critics, batch 256 (the bench of docs/results/bench_2026-12-20,
@@ -88,13 +87,15 @@ class Plan:
 
 
 def plan_of(cfg, interface) -> Plan:
+    """The plan of a run config (its RunConfig, or a composed config, validated here)."""
+    rc = typed(cfg)
     d = int(interface.decision_steps)
-    unit, amount = str(cfg.budget.unit), int(cfg.budget.amount)
-    schedule = EvalSchedule.of_config(cfg)
-    n = min_decisions(cfg, d)
-    warm = min(warmup_decisions(cfg.algo, n), n)
-    upd = updates_per_batch(cfg.algo)
-    per_decision = upd / int(cfg.algo.frames_per_batch)
+    unit, amount = rc.budget.unit, rc.budget.amount
+    schedule = rc.schedule
+    n = min_decisions(rc, d)
+    warm = min(warmup_decisions(rc.algo, n), n)
+    upd = updates_per_batch(rc.algo)
+    per_decision = upd / rc.algo.frames_per_batch
     return Plan(method=interface.name, unit=unit, amount=amount, decisions=n,
                 physics_steps=amount if unit == "physics_steps" else amount * d, decision_steps=d,
                 warmup=warm, updates=int(round(max(0, n - warm) * per_decision)),
