@@ -7,27 +7,38 @@ dataclasses (parl.config_fields.build_dataclass); the ranges by the dataclasses'
 """
 from __future__ import annotations
 
+import difflib
+import inspect
+import itertools
+import math
+import os
 import re
 import typing
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from dataclasses import dataclass
-
+import torch
+from hydra import compose as hydra_compose
+from hydra import initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
+from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from parl.agents.learner import algo_config
+from parl.agents.learner import algo_config, learner_choice
+from parl.code_trust import trust_config
 from parl.config_fields import ConfigError, build_dataclass
-from parl.config_schema import BUDGET_UNITS, TopConfig, parl_defaults, store_defaults, top_fields
+from parl.config_schema import TopConfig, parl_defaults, store_defaults, top_fields
+from parl.control.reference import ReferenceBounds
 from parl.evaluation.config import EvalConfig
 from parl.evaluation.registry import use as use_metrics
 from parl.evaluation.schedule import EvalSchedule
-from parl.training.loggers import LoggerConfig
-from parl.control.reference import ReferenceBounds
 from parl.interfaces import get_interface, interface_class
+from parl.paths import CONF_DIR
 from parl.sim.impedance import ImpedanceGains
 from parl.tasks.base import ObsScale
 from parl.tasks.registry import task_class
+from parl.training.loggers import LoggerConfig
 
 
 def _plain(node) -> dict[str, Any]:
@@ -96,8 +107,6 @@ def check_action_fields(name: str, cls, fields: dict) -> None:
     """Each action field is a parameter of the interface's constructor, of the type it annotates
     (int, float: finite, bool; optional ones may be null): ConfigError naming action.<field>.
     Ranges are the interface's own checks."""
-    import inspect
-    import math
     sig = inspect.signature(cls.__init__)
     params = [k for k, p in sig.parameters.items() if k != "self" and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
     open_kw = any(p.kind == p.VAR_KEYWORD for p in sig.parameters.values())
@@ -175,17 +184,13 @@ def env_kwargs(cfg) -> dict:
 def compose(overrides=(), check: bool = True) -> DictConfig:
     """The config `python -m parl.main <overrides>` runs (conf/, Hydra's compose API), validated
     unless check=False."""
-    from hydra import compose as hydra_compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
 
-    from parl.paths import CONF_DIR
     GlobalHydra.instance().clear()
     try:
         with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
             cfg = hydra_compose(config_name="config", overrides=list(overrides))
     finally:
         GlobalHydra.instance().clear()
-    from parl.code_trust import trust_config
     trust_config(cfg)   # the caller's own overrides: the code they name is trusted (parl.code_trust)
     if check:
         validate(cfg)
@@ -221,14 +226,8 @@ def check_command_line(args) -> str | None:
     leaves nothing behind. Each job of a multirun (-m; the basic sweeper's expansion of `a=1,2`)
     is checked. Not checked here (None): `resume=` (its config is the checkpoint's, checked when
     read), help and config-printing flags, and command lines Hydra itself refuses (Hydra says why)."""
-    import itertools
 
-    from hydra import compose as hydra_compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-    from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    from parl.code_trust import trust_config
-    from parl.paths import CONF_DIR
     args = list(args)
     if any(a.split("=")[0] in _NO_RUN_FLAGS for a in args):
         return None
@@ -276,9 +275,7 @@ def check_command_line(args) -> str | None:
 def _config_keys() -> list[str]:
     """Every dotted key of the default config (and its groups' names), for suggestions; inside
     check_command_line's Hydra context."""
-    from hydra import compose as hydra_compose
 
-    from parl.paths import CONF_DIR
     cfg = hydra_compose(config_name="config")
     keys: list[str] = []
 
@@ -296,9 +293,7 @@ def _config_keys() -> list[str]:
 def hydra_typo(message: str) -> str | None:
     """One line, with the closest names, for Hydra's message about an unknown key or group option
     (`acton=apf`, `action=apff`, `algo.lrr=1`); None for any other message (Hydra reports it)."""
-    import difflib
 
-    from parl.paths import CONF_DIR
     key = re.search(r"Could not override '([^']+)'", message) or re.search(r"Key '([^']+)' is not in struct", message)
     option = re.search(r"Could not find '([^']+)/([^'/]+)'", message)
     if option:
@@ -322,7 +317,6 @@ def upgrade_config(cfg: DictConfig) -> DictConfig:
     learner as algo.name (and algo.cls) for one that named it by algo._target_ or not at all
     (parl.agents.learner.learner_choice)."""
     if "algo" in cfg:
-        from parl.agents.learner import learner_choice
         with open_dict(cfg):
             if "_target_" in cfg.algo or cfg.algo.get("name", None) is None:
                 choice = learner_choice(cfg.algo)
@@ -420,7 +414,6 @@ def run_config(cfg) -> RunConfig:
     each group by its dataclass (keys, types, ranges, choices: parl.config_fields.build_dataclass;
     the learner's and the task's own classes, the interface's constructor), then the rules across
     fields. ConfigError naming the field otherwise."""
-    from parl.agents.learner import algo_config
     if not hasattr(cfg, "items"):
         raise ConfigError(f"config={cfg!r}: expected a group of fields")
     top = build_dataclass("", TopConfig, top_fields(cfg))
@@ -445,7 +438,6 @@ def run_config(cfg) -> RunConfig:
     if a.cudagraphs and device == "cpu":
         raise ConfigError("algo.cudagraphs=true needs device=cuda (or auto on a machine with a GPU), got device='cpu'")
     if device == "cuda" or a.cudagraphs:
-        import torch
         if not torch.cuda.is_available():
             raise ConfigError(f"device={device!r}, algo.cudagraphs={a.cudagraphs}: "
                               "needs a CUDA device and torch sees none (use device=auto or cpu)")
@@ -505,7 +497,6 @@ def validate(cfg) -> RunConfig:
 def _leaves_dir(name: str) -> bool:
     """True when joining `name` to a directory would name a path outside it (absolute, or `..`
     above it after normalization)."""
-    import os
     norm = os.path.normpath(str(name))
     return os.path.isabs(norm) or norm == ".." or norm.startswith(".." + os.sep)
 
@@ -553,7 +544,6 @@ def learner_bytes(a, iface) -> int:
 
 def machine_bytes() -> int:
     """This machine's physical memory (0 when the OS does not say)."""
-    import os
     try:
         return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
     except (ValueError, OSError, AttributeError):

@@ -7,8 +7,9 @@ parl.evaluation.config, `logger` in parl.training.loggers, `algo` by the learner
 `env.bounds` and `env.obs_scale` in parl.sim.impedance, parl.control.reference and parl.tasks.base,
 `env.task` by the task's config class, `action` by the interface's constructor. `store_defaults()`
 puts those defaults in Hydra's ConfigStore (`parl_defaults`, first in conf/config.yaml's defaults
-list; `task/<name>_defaults` and `action/<name>_defaults` for each task and interface parl ships,
-first in its conf/task/<name>.yaml or conf/action/<name>.yaml), so the YAML files hold presets and
+list; `declared/task/<name>` and `declared/action/<name>` for each task and interface parl ships,
+first in its conf/task/<name>.yaml or conf/action/<name>.yaml: a group of their own, so they are
+no options of `task=` or `action=`), so the YAML files hold presets and
 overrides only (tests/test_config_defaults_once.py fails on a YAML value that repeats a default).
 The defaults are stored as plain dicts, not typed nodes: a learner or task from outside parl may
 add fields of its own, which its own dataclass then checks (parl.config.run_config).
@@ -180,7 +181,7 @@ def store_defaults() -> None:
     cs = ConfigStore.instance()
     cs.store(name="parl_defaults", node=parl_defaults())
     for name, values in task_defaults().items():
-        cs.store(group="task", name=f"{name}_defaults", node=values)
+        cs.store(group="declared/task", name=name, node=values)
     for name, values in action_defaults().items():
-        cs.store(group="action", name=f"{name}_defaults", node=values)
+        cs.store(group="declared/action", name=name, node=values)
     _STORED = True

@@ -19,12 +19,19 @@ import signal
 import sys
 from pathlib import Path
 
+import traceback
+
 import hydra
 from hydra.core.hydra_config import HydraConfig
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
+from parl.code_trust import trust_config
 from parl.paths import CONF_DIR
-from parl.training.resume import NON_IDENTITY  # noqa: F401 - re-exported
+from parl.training import resume, sweep_stop
+from parl.training.resume import NON_IDENTITY, record_changes  # noqa: F401 - NON_IDENTITY re-exported
+from parl.training.run_lock import RunDirBusy, RunDirLock
 
 
 
@@ -135,7 +142,6 @@ def resume_arguments(args: list[str]) -> list[str]:
     dir (it named one after the default action: `..._apf_s0` for a VICES run) nor rewrites the
     run's .hydra/. A `hydra.run.dir` given beside resume= is dropped: the run continues where it
     is. Unchanged without resume=."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
     words = [a for a in args if not a.startswith("-")]
     try:
         parsed = OverridesParser.create().parse_overrides(words)
@@ -159,9 +165,7 @@ def resume_arguments(args: list[str]) -> list[str]:
 def hydra_main(cfg: DictConfig) -> float:
     """Hydra's task function: one job. Reached through `main` (the command line checked first);
     launchers that run jobs elsewhere (joblib, submitit) pickle it by this name."""
-    from parl.code_trust import trust_config
     from parl.config import ConfigError, validate
-    from parl.training import sweep_stop
     trust_config(cfg)      # the user's own composition (a stored config's code names are checked against it)
     sweep_stop.install()   # a joblib worker: its first job puts the sweep's handler in place
     run_dir = Path(cfg.resume) if cfg.resume is not None else Path(HydraConfig.get().runtime.output_dir)
@@ -179,7 +183,6 @@ def hydra_main(cfg: DictConfig) -> float:
         why = resume_refusal(cfg.resume)   # `main` checked it already; a launcher's job checks again
         if why is not None:
             _fail(why, "cannot continue")
-    from parl.training.run_lock import RunDirBusy, RunDirLock
     try:
         with RunDirLock(run_dir):
             return _run(cfg, run_dir)
@@ -195,9 +198,7 @@ def hydra_main(cfg: DictConfig) -> float:
 def _report_failed_job(run_dir: Path) -> None:
     """A multirun job's exception, printed when it happens: Hydra keeps a failed job's exception in
     its result and raises it only after every job of the batch has run (hours later in a sweep)."""
-    from hydra.types import RunMode
     if HydraConfig.get().mode == RunMode.MULTIRUN:
-        import traceback
         print(f"parl: {run_dir}: the job failed (the sweep goes on; Hydra reports the error when it ends):\n"
               + traceback.format_exc(), file=sys.stderr, flush=True)
 
@@ -208,7 +209,6 @@ def _continued_config(cfg: DictConfig, run_dir: Path):
     when the checkpoint does not read, a field differs that resume_allow does not list, the config
     is invalid, or the CSVs hold fewer rows than the checkpoint counts."""
     from parl.config import ConfigError, run_config, upgrade_config
-    from parl.training import resume
     from parl.training.checkpoint import CheckpointError
     from parl.training.loop import check_resume_rows
     allow = list(cfg.get("resume_allow", None) or [])
@@ -254,7 +254,6 @@ def _percent(rate) -> str:
 def _run(cfg: DictConfig, run_dir: Path) -> float:
     """Check the run dir against the config (skip a finished run, continue an unfinished one of the
     same config, refuse another config's), then train; under the run dir's lock."""
-    from parl.training.resume import record_changes
     cfg, resume_from, changes = _continued_config(cfg, run_dir)
     if cfg.resume is not None and not changes:
         done = finished_summary(run_dir)
@@ -304,7 +303,6 @@ def main() -> None:
     the sweep-stop handler (parl.training.sweep_stop) and Hydra. A sweep stopped by SIGTERM/SIGUSR2
     exits 128 + the signal (143)."""
     from parl.config import check_command_line, refused_flag
-    from parl.training import sweep_stop
     args = sys.argv[1:]
     msg = refused_flag(args)
     if msg is not None:

@@ -199,7 +199,8 @@ def test_the_detectors_find_planted_violations(tmp_path):
 _NUMPY_GYM = "`import parl.envs` (what gymnasium users import) loads numpy and gymnasium only; "
 _GL = ("MuJoCo reads $MUJOCO_GL when it is imported: main picks the GL backend (pick_gl_backend) "
        "before anything imports mujoco (TorchRL does)")
-_CONFIG_REWRITE = "config rewrite (#49) pending"
+_ENTRY = ("the entry point imports the training stack (torch) only once a job runs: --help, refusals and tab "
+          "completion start without it")
 DEFERRED: dict[tuple[str, str], str] = {
     ("parl.config_schema", "parl.interfaces"): "torch (parl.interfaces.base): `import parl.main` and --help stay "
                                                 "light; only composing a config reads the constructors",
@@ -271,30 +272,9 @@ DEFERRED: dict[tuple[str, str], str] = {
     ("parl.viz.field", "matplotlib.figure"): "matplotlib: the field arithmetic is numpy; plot_apf_field draws",
     ("parl.viz.field", "matplotlib.patches"): "matplotlib: the field arithmetic is numpy; plot_apf_field draws",
     # the configuration modules another change rewrites (#49): their imports as they stand
-    ("parl.config", "difflib"): _CONFIG_REWRITE,
-    ("parl.config", "hydra"): _CONFIG_REWRITE,
-    ("parl.config", "hydra.core.global_hydra"): _CONFIG_REWRITE,
-    ("parl.config", "hydra.core.override_parser.overrides_parser"): _CONFIG_REWRITE,
-    ("parl.config", "inspect"): _CONFIG_REWRITE,
-    ("parl.config", "itertools"): _CONFIG_REWRITE,
-    ("parl.config", "math"): _CONFIG_REWRITE,
-    ("parl.config", "os"): _CONFIG_REWRITE,
-    ("parl.config", "parl.agents.learner"): _CONFIG_REWRITE,
-    ("parl.config", "parl.code_trust"): _CONFIG_REWRITE,
-    ("parl.config", "parl.paths"): _CONFIG_REWRITE,
-    ("parl.config", "torch"): _CONFIG_REWRITE,
-    ("parl.main", "hydra.core.override_parser.overrides_parser"): _CONFIG_REWRITE,
-    ("parl.main", "hydra.types"): _CONFIG_REWRITE,
-    ("parl.main", "parl.code_trust"): _CONFIG_REWRITE,
-    ("parl.main", "parl.config"): _CONFIG_REWRITE,
-    ("parl.main", "parl.training.checkpoint"): _CONFIG_REWRITE,
-    ("parl.main", "parl.training.loop"): _CONFIG_REWRITE,
-    ("parl.main", "parl.training.resume"): _CONFIG_REWRITE,
-    ("parl.main", "parl.training.run_lock"): _CONFIG_REWRITE,
-    ("parl.main", "parl.training.sweep_stop"): _CONFIG_REWRITE,
-    ("parl.main", "traceback"): _CONFIG_REWRITE,
-    ("parl.training.loop", "tqdm"): _CONFIG_REWRITE,
-    ("parl.training.plan", "os"): _CONFIG_REWRITE,
+    ("parl.main", "parl.config"): _ENTRY,
+    ("parl.main", "parl.training.checkpoint"): _ENTRY,
+    ("parl.main", "parl.training.loop"): _ENTRY,
 }
 
 

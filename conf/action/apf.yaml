@@ -5,7 +5,7 @@
 # sat(v_max) + lead l_max, Sec. Motion Planning and Control). Only what the constructor computes
 # itself is set here: the per-Gaussian ranges of the paper's table.
 defaults:
-  - apf_defaults@action
+  - /declared/action/apf@action
   - _self_
 
 action:

@@ -3,5 +3,5 @@
 # fields and defaults are its constructor's: +-2 mm per component per decision (paper), its own
 # bounds only (the action box and the workspace X), 16 ms decisions.
 defaults:
-  - tcp_pose_defaults@action
+  - /declared/action/tcp_pose@action
   - _self_

@@ -3,5 +3,5 @@
 # and defaults are TCPVelInterface's constructor's: 0.03 m/s per component, ||v|| <= env.bounds.v_max
 # (the paper's bound) + workspace X, no lead bound, 16 ms decisions.
 defaults:
-  - tcp_vel_defaults@action
+  - /declared/action/tcp_vel@action
   - _self_

@@ -4,5 +4,5 @@
 # [250, 900] N/m and damping ratio [0.70, 1.60] x [0.70, 1.60] x [0.80, 1.85] (paper), its own
 # bounds only (no v_max, no l_max) + workspace X, 16 ms decisions.
 defaults:
-  - vices_defaults@action
+  - /declared/action/vices@action
   - _self_

@@ -4,6 +4,6 @@
 # (docs/adding_a_task.md). The block's geometry fields (radial_clearance, chamfer, hole_depth)
 # keep their defaults (parl.tasks.peg_in_hole.rules.TaskConfig) here; task=peg_in_hole_tight sets them.
 defaults:
-  - peg_in_hole_defaults   # the task's fields and defaults: its config class (parl.config_schema)
+  - /declared/task/peg_in_hole@_here_   # the task's fields and defaults: its config class (parl.config_schema)
   - _self_
 

@@ -10,7 +10,7 @@
 # wall gap of 0.298 mm (parl.tasks.peg_in_hole.scene.BlockGeometry.min_wall_gap). The goal
 # estimate error stays Table I's 1.5 mm: six times the clearance, so the hole must be found by contact.
 defaults:
-  - peg_in_hole_defaults   # the task's fields and defaults: its config class (parl.config_schema)
+  - /declared/task/peg_in_hole@_here_   # the task's fields and defaults: its config class (parl.config_schema)
   - _self_
 
 radial_clearance: 0.00025     # hole radius - peg radius, m

@@ -4,7 +4,7 @@
 # in [force_low, force_high]. Every key is a field of SurfaceFollowingConfig (its comments have
 # the units); docs/results/surface_following.md has the first small-budget comparison on it.
 defaults:
-  - surface_following_defaults   # the task's fields and defaults: its config class (parl.config_schema)
+  - /declared/task/surface_following@_here_   # the task's fields and defaults: its config class (parl.config_schema)
   - _self_
 
 name: surface_following

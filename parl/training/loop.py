@@ -47,6 +47,7 @@ import torch
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import ParallelEnv, SerialEnv
+from tqdm import tqdm
 
 from parl.agents.cpu_bf16 import bf16_warning
 from parl.agents.learner import build_learner, resolve_device
@@ -350,7 +351,6 @@ def _shares(seconds: dict[str, float], wall: float) -> dict:
 
 def progress_bar(cfg: RunConfig, st: RunState, interface):
     """tqdm's rate and ETA in budget.unit, over this session (the bar starts at the resumed count)."""
-    from tqdm import tqdm
     unit, budget = cfg.budget.unit, cfg.budget.amount
     return tqdm(total=budget, initial=min(st.progress(unit), budget),
                 unit=" decisions" if unit == "decisions" else " physics steps", unit_scale=True,

@@ -10,7 +10,7 @@ clocks and counters: nothing a run computes depends on them.
 """
 from __future__ import annotations
 
-import math
+import os
 import time
 from dataclasses import dataclass
 
@@ -113,7 +113,6 @@ def _count(x: int, noun: str) -> str:
 
 def machine_load() -> tuple[float, int]:
     """(1-minute load average, cores) of this machine; (0, cores) where the OS gives no load."""
-    import os
     cores = os.cpu_count() or 1
     try:
         return float(os.getloadavg()[0]), cores
