@@ -13,6 +13,10 @@ from parl.config_schema import action_defaults, parl_defaults, task_defaults
 ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
 TASK_SELECTORS = ("name", "cls")
+# action fields a group file restates on purpose: the comparison's factors, which the held-out
+# report (parl.report.conditions) reads from conf/action/<name>.yaml because it loads no interface
+# code; test_restated_action_fields_equal_the_constructors keeps them equal to the source
+RESTATED = ("action.reference_bounds", "action.decision_period")
 
 
 def references() -> dict[str, dict]:
@@ -53,7 +57,8 @@ def load(rel: str) -> dict:
 
 
 def test_no_group_file_repeats_a_dataclass_default():
-    found = {rel: r for rel, ref in references().items() if (r := repeats(load(rel), ref))}
+    found = {rel: [k for k in r if k not in RESTATED] for rel, ref in references().items() if (r := repeats(load(rel), ref))}
+    found = {k: v for k, v in found.items() if v}
     assert found == {}, f"YAML values that repeat their dataclass default (delete them): {found}"
 
 
@@ -63,6 +68,14 @@ def test_a_planted_repeat_is_found(tmp_path):
     assert repeats({"tau": 0.005}, ref) == ["tau"] and repeats({"batch_size": 256.0}, ref) == ["batch_size"]
     assert repeats({"controller": {"damping_ratio": 1.0, "rot_damping": 3.0}}, parl_defaults()["env"]) == \
         ["controller.damping_ratio"]
+
+
+def test_restated_action_fields_equal_the_constructors():
+    for f in sorted((CONF / "action").glob("*.yaml")):
+        node, ref = load(f"action/{f.name}").get("action", {}), action_defaults()[f.stem]
+        for key in RESTATED:
+            k = key.split(".", 1)[1]
+            assert k in node and node[k] == ref[k], (f.name, k, node.get(k), ref[k])
 
 
 def test_an_interfaces_defaults_are_its_constructors():

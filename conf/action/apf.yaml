@@ -8,6 +8,10 @@ defaults:
   - /declared/action/apf@action
   - _self_
 
+# Restated on purpose (tests/test_config_defaults_once.py checks them equal to the constructor's):
+# the comparison's factors, which the held-out report reads from here (it loads no interface code).
 action:
+  reference_bounds: [v_max, l_max]
+  decision_period: 2.0
   gaussian_weight_ranges: [[0.0, 0.12], [0.0, 0.12]]   # w2, w3 (paper); one pair per Gaussian
   gaussian_sigma_ranges_mm: [[20.0, 80.0], [8.0, 30.0]]  # sigma2, sigma3 in mm (paper); one pair per Gaussian

@@ -5,3 +5,9 @@
 defaults:
   - /declared/action/tcp_vel@action
   - _self_
+
+# Restated on purpose (tests/test_config_defaults_once.py checks them equal to the constructor's):
+# the comparison's factors, which the held-out report reads from here (it loads no interface code).
+action:
+  reference_bounds: [v_max]
+  decision_period: 0.016
