@@ -287,13 +287,17 @@ def test_command_violating_a_bound_is_not_sent(cell, scripted, tmp_path):
 
 def test_late_state_stops(cell, scripted, tmp_path):
     """The server's loop stalls for 2.5 s. libfranka's clock (message ids) stalls with it, so
-    the adapter's wall-clock watchdog (state_timeout: 1 s in this cell, 50 ms on a real one) is
-    what sees the late state (the runtime's own check covers gaps in the robot clock:
+    the adapter's wall-clock watchdog (state_timeout: 1 s in this cell, 50 ms on a real one), or
+    libfranka's own UDP timeout when it fires first, is what sees the late state (the runtime's own check covers gaps in the robot clock:
     test_deploy_trust)."""
     rt = runtime_for(scripted, cell)
     robot = start_episode(cell, rt)
     reason, elapsed, log = _run_with_fault(cell, rt, robot, lambda: cell.pause(2.5), 0.8, tmp_path / "late.npz")
-    assert "robot fault" in reason and "no new robot state for" in reason and "state_timeout 1000 ms" in reason, reason
+    # Two watchdogs of about the same period race here: the adapter's (1 s) and libfranka's own UDP
+    # receive timeout; either one stopping the episode on the stalled stream is the property (a
+    # fresh clone's make test once saw libfranka's fire first)
+    watchdog = "no new robot state for" in reason and "state_timeout 1000 ms" in reason
+    assert "robot fault" in reason and (watchdog or "UDP receive: Timeout" in reason), reason
     assert elapsed < 10.0
 
 
