@@ -77,11 +77,8 @@ def reference_bounds(cfg) -> ReferenceBounds:
 
 
 def obs_scale(cfg) -> ObsScale:
-    s = build_dataclass("env.obs_scale", ObsScale, _plain(cfg.env.obs_scale))
-    for name in ("length", "force", "torque") + (("velocity",) if s.velocity is not None else ()):
-        if not (0 < getattr(s, name) < float("inf")):
-            raise ConfigError(f"env.obs_scale.{name}={getattr(s, name)}: allowed range (0, inf) (finite)")
-    return s
+    """env.obs_scale: every divisor positive and finite (its settings' ranges)."""
+    return build_dataclass("env.obs_scale", ObsScale, _plain(cfg.env.obs_scale))
 
 
 def interface_kwargs(cfg) -> tuple[str, dict]:

@@ -64,6 +64,19 @@ def setting(default, doc: str, range: Range | None = None, choices: tuple | None
     return dataclasses.field(default=default, metadata=meta)
 
 
+def flat(d, prefix: str = "") -> dict:
+    """{dotted field: value} of a nested dict (an empty dict is a value of its own)."""
+    out = {}
+    if isinstance(d, dict):
+        for k, v in d.items():
+            out.update(flat(v, f"{prefix}{k}."))
+        if not d and prefix:
+            out[prefix[:-1]] = {}
+    else:
+        out[prefix[:-1]] = d
+    return out
+
+
 def _join(prefix: str, name) -> str:
     return f"{prefix}.{name}" if prefix else str(name)
 
@@ -107,13 +120,14 @@ def legacy_of(cls, prefix: str = "") -> dict[str, object]:
 
 def check_settings(prefix: str, obj) -> None:
     """Each field of `obj` inside its `setting` range (every element of a list field) and among its
-    choices; None passes where the field's default is None (an optional field)."""
+    choices; None passes where the field's type is Optional."""
+    hints = typing.get_type_hints(type(obj))
     for name, f in _fields(type(obj)).items():
         v, r, choices = getattr(obj, name), f.metadata.get("range"), f.metadata.get("choices")
         if dataclasses.is_dataclass(v):
             check_settings(_join(prefix, name), v)
             continue
-        if v is None and f.default is None:
+        if v is None and type(None) in typing.get_args(hints[name]):
             continue
         if choices is not None and v not in choices:
             raise ConfigError(f"{_join(prefix, name)}={v!r}: allowed: {', '.join(map(str, choices))}")

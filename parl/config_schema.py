@@ -24,7 +24,7 @@ from typing import Any, List, Optional
 from hydra.core.config_store import ConfigStore
 
 from parl.agents.sac_config import SACConfig
-from parl.config_fields import AT_LEAST_1, NON_NEGATIVE, SEED, Range, defaults_of, docs_of, legacy_of, setting
+from parl.config_fields import AT_LEAST_1, NON_NEGATIVE, SEED, Range, defaults_of, docs_of, flat, legacy_of, setting
 from parl.control.reference import ReferenceBounds
 from parl.evaluation.config import EvalConfig
 from parl.sim.impedance import ImpedanceGains
@@ -148,12 +148,6 @@ def implied_values(tree: dict) -> dict[str, object]:
     names (env.task.name, default peg_in_hole): what a config that lacks the field runs with (its
     legacy value where its setting declares one, else its default). A stored config of an older
     parl is compared with today's through it (parl.training.resume)."""
-
-    def flat(d, prefix=""):
-        out = {}
-        for k, v in d.items():
-            out.update(flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {f"{prefix}{k}": v})
-        return out
 
     values = flat(parl_defaults())
     action = (tree.get("action") or {}).get("name")

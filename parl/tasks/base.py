@@ -59,7 +59,7 @@ from typing import Any, ClassVar, Optional
 
 import numpy as np
 
-from parl.config_fields import setting
+from parl.config_fields import POSITIVE, setting
 
 
 @dataclass(frozen=True)
@@ -76,13 +76,13 @@ class StateObservation:
 class ObsScale:
     """Divisors that bring the robot-state observation to O(1) for a network (env.obs_scale)."""
 
-    length: float = 0.05   # m, goal_rel
-    force: float = 10.0    # N, wrench[0:3]
-    torque: float = 1.0    # N m, wrench[3:6]
+    length: float = setting(0.05, "m, divisor of goal_rel", POSITIVE)
+    force: float = setting(10.0, "N, divisor of the wrench's force", POSITIVE)
+    torque: float = setting(1.0, "N m, divisor of the wrench's torque", POSITIVE)
     # m/s, tcp_vel: its own field, no longer env.bounds.v_max (a safety bound), whose value it keeps
     # by default so results do not move; null: env.bounds.v_max, what configs before it ran with
     velocity: Optional[float] = setting(0.03, "m/s, divisor of the tcp_vel observation; null: env.bounds.v_max",
-                                        legacy=None)
+                                        POSITIVE, legacy=None)
 
     def velocity_scale(self, v_max: float) -> float:
         """The tcp_vel divisor: `velocity`, or the reference's v_max where it is null."""

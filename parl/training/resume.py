@@ -14,6 +14,7 @@ from pathlib import Path
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import DictConfig, OmegaConf
 
+from parl.config_fields import flat  # noqa: F401 - re-exported (tests, older callers)
 from parl.config_schema import implied_values
 
 # Top-level fields that do not change what a run computes: a run dir may be continued with other
@@ -25,19 +26,6 @@ ABSENT = "<absent>"
 
 class ResumeRefused(ValueError):
     """A run dir that cannot be continued with the config given; the message names the fields."""
-
-
-def flat(d, prefix: str = "") -> dict:
-    """{dotted field: value} of a nested dict (an empty dict is a value of its own)."""
-    out = {}
-    if isinstance(d, dict):
-        for k, v in d.items():
-            out.update(flat(v, f"{prefix}{k}."))
-        if not d and prefix:
-            out[prefix[:-1]] = {}
-    else:
-        out[prefix[:-1]] = d
-    return out
 
 
 def identity_fields(d: dict) -> dict:
