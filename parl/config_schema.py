@@ -47,6 +47,10 @@ class BudgetConfig:
                           AT_LEAST_1)
 
 
+# Which checkpoint a continued run reads (parl.training.checkpoint.load_resume_checkpoint).
+RESUME_CHECKPOINTS = ("last", "previous")
+
+
 @dataclass
 class TopConfig:
     """The fields at the top of the run config; the groups have their own classes (module doc)."""
@@ -61,6 +65,10 @@ class TopConfig:
     resume_allow: List[str] = setting([], "fields (or groups: algo) a continued run may take from the command line "
                                       "although its checkpoint stored another value; each change is logged to "
                                       "<run dir>/config_changes.jsonl")
+    resume_checkpoint: str = setting("last", "which checkpoint a continued run reads: last (checkpoint.pt; one that "
+                                     "does not read stops the run with the reason) | previous (checkpoint.prev.pt, "
+                                     "the one checkpoint.pt replaced: only when asked for)",
+                                     choices=RESUME_CHECKPOINTS)
     run_name: str = setting("${action.name}_s${seed}", "name of the run in the loggers")
     progress: bool = setting(True, "tqdm progress bar on stderr")
     torch_threads: int = setting(1, "torch intra-op threads per run (1: two runs share 2 cores well)",

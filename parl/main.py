@@ -51,19 +51,19 @@ if not OmegaConf.has_resolver("parl_fields_help"):   # --help's field list, from
     OmegaConf.register_new_resolver("parl_fields_help", lambda: __import__("parl.config_schema").config_schema.fields_help())
 
 
-def stored_config(run_dir: Path) -> dict | None:
+def stored_config(run_dir: Path, which: str = "last") -> dict | None:
     """The config of the checkpoint in run_dir (None if there is none): the checkpoint's own
-    (parl.training.checkpoint.load_resume_checkpoint: weights_only, falling back to
-    checkpoint.prev.pt), upgraded to today's fields. CheckpointError when no checkpoint reads."""
-    got = _resume_checkpoint(run_dir)
+    (parl.training.checkpoint.load_resume_checkpoint: weights_only; checkpoint.prev.pt only when
+    `which` is "previous"), upgraded to today's fields. CheckpointError when it does not read."""
+    got = _resume_checkpoint(run_dir, which)
     return None if got is None else got[2]
 
 
-def _resume_checkpoint(run_dir: Path):
+def _resume_checkpoint(run_dir: Path, which: str = "last"):
     """(checkpoint, its file, its config as a plain dict) or None."""
     from parl.config import upgrade_config
     from parl.training.checkpoint import load_resume_checkpoint
-    got = load_resume_checkpoint(run_dir, warn=lambda m: print(f"parl: warning: {m}", file=sys.stderr))
+    got = load_resume_checkpoint(run_dir, which, warn=lambda m: print(f"parl: warning: {m}", file=sys.stderr))
     if got is None:
         return None
     ck, path = got
@@ -213,7 +213,7 @@ def _continued_config(cfg: DictConfig, run_dir: Path):
     from parl.training.loop import check_resume_rows
     allow = list(cfg.get("resume_allow", None) or [])
     try:
-        got = _resume_checkpoint(run_dir)
+        got = _resume_checkpoint(run_dir, str(cfg.get("resume_checkpoint", "last")))
         if got is None:
             return cfg, None, {}
         ck, path, stored = got

@@ -9,7 +9,8 @@ Faults (one is drawn per attempt):
   kill           SIGKILL at a uniformly random moment of the attempt
   kill_in_write  SIGKILL while checkpoint.pt is being written (its .tmp file exists)
   torn_checkpoint  SIGKILL at a random moment, then checkpoint.pt truncated at a random byte
-                 (the rerun falls back to checkpoint.prev.pt; drawn only once that exists)
+                 (the plain rerun must refuse, exit 2, naming resume_checkpoint=previous; the
+                 rerun with it continues from checkpoint.prev.pt; drawn only once that exists)
   torn_csv       SIGKILL at a random moment, then half a row appended to train.csv
 Prints one JSON summary (trials, attempts, faults by kind, rows compared, mismatches) and exits 1
 on any mismatch or unexpected exit. tests/test_fault_injection.py runs a small version.
@@ -45,8 +46,8 @@ def no_wall(rs):
     return [{k: v for k, v in r.items() if k != "wall_time"} for r in rs]
 
 
-def command(run: Path) -> list[str]:
-    return [sys.executable, "-m", "parl.main", *COMMON, f"hydra.run.dir={run}"]
+def command(run: Path, *extra: str) -> list[str]:
+    return [sys.executable, "-m", "parl.main", *COMMON, *extra, f"hydra.run.dir={run}"]
 
 
 def finished(run: Path) -> bool:
@@ -63,9 +64,18 @@ def reference(out: Path) -> Path:
     return ref
 
 
-def attempt(run: Path, fault: str, rng: random.Random, duration: float) -> str:
-    """One attempt with `fault`; returns what happened ('finished', 'killed', ...)."""
-    p = subprocess.Popen(command(run), cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+def refused_torn(run: Path) -> None:
+    """After a torn checkpoint.pt the plain rerun stops (exit 2) with the reason and the way on; a
+    silent fall back to checkpoint.prev.pt would be a RuntimeError here."""
+    p = subprocess.run(command(run), cwd=ROOT, capture_output=True, text=True, timeout=600)
+    if p.returncode != 2 or "resume_checkpoint=previous" not in p.stderr or "Traceback" in p.stderr:
+        raise RuntimeError(f"a torn checkpoint.pt: rerun exited {p.returncode}, not 2 naming "
+                           f"resume_checkpoint=previous: {p.stderr[-2000:]}")
+
+
+def attempt(run: Path, fault: str, rng: random.Random, duration: float, *extra: str) -> str:
+    """One attempt with `fault`; returns what happened ('finished', 'killed', 'torn', ...)."""
+    p = subprocess.Popen(command(run, *extra), cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     t0, at = time.time(), rng.uniform(0.0, duration)
     while p.poll() is None:
         due = (run / "checkpoint.pt.tmp").exists() if fault == "kill_in_write" else time.time() - t0 >= at
@@ -89,6 +99,7 @@ def attempt(run: Path, fault: str, rng: random.Random, duration: float) -> str:
         data = (run / "checkpoint.pt").read_bytes()
         (run / "torn.tmp").write_bytes(data[: rng.randrange(1, max(2, len(data)))])
         os.replace(run / "torn.tmp", run / "checkpoint.pt")
+        return "torn"
     if fault == "torn_csv" and (run / "train.csv").is_file():
         with open(run / "train.csv", "a") as f:
             f.write("123,45,")
@@ -97,14 +108,20 @@ def attempt(run: Path, fault: str, rng: random.Random, duration: float) -> str:
 
 def trial(out: Path, k: int, rng: random.Random, duration: float, counts: dict, max_attempts: int = 12) -> dict:
     run = out / f"trial_{k:03d}"
+    extra = ()
     for n in range(max_attempts):
         has_prev = (run / "checkpoint.prev.pt").is_file()
         fault = rng.choice([f for f in FAULTS if f != "torn_checkpoint" or has_prev])
         if n == max_attempts - 1 or rng.random() < 0.25:
             fault = "none"     # let some attempts run to the end
-        what = attempt(run, fault, rng, duration) if fault != "none" else attempt(run, "kill", rng, 1e9)
+        what = attempt(run, fault, rng, duration, *extra) if fault != "none" else attempt(run, "kill", rng, 1e9, *extra)
         counts["attempts"] += 1
-        if what == "killed":
+        extra = ()
+        if what == "torn":   # the user's move: read the refusal, then ask for the previous checkpoint
+            refused_torn(run)
+            counts["refused_torn_checkpoints"] = counts.get("refused_torn_checkpoints", 0) + 1
+            extra = ("resume_checkpoint=previous",)
+        if what in ("killed", "torn"):
             counts["faults"][fault] = counts["faults"].get(fault, 0) + 1
         if what == "finished" and finished(run):
             return {"run": str(run), "attempts": n + 1}

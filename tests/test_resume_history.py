@@ -1,8 +1,8 @@
 """Resume never rewrites history (issue #34, item 4): the checkpoint's stored config is the run's
 config (a differing config.yaml or override is refused naming the fields; resume_allow applies
 listed ones and records them), CSVs shorter than the checkpoint's counts are refused, a torn
-checkpoint.pt falls back to checkpoint.prev.pt and the run still ends with exactly the rows of an
-uninterrupted run, and garbled config.yaml / summary.json give a message, not a traceback."""
+checkpoint.pt stops the resume with its reason and, when asked (resume_checkpoint=previous),
+continues from checkpoint.prev.pt to exactly the rows of an uninterrupted run, and garbled config.yaml / summary.json give a message, not a traceback."""
 from __future__ import annotations
 
 import csv
@@ -82,23 +82,44 @@ def _ck(n):
     return {"replay_buffer": {}, "counters": {"physics": n}, "rng": {}, "config": {"seed": 0}}
 
 
-def test_a_torn_checkpoint_falls_back_to_the_previous_one(tmp_path):
+def test_a_torn_checkpoint_stops_the_resume_unless_the_previous_one_is_asked_for(tmp_path):
     f = tmp_path / "checkpoint.pt"
     save_atomic(_ck(1), f, keep_previous=True)
     save_atomic(_ck(2), f, keep_previous=True)
     assert load_resume_checkpoint(tmp_path)[0]["counters"]["physics"] == 2
     f.write_bytes(f.read_bytes()[:200])
-    said = []
-    ck, path = load_resume_checkpoint(tmp_path, warn=said.append)
-    assert path.name == "checkpoint.prev.pt" and ck["counters"]["physics"] == 1
-    assert "continuing from the previous checkpoint" in said[0] and "cannot read" in said[0]
-    (tmp_path / "checkpoint.prev.pt").write_bytes(b"garbage")
-    with pytest.raises(CheckpointError, match=r"checkpoint\.pt: cannot read.*and the previous one"):
+    # never passed over silently: the reason, and the way on
+    with pytest.raises(CheckpointError, match=r"checkpoint\.pt: cannot read.*checkpoint\.prev\.pt reads \(1 physics "
+                       r"steps\): rerun the same command with resume_checkpoint=previous"):
         load_resume_checkpoint(tmp_path)
+    said = []
+    ck, path = load_resume_checkpoint(tmp_path, "previous", warn=said.append)
+    assert path.name == "checkpoint.prev.pt" and ck["counters"]["physics"] == 1
+    assert "continuing from the previous checkpoint" in said[0]
+    (tmp_path / "checkpoint.prev.pt").write_bytes(b"garbage")
+    with pytest.raises(CheckpointError, match=r"checkpoint\.pt: cannot read.*the previous one does not read either"):
+        load_resume_checkpoint(tmp_path)
+    with pytest.raises(CheckpointError, match=r"checkpoint\.prev\.pt: cannot read"):
+        load_resume_checkpoint(tmp_path, "previous")
     torch.save({"counters": {}}, f)      # reads, but is not a training checkpoint
     (tmp_path / "checkpoint.prev.pt").unlink()
     with pytest.raises(CheckpointError, match=r"not a training checkpoint.*no previous checkpoint"):
         load_resume_checkpoint(tmp_path)
+    with pytest.raises(CheckpointError, match=r"resume_checkpoint=previous: .*checkpoint\.prev\.pt does not exist"):
+        load_resume_checkpoint(tmp_path, "previous")
+
+
+def test_a_foreign_pickle_in_checkpoint_pt_is_named_and_not_passed_over(tmp_path):
+    """A protocol-4 pickle (not a torch file) where checkpoint.pt should be: the resume stops with
+    the file's reason, although checkpoint.prev.pt reads."""
+    import pickle
+    save_atomic(_ck(1), tmp_path / "checkpoint.pt", keep_previous=True)
+    save_atomic(_ck(2), tmp_path / "checkpoint.pt", keep_previous=True)
+    (tmp_path / "checkpoint.pt").write_bytes(pickle.dumps(_ck(3), protocol=4))
+    with pytest.raises(CheckpointError, match=r"checkpoint\.pt: .*resume_checkpoint=previous") as e:
+        load_resume_checkpoint(tmp_path)
+    assert "garbled" not in str(e.value), e.value
+    assert load_resume_checkpoint(tmp_path, "previous")[0]["counters"]["physics"] == 1
 
 
 @pytest.fixture(scope="module")
@@ -115,7 +136,8 @@ def test_resume_through_the_cli_never_rewrites_history(reference, tmp_path):
     torn, edited, short, garbled, lr = (tmp_path / n for n in ("torn", "edited", "short", "garbled", "lr"))
     for d in (torn, edited, short, garbled, lr):
         shutil.copytree(reference, d, ignore=shutil.ignore_patterns(".lock"))
-    # torn checkpoint.pt of a run cut before its summary: continues from checkpoint.prev.pt
+    # torn checkpoint.pt of a run cut before its summary: refused, then continued from
+    # checkpoint.prev.pt when asked (resume_checkpoint=previous)
     (torn / "checkpoint.pt").write_bytes((torn / "checkpoint.pt").read_bytes()[:1000])
     (torn / "summary.json").unlink()
     # an edited config.yaml (resume=): refused naming the field; then allowed and recorded
@@ -127,7 +149,10 @@ def test_resume_through_the_cli_never_rewrites_history(reference, tmp_path):
     # garbled config.yaml and summary.json: a warning, the checkpoint's config, no traceback
     (garbled / "config.yaml").write_text("algo: [unclosed\n  : :")
     (garbled / "summary.json").write_text("{not json")
-    procs = {"torn": cli(*COMMON, run=torn),
+    rc, err = finish(cli(*COMMON, run=torn))
+    assert rc == 2 and "cannot continue" in err and "resume_checkpoint=previous" in err and "Traceback" not in err, err
+    assert len(err.strip().splitlines()) == 1, err
+    procs = {"torn": cli(*COMMON, "resume_checkpoint=previous", run=torn),
              "edited": cli(f"resume={edited}", run=tmp_path / "log1"),
              "short": cli(*COMMON, run=short),
              "garbled": cli(f"resume={garbled}", run=tmp_path / "log2"),
@@ -136,6 +161,7 @@ def test_resume_through_the_cli_never_rewrites_history(reference, tmp_path):
 
     rc, err = res["torn"]
     assert rc == 0 and "continuing from the previous checkpoint" in err and "Traceback" not in err, err[-3000:]
+    assert (torn / "checkpoint.skipped.pt").is_file()   # the torn file, set aside: not kept as the next previous
     assert rows(torn / "eval.csv") == rows(reference / "eval.csv")
     assert no_wall(rows(torn / "train.csv")) == no_wall(rows(reference / "train.csv"))
 

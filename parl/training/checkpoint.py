@@ -9,7 +9,7 @@ The training loop (parl.training.loop) writes two files, both with the run's res
                  that beats the previous best (parl.evaluation.selection);
   checkpoint.pt  the learner's state_dict entries, "replay_buffer", "counters", "rng", "config":
                  the latest state, for a resume; the one it replaces is kept as checkpoint.prev.pt
-                 (a resume falls back to it when checkpoint.pt does not read);
+                 (a resume reads it only when asked: resume_checkpoint=previous);
   candidates/eval_<physics step>.pt  in the format of best.pt.
 
 Every file holds data only: tensors, dicts, lists, tuples, numbers, strings, None (the config as a
@@ -98,6 +98,13 @@ def load(path: Path):
     names anything but data (nothing it names is imported or called), UnreadableCheckpoint when it
     is not a complete checkpoint; both name the file."""
     path = Path(path)
+    with open(path, "rb") as f:   # FileNotFoundError as it is
+        head = f.read(2)
+    if len(head) == 2 and head[0] == 0x80 and head[1] > 2:
+        # torch.save writes a zip (or, in its legacy format, pickle protocol 2): a higher protocol is
+        # a plain pickle.dump, which torch's weights-only reader would call garbled
+        raise UnreadableCheckpoint(f"{path}: not a torch checkpoint (a plain pickle, protocol {head[1]}; parl "
+                                   "writes checkpoints with torch.save); not read")
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as e:
@@ -129,33 +136,63 @@ def _resume_entries(path: Path) -> dict:
     return ck
 
 
-def load_resume_checkpoint(run_dir, warn=None) -> tuple[dict, Path] | None:
+def load_resume_checkpoint(run_dir, which: str = "last", warn=None) -> tuple[dict, Path] | None:
     """(checkpoint dict, its file) a resume of run_dir continues from, None when run_dir holds no
-    checkpoint.pt. checkpoint.pt when it reads; when it is torn or garbled, the previous good one
-    (checkpoint.prev.pt), after `warn(message)`; CheckpointError naming both files when neither
-    reads. A checkpoint.pt that asks for code (UnsafeCheckpoint) is refused outright: the run dir
-    was tampered with, and which file to trust is the user's call."""
+    checkpoint.pt. which="last": checkpoint.pt; which="previous": checkpoint.prev.pt, the one
+    checkpoint.pt replaced (the user's explicit choice, `resume_checkpoint=previous`). A file that
+    does not read, for any reason (torn, garbled, a foreign pickle, code asked for), is never passed
+    over: CheckpointError with the reason, and, where the other file reads, how to continue from it.
+    `warn` is kept for callers that print a message when the previous checkpoint is used."""
+    from parl.config_schema import RESUME_CHECKPOINTS
+    if which not in RESUME_CHECKPOINTS:
+        raise CheckpointError(f"resume_checkpoint={which!r}: allowed: {' | '.join(RESUME_CHECKPOINTS)}")
     run_dir = Path(run_dir)
-    path = run_dir / CHECKPOINTS["last"]
-    if not path.is_file():
+    last = run_dir / CHECKPOINTS["last"]
+    prev = run_dir / PREVIOUS[last.name]
+    if not last.is_file() and not (which == "previous" and prev.is_file()):
         return None
-    try:
-        return _resume_entries(path), path
-    except UnsafeCheckpoint:
-        raise
-    except UnreadableCheckpoint as e:
-        prev = run_dir / PREVIOUS[path.name]
+    if which == "previous":
         if not prev.is_file():
-            raise CheckpointError(f"{e}; no previous checkpoint ({prev.name}) to fall back to: "
-                                  f"start the run afresh in another run dir") from None
-        try:
-            ck = _resume_entries(prev)
-        except CheckpointError as e2:
-            raise CheckpointError(f"{e}; and the previous one: {e2}") from None
+            raise CheckpointError(f"resume_checkpoint=previous: {prev} does not exist (a run keeps one once it "
+                                  "checkpointed twice); continue from checkpoint.pt with resume_checkpoint=last")
+        ck = _resume_entries(prev)
         if warn is not None:
-            warn(f"{e}; continuing from the previous checkpoint {prev} "
-                 f"({ck['counters'].get('physics', '?')} physics steps)")
+            warn(f"continuing from the previous checkpoint {prev} ({ck['counters'].get('physics', '?')} physics "
+                 "steps; resume_checkpoint=previous)")
         return ck, prev
+    try:
+        return _resume_entries(last), last
+    except UnsafeCheckpoint:
+        raise   # the run dir was tampered with: which file to trust is the user's call, not a hint's
+    except UnreadableCheckpoint as e:
+        raise CheckpointError(f"{e}; {_previous_hint(prev)}") from None
+
+
+def set_aside_skipped_checkpoint(run_dir, resumed_from: Path) -> Path | None:
+    """A run continued from checkpoint.prev.pt: the checkpoint.pt it skipped becomes
+    checkpoint.skipped.pt (kept for a look, never read again), so the run's next save does not keep
+    that file as its previous one; the returned path, or None when the run continued from
+    checkpoint.pt."""
+    run_dir = Path(run_dir)
+    last = run_dir / CHECKPOINTS["last"]
+    if Path(resumed_from).name == last.name or not last.is_file():
+        return None
+    skipped = run_dir / "checkpoint.skipped.pt"
+    os.replace(last, skipped)
+    return skipped
+
+
+def _previous_hint(prev: Path) -> str:
+    """What the user can do about an unreadable checkpoint.pt, given whether checkpoint.prev.pt reads."""
+    if not prev.is_file():
+        return f"no previous checkpoint ({prev.name}): start the run afresh in another run dir"
+    try:
+        ck = _resume_entries(prev)
+    except CheckpointError as e:
+        return f"and the previous one does not read either: {e}"
+    return (f"the previous checkpoint {prev.name} reads ({ck['counters'].get('physics', '?')} physics steps): "
+            "rerun the same command with resume_checkpoint=previous to continue from it "
+            "(the work after it is redone)")
 
 
 def checkpoint_path(run_dir, checkpoint: str = "best") -> Path:

@@ -24,7 +24,8 @@ Checkpoints (checkpoint.pt, atomic) are of three kinds, all at batch boundaries:
 In every case no row is lost or duplicated: on resume the CSVs are cut back to the row counts
 stored in the checkpoint; a CSV with fewer rows than those is refused (continuing it would leave
 a gap). Each checkpoint.pt write keeps the one before as checkpoint.prev.pt: a resume whose
-checkpoint.pt does not read continues from it (parl.training.checkpoint.load_resume_checkpoint).
+checkpoint.pt does not read stops with the reason, and continues from checkpoint.prev.pt only when
+asked to (resume_checkpoint=previous; parl.training.checkpoint.load_resume_checkpoint).
 
 Multi-core collection (algo.num_envs > 1): the Collector drives a ParallelEnv (one worker process
 per env) or a SerialEnv (algo.collector_backend) of make_env, worker i seeded with seed + i. Its
@@ -59,7 +60,7 @@ from parl.evaluation.registry import use as use_metrics
 from parl.evaluation.registry import logged as logged_metrics
 from parl.evaluation.selection import checkpoint_score, is_better
 from parl.provenance import versions
-from parl.training.checkpoint import CheckpointError, load_resume_checkpoint, save_atomic
+from parl.training.checkpoint import CheckpointError, load_resume_checkpoint, save_atomic, set_aside_skipped_checkpoint
 from parl.training.console import progress_bar_options, quiet_torchrl
 from parl.training.csv_rows import RowWriter, count_rows, truncate_rows
 from parl.training.loggers import make_logger
@@ -416,7 +417,7 @@ def train(cfg, run_dir: Path, timer=None, resume_from: tuple[dict, Path] | None 
     # run state: fresh, or restored from checkpoint.pt (learner, buffer, counters, CSV rows)
     st = RunState(next_eval=cfg.schedule.first_due)
     if resume_from is None:
-        resume_from = load_resume_checkpoint(run_dir, warn=_warn)
+        resume_from = load_resume_checkpoint(run_dir, top.resume_checkpoint, warn=_warn)
     resumed = resume_from is not None
     ck = None
     if not resumed:
@@ -432,6 +433,7 @@ def train(cfg, run_dir: Path, timer=None, resume_from: tuple[dict, Path] | None 
         truncate_rows(run_dir / "train.csv", st.train_rows)
         truncate_rows(run_dir / "eval.csv", st.eval_rows)
         drop_candidates_after(run_dir, st.physics)   # written after the checkpoint: evaluated again
+        set_aside_skipped_checkpoint(run_dir, resume_from[1])
 
     # CSV writers and logger
     logger = make_logger(cfg.logger, run_dir, top.run_name, cfg.tree)

@@ -19,7 +19,7 @@ from parl.config_schema import implied_values
 
 # Top-level fields that do not change what a run computes: a run dir may be continued with other
 # values of these (the same keys are left out of sweep subdir names, conf/config.yaml).
-NON_IDENTITY = ("resume", "resume_allow", "progress", "logger", "checkpoint_every_s")
+NON_IDENTITY = ("resume", "resume_allow", "resume_checkpoint", "progress", "logger", "checkpoint_every_s")
 CHANGES_FILE = "config_changes.jsonl"
 ABSENT = "<absent>"
 
