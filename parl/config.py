@@ -195,7 +195,7 @@ def compose(overrides=(), check: bool = True) -> DictConfig:
 
 
 # Hydra flags after which `python -m parl.main` runs no training (help, printing the config, ...).
-_NO_RUN_FLAGS = ("-h", "--help", "--hydra-help", "-i", "--info", "-c", "--cfg", "-p", "--package", "--resolve",
+NO_RUN_FLAGS = ("-h", "--help", "--hydra-help", "-i", "--info", "-c", "--cfg", "-p", "--package", "--resolve",
                  "-sc", "--shell-completion", "--version", "-cp", "--config-path", "-cn", "--config-name",
                  "-cd", "--config-dir")
 # Hydra flags that unpickle a file: --experimental-rerun loads <run dir>/.hydra/config.pickle, so
@@ -226,7 +226,7 @@ def check_command_line(args) -> str | None:
 
 
     args = list(args)
-    if any(a.split("=")[0] in _NO_RUN_FLAGS for a in args):
+    if any(a.split("=")[0] in NO_RUN_FLAGS for a in args):
         return None
     multirun = "-m" in args or "--multirun" in args
     # hydra.* overrides are Hydra's, except the search path: a config group outside conf/ (an

@@ -161,6 +161,22 @@ def resume_arguments(args: list[str]) -> list[str]:
     return [*keep, _hydra_word("hydra.run.dir", str(o.value())), "hydra.output_subdir=null"]
 
 
+def output_target(args) -> str:
+    """The part of the run dir (hydra.run.dir, or hydra.sweep.dir with -m) fixed before Hydra
+    resolves it: the command line's value or conf/config.yaml's, up to its first interpolation
+    (outputs/runs/ for the default); what parl.training.disk.check_writable inspects."""
+    key = "hydra.sweep.dir" if ("-m" in args or "--multirun" in args) else "hydra.run.dir"
+    given = [a.split("=", 1)[1] for a in args if a.lstrip("+").split("=", 1)[0] == key and "=" in a]
+    if given:
+        value = given[-1].strip("'\"")
+    else:
+        node = OmegaConf.to_container(OmegaConf.load(Path(CONF_DIR) / "config.yaml"), resolve=False)
+        for part in key.split("."):
+            node = node.get(part, {}) if isinstance(node, dict) else {}
+        value = node if isinstance(node, str) else "."
+    return value.split("${")[0] or "."
+
+
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
 def hydra_main(cfg: DictConfig) -> float:
     """Hydra's task function: one job. Reached through `main` (the command line checked first);
@@ -190,7 +206,14 @@ def hydra_main(cfg: DictConfig) -> float:
         # In a multirun the other jobs go on; nan: this job produced no result of its own.
         print(f"parl: {e}; skipped", file=sys.stderr)
         return float("nan")
-    except Exception:
+    except Exception as e:
+        from parl.training.disk import DiskWriteError, describe, is_disk_error
+        if is_disk_error(e):   # the disk, not parl: one line naming the file and the file system, exit 1
+            what = e if isinstance(e, DiskWriteError) else describe(e, getattr(e, "filename", None) or run_dir)
+            print(f"parl: the run stopped: {what}; the run's files up to "
+                  f"its last checkpoint are intact: free space (or fix {run_dir}) and rerun the same command to "
+                  "continue", file=sys.stderr)
+            sys.exit(1)
         _report_failed_job(run_dir)
         raise
 
@@ -302,7 +325,7 @@ def main() -> None:
     that does not validate, every job of a sweep included (parl.config.check_command_line); then
     the sweep-stop handler (parl.training.sweep_stop) and Hydra. A sweep stopped by SIGTERM/SIGUSR2
     exits 128 + the signal (143)."""
-    from parl.config import check_command_line, refused_flag
+    from parl.config import NO_RUN_FLAGS, check_command_line, refused_flag
     args = sys.argv[1:]
     msg = refused_flag(args)
     if msg is not None:
@@ -311,6 +334,11 @@ def main() -> None:
     msg = check_command_line(args)
     if msg is not None:
         _fail(msg)
+    if not any(a.split("=")[0] in NO_RUN_FLAGS for a in args):
+        from parl.training.disk import check_writable
+        msg = check_writable(output_target(args))
+        if msg is not None:
+            _fail(msg, "cannot write the run")
     sys.argv[1:] = args
     sweep_stop.install()
     try:

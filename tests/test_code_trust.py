@@ -120,3 +120,18 @@ def test_resume_refuses_it(tmp_path, planted, field):
 def test_heldout_names_a_dir_without_runs_in_one_line(tmp_path):
     p = _cli(tmp_path, "-m", "parl.replay.heldout", str(tmp_path))
     assert p.returncode == 2 and "Traceback" not in p.stderr and "no run dir" in p.stderr
+
+
+def test_the_failure_table_refuses_it_in_one_line(tmp_path, planted):
+    """parl.replay.failures rebuilds each run's env from its stored config: a config naming outside
+    code is refused (exit 2, the field and --allow-code named), as by export, not a traceback."""
+    run = _run_dir(tmp_path, "action.cls")
+    (run / "train.csv").write_text("physics_step,decision_step,episode,return,success,final_distance,"
+                                   "endpoint_err_x,endpoint_err_y\n1,1,1,0,0,0.1,0,0\n")
+    (run / "eval.csv").write_text("physics_step,decision_step,grid_x_mm,grid_y_mm,trial,success,final_distance,"
+                                  "peak_force,torque_variation,rms_acceleration,path_length,completion_time\n"
+                                  "0,0,0,0,0,1,0.001,1,1,1,1,1\n")
+    p = _cli(planted, "-m", "parl.replay.failures", str(run))
+    assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr[-2000:]
+    assert "action.cls='planted_payload.Evil'" in p.stderr and "--allow-code" in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1 and not (planted / "RAN").exists()

@@ -20,6 +20,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from parl import code_trust
 from parl.config import env_kwargs, upgrade_config
+from parl.config_fields import ConfigError
 from parl.envs.factory import make_env
 from parl.report.load import ReportError, label, load
 from parl.rollout.grid import grid_episodes
@@ -129,7 +130,7 @@ def main(argv=None) -> int:
         return 2
     try:
         table = failure_table(load(a.paths), a.last, bins)
-    except ReportError as e:
+    except (ReportError, ConfigError, code_trust.UntrustedCode) as e:   # a run whose config builds no env
         print(f"parl.replay.failures: {e}", file=sys.stderr)
         return 2
     if a.out:

@@ -31,6 +31,7 @@ import torch
 from omegaconf import OmegaConf
 
 from parl.agents.learner import build_learner
+from parl.training.disk import write_atomic
 
 # The checkpoint names of the CLIs (--checkpoint best|last) and the files they read.
 CHECKPOINTS = {"best": "best.pt", "last": "checkpoint.pt"}
@@ -76,21 +77,19 @@ def save_atomic(obj, path: Path, keep_previous: bool = False) -> None:
     before the rename, so `path` itself is complete at every instant)."""
     check_plain(obj, Path(path).name)
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        torch.save(obj, f)
-        f.flush()
-        os.fsync(f.fileno())
-    if keep_previous and path.is_file():
-        prev = path.with_name(PREVIOUS.get(path.name, path.stem + ".prev" + path.suffix))
-        link = prev.with_name(prev.name + ".tmp")
-        link.unlink(missing_ok=True)
-        try:
-            os.link(path, link)
-        except OSError:   # a file system without hard links: a copy (not atomic, but prev is only a fallback)
-            shutil.copyfile(path, link)
-        os.replace(link, prev)
-    os.replace(tmp, path)
+
+    def keep():
+        if keep_previous and path.is_file():
+            prev = path.with_name(PREVIOUS.get(path.name, path.stem + ".prev" + path.suffix))
+            link = prev.with_name(prev.name + ".tmp")
+            link.unlink(missing_ok=True)
+            try:
+                os.link(path, link)
+            except OSError:   # a file system without hard links: a copy (not atomic, but prev is only a fallback)
+                shutil.copyfile(path, link)
+            os.replace(link, prev)
+
+    write_atomic(path, lambda f: torch.save(obj, f), before_replace=keep)
 
 
 def load(path: Path):

@@ -7,6 +7,8 @@ import csv
 import os
 from pathlib import Path
 
+from parl.training.disk import DiskWriteError, describe, is_disk_error, write_atomic
+
 
 class RowWriter:
     def __init__(self, path: Path, columns: list[str]):
@@ -27,10 +29,15 @@ class RowWriter:
         self.rows = count_rows(self.path)
 
     def write(self, rows: list[dict]) -> None:
-        for r in rows:
-            self._w.writerow(r)
-        self._f.flush()
-        os.fsync(self._f.fileno())
+        try:
+            for r in rows:
+                self._w.writerow(r)
+            self._f.flush()
+            os.fsync(self._f.fileno())
+        except OSError as e:   # a torn last row is cut on resume (truncate_rows): name the file and the disk
+            if not is_disk_error(e):
+                raise
+            raise DiskWriteError(e.errno, describe(e, self.path)) from None
         self.rows += len(rows)
 
     def close(self) -> None:
@@ -53,9 +60,4 @@ def truncate_rows(path: Path, keep: int) -> None:
         return
     with open(path, newline="") as f:
         lines = list(csv.reader(f))
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with open(tmp, "w", newline="") as f:
-        csv.writer(f).writerows(lines[: keep + 1])
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    write_atomic(path, lambda f: csv.writer(f).writerows(lines[: keep + 1]), mode="w")

@@ -63,6 +63,7 @@ from parl.provenance import versions
 from parl.training.checkpoint import CheckpointError, load_resume_checkpoint, save_atomic, set_aside_skipped_checkpoint
 from parl.training.console import progress_bar_options, quiet_torchrl
 from parl.training.csv_rows import RowWriter, count_rows, truncate_rows
+from parl.training.disk import write_atomic
 from parl.training.loggers import make_logger
 from parl.training.plan import Pace, describe, plan_of
 from parl.training.run_state import RunState, rng_state, set_rng_state
@@ -242,8 +243,9 @@ class Training:
         self.eval_rows.write(rows)
         st.eval_rows = self.eval_rows.rows
         every = max(1, int(round(1.0 / (self.dt * float(e.save_trajectory_hz)))))
-        np.savez_compressed(self.run_dir / "trajectories" / f"eval_{st.physics:09d}.npz",
-                            **pack_trajectories(trajs, rows, every))
+        packed = pack_trajectories(trajs, rows, every)
+        write_atomic(self.run_dir / "trajectories" / f"eval_{st.physics:09d}.npz",
+                     lambda f: np.savez_compressed(f, **packed))
         agg = aggregate(rows)
         st.last_eval_success = agg["success_rate"]
         for k in ("success_rate", *logged_metrics()):
@@ -456,5 +458,6 @@ def train(cfg, run_dir: Path, timer=None, resume_from: tuple[dict, Path] | None 
         pbar.close()
     training.close()
     summary = training.summary(stop, code_versions)
-    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    text = json.dumps(summary, indent=2, default=float)
+    write_atomic(run_dir / "summary.json", lambda f: f.write(text), mode="w")
     return summary
