@@ -8,7 +8,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test test-long install bench clean
+.PHONY: run test test-long install bench reliability clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -36,6 +36,10 @@ test-long: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m parl_bench
+
+# the fault and fuzz suite: every case through the real entry points, docs/reliability.md's table rewritten
+reliability: $(STAMP)
+	$(BIN)/python scripts/reliability_suite.py
 
 clean:
 	rm -rf $(VENV) outputs/*

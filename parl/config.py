@@ -18,7 +18,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import torch
 from hydra import compose as hydra_compose
 from hydra import initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
@@ -435,6 +434,7 @@ def run_config(cfg) -> RunConfig:
     if a.cudagraphs and device == "cpu":
         raise ConfigError("algo.cudagraphs=true needs device=cuda (or auto on a machine with a GPU), got device='cpu'")
     if device == "cuda" or a.cudagraphs:
+        import torch   # only here: validating a CPU config imports no torch (a refusal in ~1 s)
         if not torch.cuda.is_available():
             raise ConfigError(f"device={device!r}, algo.cudagraphs={a.cudagraphs}: "
                               "needs a CUDA device and torch sees none (use device=auto or cpu)")

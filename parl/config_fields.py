@@ -201,5 +201,15 @@ def build_dataclass(prefix: str, cls, values: dict):
         except ConfigError:
             raise
         except (TypeError, ValueError) as e:
-            raise ConfigError(f"{prefix}: {e}") from None
+            raise ConfigError(_prefixed(prefix, str(e))) from None
     return obj
+
+
+def _prefixed(prefix: str, msg: str) -> str:
+    """A dataclass's own message in the names the user writes: `task.reward_scale=nan: ...` from
+    TaskConfig.validate is `env.task.reward_scale=nan: ...` under env.task (every mention of its
+    fields, as in `task.success_hold=2 must be < task.timeout=1`); other messages get `prefix: `."""
+    last = prefix.rsplit(".", 1)[-1]
+    if prefix != last and msg.startswith(last + "."):
+        return re.sub(rf"(?<![\w.]){re.escape(last)}\.", prefix + ".", msg)
+    return f"{prefix}: {msg}"

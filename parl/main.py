@@ -30,6 +30,7 @@ from omegaconf import DictConfig, OmegaConf
 from parl.code_trust import trust_config
 from parl.paths import CONF_DIR
 from parl.training import resume, sweep_stop
+from parl.training.disk import DiskWriteError, check_writable, describe, is_disk_error
 from parl.training.resume import NON_IDENTITY, record_changes  # noqa: F401 - NON_IDENTITY re-exported
 from parl.training.run_lock import RunDirBusy, RunDirLock
 
@@ -207,7 +208,6 @@ def hydra_main(cfg: DictConfig) -> float:
         print(f"parl: {e}; skipped", file=sys.stderr)
         return float("nan")
     except Exception as e:
-        from parl.training.disk import DiskWriteError, describe, is_disk_error
         if is_disk_error(e):   # the disk, not parl: one line naming the file and the file system, exit 1
             what = e if isinstance(e, DiskWriteError) else describe(e, getattr(e, "filename", None) or run_dir)
             print(f"parl: the run stopped: {what}; the run's files up to "
@@ -335,7 +335,6 @@ def main() -> None:
     if msg is not None:
         _fail(msg)
     if not any(a.split("=")[0] in NO_RUN_FLAGS for a in args):
-        from parl.training.disk import check_writable
         msg = check_writable(output_target(args))
         if msg is not None:
             _fail(msg, "cannot write the run")

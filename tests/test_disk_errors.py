@@ -106,8 +106,9 @@ def test_a_dir_that_cannot_take_a_run_is_refused_before_hydra_writes(tmp_path, f
     assert not (tmp_path / "out").exists()
 
 
-@pytest.mark.parametrize("fault,file,why", [("npz", "trajectories/eval_", "No space left on device"),
-                                            ("torch_short_write", ".pt", "the write stopped short")])
+@pytest.mark.parametrize("fault,file,why", [
+    ("npz", "trajectories/eval_", "No space left on device"),
+    pytest.param("torch_short_write", ".pt", "the write stopped short", marks=pytest.mark.long)])
 def test_a_write_the_disk_stops_ends_the_run_in_one_line_and_the_rerun_finishes(tmp_path, fault, file, why):
     run = tmp_path / "run"
     p = cli(tmp_path, fault, f"hydra.run.dir={run}")

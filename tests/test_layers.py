@@ -201,6 +201,7 @@ _GL = ("MuJoCo reads $MUJOCO_GL when it is imported: main picks the GL backend (
        "before anything imports mujoco (TorchRL does)")
 _ENTRY = ("the entry point imports the training stack (torch) only once a job runs: --help, refusals and tab "
           "completion start without it")
+_NO_TORCH = "torch: validating a config (parl.config) imports none, so a refused command line takes ~1 s; "
 DEFERRED: dict[tuple[str, str], str] = {
     ("parl.config_schema", "parl.interfaces"): "torch (parl.interfaces.base): `import parl.main` and --help stay "
                                                 "light; only composing a config reads the constructors",
@@ -215,8 +216,10 @@ DEFERRED: dict[tuple[str, str], str] = {
         "TensorDict: the robot runtime builds its network here with torch alone (tests/test_export.py)",
     ("parl.agents.deterministic", "torchrl.modules.distributions"):
         "TorchRL: the robot runtime builds its network here with torch alone (tests/test_export.py)",
-    ("parl.agents.learner", "parl.agents.sac_learner"):
-        "plugin: parl's own learners register on import, once a learner is looked up",
+    ("parl.agents.learner", "torch"): _NO_TORCH + "only building a learner needs it",
+    ("parl.agents.device", "torch"): _NO_TORCH + "only resolving the learner device needs it",
+    ("parl.config", "torch"): _NO_TORCH + "only device=cuda asks whether torch sees a GPU",
+    ("parl.interfaces.base", "torch"): _NO_TORCH + "a tensor argument means torch is loaded already",
     ("parl.deploy.franky_cell", "franky_sim"): "optional: franky-sim (the robot extra)",
     ("parl.deploy.franky_cell", "franky_sim.mujoco_simulator"): "optional: franky-sim (the robot extra)",
     ("parl.deploy.franky_cell", "franky_sim.franka_robot_protocol"): "optional: franky-sim (the robot extra)",

@@ -1,13 +1,12 @@
 """The learner device (the run's `device` field), the same for every learner."""
 from __future__ import annotations
 
-import torch
-
 DEVICES = ("auto", "cpu", "cuda")
 
 
-def resolve_device(name: str) -> torch.device:
-    """The `device` field: auto -> cuda if a GPU is visible, else cpu."""
+def resolve_device(name: str):
+    """The `device` field as a torch.device: auto -> cuda if a GPU is visible, else cpu."""
+    import torch   # here: the config layer imports this module, and validating a config needs no torch
     if name not in DEVICES:
         raise ValueError(f"device={name!r}: allowed {DEVICES}")
     if name == "auto":

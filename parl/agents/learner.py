@@ -16,16 +16,18 @@ parl.config.upgrade_config rewrites them so.
 from __future__ import annotations
 
 import dataclasses
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
-import torch
 from omegaconf import DictConfig, OmegaConf
-from torch import nn
+
+if TYPE_CHECKING:   # the annotations only: the config layer imports this module without torch
+    import torch
+    from torch import nn
 
 from parl.config_fields import build_dataclass
 
 from parl.agents.device import DEVICES, resolve_device  # noqa: F401 - the seam's public names
-from parl.agents.registry import LEARNERS, PLUGINS, config_class, register  # noqa: F401
+from parl.agents.registry import BUILTIN_CONFIGS, LEARNERS, PLUGINS, config_class, register  # noqa: F401
 
 DEFAULT_LEARNER = "sac"   # a config that names no learner (written before the learner seam) is SAC
 # algo._target_ of configs written before algo.name: parl's own factories, by the name they have now
@@ -66,6 +68,7 @@ class Learner(Protocol):
 def build_learner(algo, env, device: torch.device | str = "cpu") -> Learner:
     """The learner of the `algo` config group (its factory, learner_factory), built on `env`'s specs;
     the factory receives the group as its learner's config dataclass (algo_config)."""
+    import torch
     factory = learner_factory(algo)
     return factory(algo_config(algo), env, torch.device(device))
 
@@ -78,10 +81,12 @@ def algo_config(algo):
     else its default."""
     if dataclasses.is_dataclass(algo):
         return algo
-    learner_factory(algo)   # imports (algo.cls) and registers it, so its config class is known
+    choice = learner_choice(algo)
+    if choice.get("cls") or choice["name"] not in BUILTIN_CONFIGS:
+        learner_factory(algo)   # imports (algo.cls) and registers it, so its config class is known
     values = OmegaConf.to_container(algo, resolve=True) if isinstance(algo, DictConfig) else dict(algo)
     values.pop("_target_", None)
-    values.update(learner_choice(algo))
+    values.update(choice)
     return build_dataclass("algo", config_class(values["name"]), values)
 
 
@@ -102,7 +107,5 @@ def learner_choice(algo) -> dict:
 def learner_factory(algo):
     """The factory `algo.name` (and `algo.cls`, imported through parl.code_trust: a file-read
     config imports parl's own code only) names. ValueError naming the field."""
-    import parl.agents.sac_learner  # noqa: F401 - parl's own learners register on import
-
-    choice = learner_choice(algo)
+    choice = learner_choice(algo)   # parl's own learners register when first named (registry.SHIPPED)
     return PLUGINS.get(choice["name"], choice.get("cls"))

@@ -5,15 +5,29 @@ parl.plugins', as for interfaces and tasks. Apart from parl.agents.learner, whic
 learners parl ships, so that a learner's module imports this one without a cycle."""
 from __future__ import annotations
 
+import importlib
 from typing import Callable
 
 from parl.agents.sac_config import SACConfig
 from parl.plugins import Registry
 
 LEARNERS: dict[str, Callable] = {}
-PLUGINS = Registry("algo", "learner", callable, "a learner factory factory(algo, env, device)", LEARNERS)
+# parl's own learners: name -> the module that registers it (imported when the name is first looked up)
+SHIPPED = {"sac": "parl.agents.sac_learner"}
+
+
+def _builtin(name: str | None) -> None:
+    if name in SHIPPED:
+        importlib.import_module(SHIPPED[name])
+
+
+PLUGINS = Registry("algo", "learner", callable, "a learner factory factory(algo, env, device)", LEARNERS,
+                   builtin=_builtin, shipped=tuple(SHIPPED))
 # learner name -> the dataclass of its `algo` fields (defaults, ranges, docs: parl.config_fields.setting)
 CONFIGS: dict[str, type] = {}
+# parl's own learners' config classes, known without importing the learners (torchrl, tensordict:
+# seconds), so a config is validated, and a bad one refused, before any of that is imported
+BUILTIN_CONFIGS: dict[str, type] = {"sac": SACConfig}
 
 
 def register(name: str, config: type | None = None):
@@ -31,4 +45,4 @@ def register(name: str, config: type | None = None):
 
 def config_class(name: str) -> type:
     """The dataclass of the `algo` fields of the learner registered as `name`."""
-    return CONFIGS.get(name, SACConfig)
+    return CONFIGS.get(name) or BUILTIN_CONFIGS.get(name, SACConfig)

@@ -11,12 +11,16 @@ Observations: goal_rel, wrench, and the offsets now applied (normalized by lengt
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import torch
 
 from parl.control.apf import (DEFAULT_EPS_MM, DEFAULT_LENGTH_SCALE, DEFAULT_VELOCITY_GAIN, APFDecoder, APFParams,
                               apf_velocity, default_gaussian_ranges)
 from parl.interfaces.base import ActionInterface, period_to_steps, register
+
+if TYPE_CHECKING:   # annotations only: the numpy laws import no torch
+    import torch
 
 
 @register("apf")

@@ -15,11 +15,15 @@ from __future__ import annotations
 
 import abc
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import torch
 
 from parl.interfaces.context import LawContext
 from parl.plugins import Registry, dotted_path
+
+if TYPE_CHECKING:   # annotations only: the numpy laws (and config validation) import no torch
+    import torch
 
 INTERFACES: dict[str, type["ActionInterface"]] = {}
 # `action.name` / `action.cls`, the plugin mechanism shared with learners and tasks (parl.plugins)
@@ -180,6 +184,7 @@ def normalized(x, low: np.ndarray, high: np.ndarray):
     torch op costs ~5 us (the collector calls this once per decision)."""
     if isinstance(x, np.ndarray):
         return _normalized_np(x, low, high)
+    import torch   # x is a tensor: torch is loaded already (a dict lookup)
     if x.device.type == "cpu" and not x.requires_grad:
         return torch.from_numpy(_normalized_np(x.numpy(), low, high))
     return _unit_interval(x, torch.as_tensor(low, dtype=x.dtype, device=x.device),

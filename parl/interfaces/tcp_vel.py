@@ -8,10 +8,14 @@ Observations: goal_rel, wrench, tip velocity, previous action (normalized) -> 15
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import torch
 
 from parl.interfaces.base import ActionInterface, normalized, period_to_steps, register
+
+if TYPE_CHECKING:   # annotations only: the numpy laws import no torch
+    import torch
 
 
 class MotionCommandInterface(ActionInterface):

@@ -10,11 +10,15 @@ Observations: goal_rel, wrench, tip velocity, previous action, normalized K and 
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import torch
 
 from parl.interfaces.base import normalized, register
 from parl.interfaces.tcp_vel import MotionCommandInterface
+
+if TYPE_CHECKING:   # annotations only: the numpy laws import no torch
+    import torch
 
 
 @register("vices")

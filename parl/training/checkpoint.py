@@ -31,6 +31,7 @@ import torch
 from omegaconf import OmegaConf
 
 from parl.agents.learner import build_learner
+from parl.config_schema import RESUME_CHECKPOINTS
 from parl.training.disk import write_atomic
 
 # The checkpoint names of the CLIs (--checkpoint best|last) and the files they read.
@@ -142,7 +143,6 @@ def load_resume_checkpoint(run_dir, which: str = "last", warn=None) -> tuple[dic
     does not read, for any reason (torn, garbled, a foreign pickle, code asked for), is never passed
     over: CheckpointError with the reason, and, where the other file reads, how to continue from it.
     `warn` is kept for callers that print a message when the previous checkpoint is used."""
-    from parl.config_schema import RESUME_CHECKPOINTS
     if which not in RESUME_CHECKPOINTS:
         raise CheckpointError(f"resume_checkpoint={which!r}: allowed: {' | '.join(RESUME_CHECKPOINTS)}")
     run_dir = Path(run_dir)
