@@ -127,6 +127,21 @@ def test_progress_bar_shows_the_unit_and_an_eta(cfg_of, tmp_path, capsys):
     assert "<" in last and "dec=64" in last and "phys=1024" in last, last   # tqdm's elapsed<remaining
 
 
+def test_the_bar_counts_the_episodes_of_an_evaluation(cfg_of, tmp_path, capsys, monkeypatch):
+    """An evaluation (a minute for 27 episodes, at the run's start too) moves the bar episode by
+    episode on a terminal, so it never looks hung; off one the throttled bar stays quiet."""
+    from parl.training import console
+    cfg = cfg_of("action=tcp_vel", "experiment=smoke", "budget.unit=decisions", "budget.amount=64",
+                 "eval.every=32", "eval.trials=2", "progress=true")
+    monkeypatch.setattr(console, "is_terminal", lambda stream: True)
+    run(cfg, tmp_path / "tty")
+    err = capsys.readouterr().err
+    assert "evaluating: episode 1/2" in err and "evaluating: episode 2/2" in err, err[-2000:]
+    monkeypatch.setattr(console, "is_terminal", lambda stream: False)
+    run(cfg, tmp_path / "log")
+    assert "evaluating: episode 1/2" not in capsys.readouterr().err
+
+
 def test_warmup_fraction_is_one_rule_for_every_method_floored_at_one_batch(cfg_of):
     from parl.config import min_decisions, warmup_decisions
     cases = {"apf": 2000, "tcp_vel": 16}

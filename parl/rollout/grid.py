@@ -136,15 +136,17 @@ def run_grid_episode(env, policy, seed: int, offset_m: np.ndarray | None) -> tup
     return traj, ret
 
 
-def evaluate(env, policy, grid_mm, trials: int, seed: int, dt: float, episodes=None) -> tuple[list[dict], list[dict]]:
+def evaluate(env, policy, grid_mm, trials: int, seed: int, dt: float, episodes=None,
+             on_episode=None) -> tuple[list[dict], list[dict]]:
     """Rows (one per episode: grid x/y in mm, trial, metrics, return) and their trajectories.
     `episodes`: indices k into grid_episodes to run, in that order (default: all); each episode
-    is seeded and reset on its own, so a subset gives the same rows as the whole evaluation."""
+    is seeded and reset on its own, so a subset gives the same rows as the whole evaluation.
+    `on_episode(done, total)`: called after each episode (a progress bar's evaluation count)."""
     every = grid_episodes(grid_mm, trials, seed)
-    return evaluate_episodes(env, policy, every if episodes is None else [every[k] for k in episodes], dt)
+    return evaluate_episodes(env, policy, every if episodes is None else [every[k] for k in episodes], dt, on_episode)
 
 
-def evaluate_episodes(env, policy, episodes, dt: float) -> tuple[list[dict], list[dict]]:
+def evaluate_episodes(env, policy, episodes, dt: float, on_episode=None) -> tuple[list[dict], list[dict]]:
     """`evaluate` over a list of (episode seed, grid offset (x, y) mm or None, trial): grid_episodes'
     or drawn_episodes'. A drawn episode's grid_x_mm / grid_y_mm are the offset the task drew: the
     episode goal's x-y in the task frame."""
@@ -161,6 +163,8 @@ def evaluate_episodes(env, policy, episodes, dt: float) -> tuple[list[dict], lis
         rows.append({"grid_x_mm": gx, "grid_y_mm": gy, "trial": trial, **m, "return": ret,
                      "sim_error": int(traj["sim_error"])})
         trajs.append(traj)
+        if on_episode is not None:
+            on_episode(len(rows), len(episodes))
     return rows, trajs
 
 

@@ -61,6 +61,7 @@ from parl.evaluation.registry import logged as logged_metrics
 from parl.evaluation.selection import checkpoint_score, is_better
 from parl.provenance import versions
 from parl.training.checkpoint import CheckpointError, load_resume_checkpoint, save_atomic, set_aside_skipped_checkpoint
+from parl.training import console
 from parl.training.console import progress_bar_options, quiet_torchrl
 from parl.training.csv_rows import RowWriter, count_rows, truncate_rows
 from parl.training.disk import write_atomic
@@ -169,6 +170,7 @@ class Training:
         self.start_clock()
         self.info: dict = {}
         self.pace = None   # parl.training.plan.Pace: one line with the measured rates (set by train)
+        self.pbar = None   # the tqdm bar while run() runs (progress=true)
 
     def start_clock(self) -> None:
         """wall_time counts from here, plus the training seconds of earlier sessions."""
@@ -236,7 +238,7 @@ class Training:
         st, e = self.st, self.cfg.eval
         with self.timer.block("eval"):
             rows, trajs = evaluate(self.eval_env, self.learner.deterministic_policy(), list(e.grid_mm),
-                                   int(e.trials), int(e.seed), self.dt)
+                                   int(e.trials), int(e.seed), self.dt, on_episode=self.show_evaluation)
         self.timer.count("eval_physics_steps", sum(len(tr["t"]) for tr in trajs))
         for r in rows:
             r.update(physics_step=st.physics, decision_step=st.decisions, gradient_step=st.updates)
@@ -291,6 +293,7 @@ class Training:
 
     # -- the loop -------------------------------------------------------------------------------
     def run(self, collector, resumed: bool, stop: StopRequested, pbar=None) -> None:
+        self.pbar = pbar
         self.start_clock()
         if not resumed and self.schedule.at_start:
             self.evaluate()
@@ -310,6 +313,12 @@ class Training:
                 self.update_progress_bar(pbar)
             if stop.flag:
                 break
+
+    def show_evaluation(self, done: int, total: int) -> None:
+        """The bar during an evaluation (~1-2 s an episode, a minute for 27): which episode, so it
+        never stands still for the whole evaluation (at the run's start before any batch, too)."""
+        if self.pbar is not None:   # redrawn at once on a terminal; a log file keeps its throttle
+            self.pbar.set_postfix_str(f"evaluating: episode {done}/{total}", refresh=console.is_terminal(sys.stderr))
 
     def report_pace(self, pbar) -> None:
         line = self.pace.observe(self.st, self.timer) if self.pace is not None else None
