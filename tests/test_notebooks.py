@@ -3,6 +3,7 @@ smoke trainings (the session fixture `real_sweep` of conftest.py), with no cell 
 its figures inline."""
 from __future__ import annotations
 
+import importlib.util
 import json
 import sys
 from pathlib import Path
@@ -14,6 +15,9 @@ NOTEBOOKS = sorted((REPO / "notebooks").glob("*.ipynb"))
 EXPECTED = {"learning_efficiency.ipynb", "task_performance.ipynb", "motion_quality.ipynb", "heldout.ipynb"}
 
 nbformat = pytest.importorskip("nbformat", reason="pip install -e '.[test]' (nbformat, nbclient, ipykernel)")
+_spec = importlib.util.spec_from_file_location("execute_notebooks", REPO / "scripts" / "execute_notebooks.py")
+execute_notebooks = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(execute_notebooks)
 nbclient = pytest.importorskip("nbclient")
 pytest.importorskip("ipykernel")
 
@@ -43,6 +47,27 @@ def test_the_notebooks_exist_and_use_parl_report():
         assert "import matplotlib.pyplot" not in code and ".subplots(" not in code, p.name  # no copied plotting
 
 
+# figures each notebook shows on the committed results (at least)
+COMMITTED_FIGURES = {"learning_efficiency": 2, "task_performance": 2, "motion_quality": 1, "heldout": 2}
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_the_committed_notebooks_carry_outputs_of_their_current_cells(path):
+    """Read without a kernel (GitHub, nbviewer), a notebook shows its figures: committed executed
+    on the committed results (scripts/execute_notebooks.py), every code cell run, no error, no
+    machine's paths, and made from the cells as they are now (the code hash in its metadata)."""
+    nb = nbformat.read(path, as_version=4)
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    assert nb.metadata.get("parl", {}).get("code_sha256") == execute_notebooks.code_hash(nb), (
+        f"{path.name}: its cells changed since it was executed; run `python scripts/execute_notebooks.py {path}`")
+    assert all(c.execution_count is not None for c in code), path.name
+    outs = [o for c in code for o in c.outputs]
+    assert not [o for o in outs if o.output_type == "error"], path.name
+    assert sum("image/png" in o.get("data", {}) for o in outs) >= COMMITTED_FIGURES[path.stem], path.name
+    text = path.read_text()
+    assert "/tmp/" not in text and str(REPO) not in text, path.name
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
 def test_notebook_executes_on_real_sweep(path, real_sweep, kernel_dir, monkeypatch):
@@ -67,22 +92,11 @@ def test_notebook_executes_on_real_sweep(path, real_sweep, kernel_dir, monkeypat
 
 @pytest.mark.slow
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
-def test_notebook_executes_on_committed_results_when_outputs_is_empty(path, kernel_dir, tmp_path, monkeypatch):
+def test_notebook_executes_on_committed_results_when_outputs_is_empty(path, tmp_path, monkeypatch):
     """A fresh clone: outputs/ holds no run, no PARL_REPORT_RUNS; the notebook reads the committed
     equal-time comparison (docs/results/equal_time/runs) and every cell runs."""
-    clone = tmp_path / "clone"
-    (clone / "notebooks").mkdir(parents=True)
-    (clone / "outputs").mkdir()
-    (clone / "outputs" / ".gitkeep").write_text("")
-    (clone / "docs").symlink_to(REPO / "docs")
     monkeypatch.delenv("PARL_REPORT_RUNS", raising=False)
-    monkeypatch.setenv("PYTHONPATH", str(REPO))
-    monkeypatch.setenv("JUPYTER_PATH", str(kernel_dir))
-    monkeypatch.setenv("PYDEVD_DISABLE_FILE_VALIDATION", "1")
-    nb = nbformat.read(path, as_version=4)
-    client = nbclient.NotebookClient(nb, kernel_name="python3", timeout=600, startup_timeout=120,
-                                     resources={"metadata": {"path": str(clone / "notebooks")}})
-    client.execute()
+    nb = execute_notebooks.execute_as_fresh_clone(path, tmp_path)
     outs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
     assert not [o for o in outs if o.output_type == "error"]
     text = "".join(o.get("text", "") for o in outs if o.output_type == "stream")
