@@ -453,25 +453,34 @@ def test_time_split_table_shares_and_ratios(tmp_path):
     assert T.time_split_table(load([tmp_path / "b"])) is None
 
 
-def test_budgets_pooled_or_unequal_are_said_in_the_report_and_in_each_figure(tmp_path):
-    """A smoke run pooled with a quick one, and methods at different budgets: results.md and the
-    four comparison figures say so themselves (a notebook shows the figures without results.md)."""
+def test_runs_of_different_presets_are_never_pooled_and_unequal_budgets_are_said_in_each_figure(tmp_path):
+    """A smoke run beside a quick one of the same method (the same seed, too) are two methods, one
+    per budget, never one pooled curve; methods at different budgets: results.md and the four
+    comparison figures say so themselves (a notebook shows the figures without results.md)."""
     from parl.report import figures as F
     from parl.report.load import budget_warnings, load
-    simple_run(tmp_path / "runs" / "apf_s0", "apf", 0, budget=4000)
-    simple_run(tmp_path / "runs" / "apf_s1", "apf", 1, budget=5_800_000)
+    simple_run(tmp_path / "runs" / "apf_smoke_s0", "apf", 0, budget=4000)
+    simple_run(tmp_path / "runs" / "apf_quick_s0", "apf", 0, budget=5_800_000)
+    simple_run(tmp_path / "runs" / "apf_quick_s1", "apf", 1, budget=5_800_000)
     simple_run(tmp_path / "runs" / "vices_s0", "vices", 0, budget=1_500_000)
     simple_run(tmp_path / "runs" / "tcp_vel_s0", "tcp_vel", 0, budget=2_000_000)
     groups = load([tmp_path / "runs"])
+    assert list(groups) == ["apf+4,000 physics steps", "apf+5,800,000 physics steps", "tcp_vel", "vices"]
+    assert [r.seed for r in groups["apf+5,800,000 physics steps"]] == [0, 1]
+    assert groups["apf+4,000 physics steps"][0].label == "PA-RL (4,000 physics steps)"
     warn = budget_warnings(groups)
-    assert warn[0] == "PA-RL: seeds at 2 budgets pooled (4,000 physics steps; 5,800,000 physics steps)"
-    assert warn[1].startswith("methods at different budgets (") and "TCP-Vel 2,000,000 physics steps" in warn[1]
+    assert len(warn) == 1 and warn[0].startswith("methods at different budgets (PA-RL (4,000 physics steps) 4,000")
+    assert "TCP-Vel 2,000,000 physics steps" in warn[0]
     fig = F.fig_task_performance(groups)
-    assert any("seeds at 2 budgets pooled" in t.get_text() for t in fig.texts)
+    assert any("not a comparison at one budget" in t.get_text() for t in fig.texts)
     out = tmp_path / "out"
     assert report_main([str(tmp_path / "runs"), "--out", str(out), "--no-statistics"]) == 0
     md = (out / "results.md").read_text()
-    assert "**Warning: PA-RL: seeds at 2 budgets pooled" in md and "not a comparison at one budget.**" in md
+    assert "| PA-RL (4,000 physics steps) |" in md and "| PA-RL (5,800,000 physics steps) |" in md
+    assert "**Warning: methods at different budgets" in md and "not a comparison at one budget.**" in md
+    # seeds at two budgets inside one method (a variant dir holding both): still said
+    pooled = {"apf": [r for rs in groups.values() for r in rs if r.action.startswith("apf")]}
+    assert budget_warnings(pooled)[0] == "PA-RL: seeds at 2 budgets pooled (4,000 physics steps; 5,800,000 physics steps)"
     # one budget for all: nothing said
     one = {a: [r for r in rs if r.budget == 1000] for a, rs in load([tmp_path / "runs"]).items()}
     assert budget_warnings({a: rs for a, rs in one.items() if rs}) == []

@@ -250,16 +250,25 @@ def load_run(path) -> Run:
 
 
 def group_runs(runs, duplicates: str = "error") -> dict[str, list[Run]]:
-    """{action: [runs sorted by seed]}, actions in the paper's order, unknown names after.
+    """{method: [runs sorted by seed]}, methods in the paper's order, unknown names after. A method
+    is the run's action (or "<action>+<variant>"); an action whose runs ran at different budgets
+    (runs of different presets under one dir: a smoke run beside a quick one) is one method per
+    budget, "<action>+<budget>" (label "PA-RL (4,000 physics steps)"), never pooled into one curve.
 
-    Two runs with the same action and seed: ``duplicates="error"`` raises ReportError naming
+    Two runs of the same method and seed: ``duplicates="error"`` raises ReportError naming
     both; ``"longest"`` keeps the one that got furthest (most physics steps; ties -> the later
     path name) and warns.
     """
     if duplicates not in ("error", "longest"):
         raise ValueError(f"duplicates must be 'error' or 'longest', got {duplicates!r}")
+    runs = list(runs)
+    budgets: dict[str, set] = {}
+    for r in runs:
+        budgets.setdefault(r.action, set()).add(r.budget_label)
     by: dict[tuple[str, int], Run] = {}
     for r in runs:
+        if len(budgets[r.action]) > 1:
+            r = replace(r, action=f"{r.action}{VARIANT_SEP}{r.budget_label or 'budget not recorded'}")
         key = (r.action, r.seed)
         if key in by:
             other = by[key]
