@@ -140,7 +140,11 @@ def fields_help(width: int = 110) -> str:
     lines = []
     for title, prefix, cls in (("run", "", TopConfig), ("algo (SAC; a learner of its own declares its own)", "algo.",
                                                          SACConfig),
-                               ("eval", "eval.", EvalConfig), ("logger", "logger.", LoggerConfig)):
+                               ("eval", "eval.", EvalConfig), ("logger", "logger.", LoggerConfig),
+                               ("env.task (peg_in_hole, the default task; each task declares its own)", "env.task.",
+                                builtin_config_class("peg_in_hole")),
+                               ("env.controller", "env.controller.", ImpedanceGains),
+                               ("env.bounds", "env.bounds.", ReferenceBounds), ("env.obs_scale", "env.obs_scale.", ObsScale)):
         lines.append(f"  {title}:")
         for key, default, doc in docs_of(cls, prefix):
             head = f"    {key}={shown(default)}"

@@ -156,6 +156,9 @@ CONFIG = [   # (command line, what the one line must name)
     (["algo.hidden_sizes=[1000000,1000000]"], "GiB"),
     (["algo.buffer_size=100000000000"], "GiB"),
     (["algo.name=mine", "+algo.cls=os.system"], "os.system"),
+    (["action.name=mine", "+action.cls=os.path.join"], "not a subclass of parl.interfaces.ActionInterface"),
+    (["+env.task.cls=os.system"], "not a subclass of parl.tasks.base.Task"),
+    (["eval.metrics=[os.system]"], "is not a parl.evaluation.registry.Metric"),
     (["experiment=smoke", "algo.frames_per_batch=16"], "algo.frames_per_batch=16"),
     (["env.controller.stiffness=[1e12,1e12,1e12]"], "env.controller.stiffness"),
     (["action.reference_period=3"], "action.reference_period=3"),
@@ -221,9 +224,10 @@ def plant_torch(path: Path, marker: Path) -> None:
     torch.save({"config": {}, "x": Payload(marker)}, path)
 
 
-def file_cases(fx: FilesFixture) -> list[Case]:
+def file_cases(fx: FilesFixture, main: list, entry: str, with_tools: bool) -> list[Case]:
+    """The run-dir cases through the training entry `main` (named `entry`); with_tools: also those
+    read by export and the failure table, and the controls (once, not per training entry)."""
     py = [sys.executable, "-m"]
-    main = [*py, "parl.main"]
     rerun = (lambda tmp: [*main, *SHORT, f"hydra.run.dir={tmp / 'run'}"])
 
     def planted_ckpt(tmp):
@@ -284,31 +288,35 @@ def file_cases(fx: FilesFixture) -> list[Case]:
         return Seen(p.returncode, p.stderr, check=bad)
 
     rows = [
-        ("planted pickle in checkpoint.pt, rerun", "refused", "python -m parl.main", rerun, "refused", planted_ckpt),
-        ("planted pickle in checkpoint.pt, resume=", "refused", "python -m parl.main",
+        ("planted pickle in checkpoint.pt, rerun", "refused", entry, rerun, "refused", planted_ckpt),
+        ("planted pickle in checkpoint.pt, resume=", "refused", entry,
          lambda t: [*main, f"resume={t / 'run'}"], "refused", planted_ckpt),
         ("planted pickle in best.pt, export", "refused", "python -m parl.export",
          lambda t: [*py, "parl.export", str(t / "run"), "--out", str(t / "art")], "refused", planted_best),
-        ("--experimental-rerun of a planted config.pickle", "refused", "python -m parl.main",
+        ("--experimental-rerun of a planted config.pickle", "refused", entry,
          lambda t: [*main, "--experimental-rerun", str(t / "planted" / "config.pickle")], "--experimental-rerun",
          rerun_pickle),
-        ("protocol-4 pickle as checkpoint.pt, rerun", "refused", "python -m parl.main", rerun, "plain pickle, protocol 4",
+        ("protocol-4 pickle as checkpoint.pt, rerun", "refused", entry, rerun, "plain pickle, protocol 4",
          protocol4),
-        ("torn checkpoint.pt, rerun", "refused", "python -m parl.main", rerun, "resume_checkpoint=previous", torn),
-        ("edited config.yaml, resume=", "refused", "python -m parl.main",
+        ("torn checkpoint.pt, rerun", "refused", entry, rerun, "resume_checkpoint=previous", torn),
+        ("edited config.yaml, resume=", "refused", entry,
          lambda t: [*main, f"resume={t / 'run'}"], "algo.gamma", edited),
-        ("train.csv two rows short, rerun", "refused", "python -m parl.main", rerun, "train.csv", short_csv),
+        ("train.csv two rows short, rerun", "refused", entry, rerun, "train.csv", short_csv),
         ("outside code named in a stored config, failure table", "refused", "python -m parl.replay.failures",
          lambda t: [*py, "parl.replay.failures", str(t / "run")], "--allow-code", outside_code),
         ("outside code named in a stored config, export", "refused", "python -m parl.export",
          lambda t: [*py, "parl.export", str(t / "run"), "--out", str(t / "art")], "--allow-code", outside_code),
     ]
     out = []
-    for name, expect, entry, argv, named, setup in rows:
-        out.append(Case("files", name, expect, refused_run(argv, named, setup, marker="RAN"), entry))
+    for name, expect, where, argv, named, setup in rows:
+        if where == entry or with_tools:
+            out.append(Case("files", name, expect, refused_run(argv, named, setup, marker="RAN"), where))
     out.append(Case("files", "torn checkpoint.pt, rerun with resume_checkpoint=previous", "runs",
-                    torn_then_previous, "python -m parl.main"))
-    out.append(Case("files", "resume= of a finished run", "runs", finished_resume, "python -m parl.main"))
+                    torn_then_previous, entry))
+    out.append(Case("files", "resume= of a finished run", "runs", finished_resume, entry))
+
+    if not with_tools:
+        return out
 
     def control(setup, code):   # the payload is live: unpickled or imported without parl, it runs
         def run(tmp: Path) -> Seen:
@@ -430,8 +438,9 @@ elif os.environ.get("PARL_SUITE_FAULT") == "readonly":
 '''
 
 
-def fault_cases(fx: FilesFixture) -> list[Case]:
-    main = [sys.executable, "-m", "parl.main"]
+def fault_cases(fx: FilesFixture, main: list, entry: str, with_sweep: bool) -> list[Case]:
+    """The training faults through the entry `main` (named `entry`); with_sweep: the SIGTERM sweep
+    (through parl-train, once)."""
     script = entries()["parl-train"]
 
     def with_fault(tmp: Path, fault: str) -> dict:
@@ -484,15 +493,16 @@ def fault_cases(fx: FilesFixture) -> list[Case]:
         same = all((run / f).read_text() == (ref / f).read_text() for f in ("eval.csv",))
         return Seen(q.returncode, q.stderr, check="" if same else "eval.csv differs from the uninterrupted run's")
 
-    return [
-        Case("faults", "disk full while a trajectory file is written", "stopped", full_mid_run, "python -m parl.main"),
-        Case("faults", "disk full mid-run, then the same command", "runs", full_then_rerun, "python -m parl.main"),
-        Case("faults", "read-only file system at the start", "refused", readonly, "python -m parl.main"),
-        Case("faults", "SIGTERM to a 2-job sweep (exit 143, the second job never starts)", "stopped", sigterm_sweep,
-             "parl-train"),
-        Case("faults", "SIGKILL after the first checkpoint, then the same command", "runs", kill_then_rerun,
-             "python -m parl.main"),
+    out = [
+        Case("faults", "disk full while a trajectory file is written", "stopped", full_mid_run, entry),
+        Case("faults", "disk full mid-run, then the same command", "runs", full_then_rerun, entry),
+        Case("faults", "read-only file system at the start", "refused", readonly, entry),
+        Case("faults", "SIGKILL after the first checkpoint, then the same command", "runs", kill_then_rerun, entry),
     ]
+    if with_sweep:
+        out.append(Case("faults", "SIGTERM to a 2-job sweep (exit 143, the second job never starts)", "stopped",
+                        sigterm_sweep, "parl-train"))
+    return out
 
 
 # -- the tables ---------------------------------------------------------------------------------------
@@ -545,8 +555,11 @@ def write_tables(results, wall_s: float, command: str) -> None:
 
 def cases_of(groups, base: Path) -> list[Case]:
     fx = FilesFixture(base)
-    made = {"config": config_cases, "files": lambda: file_cases(fx), "robot": robot_cases,
-            "faults": lambda: fault_cases(fx)}
+    both = list(entries().items())   # each training case through parl-train and python -m parl.main
+    made = {"config": config_cases,
+            "files": lambda: [c for i, (e, m) in enumerate(both) for c in file_cases(fx, m, e, with_tools=i == 1)],
+            "robot": robot_cases,
+            "faults": lambda: [c for i, (e, m) in enumerate(both) for c in fault_cases(fx, m, e, with_sweep=i == 1)]}
     return [c for g in groups for c in made[g]()]
 
 

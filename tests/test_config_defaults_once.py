@@ -115,7 +115,31 @@ def help_fields() -> list[tuple[str, object, str]]:
     from parl.evaluation.config import EvalConfig
     from parl.training.loggers import LoggerConfig
     return docs_of(TopConfig) + docs_of(SACConfig, "algo.") + docs_of(EvalConfig, "eval.") + \
-        docs_of(LoggerConfig, "logger.")
+        docs_of(LoggerConfig, "logger.") + [f for prefix, cls in ENV_GROUPS().items() for f in docs_of(cls, prefix)]
+
+
+def ENV_GROUPS() -> dict[str, type]:
+    """The env groups --help documents (the default task's config for env.task)."""
+    from parl.control.reference import ReferenceBounds
+    from parl.sim.impedance import ImpedanceGains
+    from parl.tasks.base import ObsScale
+    from parl.tasks.registry import builtin_config_class
+    return {"env.task.": builtin_config_class("peg_in_hole"), "env.controller.": ImpedanceGains,
+            "env.bounds.": ReferenceBounds, "env.obs_scale.": ObsScale}
+
+
+def test_every_env_field_declares_its_doc_and_range_in_its_dataclass():
+    """env.task, env.controller, env.bounds and env.obs_scale: each field a `setting` with its doc,
+    and each number with its range, so --help and the range check read the same declaration."""
+    import dataclasses
+    import typing
+    for prefix, cls in ENV_GROUPS().items():
+        hints = typing.get_type_hints(cls)
+        for f in dataclasses.fields(cls):
+            assert f.metadata.get("doc"), f"{prefix}{f.name}: no doc"
+            numeric = hints[f.name] in (float, int) or "float" in str(hints[f.name])
+            if numeric and hints[f.name] is not bool:
+                assert f.metadata.get("range") is not None, f"{prefix}{f.name}: no range"
 
 
 def test_the_shipped_tasks_config_classes_are_known_without_their_simulator():

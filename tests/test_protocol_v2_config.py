@@ -48,9 +48,9 @@ def test_defaults_follow_the_paper_and_shared_reference_routes_all(conf, action)
 @pytest.mark.parametrize("override,match", [
     ("action.reference_bounds=[v_max,lead]", r"action.reference_bounds=.*allowed: a list of distinct names"),
     ("action.reference_bounds=[v_max,v_max]", r"action.reference_bounds"),
-    ("env.bounds.integration=per_tick", r"env.bounds.*integration='per_tick'.*allowed: \['tick', 'update'\]"),
-    ("env.bounds.v_max=-1", r"env.bounds.*v_max=-1.*> 0"),
-    ("env.bounds.l_max=0", r"env.bounds.*l_max=0.*> 0"),
+    ("env.bounds.integration=per_tick", r"env.bounds.integration='per_tick': allowed: tick, update"),
+    ("env.bounds.v_max=-1", r"^env.bounds.v_max=-1.0: allowed range \(0, inf\) \(finite\)"),
+    ("env.bounds.l_max=0", r"^env.bounds.l_max=0.0: allowed range \(0, inf\)"),
 ])
 def test_bad_values_name_the_field(conf, override, match):
     cfg = conf("action=tcp_pose", override)

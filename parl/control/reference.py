@@ -39,6 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from parl.config_fields import POSITIVE, check_settings, setting
 from parl.control.jit import njit
 
 __all__ = ["sat_norm", "project_box", "clamp_lead", "BoundedReference"]
@@ -101,18 +102,16 @@ class ReferenceBounds:
     is integrated (reading R11). Which of v_max / l_max applies is the interface's
     (`action.reference_bounds`); X always."""
 
-    v_max: float = 0.03    # m/s, velocity bound: PA-RL's reference and TCP-Vel's ||v|| (the paper's TCP-Vel bound)
-    l_max: float = 0.010   # m, lead distance of PA-RL's reference: K * l_max = 10 N, about the paper's peak force
-    integration: str = "tick"   # tick: x_d += dt xdot_d at every 1 ms tick from the latest reference
-                                # velocity (constraints every tick); update: x_d jumps once per update
+    v_max: float = setting(0.03, "m/s, velocity bound: PA-RL's reference and TCP-Vel's ||v|| (the paper's TCP-Vel "
+                           "bound)", POSITIVE)
+    l_max: float = setting(0.010, "m, lead distance of PA-RL's reference: K * l_max = 10 N, about the paper's peak "
+                           "force", POSITIVE)
+    integration: str = setting("tick", "tick: x_d += dt xdot_d at every 1 ms tick from the latest reference velocity "
+                               "(constraints every tick); update: x_d jumps once per reference update",
+                               choices=INTEGRATION_MODES)
 
     def validate(self) -> None:
-        for name in ("v_max", "l_max"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
-                raise ValueError(f"{name}={v!r}: must be finite and > 0")
-        if self.integration not in INTEGRATION_MODES:
-            raise ValueError(f"integration={self.integration!r}: allowed: {list(INTEGRATION_MODES)}")
+        check_settings("bounds", self)   # the ranges and choices declared above (a direct construction, too)
 
 
 class BoundedReference:

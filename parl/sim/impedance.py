@@ -17,6 +17,7 @@ import mujoco
 import numba
 import numpy as np
 
+from parl.config_fields import NON_NEGATIVE, POSITIVE, check_settings, setting
 from parl.control.gains import TranslationalGains, damping
 from parl.sim.model import NJ
 
@@ -25,26 +26,22 @@ from parl.sim.model import NJ
 class ImpedanceGains:
     """Fixed gains of the Cartesian impedance controller (SI units)."""
 
-    stiffness: tuple[float, float, float] = (1000.0, 1000.0, 1000.0)  # K, N/m; K*l_max ~ paper's ~10 N peak force
-    damping_ratio: float = 1.0       # zeta; D = 2 zeta sqrt(K m_eff) per axis
-    effective_mass: float = 3.0      # kg, Cartesian mass the damping is designed for (Panda tip at the start pose: ~2.7-7 kg)
-    rot_stiffness: float = 30.0      # N m/rad, holds the tool on its vertical start axis
-    rot_damping: float = 2.0         # N m s/rad
-    null_stiffness: float = 10.0     # N m/rad, posture regulation towards the start posture
-    null_damping: float = 2.0        # N m s/rad
+    stiffness: tuple[float, float, float] = setting(
+        (1000.0, 1000.0, 1000.0), "translational stiffness K per axis, N/m (K * l_max ~ the paper's ~10 N peak force)",
+        POSITIVE)
+    damping_ratio: float = setting(1.0, "zeta: D = 2 zeta sqrt(K m_eff) per axis", POSITIVE)
+    effective_mass: float = setting(3.0, "Cartesian mass m_eff the damping is designed for, kg (the Panda's tip at "
+                                    "the start pose: ~2.7-7 kg)", POSITIVE)
+    rot_stiffness: float = setting(30.0, "rotational stiffness, N m/rad: holds the tool on its vertical start axis",
+                                   POSITIVE)
+    rot_damping: float = setting(2.0, "rotational damping, N m s/rad", POSITIVE)
+    null_stiffness: float = setting(10.0, "null-space stiffness towards the start posture, N m/rad", NON_NEGATIVE)
+    null_damping: float = setting(2.0, "null-space damping, N m s/rad", NON_NEGATIVE)
 
     def validate(self) -> None:
-        k = np.asarray(self.stiffness, dtype=float)
-        if k.shape != (3,):
-            raise ValueError(f"controller.stiffness={list(k.ravel())}: needs 3 values (N/m)")
-        for name, val in [("stiffness", float(k.min())), ("damping_ratio", self.damping_ratio),
-                          ("effective_mass", self.effective_mass), ("rot_stiffness", self.rot_stiffness),
-                          ("rot_damping", self.rot_damping)]:
-            if not np.isfinite(val) or val <= 0:
-                raise ValueError(f"controller.{name}={val}: must be finite and > 0")
-        for name, val in [("null_stiffness", self.null_stiffness), ("null_damping", self.null_damping)]:
-            if not np.isfinite(val) or val < 0:
-                raise ValueError(f"controller.{name}={val}: must be finite and >= 0")
+        if np.asarray(self.stiffness, dtype=float).shape != (3,):
+            raise ValueError(f"controller.stiffness={list(np.ravel(self.stiffness))}: needs 3 values (N/m)")
+        check_settings("controller", self)   # the ranges declared above (a direct construction, too)
 
     def damping(self, stiffness=None, ratio=None) -> np.ndarray:
         """D = 2 zeta sqrt(K m_eff) (parl.control.damping), by default of the configured K and zeta."""

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from parl.config_fields import NON_NEGATIVE, Range, check_settings, setting
 from parl.control.jit import njit
 from parl.tasks.base import ObsScale, StateObservation, StateObserver, register_observer  # noqa: F401 - ObsScale: re-exported
 
@@ -29,56 +30,44 @@ from parl.tasks.base import ObsScale, StateObservation, StateObserver, register_
 class TaskConfig:
     """Task geometry, randomization and termination. Lengths in metres, times in seconds."""
 
-    hole_offset_range: float = 0.050          # Table I: hole offset U(-50, 50) mm per horizontal axis
-    goal_estimate_std: float = 0.0015         # Table I: goal-position estimation error N(0, 1.5 mm) on x, y, fixed per episode
-    goal_obs_noise_std: tuple[float, float, float] = (0.0005, 0.0005, 0.0003)  # Table I: per-observation goal-distance noise
-    force_noise_std: float = 0.2              # Table I: N per force axis
-    torque_noise_std: float = 0.02            # Table I: N m per torque axis
-    start_height: float = 0.030               # peg tip starts this far above the block top, over the nominal hole centre
-    goal_depth: float = 0.020                 # insertion goal p_g: tip this far below the block top on the hole axis
-    success_depth_tol: float = 0.003          # success: tip within this depth of the goal ...
-    success_lateral_tol: float = 0.0028       # ... and this close to the hole axis (radial clearance 1.8 mm + 1 mm)
-    success_hold: float = 2.0                 # paper: inserted continuously for 2 s
-    timeout: float = 20.0                     # reading R7: real trials took 4.7-18.5 s
-    workspace_margin_xy: float = 0.075        # workspace X: nominal hole centre +- this in x, y ...
-    workspace_above_start: float = 0.030      # ... from the goal depth up to this far above the start height
-    reward_scale: float = 10.0                # r = reward_scale (1 - tanh(reward_sharpness d)) + success_bonus 1[success]
-    reward_sharpness: float = 45.0
-    success_bonus: float = 60.0
-    saturation_limit: float = 0.5             # s of continuous torque clipping that counts as a simulation fault
-    frozen_noise: bool = False                # True: no randomization, no noise (physics checks, scripted tests)
+    hole_offset_range: float = setting(0.050, "Table I: hole offset U(-r, r) per horizontal axis, m", Range(0.0, 0.07))
+    goal_estimate_std: float = setting(0.0015, "Table I: goal-estimate error N(0, std) on x, y, fixed per episode, m",
+                                       Range(0.0, 0.02))
+    goal_obs_noise_std: tuple[float, float, float] = setting(
+        (0.0005, 0.0005, 0.0003), "Table I: per-observation noise of the goal distance, x, y, z, m", NON_NEGATIVE)
+    force_noise_std: float = setting(0.2, "Table I: force reading noise per axis, N", Range(0.0, 10.0))
+    torque_noise_std: float = setting(0.02, "Table I: torque reading noise per axis, N m", Range(0.0, 1.0))
+    start_height: float = setting(0.030, "the peg tip starts this far above the block top, over the nominal hole "
+                                  "centre, m", Range(0.005, 0.15))
+    goal_depth: float = setting(0.020, "insertion goal p_g: the tip this far below the block top on the hole axis, m",
+                                Range(0.0, 0.034))
+    success_depth_tol: float = setting(0.003, "success: the tip within this depth of the goal, m", Range(1e-4, 0.02))
+    success_lateral_tol: float = setting(0.0028, "success: the tip this close to the hole axis, m (radial clearance "
+                                         "1.8 mm + 1 mm)", Range(1e-4, 0.02))
+    success_hold: float = setting(2.0, "success: inserted continuously for this long, s (paper: 2 s)", Range(0.0, 60.0))
+    timeout: float = setting(20.0, "an episode ends after this long, s (reading R7: real trials took 4.7-18.5 s)",
+                             Range(0.1, 3600.0))
+    workspace_margin_xy: float = setting(0.075, "workspace X: the nominal hole centre +- this in x, y, m",
+                                         Range(0.001, 1.0))
+    workspace_above_start: float = setting(0.030, "workspace X: from the goal depth up to this far above the start "
+                                           "height, m", Range(0.0, 1.0))
+    # a reward that is not finite (or negative) turns every episode into a simulation fault
+    reward_scale: float = setting(10.0, "r = reward_scale (1 - tanh(reward_sharpness d)) + success_bonus 1[success]",
+                                  Range(0.0, 1e4))
+    reward_sharpness: float = setting(45.0, "the tanh's sharpness in the reward, 1/m", Range(0.0, 1e5))
+    success_bonus: float = setting(60.0, "the reward's bonus in a decision that ends in success", Range(0.0, 1e6))
+    saturation_limit: float = setting(0.5, "continuous torque clipping this long counts as a simulation fault, s",
+                                      Range(0.001, 3600.0))
+    frozen_noise: bool = setting(False, "true: no randomization, no noise (physics checks, scripted tests)")
     # The block's geometry (parl.tasks.peg_in_hole.scene; the paper's by default, a tight-clearance
     # family by config: conf/task/peg_in_hole_tight.yaml). The 20 mm peg is fixed.
-    radial_clearance: float = 0.0018          # hole radius - peg radius (paper: 23.6 mm hole, 20 mm peg)
-    chamfer: float = 0.0                      # 45-degree chamfer on the hole rim, width = depth (0: sharp)
-    hole_depth: float = 0.030                 # blind hole depth (the block is 40 mm high)
+    radial_clearance: float = setting(0.0018, "hole radius - peg radius, m (paper: a 23.6 mm hole, a 20 mm peg)",
+                                      Range(5e-5, 0.005))
+    chamfer: float = setting(0.0, "45-degree chamfer on the hole rim, width = depth, m (0: sharp)", Range(0.0, 0.003))
+    hole_depth: float = setting(0.030, "blind hole depth, m (the block is 40 mm high)", Range(0.010, 0.036))
 
     def validate(self) -> None:
-        checks = [
-            ("hole_offset_range", self.hole_offset_range, 0.0, 0.07),
-            ("goal_estimate_std", self.goal_estimate_std, 0.0, 0.02),
-            ("force_noise_std", self.force_noise_std, 0.0, 10.0),
-            ("torque_noise_std", self.torque_noise_std, 0.0, 1.0),
-            ("start_height", self.start_height, 0.005, 0.15),
-            ("goal_depth", self.goal_depth, 0.0, 0.034),
-            ("success_depth_tol", self.success_depth_tol, 1e-4, 0.02),
-            ("success_lateral_tol", self.success_lateral_tol, 1e-4, 0.02),
-            ("success_hold", self.success_hold, 0.0, 60.0),
-            ("timeout", self.timeout, 0.1, 3600.0),
-            ("workspace_margin_xy", self.workspace_margin_xy, 0.001, 1.0),
-            ("workspace_above_start", self.workspace_above_start, 0.0, 1.0),
-            # a reward that is not finite (or negative) turns every episode into a simulation fault
-            ("reward_scale", self.reward_scale, 0.0, 1e4),
-            ("reward_sharpness", self.reward_sharpness, 0.0, 1e5),
-            ("success_bonus", self.success_bonus, 0.0, 1e6),
-            ("saturation_limit", self.saturation_limit, 0.001, 3600.0),
-            ("radial_clearance", self.radial_clearance, 5e-5, 0.005),
-            ("chamfer", self.chamfer, 0.0, 0.003),
-            ("hole_depth", self.hole_depth, 0.010, 0.036),
-        ]
-        for name, val, lo, hi in checks:
-            if not (np.isfinite(val) and lo <= val <= hi):
-                raise ValueError(f"task.{name}={val}: allowed range [{lo}, {hi}]")
+        check_settings("task", self)   # the ranges declared above (a direct construction, too)
         if len(self.goal_obs_noise_std) != 3 or min(self.goal_obs_noise_std) < 0:
             raise ValueError(f"task.goal_obs_noise_std={list(self.goal_obs_noise_std)}: needs 3 values >= 0")
         # 1e-9 m slack: 0.03 - 0.002 is 0.027999999999999997 in floats, and the documented
