@@ -138,7 +138,9 @@ def refused_run(argv_of, named: str, setup=None, marker: str | None = None):
 
 
 # -- config: bad command lines, through both entries --------------------------------------------------
-CONFIG = [   # (command line, what the one line must name)
+# (command line, what the one line must name); tests/test_train_refusals.py runs the same list in
+# process through parl.main:main
+CONFIG = [
     (["algo.lr=-1"], "algo.lr=-1.0: allowed range"),
     (["--experimental-rerun", "x"], "--experimental-rerun"),
     (["--exp", "x"], "--exp"),
@@ -171,8 +173,9 @@ CONFIG = [   # (command line, what the one line must name)
     (["env.task.reward_scale=nan"], "env.task.reward_scale"),
     (["env.controller.stiffnes=[1,1,1]"], "env.controller.stiffnes"),
     (["torch_threads=0"], "torch_threads=0"),
-    (["acton=apf"], "did you mean action"),
-    (["action=apff"], "did you mean apf?"),
+    (["acton=apf"], "acton: no such field or group; did you mean action"),
+    (["action=apff"], "action=apff: no such option of action; did you mean apf? (allowed: apf, tcp_pose, tcp_vel, vices)"),
+    (["algo.lrr=1"], "did you mean algo.lr"),
     (["experiment=quik"], "did you mean quick?"),
 ]
 

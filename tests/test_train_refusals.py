@@ -5,6 +5,7 @@ script calls (in this process, so the imports are paid once) and, for a sample, 
 console script itself as pip writes it (tests/test_entry_points.py)."""
 from __future__ import annotations
 
+import importlib.util
 import pickle
 import subprocess
 import sys
@@ -17,33 +18,13 @@ from test_entry_points import _console_script, _run
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# (command line, what the one line must name)
-REFUSED = [
-    (["algo.lr=-1"], "algo.lr=-1.0: allowed range"),
-    (["--experimental-rerun", "x"], "--experimental-rerun"),
-    (["--exp", "x"], "--exp"),                                       # an argparse prefix of it
-    (["run_name=../../escape", "logger=csv"], "run_name='../../escape'"),
-    (["run_name=/tmp/escape", "logger=tensorboard"], "run_name='/tmp/escape'"),
-    (["resume=/nonexistent/run"], "no such run directory"),
-    (["resume=123"], "resume='123'"),
-    (["-m", "seed=0,1.5"], "seed=1.5"),                              # the later job, before any trains
-    (["-m", "seed=0,-1"], "seed=-1"),
-    (["+env.foo=1"], "env.foo: unknown field"),
-    (["~algo.lr"], "algo.lr: missing"),
-    (["~eval.every"], "eval.every: missing"),
-    (["~budget"], "budget: missing"),
-    (["algo.hidden_sizes=[1000000,1000000]"], "GiB"),               # before torch allocates anything
-    (["algo.name=mine", "+algo.cls=os.system"], "os.system"),
-    (["experiment=smoke", "algo.frames_per_batch=16"], "algo.frames_per_batch=16"),
-    (["env.controller.stiffness=[1e12,1e12,1e12]"], "env.controller.stiffness"),
-    (["action.reference_period=3"], "action.reference_period=3"),
-    (["+resume_allow=[foo]"], "'foo' is no field"),
-    # Hydra's typos, in one line with the closest names
-    (["acton=apf"], "acton: no such field or group; did you mean action"),
-    (["action=apff"], "action=apff: no such option of action; did you mean apf? (allowed: apf, tcp_pose, tcp_vel, vices)"),
-    (["algo.lrr=1"], "did you mean algo.lr"),
-    (["experiment=quik"], "did you mean quick?"),
-]
+# (command line, what the one line must name): the fault and fuzz suite's config cases, which it
+# also runs through the installed console script and `python -m parl.main`
+_spec = importlib.util.spec_from_file_location("reliability_suite", ROOT / "scripts" / "reliability_suite.py")
+_suite = sys.modules.setdefault("reliability_suite", importlib.util.module_from_spec(_spec))
+if not hasattr(_suite, "CONFIG"):
+    _spec.loader.exec_module(_suite)
+REFUSED = _suite.CONFIG
 
 
 def _argv(tmp: Path, args: list[str]) -> list[str]:
