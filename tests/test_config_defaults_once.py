@@ -129,11 +129,14 @@ def ENV_GROUPS() -> dict[str, type]:
 
 
 def test_every_env_field_declares_its_doc_and_range_in_its_dataclass():
-    """env.task, env.controller, env.bounds and env.obs_scale: each field a `setting` with its doc,
+    """env.task (every shipped task's), env.controller, env.bounds and env.obs_scale: each field a `setting` with its doc,
     and each number with its range, so --help and the range check read the same declaration."""
     import dataclasses
     import typing
-    for prefix, cls in ENV_GROUPS().items():
+
+    from parl.tasks.registry import BUILTIN, builtin_config_class
+    groups = {**ENV_GROUPS(), **{f"env.task ({name})": builtin_config_class(name) for name in BUILTIN}}
+    for prefix, cls in groups.items():
         hints = typing.get_type_hints(cls)
         for f in dataclasses.fields(cls):
             assert f.metadata.get("doc"), f"{prefix}{f.name}: no doc"
