@@ -397,7 +397,7 @@ def test_the_cell_builds_the_block_of_the_policys_task():
     assert (cfg.radial_clearance, cfg.chamfer, cfg.hole_depth) == (0.00025, 0.0005, 0.023)
     with pytest.raises(ValueError, match="franky-sim cell builds peg-in-hole's block only"):
         cell_task({"task": {"name": "surface_following"}})
-    with pytest.raises(ConfigError, match=r"policy\.json task: task\.radial_clearance=0\.5: allowed range"):
+    with pytest.raises(ConfigError, match=r"policy\.json task\.radial_clearance=0\.5: allowed range \[5e-05, 0\.005\]"):
         cell_task({"task": {**paper["task"], "radial_clearance": 0.5}})
 
     def block(root, prefix=""):

@@ -53,7 +53,7 @@ def test_a_sample_of_each_group_is_clean_through_the_real_entry_points(tmp_path)
     cases = rs.cases_of(rs.GROUPS, tmp_path)
     sample = _sample(cases, [
         "+env.foo=1",                                        # config: through both entries
-        "planted pickle in checkpoint.pt, rerun",
+        "--experimental-rerun of a planted config.pickle",   # files: a payload that never runs, both entries
         "apf timing.command_period_s=0.2", "vices network outputs [1e+30, -1e+30] on every axis",
         "state: clock advancing 1 us per 10 ms tick", "read-only file system at the start"])
     results = rs.run_cases(sample, tmp_path, progress=False)
