@@ -419,25 +419,40 @@ def robot_cases() -> list[Case]:
 
 
 # -- faults: signals, kills, disks during real trainings -------------------------------------------
-SITECUSTOMIZE = '''
+# A sitecustomize module on a child's PYTHONPATH injects one disk fault into it (PARL_DISK_FAULT):
+# readonly / full (os.statvfs says so), npz (the 2nd trajectory file: ENOSPC), torch_short_write
+# (the 2nd torch.save: torch's "unexpected pos"). tests/test_disk_errors.py uses it too.
+DISK_FAULTS = r'''
 import errno, os
-if os.environ.get("PARL_SUITE_FAULT") == "full_mid_run":
+fault = os.environ.get("PARL_DISK_FAULT", "")
+if fault in ("readonly", "full"):
+    real = os.statvfs
+    class _St:
+        def __init__(self, st):
+            for k in ("f_bsize", "f_frsize", "f_blocks", "f_bfree", "f_files", "f_ffree", "f_favail", "f_namemax"):
+                setattr(self, k, getattr(st, k))
+            self.f_flag = st.f_flag | (os.ST_RDONLY if fault == "readonly" else 0)
+            self.f_bavail = 3 if fault == "full" else st.f_bavail
+    os.statvfs = lambda p: _St(real(p))
+elif fault == "npz":
     import numpy as np
     calls = []
     def savez(*a, **k):
         calls.append(1)
         if len(calls) == 2:
             raise OSError(errno.ENOSPC, "No space left on device")
-        return real(*a, **k)
-    real, np.savez_compressed = np.savez_compressed, savez
-elif os.environ.get("PARL_SUITE_FAULT") == "readonly":
-    real_statvfs = os.statvfs
-    class St:
-        def __init__(self, st):
-            for k in ("f_frsize", "f_blocks", "f_bavail"):
-                setattr(self, k, getattr(st, k))
-            self.f_flag = st.f_flag | os.ST_RDONLY
-    os.statvfs = lambda p: St(real_statvfs(p))
+        return real_savez(*a, **k)
+    real_savez, np.savez_compressed = np.savez_compressed, savez
+elif fault == "torch_short_write":
+    import torch
+    calls = []
+    def save(obj, f, *a, **k):
+        calls.append(1)
+        if len(calls) == 2:   # what torch's zip writer says when the disk stops a write
+            f.write(b"PK\x03\x04")
+            raise RuntimeError("[enforce fail at inline_container.cc:626] . unexpected pos 64 vs 4")
+        return real_save(obj, f, *a, **k)
+    real_save, torch.save = torch.save, save
 '''
 
 
@@ -448,16 +463,16 @@ def fault_cases(fx: FilesFixture, main: list, entry: str, with_sweep: bool) -> l
 
     def with_fault(tmp: Path, fault: str) -> dict:
         (tmp / "site").mkdir(exist_ok=True)
-        (tmp / "site" / "sitecustomize.py").write_text(SITECUSTOMIZE)
+        (tmp / "site" / "sitecustomize.py").write_text(DISK_FAULTS)
         return {"PYTHONPATH": os.pathsep.join([str(tmp / "site"), os.environ.get("PYTHONPATH", "")]),
-                "PARL_SUITE_FAULT": fault}
+                "PARL_DISK_FAULT": fault}
 
     def full_mid_run(tmp: Path) -> Seen:
-        p = proc([*main, *SHORT, f"hydra.run.dir={tmp / 'run'}"], tmp, **with_fault(tmp, "full_mid_run"))
+        p = proc([*main, *SHORT, f"hydra.run.dir={tmp / 'run'}"], tmp, **with_fault(tmp, "npz"))
         return Seen(p.returncode, p.stderr, named="cannot write" in p.stderr and "No space left" in p.stderr)
 
     def full_then_rerun(tmp: Path) -> Seen:
-        proc([*main, *SHORT, f"hydra.run.dir={tmp / 'run'}"], tmp, **with_fault(tmp, "full_mid_run"))
+        proc([*main, *SHORT, f"hydra.run.dir={tmp / 'run'}"], tmp, **with_fault(tmp, "npz"))
         p = proc([*main, *SHORT, f"hydra.run.dir={tmp / 'run'}"], tmp)
         same = (tmp / "run" / "eval.csv").read_text() == (fx.finished() / "eval.csv").read_text()
         return Seen(p.returncode, p.stderr, check="" if same else "eval.csv differs from the uninterrupted run's")

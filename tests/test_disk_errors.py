@@ -9,6 +9,7 @@ torch.save failing as a full disk does."""
 from __future__ import annotations
 
 import errno
+import importlib.util
 import os
 import subprocess
 import sys
@@ -21,38 +22,11 @@ from parl.training import disk
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ["experiment=smoke", "action=tcp_vel", "progress=false"]
 
-SITECUSTOMIZE = r'''
-import errno, os
-fault = os.environ.get("PARL_TEST_DISK_FAULT", "")
-if fault in ("readonly", "full"):
-    real = os.statvfs
-    class _St:
-        def __init__(self, st):
-            for k in ("f_bsize", "f_frsize", "f_blocks", "f_bfree", "f_files", "f_ffree", "f_favail", "f_namemax"):
-                setattr(self, k, getattr(st, k))
-            self.f_flag = st.f_flag | (os.ST_RDONLY if fault == "readonly" else 0)
-            self.f_bavail = 3 if fault == "full" else st.f_bavail
-    os.statvfs = lambda p: _St(real(p))
-elif fault == "npz":
-    import numpy as np
-    calls = []
-    def savez(*a, **k):
-        calls.append(1)
-        if len(calls) == 2:
-            raise OSError(errno.ENOSPC, "No space left on device")
-        return real_savez(*a, **k)
-    real_savez, np.savez_compressed = np.savez_compressed, savez
-elif fault == "torch_short_write":
-    import torch
-    calls = []
-    def save(obj, f, *a, **k):
-        calls.append(1)
-        if len(calls) == 2:   # what torch's zip writer says when the disk stops a write
-            f.write(b"PK\x03\x04")
-            raise RuntimeError("[enforce fail at inline_container.cc:626] . unexpected pos 64 vs 4")
-        return real_save(obj, f, *a, **k)
-    real_save, torch.save = torch.save, save
-'''
+_spec = importlib.util.spec_from_file_location("reliability_suite", ROOT / "scripts" / "reliability_suite.py")
+_suite = sys.modules.setdefault("reliability_suite", importlib.util.module_from_spec(_spec))
+if not hasattr(_suite, "DISK_FAULTS"):
+    _spec.loader.exec_module(_suite)
+SITECUSTOMIZE = _suite.DISK_FAULTS   # the disk faults, injected into a child process
 
 
 def cli(tmp_path, fault, *args):
@@ -60,7 +34,7 @@ def cli(tmp_path, fault, *args):
     site.mkdir(exist_ok=True)
     (site / "sitecustomize.py").write_text(SITECUSTOMIZE)
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(site), str(ROOT)]), "OMP_NUM_THREADS": "1",
-           "PARL_TEST_DISK_FAULT": fault}
+           "PARL_DISK_FAULT": fault}
     return subprocess.run([sys.executable, "-m", "parl.main", *SMOKE, *args], cwd=ROOT, env=env,
                           capture_output=True, text=True, timeout=300)
 
