@@ -141,7 +141,9 @@ def load_resume_checkpoint(run_dir, which: str = "last", warn=None) -> tuple[dic
     checkpoint.pt. which="last": checkpoint.pt; which="previous": checkpoint.prev.pt, the one
     checkpoint.pt replaced (the user's explicit choice, `resume_checkpoint=previous`). A file that
     does not read, for any reason (torn, garbled, a foreign pickle, code asked for), is never passed
-    over: CheckpointError with the reason, and, where the other file reads, how to continue from it.
+    over: CheckpointError with the reason; for an unreadable checkpoint.pt, also whether
+    checkpoint.prev.pt reads and how to continue from it (not for one that asks for code: the run
+    dir was tampered with, and which file to trust is the user's call).
     `warn` is kept for callers that print a message when the previous checkpoint is used."""
     if which not in RESUME_CHECKPOINTS:
         raise CheckpointError(f"resume_checkpoint={which!r}: allowed: {' | '.join(RESUME_CHECKPOINTS)}")
