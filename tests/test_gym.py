@@ -207,7 +207,9 @@ def run(env):
         out.append(np.append(o, [r, term, trunc, info["physics_steps"]]))
     return out
 ref = run(plain)
-video = make(render_mode="rgb_array_list", render_size=(48, 64))
+from parl.envs import RecordVideo   # gymnasium's, keeping every frame of each step's list
+video = RecordVideo(make(render_mode="rgb_array_list", render_size=(48, 64)), sys.argv[1],
+                    episode_trigger=lambda e: True, name_prefix="record")
 assert video.metadata["render_fps"] == 25.0, video.metadata
 got = run(video)
 assert all(np.array_equal(a, b) for a, b in zip(ref, got)), "rendering changed the episode"
@@ -218,7 +220,8 @@ assert len(frames) == ticks // 40 + 1, (len(frames), ticks)
 assert all(f.shape == (48, 64, 3) and f.dtype == np.uint8 for f in frames)
 # within one decision the arm moves between frames
 assert np.abs(frames[12].astype(float) - frames[1].astype(float)).mean() > 0
-save_video(frames, sys.argv[1], fps=video.metadata["render_fps"], name_prefix="apf")
+save_video(frames, sys.argv[1], fps=video.metadata["render_fps"], name_prefix="save")
+video.close()                         # RecordVideo writes record-episode-0.mp4
 # and a one-frame render env made after both
 still = make(render_mode="rgb_array", render_size=(48, 64))
 still.reset(seed=0)
@@ -246,9 +249,9 @@ def test_render_after_a_plain_env_and_frames_at_25_fps_within_decisions(tmp_path
     assert ticks == 1000 and n == 26
     import imageio.v3 as iio
     videos = sorted(tmp_path.glob("*.mp4"))
-    assert len(videos) == 1, list(tmp_path.iterdir())
-    assert len(list(iio.imiter(videos[0]))) == n
-    assert iio.immeta(videos[0])["fps"] == 25.0
+    assert [v.name for v in videos] == ["record-episode-0.mp4", "save-episode-0.mp4"], list(tmp_path.iterdir())
+    for v in videos:   # gymnasium's own RecordVideo would record 3 frames (one per reset and decision)
+        assert len(list(iio.imiter(v))) == n and iio.immeta(v)["fps"] == 25.0, v.name
 
 
 def test_gym_steps_are_the_torchrl_env_steps():

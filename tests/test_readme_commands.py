@@ -146,12 +146,21 @@ def test_the_extraction_finds_commands_and_wrong_options_fail(monkeypatch):
         compose(["seed=-1"])
 
 
-def test_the_readmes_python_blocks_run(tmp_path):
-    """Each ```python block of README.md runs as printed, in a fresh interpreter."""
+PY_BLOCKS = re.findall(r"^```python\n(.*?)^```", README.read_text(), re.M | re.S)
+
+
+@pytest.mark.parametrize("code", [pytest.param(c, marks=[pytest.mark.long] if "render_mode" in c else [],
+                                               id=f"block{i}") for i, c in enumerate(PY_BLOCKS)])
+def test_the_readmes_python_blocks_run(code, tmp_path):
+    """Each ```python block of README.md runs as printed, in a fresh interpreter (one that renders
+    a video: `make test-long`). A block that writes videos/ leaves a playable mp4 of >= 25 frames."""
     import subprocess
-    blocks = re.findall(r"^```python\n(.*?)^```", README.read_text(), re.M | re.S)
-    assert len(blocks) >= 2
-    for code in blocks:
-        p = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300,
-                           env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "OMP_NUM_THREADS": "1"})
-        assert p.returncode == 0, f"{code}\n{p.stderr[-2000:]}"
+    assert len(PY_BLOCKS) >= 4
+    p = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=600,
+                       env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "OMP_NUM_THREADS": "1"})
+    assert p.returncode == 0, f"{code}\n{p.stderr[-2000:]}"
+    if '"videos"' in code:
+        import imageio.v3 as iio
+        videos = sorted((tmp_path / "videos").glob("*.mp4"))
+        assert len(videos) == 1, list(tmp_path.rglob("*"))
+        assert iio.immeta(videos[0])["fps"] == 25.0 and len(list(iio.imiter(videos[0]))) >= 25

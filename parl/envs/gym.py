@@ -25,9 +25,10 @@ default 480 x 640):
                     the episode is the one without rendering); render() returns those since the
                     last reset() or render(), and metadata["render_fps"] is that frame rate (the
                     whole ticks per frame it rounds to: 25 -> 40 ms). For a video a person can
-                    watch of any interface: gymnasium.utils.save_video.save_video(env.render(),
-                    folder, fps=env.metadata["render_fps"]) at the episode's end. (RecordVideo keeps
-                    only the last frame of each step's list: use "rgb_array" with it.)
+                    watch of any interface: parl.envs.RecordVideo (gymnasium's RecordVideo, which
+                    keeps only the last frame of each step's list, made to keep them all), or
+                    gymnasium.utils.save_video.save_video(env.render(), folder,
+                    fps=env.metadata["render_fps"]) at the episode's end.
 A frame costs ~0.1-0.5 s where GL is software (llvmpipe), mostly MuJoCo's 4096 x 4096 shadow map.
 GL: MuJoCo picks its GL context class when first imported, from $MUJOCO_GL; unset, that is GLFW,
 which needs a display. So with $MUJOCO_GL unset the renderer does not use MuJoCo's pick: it builds
