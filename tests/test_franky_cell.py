@@ -421,3 +421,44 @@ def test_cell_cli_refuses_a_policy_of_another_task(tmp_path, capsys):
     assert main(["--policy", str(tmp_path), "--seconds", "0"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("parl.deploy.franky_cell: ") and "format" in err and "Traceback" not in err
+
+
+def test_the_readmes_simulated_cell_commands_run_as_printed(cells, smoke_artifact, tmp_path):
+    """README.md's two deploy-without-a-robot commands, ART the smoke export: the cell module in
+    one process, the installed `parl-deploy` console script's dry run in another. The goal the
+    cell prints is the README's --goal; the dry run passes and commands nothing; SIGTERM ends the
+    cell with exit 0."""
+    import os
+    import re
+    import shlex
+    import signal
+    import subprocess
+    import sys
+
+    from test_entry_points import ROOT, _console_script
+
+    lines = [shlex.split(line, comments=True) for line in (ROOT / "README.md").read_text().splitlines()
+             if line.startswith(("python -m parl.deploy.franky_cell", "parl-deploy "))]
+    cell_cmd = next(w for w in lines if w[:3] == ["python", "-m", "parl.deploy.franky_cell"])
+    deploy_cmd = next(w for w in lines if w[:1] == ["parl-deploy"] and "127.0.0.1" in w)
+    art = lambda words: [str(smoke_artifact) if w == "ART" else w for w in words]
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1"}
+    cells.close()                                   # the port is the subprocess cell's now
+    cell = subprocess.Popen([sys.executable, *art(cell_cmd)[1:]], cwd=tmp_path, env=env, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        first = cell.stdout.readline()              # printed once the server listens
+        assert first.startswith("franky-sim cell on 127.0.0.1"), first + cell.stderr.read()[-2000:]
+        goal = [float(v) for v in re.search(r"insertion: \[([^\]]+)\]", first).group(1).split(",")]
+        i = deploy_cmd.index("--goal")
+        assert np.allclose([float(v) for v in deploy_cmd[i + 1:i + 4]], goal, atol=5e-4), (deploy_cmd, first)
+        (tmp_path / "bin").mkdir()
+        exe = _console_script(tmp_path / "bin", "parl-deploy")   # as pip writes it
+        p = subprocess.run([str(exe), *art(deploy_cmd)[1:]], cwd=tmp_path, env=env, capture_output=True,
+                           text=True, timeout=300)
+        assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+        assert "dry run passed; nothing was commanded" in p.stdout and "[FAIL]" not in p.stdout, p.stdout
+    finally:
+        cell.send_signal(signal.SIGTERM)
+        rc = cell.wait(timeout=60)
+    assert rc == 0, cell.stderr.read()[-2000:]

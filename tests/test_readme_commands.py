@@ -6,7 +6,11 @@ code spans are extracted, and each is exercised without starting work.
   names a file.
 * any other command (a console script, `python -m <module>`, `python scripts/<file>.py`): run in
   this process with the README's arguments and `--help` appended; it exits 0 with its usage, and
-  every `--option` the README passes is one its help lists (a renamed option fails).
+  every `--option` the README passes is one its help lists (a renamed option fails); then run
+  with the README's arguments as printed up to its argparse parse, which must accept them (a
+  missing required option or a bad value fails), and stopped there.
+* Run whole as printed elsewhere: the python blocks (below), the simulated-cell deploy commands
+  (tests/test_franky_cell.py), `make test` (CI).
 * make <target>: the Makefile has the target.
 The README must list the entry point of each job (train, report, export, deploy, validate, bench)."""
 from __future__ import annotations
@@ -100,6 +104,38 @@ def run_help(kind: str, name: str, args: list[str], monkeypatch) -> str:
     return out.getvalue()
 
 
+class _Parsed(Exception):
+    """Raised by the patched parse_args once the command line has parsed."""
+
+
+def parse_as_printed(kind: str, name: str, args: list[str], monkeypatch) -> None:
+    """The command's own argument parser accepts the README's arguments as printed (required
+    options present, values of the right type and choice), then stops before any work."""
+    import argparse
+    parse = argparse.ArgumentParser.parse_args
+
+    def parse_then_stop(self, argv=None, namespace=None):
+        raise _Parsed(parse(self, argv, namespace))
+
+    monkeypatch.setattr(argparse.ArgumentParser, "parse_args", parse_then_stop)
+    monkeypatch.setattr(sys, "argv", [name, *args])
+    if kind == "script":
+        monkeypatch.syspath_prepend(str(ROOT / Path(name).parent))
+    err = io.StringIO()
+    with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        try:
+            if kind == "script":
+                runpy.run_path(str(ROOT / name), run_name="__main__")
+            else:
+                runpy.run_module(name, run_name="__main__", alter_sys=True)
+        except _Parsed:
+            return
+        except SystemExit as e:
+            raise AssertionError(f"{name} {shlex.join(args)}: exit {e.code}: {err.getvalue()[-500:]}") from None
+    raise AssertionError(f"{name} {shlex.join(args)}: ran without parsing its arguments with argparse")
+
+
 COMMANDS = readme_commands(README.read_text())
 
 
@@ -126,6 +162,8 @@ def test_readme_command_runs(command, monkeypatch):
         assert re.search(r"^usage:", usage, re.M | re.I), (command, usage[:300])
         for option in re.findall(r"(?<![\w-])--[a-z][\w-]*", " ".join(args)):
             assert re.search(rf"(?<![\w-]){re.escape(option)}(?![\w-])", usage), (command, option)
+        if args:                                       # a bare name is the Commands table naming the job
+            parse_as_printed(kind, name, args, monkeypatch)
 
 
 def test_the_extraction_finds_commands_and_wrong_options_fail(monkeypatch):
@@ -144,6 +182,10 @@ def test_the_extraction_finds_commands_and_wrong_options_fail(monkeypatch):
     from parl.config import compose
     with pytest.raises(ConfigError):
         compose(["seed=-1"])
+    # a missing required option is caught: the deploy example without --goal and --tool
+    with pytest.raises(AssertionError, match="required: --goal, --tool"):
+        parse_as_printed("module", "parl.deploy", ["ART", "--robot", "franky", "--host", "IP", "--safety", "cell.json",
+                                                   "--dry-run"], monkeypatch)
 
 
 PY_BLOCKS = re.findall(r"^```python\n(.*?)^```", README.read_text(), re.M | re.S)
