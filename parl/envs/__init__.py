@@ -7,10 +7,10 @@
 
 Importing the package registers the gymnasium env `parl/PegInHole-v0` (numpy and gymnasium only;
 parl.envs.gym; `import parl` alone does it as well). make_env, interface_transform, observation_keys
-and ObservationKeys (parl.envs.factory) load torch, TorchRL and MuJoCo on first use; RecordVideo
-(parl.envs.video: gymnasium's, keeping every frame of an "rgb_array_list" env) loads moviepy's
-gymnasium wrapper on first use."""
+and ObservationKeys (parl.envs.factory) load torch, TorchRL and MuJoCo on first use. RecordVideo
+(parl.envs.video) is gymnasium's, keeping every frame of an "rgb_array_list" env."""
 from parl.envs.gym import register_envs
+from parl.envs.video import RecordVideo
 
 register_envs()
 
@@ -23,7 +23,4 @@ def __getattr__(name: str):
     if name in _FACTORY:
         from parl.envs import factory
         return getattr(factory, name)
-    if name == "RecordVideo":
-        from parl.envs.video import RecordVideo
-        return RecordVideo
     raise AttributeError(f"module 'parl.envs' has no attribute {name!r}")
