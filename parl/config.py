@@ -33,6 +33,7 @@ from parl.evaluation.config import EvalConfig
 from parl.evaluation.registry import use as use_metrics
 from parl.evaluation.schedule import EvalSchedule
 from parl.interfaces import get_interface, interface_class
+from parl.interfaces.base import GENERIC_ACTION_FIELDS, check_known_fields
 from parl.paths import CONF_DIR
 from parl.sim.impedance import ImpedanceGains
 from parl.tasks.base import ObsScale
@@ -95,14 +96,20 @@ def interface_kwargs(cfg) -> tuple[str, dict]:
     return name, a
 
 
-# action fields get_interface itself takes (the others go to the interface's constructor)
-_GENERIC_ACTION_FIELDS = ("obs_exclude", "reference_bounds", "cls")
 
 
 def check_action_fields(name: str, cls, fields: dict) -> None:
-    """Each action field is a parameter of the interface's constructor, of the type it annotates
-    (int, float: finite, bool; optional ones may be null): ConfigError naming action.<field>.
-    Ranges are the interface's own checks."""
+    """Each action field is one of the interface's: a field of its config_cls (keys, types,
+    ranges and choices: build_dataclass), or for an interface without one a parameter of its
+    constructor, of the type it annotates (int, float: finite, bool; optional ones may be null;
+    ranges are then its own checks). ConfigError naming action.<field> otherwise."""
+    if cls.config_cls is not None:
+        try:
+            check_known_fields(name, cls.config_cls, fields)
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
+        build_dataclass("action", cls.config_cls, {k: v for k, v in fields.items() if k not in GENERIC_ACTION_FIELDS})
+        return
     sig = inspect.signature(cls.__init__)
     params = [k for k, p in sig.parameters.items() if k != "self" and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
     open_kw = any(p.kind == p.VAR_KEYWORD for p in sig.parameters.values())
@@ -111,13 +118,13 @@ def check_action_fields(name: str, cls, fields: dict) -> None:
     except Exception:   # noqa: BLE001 - an annotation that does not resolve: no type check
         hints = {}
     for k, v in fields.items():
-        if k in _GENERIC_ACTION_FIELDS:
+        if k in GENERIC_ACTION_FIELDS:
             continue
         if k not in params:
             if open_kw:
                 continue
             raise ConfigError(f"action.{k}: unknown field of action.name={name}; allowed fields: "
-                              f"{', '.join(list(_GENERIC_ACTION_FIELDS) + params)}")
+                              f"{', '.join(list(GENERIC_ACTION_FIELDS) + params)}")
         hint = hints.get(k)
         args = typing.get_args(hint)
         optional = type(None) in args

@@ -119,7 +119,7 @@ def legacy_of(cls, prefix: str = "") -> dict[str, object]:
 
 
 def check_settings(prefix: str, obj) -> None:
-    """Each field of `obj` inside its `setting` range (every element of a list field) and among its
+    """Each field of `obj` inside its `setting` range (every number of a list field, nested ones too) and among its
     choices; None passes where the field's type is Optional."""
     hints = typing.get_type_hints(type(obj))
     for name, f in _fields(type(obj)).items():
@@ -133,11 +133,18 @@ def check_settings(prefix: str, obj) -> None:
             raise ConfigError(f"{_join(prefix, name)}={v!r}: allowed: {', '.join(map(str, choices))}")
         if r is None:
             continue
-        items = [(f"{_join(prefix, name)}[{i}]", x) for i, x in enumerate(v)] if isinstance(v, (list, tuple)) \
-            else [(_join(prefix, name), v)]
-        for k, x in items:
+        for k, x in _elements(_join(prefix, name), v):
             if isinstance(x, bool) or not isinstance(x, (int, float)) or not r.holds(x):
                 raise ConfigError(f"{k}={x!r}: allowed range {r}")
+
+
+def _elements(key: str, v):
+    """(key[i][j], x) of every number of a (nested) list field; (key, v) of a scalar."""
+    if isinstance(v, (list, tuple)):
+        for i, x in enumerate(v):
+            yield from _elements(f"{key}[{i}]", x)
+    else:
+        yield key, v
 
 
 def _given(values: dict, field: str):

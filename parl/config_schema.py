@@ -5,7 +5,7 @@ choices and doc (parl.config_fields.setting): the top level and `budget` here, `
 parl.evaluation.config, `logger` in parl.training.loggers, `algo` by the learner it names
 (parl.agents.registry.register(name, config=...); SAC's: parl.agents.sac_config), `env.controller`,
 `env.bounds` and `env.obs_scale` in parl.sim.impedance, parl.control.reference and parl.tasks.base,
-`env.task` by the task's config class, `action` by the interface's constructor. `store_defaults()`
+`env.task` by the task's config class, `action` by the interface's config_cls. `store_defaults()`
 puts those defaults in Hydra's ConfigStore (`parl_defaults`, first in conf/config.yaml's defaults
 list; `declared/task/<name>` and `declared/action/<name>` for each task and interface parl ships,
 first in its conf/task/<name>.yaml or conf/action/<name>.yaml: a group of their own, so they are
@@ -16,7 +16,6 @@ add fields of its own, which its own dataclass then checks (parl.config.run_conf
 """
 from __future__ import annotations
 
-import inspect
 import textwrap
 from dataclasses import dataclass, field
 from typing import Any, List, Optional
@@ -103,25 +102,25 @@ def parl_defaults() -> dict:
                     "obs_scale": defaults_of(ObsScale)}}
 
 
-# interface constructor parameters that are no config field: the simulator's step (the env passes
-# it) and APF's pre-issue-13 normalized eps (eps_mm replaced it)
-NOT_ACTION_FIELDS = ("self", "physics_dt", "eps")
-
-
 def action_defaults() -> dict[str, dict]:
-    """name -> the `action` defaults of each interface parl ships: its constructor's parameter
-    defaults (the interface's single source of them; None-defaulted ones are computed by the
-    interface and left to its file), its name and its reference bounds (the class's)."""
-    from parl.interfaces import INTERFACES   # deferred: torch (parl.interfaces.base); import parl.main stays light
+    """name -> the `action` defaults of each interface parl ships: its config_cls's (the
+    interface's single source of them; null-defaulted ones are computed by the interface or are
+    a legacy field, and stay out of the composed config), its name and its reference bounds (the
+    class's)."""
+    from parl.interfaces import INTERFACES   # deferred: numba (parl.control); import parl.main stays light
     out = {}
     for name, cls in sorted(INTERFACES.items()):
         if not cls.__module__.startswith("parl."):
             continue
-        params = inspect.signature(cls.__init__).parameters
-        values = {k: (list(p.default) if isinstance(p.default, tuple) else p.default) for k, p in params.items()
-                  if k not in NOT_ACTION_FIELDS and p.default is not inspect.Parameter.empty and p.default is not None}
+        values = {k: v for k, v in defaults_of(cls.config_cls).items() if v is not None}
         out[name] = {"name": name, **values, "reference_bounds": list(cls.reference_bounds)}
     return out
+
+
+def shipped_interfaces() -> dict[str, type]:
+    """name -> config_cls of each interface parl ships (for --help)."""
+    from parl.interfaces import INTERFACES   # deferred: as action_defaults
+    return {n: c.config_cls for n, c in sorted(INTERFACES.items()) if c.__module__.startswith("parl.")}
 
 
 def task_defaults() -> dict[str, dict]:
@@ -144,7 +143,9 @@ def fields_help(width: int = 110) -> str:
                                ("env.task (peg_in_hole, the default task; each task declares its own)", "env.task.",
                                 builtin_config_class("peg_in_hole")),
                                ("env.controller", "env.controller.", ImpedanceGains),
-                               ("env.bounds", "env.bounds.", ReferenceBounds), ("env.obs_scale", "env.obs_scale.", ObsScale)):
+                               ("env.bounds", "env.bounds.", ReferenceBounds), ("env.obs_scale", "env.obs_scale.", ObsScale),
+                               *((f"action={name} (beside action.reference_bounds and action.obs_exclude)", "action.",
+                                  cls) for name, cls in shipped_interfaces().items())):
         lines.append(f"  {title}:")
         for key, default, doc in docs_of(cls, prefix):
             head = f"    {key}={shown(default)}"

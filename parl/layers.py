@@ -32,6 +32,9 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("control", ("parl.control",)),          # reference laws, bounds, gains (numpy, numba)
     ("measures", ("parl.evaluation", "parl.csv_schema")),   # per-episode metrics, their registry, the CSV columns, selection
     ("interfaces", ("parl.interfaces",)),    # action interfaces: numpy law, TorchRL transform
+    # SAC's fields (a dataclass of settings, no torch): the report names conditions by their defaults
+    # (parl.agents: the package's __init__ only, a docstring)
+    ("learner fields", ("parl.agents", "parl.agents.sac_config")),
     ("report", ("parl.report",)),            # run dirs -> figures and tables
     ("agents", ("parl.agents",)),            # learners and the deterministic policy network
     ("sim", ("parl.sim",)),                  # MuJoCo robot scene, impedance controller, sensor, 1 kHz loop

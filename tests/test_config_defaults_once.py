@@ -13,10 +13,6 @@ from parl.config_schema import action_defaults, parl_defaults, task_defaults
 ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
 TASK_SELECTORS = ("name", "cls")
-# action fields a group file restates on purpose: the comparison's factors, which the held-out
-# report (parl.report.conditions) reads from conf/action/<name>.yaml because it loads no interface
-# code; test_restated_action_fields_equal_the_constructors keeps them equal to the source
-RESTATED = ("action.reference_bounds", "action.decision_period")
 
 
 def references() -> dict[str, dict]:
@@ -57,8 +53,7 @@ def load(rel: str) -> dict:
 
 
 def test_no_group_file_repeats_a_dataclass_default():
-    found = {rel: [k for k in r if k not in RESTATED] for rel, ref in references().items() if (r := repeats(load(rel), ref))}
-    found = {k: v for k, v in found.items() if v}
+    found = {rel: r for rel, ref in references().items() if (r := repeats(load(rel), ref))}
     assert found == {}, f"YAML values that repeat their dataclass default (delete them): {found}"
 
 
@@ -70,26 +65,23 @@ def test_a_planted_repeat_is_found(tmp_path):
         ["controller.damping_ratio"]
 
 
-def test_restated_action_fields_equal_the_constructors():
-    for f in sorted((CONF / "action").glob("*.yaml")):
-        node, ref = load(f"action/{f.name}").get("action", {}), action_defaults()[f.stem]
-        for key in RESTATED:
-            k = key.split(".", 1)[1]
-            assert k in node and node[k] == ref[k], (f.name, k, node.get(k), ref[k])
-
-
-def test_an_interfaces_defaults_are_its_constructors():
+def test_an_interfaces_defaults_are_its_config_classs():
+    """Each shipped interface declares its action fields in its config_cls; the composed defaults
+    are that class's (null-defaulted ones, computed by the interface, left out) and the class's
+    reference bounds; the constructor's signature holds none of them."""
     import inspect
 
+    from parl.config_fields import defaults_of
     from parl.interfaces import interface_class
     for name, node in action_defaults().items():
-        params = inspect.signature(interface_class(name, None).__init__).parameters
-        for k, v in node.items():
-            if k not in ("name", "reference_bounds"):
-                d = params[k].default
-                assert (list(d) if isinstance(d, tuple) else d) == v, (name, k)
+        cls = interface_class(name, None)
+        own = {k: v for k, v in defaults_of(cls.config_cls).items() if v is not None}
+        assert node == {"name": name, **own, "reference_bounds": list(cls.reference_bounds)}, name
+        assert list(inspect.signature(cls.__init__).parameters) == ["self", "physics_dt", "fields"], name
     assert repeats({"action": {"max_speed": 0.03, "decision_period": 0.02}}, {"action": action_defaults()["tcp_vel"]}) \
         == ["action.max_speed"]
+    assert repeats({"action": {"reference_bounds": ["v_max", "l_max"]}}, {"action": action_defaults()["apf"]}) \
+        == ["action.reference_bounds"]
 
 
 def test_the_composed_defaults_are_the_dataclasses():
@@ -114,8 +106,10 @@ def help_fields() -> list[tuple[str, object, str]]:
     from parl.config_schema import TopConfig
     from parl.evaluation.config import EvalConfig
     from parl.training.loggers import LoggerConfig
+    from parl.config_schema import shipped_interfaces
     return docs_of(TopConfig) + docs_of(SACConfig, "algo.") + docs_of(EvalConfig, "eval.") + \
-        docs_of(LoggerConfig, "logger.") + [f for prefix, cls in ENV_GROUPS().items() for f in docs_of(cls, prefix)]
+        docs_of(LoggerConfig, "logger.") + [f for prefix, cls in ENV_GROUPS().items() for f in docs_of(cls, prefix)] + \
+        [f for cls in shipped_interfaces().values() for f in docs_of(cls, "action.")]
 
 
 def ENV_GROUPS() -> dict[str, type]:
@@ -128,14 +122,18 @@ def ENV_GROUPS() -> dict[str, type]:
             "env.bounds.": ReferenceBounds, "env.obs_scale.": ObsScale}
 
 
-def test_every_env_field_declares_its_doc_and_range_in_its_dataclass():
-    """env.task (every shipped task's), env.controller, env.bounds and env.obs_scale: each field a `setting` with its doc,
-    and each number with its range, so --help and the range check read the same declaration."""
+def test_every_env_and_action_field_declares_its_doc_and_range_in_its_dataclass():
+    """env.task (every shipped task's), env.controller, env.bounds, env.obs_scale and each shipped
+    interface's action fields: each field a `setting` with its doc, and each number with its
+    range, so --help and the range check read the same declaration."""
     import dataclasses
     import typing
 
+    from parl.config_schema import shipped_interfaces
     from parl.tasks.registry import BUILTIN, builtin_config_class
-    groups = {**ENV_GROUPS(), **{f"env.task ({name})": builtin_config_class(name) for name in BUILTIN}}
+    groups = {**ENV_GROUPS(), **{f"env.task ({name})": builtin_config_class(name) for name in BUILTIN},
+              **{f"action ({name})": cls for name, cls in shipped_interfaces().items()}}
+    assert sorted(shipped_interfaces()) == ["apf", "tcp_pose", "tcp_vel", "vices"]
     for prefix, cls in groups.items():
         hints = typing.get_type_hints(cls)
         for f in dataclasses.fields(cls):

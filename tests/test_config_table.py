@@ -61,7 +61,7 @@ TABLE = [
     (["env.task.workspace_margin_xy=-0.1"], ["workspace_margin_xy=-0.1", "allowed range"]),
     (["env.task.workspace_above_start=-0.01"], ["workspace_above_start=-0.01", "allowed range"]),
     (["env.obs_scale.force=inf"], ["env.obs_scale.force=inf", "allowed range (0, inf)"]),
-    (["action.velocity_gain=nan"], ["action.velocity_gain=nan", "expected float (finite)"]),
+    (["action.velocity_gain=nan"], ["action.velocity_gain=nan", "allowed range (0, inf) (finite)"]),
     (["action.num_gaussians=1.5"], ["action.num_gaussians=1.5", "expected int"]),
     (["algo.hidden_sizes=[32,0]"], ["algo.hidden_sizes[1]=0", "allowed range"]),
     (["algo.num_envs=1.5"], ["algo.num_envs=1.5", "expected int"]),

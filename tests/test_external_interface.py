@@ -132,3 +132,17 @@ def test_bad_class_path_names_the_field(monkeypatch):
         cfg = OmegaConf.create({"action": {"name": "x" if "tcp_vel" not in cls else "apf", "cls": cls}})
         with pytest.raises(ConfigError, match=rf"action\.cls=.*{match}"):
             interface_kwargs(cfg)
+
+
+def test_its_own_fields_are_checked_from_its_config_class(registered):
+    """The fields tcp_accel declares (TCPAccelConfig) are checked like parl's own: an unknown one,
+    a wrong type and a value outside the declared range each name action.<field>."""
+    from parl.config import ConfigError, interface_kwargs
+    base = {"name": NAME, "cls": CLS, "max_accel": 0.5, "max_speed": 0.03, "decision_period": 0.016}
+    assert interface_kwargs(OmegaConf.create({"action": base}))[0] == NAME
+    for change, match in [({"max_jerk": 1.0}, r"action\.max_jerk: unknown field of action\.name=tcp_accel; allowed "
+                                              r"fields: obs_exclude, reference_bounds, cls, max_accel, max_speed"),
+                          ({"max_speed": "fast"}, r"action\.max_speed='fast': expected float"),
+                          ({"max_speed": -0.03}, r"action\.max_speed=-0\.03: allowed range \(0, inf\)")]:
+        with pytest.raises(ConfigError, match=match):
+            interface_kwargs(OmegaConf.create({"action": {**base, **change}}))

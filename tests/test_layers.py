@@ -203,8 +203,9 @@ _ENTRY = ("the entry point imports the training stack (torch) only once a job ru
           "completion start without it")
 _NO_TORCH = "torch: validating a config (parl.config) imports none, so a refused command line takes ~1 s; "
 DEFERRED: dict[tuple[str, str], str] = {
-    ("parl.config_schema", "parl.interfaces"): "torch (parl.interfaces.base): `import parl.main` and --help stay "
-                                                "light; only composing a config reads the constructors",
+    ("parl.config_schema", "parl.interfaces"): "numba (parl.control, the interfaces' laws): `import parl.main` "
+                                                "stays light; composing a config and --help read the interfaces' "
+                                                "config classes",
     ("parl.config_fields", "omegaconf"): "the field declarations are imported by the robot runtime's dataclasses "
                                          "(ObsScale), which loads no OmegaConf",
     ("parl.config_fields", "omegaconf.errors"): "the same: only build_dataclass needs OmegaConf",

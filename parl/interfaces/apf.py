@@ -11,16 +11,51 @@ Observations: goal_rel, wrench, and the offsets now applied (normalized by lengt
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, List, Optional
 
 import numpy as np
 
+from parl.config_fields import NON_NEGATIVE, POSITIVE, Range, setting
 from parl.control.apf import (DEFAULT_EPS_MM, DEFAULT_LENGTH_SCALE, DEFAULT_VELOCITY_GAIN, APFDecoder, APFParams,
                               apf_velocity, default_gaussian_ranges)
-from parl.interfaces.base import ActionInterface, period_to_steps, register
+from parl.interfaces.base import ActionInterface, decision_period_setting, period_to_steps, register
 
 if TYPE_CHECKING:   # annotations only: the numpy laws import no torch
     import torch
+
+
+@dataclass
+class APFConfig:
+    """`action` fields of PA-RL (action=apf): the field's attractors and the ranges the policy's
+    action spans (paper Sec. Motion Planning and Control and its parameter table)."""
+    num_gaussians: int = setting(2, "N Gaussian attractors beside the linear one: the action has 5 N + 4 entries "
+                                 "(paper: 2)", Range(0, 64))
+    offset_low: tuple[float, float, float] = setting((-0.05, -0.05, -0.01), "lowest attractor offset from the "
+                                                     "estimated goal, per axis (x, y, z), m", Range())
+    offset_high: tuple[float, float, float] = setting((0.05, 0.05, 0.06), "highest attractor offset from the "
+                                                      "estimated goal, per axis, m", Range())
+    linear_weight_range: tuple[float, float] = setting((0.20, 0.80), "[low, high] of the linear attractor's weight "
+                                                       "w1 (paper)", NON_NEGATIVE)
+    gaussian_weight_ranges: Optional[List[List[float]]] = setting(None, "[low, high] of each Gaussian's weight, "
+                                                                  "one pair per Gaussian; null: computed from "
+                                                                  "num_gaussians (each [0, 0.12], the paper's)",
+                                                                  NON_NEGATIVE)
+    gaussian_sigma_ranges_mm: Optional[List[List[float]]] = setting(None, "[low, high] of each Gaussian's width "
+                                                                    "sigma, mm, one pair per Gaussian; null: "
+                                                                    "computed from num_gaussians (N = 2: the "
+                                                                    "paper's [20, 80] and [8, 30])", POSITIVE)
+    velocity_gain: float = setting(DEFAULT_VELOCITY_GAIN, "g_v: desired tip velocity per normalized field unit, "
+                                   "m/s (xdot_des = g_v F_APF, then saturated at env.bounds.v_max)", POSITIVE)
+    length_scale: float = setting(DEFAULT_LENGTH_SCALE, "m per normalized field length: maps the offset "
+                                  "envelope to about [-1, 1] (and scales the apf_offsets observation)", POSITIVE)
+    eps_mm: float = setting(DEFAULT_EPS_MM, "the Gaussian terms' regularization length, mm: within about eps_mm of "
+                            "a Gaussian's centre its pull falls linearly to 0", POSITIVE)
+    decision_period: float = decision_period_setting(2.0)
+    reference_period: float = setting(0.01, "seconds between two evaluations of the field at the current tip "
+                                      "(paper: 100 Hz); at most action.decision_period", POSITIVE)
+    eps: Optional[float] = setting(None, "eps_mm in normalized units (eps_mm / 1000 / length_scale), the field of "
+                                   "configs written before eps_mm (1e-6); when set it overrides eps_mm", POSITIVE)
 
 
 @register("apf")
@@ -28,33 +63,22 @@ class APFInterface(ActionInterface):
     obs_keys = ("goal_rel", "wrench", "apf_offsets")
     expected_obs_dim = 18      # goal_rel 3 + wrench 6 + 3 offsets of (1 + 2 Gaussians)
     expected_action_dim = 14   # 5 N + 4 with the default N = 2 Gaussians
+    config_cls = APFConfig
 
-    def __init__(self, num_gaussians: int = 2, offset_low=(-0.05, -0.05, -0.01), offset_high=(0.05, 0.05, 0.06),
-                 linear_weight_range=(0.20, 0.80), gaussian_weight_ranges=None, gaussian_sigma_ranges_mm=None,
-                 velocity_gain: float = DEFAULT_VELOCITY_GAIN, length_scale: float = DEFAULT_LENGTH_SCALE,
-                 eps_mm: float = DEFAULT_EPS_MM, decision_period: float = 2.0, reference_period: float = 0.01,
-                 physics_dt: float = 0.001, eps: float | None = None):
-        """eps_mm: the Gaussian terms' regularization length (mm; parl.control.apf "eps"): within
-        about eps_mm of a Gaussian centre the field falls linearly to 0 instead of keeping its full
-        magnitude up to the centre. eps: the same in normalized units (eps_mm / 1000 /
-        length_scale), the field used before issue #13 (1e-6); when given it overrides eps_mm."""
-        if gaussian_weight_ranges is None or gaussian_sigma_ranges_mm is None:
-            w, s = default_gaussian_ranges(int(num_gaussians))
-            gaussian_weight_ranges = w if gaussian_weight_ranges is None else gaussian_weight_ranges
-            gaussian_sigma_ranges_mm = s if gaussian_sigma_ranges_mm is None else gaussian_sigma_ranges_mm
-        self.decoder = APFDecoder(int(num_gaussians), offset_low, offset_high, linear_weight_range,
-                                  [tuple(r) for r in gaussian_weight_ranges], [tuple(r) for r in gaussian_sigma_ranges_mm])
-        self.N = int(num_gaussians)
-        for name, v in [("velocity_gain", velocity_gain), ("length_scale", length_scale), ("eps_mm", eps_mm)]:
-            if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"action.{name}={v}: must be finite and > 0")
-        if eps is not None and not (np.isfinite(eps) and eps > 0):
-            raise ValueError(f"action.eps={eps}: must be finite and > 0 (normalized units), or null")
-        self.gain, self.length_scale = float(velocity_gain), float(length_scale)
-        self.eps_mm = float(eps_mm) if eps is None else float(eps) * self.length_scale * 1000.0
-        self.eps = float(eps) if eps is not None else self.eps_mm / 1000.0 / self.length_scale   # normalized
-        self.decision_steps = period_to_steps("action.decision_period", decision_period, physics_dt)
-        self.ref_every = period_to_steps("action.reference_period", reference_period, physics_dt)
+    def __init__(self, physics_dt: float = 0.001, **fields):
+        c = self.configure(fields)
+        n = int(c.num_gaussians)
+        w, s = default_gaussian_ranges(n)
+        weight_ranges = w if c.gaussian_weight_ranges is None else c.gaussian_weight_ranges
+        sigma_ranges = s if c.gaussian_sigma_ranges_mm is None else c.gaussian_sigma_ranges_mm
+        self.decoder = APFDecoder(n, c.offset_low, c.offset_high, c.linear_weight_range,
+                                  [tuple(r) for r in weight_ranges], [tuple(r) for r in sigma_ranges])
+        self.N = n
+        self.gain, self.length_scale = float(c.velocity_gain), float(c.length_scale)
+        self.eps_mm = float(c.eps_mm) if c.eps is None else float(c.eps) * self.length_scale * 1000.0
+        self.eps = float(c.eps) if c.eps is not None else self.eps_mm / 1000.0 / self.length_scale   # normalized
+        self.decision_steps = period_to_steps("action.decision_period", c.decision_period, physics_dt)
+        self.ref_every = period_to_steps("action.reference_period", c.reference_period, physics_dt)
         # Physical bounds: the decoder's affine map of -1 and +1.
         n = self.decoder.action_dim
         self.low = _flat(self.decoder.decode(-np.ones(n)))

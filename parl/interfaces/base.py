@@ -14,11 +14,12 @@ An interface has two halves:
 from __future__ import annotations
 
 import abc
-
+import dataclasses
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from parl.config_fields import POSITIVE, check_settings, setting
 from parl.interfaces.context import LawContext
 from parl.plugins import Registry, dotted_path
 
@@ -108,6 +109,20 @@ class ActionInterface(abc.ABC):
     # True when the law sets the controller's translational gains (ctx.gains.set, VICES): the
     # exported policy.json says so and the deployment runtime then commands K and D every tick.
     variable_impedance: bool = False
+    # The dataclass of the interface's own `action` fields (parl.config_fields.setting: default,
+    # type, range, doc), their one source: the constructor takes them as keywords (configure),
+    # Hydra composes their defaults (parl.config_schema.action_defaults), the config check builds
+    # it, `parl-train --help` lists its docs. None (an interface from outside parl may leave it):
+    # the constructor's signature is its fields, its annotations their types.
+    config_cls: type | None = None
+
+    def configure(self, fields: dict):
+        """`fields` (the constructor's keywords) as config_cls, every field within its declared
+        range or choices; ValueError (ConfigError) naming action.<field> otherwise."""
+        check_known_fields(self.name, self.config_cls, fields)
+        c = self.config_cls(**fields)
+        check_settings("action", c)
+        return c
 
     @property
     def action_dim(self) -> int:
@@ -166,6 +181,25 @@ class ActionInterface(abc.ABC):
         """policy.json's entry for one of the extra observations (`definition`, and `scale` where
         one applies): what a reader of the artifact needs to rebuild it."""
         return {"definition": f"{type(self).__name__}.extra_observations(last_action)[{key!r}]"}
+
+
+# action fields get_interface itself takes (the others are the interface's own)
+GENERIC_ACTION_FIELDS = ("obs_exclude", "reference_bounds", "cls")
+
+
+def check_known_fields(name: str, config_cls, fields) -> None:
+    """ValueError naming the first of `fields` that is neither generic nor a field of config_cls."""
+    known = [f.name for f in dataclasses.fields(config_cls)]
+    unknown = [k for k in fields if k not in known and k not in GENERIC_ACTION_FIELDS]
+    if unknown:
+        raise ValueError(f"action.{unknown[0]}: unknown field of action.name={name}; allowed fields: "
+                         f"{', '.join([*GENERIC_ACTION_FIELDS, *known])}")
+
+
+def decision_period_setting(default: float):
+    """The `action.decision_period` field every shipped interface declares (its own default)."""
+    return setting(default, "seconds between two policy decisions, the action held in between; a whole number "
+                   "of 1 ms physics steps (the interface's decision rate is 1 / this)", POSITIVE)
 
 
 def period_to_steps(name: str, period: float, dt: float) -> int:

@@ -11,10 +11,23 @@ Observations: goal_rel, wrench, tip velocity, previous action (normalized) -> 15
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from parl.interfaces.base import register
+from parl.config_fields import POSITIVE, setting
+from parl.interfaces.base import decision_period_setting, register
 from parl.interfaces.tcp_vel import MotionCommandInterface
+
+MAX_INCREMENT_DOC = ("the action box: target increment per component per decision in [-max_increment, "
+                     "max_increment], m (paper: [-2, 2] mm)")
+
+
+@dataclass
+class TCPPoseConfig:
+    """`action` fields of TCP-Pose (action=tcp_pose)."""
+    max_increment: float = setting(0.002, MAX_INCREMENT_DOC, POSITIVE)
+    decision_period: float = decision_period_setting(0.016)
 
 
 @register("tcp_pose")
@@ -22,9 +35,11 @@ class TCPPoseInterface(MotionCommandInterface):
     reference_bounds = ()     # +-2 mm per component per decision (the action box) and X only
     expected_obs_dim = 15      # goal_rel 3 + wrench 6 + tcp_vel 3 + prev_action 3
     expected_action_dim = 3
+    config_cls = TCPPoseConfig
 
-    def __init__(self, max_increment: float = 0.002, decision_period: float = 0.016, physics_dt: float = 0.001):
-        super().__init__(*self.symmetric_box("action.max_increment", max_increment, "m"), decision_period,
+    def __init__(self, physics_dt: float = 0.001, **fields):
+        c = self.configure(fields)
+        super().__init__(*self.symmetric_box("action.max_increment", c.max_increment, "m"), c.decision_period,
                          physics_dt)
 
     def desired_velocity(self, p_c, v_c, ctx) -> np.ndarray:

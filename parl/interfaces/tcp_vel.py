@@ -8,11 +8,13 @@ Observations: goal_rel, wrench, tip velocity, previous action (normalized) -> 15
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from parl.interfaces.base import ActionInterface, normalized, period_to_steps, register
+from parl.config_fields import POSITIVE, setting
+from parl.interfaces.base import ActionInterface, decision_period_setting, normalized, period_to_steps, register
 
 if TYPE_CHECKING:   # annotations only: the numpy laws import no torch
     import torch
@@ -59,14 +61,24 @@ class MotionCommandInterface(ActionInterface):
         return super().describe_observation(key)
 
 
+@dataclass
+class TCPVelConfig:
+    """`action` fields of TCP-Vel (action=tcp_vel)."""
+    max_speed: float = setting(0.03, "the action box: commanded tip velocity per component in [-max_speed, "
+                               "max_speed], m/s (paper: 0.03; env.bounds.v_max then bounds its norm)", POSITIVE)
+    decision_period: float = decision_period_setting(0.016)
+
+
 @register("tcp_vel")
 class TCPVelInterface(MotionCommandInterface):
     reference_bounds = ("v_max",)   # ||v|| <= 0.03 m/s and X
     expected_obs_dim = 15      # goal_rel 3 + wrench 6 + tcp_vel 3 + prev_action 3
     expected_action_dim = 3
+    config_cls = TCPVelConfig
 
-    def __init__(self, max_speed: float = 0.03, decision_period: float = 0.016, physics_dt: float = 0.001):
-        super().__init__(*self.symmetric_box("action.max_speed", max_speed, "m/s"), decision_period, physics_dt)
+    def __init__(self, physics_dt: float = 0.001, **fields):
+        c = self.configure(fields)
+        super().__init__(*self.symmetric_box("action.max_speed", c.max_speed, "m/s"), c.decision_period, physics_dt)
 
     def desired_velocity(self, p_c, v_c, ctx) -> np.ndarray:
         return self.action

@@ -10,15 +10,34 @@ Observations: goal_rel, wrench, tip velocity, previous action, normalized K and 
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from parl.interfaces.base import normalized, register
+from parl.config_fields import POSITIVE, setting
+from parl.interfaces.base import decision_period_setting, normalized, register
+from parl.interfaces.tcp_pose import MAX_INCREMENT_DOC
 from parl.interfaces.tcp_vel import MotionCommandInterface
 
 if TYPE_CHECKING:   # annotations only: the numpy laws import no torch
     import torch
+
+
+@dataclass
+class VICESConfig:
+    """`action` fields of VICES (action=vices): the increment, then the per-axis (x, y, z) ranges of
+    the stiffness and damping ratio the policy sets each decision."""
+    max_increment: float = setting(0.002, MAX_INCREMENT_DOC, POSITIVE)
+    stiffness_low: tuple[float, float, float] = setting((200.0, 200.0, 250.0), "lowest translational stiffness K "
+                                                        "the policy may set, per axis, N/m (paper)", POSITIVE)
+    stiffness_high: tuple[float, float, float] = setting((800.0, 800.0, 900.0), "highest translational stiffness K, "
+                                                         "per axis, N/m (paper)", POSITIVE)
+    damping_low: tuple[float, float, float] = setting((0.70, 0.70, 0.80), "lowest damping ratio zeta, per axis "
+                                                      "(D = 2 zeta sqrt(K m_eff); paper)", POSITIVE)
+    damping_high: tuple[float, float, float] = setting((1.60, 1.60, 1.85), "highest damping ratio zeta, per axis "
+                                                       "(paper)", POSITIVE)
+    decision_period: float = decision_period_setting(0.016)
 
 
 @register("vices")
@@ -28,17 +47,17 @@ class VICESInterface(MotionCommandInterface):
     expected_obs_dim = 27      # goal_rel 3 + wrench 6 + tcp_vel 3 + prev_action 9 + stiffness 3 + damping_ratio 3
     expected_action_dim = 9    # increment 3 + stiffness 3 + damping ratio 3
     variable_impedance = True  # sets K and D per decision: the runtime commands them
+    config_cls = VICESConfig
 
-    def __init__(self, max_increment: float = 0.002, stiffness_low=(200.0, 200.0, 250.0),
-                 stiffness_high=(800.0, 800.0, 900.0), damping_low=(0.70, 0.70, 0.80),
-                 damping_high=(1.60, 1.60, 1.85), decision_period: float = 0.016, physics_dt: float = 0.001):
-        inc_low, inc_high = self.symmetric_box("action.max_increment", max_increment, "m")
-        for name, v in [("stiffness_low", stiffness_low), ("damping_low", damping_low)]:
-            if np.min(v) <= 0:
-                raise ValueError(f"action.{name}={list(v)}: must be > 0")
-        low = np.concatenate([inc_low, stiffness_low, damping_low])
-        high = np.concatenate([inc_high, stiffness_high, damping_high])
-        super().__init__(low, high, decision_period, physics_dt)
+    def __init__(self, physics_dt: float = 0.001, **fields):
+        c = self.configure(fields)
+        inc_low, inc_high = self.symmetric_box("action.max_increment", c.max_increment, "m")
+        for name in ("stiffness_low", "stiffness_high", "damping_low", "damping_high"):
+            if np.shape(getattr(c, name)) != (3,):
+                raise ValueError(f"action.{name}={list(getattr(c, name))}: allowed: 3 values (x, y, z)")
+        low = np.concatenate([inc_low, c.stiffness_low, c.damping_low])
+        high = np.concatenate([inc_high, c.stiffness_high, c.damping_high])
+        super().__init__(low, high, c.decision_period, physics_dt)
 
     def begin_decision(self, action, ctx) -> None:
         super().begin_decision(action, ctx)

@@ -10,22 +10,33 @@ Observations: goal_rel, wrench, tip velocity (which tracks v), previous action (
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
+from parl.config_fields import POSITIVE, setting
+from parl.interfaces.base import decision_period_setting
 from parl.interfaces.tcp_vel import MotionCommandInterface
+
+
+@dataclass
+class TCPAccelConfig:
+    """Its `action` fields: default, type, range and doc of each, in one place."""
+    max_accel: float = setting(0.5, "the action box: commanded tip acceleration per component, m/s^2", POSITIVE)
+    max_speed: float = setting(0.03, "the commanded velocity's clip per component, m/s", POSITIVE)
+    decision_period: float = decision_period_setting(0.016)
 
 
 class TCPAccelInterface(MotionCommandInterface):
     reference_bounds = ("v_max",)   # ||v|| <= env.bounds.v_max and X
     expected_obs_dim = 15           # goal_rel 3 + wrench 6 + tcp_vel 3 + prev_action 3
     expected_action_dim = 3
+    config_cls = TCPAccelConfig
 
-    def __init__(self, max_accel: float = 0.5, max_speed: float = 0.03, decision_period: float = 0.016,
-                 physics_dt: float = 0.001):
-        super().__init__(*self.symmetric_box("action.max_accel", max_accel, "m/s^2"), decision_period, physics_dt)
-        if not (np.isfinite(max_speed) and max_speed > 0):
-            raise ValueError(f"action.max_speed={max_speed}: must be finite and > 0 (m/s)")
-        self.max_speed = float(max_speed)
+    def __init__(self, physics_dt: float = 0.001, **fields):
+        c = self.configure(fields)   # unknown fields, types and ranges: ValueError naming action.<field>
+        super().__init__(*self.symmetric_box("action.max_accel", c.max_accel, "m/s^2"), c.decision_period, physics_dt)
+        self.max_speed = float(c.max_speed)
         self.velocity = np.zeros(3)
 
     def reset(self, ctx) -> None:
