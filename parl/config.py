@@ -10,6 +10,7 @@ from __future__ import annotations
 import difflib
 import inspect
 import itertools
+import json
 import math
 import os
 import re
@@ -267,7 +268,7 @@ def check_command_line(args) -> str | None:
                     return hydra_typo(str(e))
                 trust_config(cfg)   # composed from the user's own command line and config dirs
                 try:
-                    validate(cfg)
+                    validated(cfg)
                 except ConfigError as e:
                     return f"{e}" + (f" (job {','.join(job)})" if multirun and len(choices) else "")
     finally:
@@ -496,6 +497,28 @@ def validate(cfg) -> RunConfig:
     """A composed config's checks: every declared field present (check_complete), then run_config."""
     check_complete(cfg)
     return run_config(cfg)
+
+
+# Composed trees validated in this process (validated()), by their canonical JSON.
+_VALIDATED: dict[str, RunConfig] = {}
+
+
+def _tree_key(cfg) -> str:
+    tree = OmegaConf.to_container(OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"]), resolve=True) \
+        if isinstance(cfg, DictConfig) else {k: v for k, v in dict(cfg).items() if k != "hydra"}
+    return json.dumps(tree, sort_keys=True, default=repr)
+
+
+def validated(cfg) -> RunConfig:
+    """validate(cfg), once per composed tree in this process: the entry point checks every job of
+    a command line before Hydra starts (check_command_line), and a job Hydra then runs here gets
+    that RunConfig back instead of validating its own, equal, tree again. (A job a launcher runs
+    in another process validates there, once.)"""
+    key = _tree_key(cfg)
+    rc = _VALIDATED.get(key)
+    if rc is None:
+        rc = _VALIDATED[key] = validate(cfg)
+    return rc
 
 
 def _leaves_dir(name: str) -> bool:

@@ -16,6 +16,8 @@ add fields of its own, which its own dataclass then checks (parl.config.run_conf
 """
 from __future__ import annotations
 
+import copy
+import functools
 import textwrap
 from dataclasses import dataclass, field
 from typing import Any, List, Optional
@@ -162,19 +164,28 @@ def implied_values(tree: dict) -> dict[str, object]:
     legacy value where its setting declares one, else its default). A stored config of an older
     parl is compared with today's through it (parl.training.resume)."""
 
-    values = flat(parl_defaults())
+    base, actions, tasks, legacy = _declared()
+    values = dict(base)
     action = (tree.get("action") or {}).get("name")
-    if action in action_defaults():
-        values.update(flat(action_defaults()[action], "action."))
+    values.update(actions.get(action, {}))
     task = ((tree.get("env") or {}).get("task") or {}).get("name") or "peg_in_hole"
-    if task in task_defaults():
-        values.update(flat(task_defaults()[task], "env.task."))
-    for prefix, cls in (("", TopConfig), ("algo.", SACConfig), ("eval.", EvalConfig), ("logger.", LoggerConfig)):
-        values.update({f"{prefix}{k}": v for k, v in legacy_of(cls).items()})
+    values.update(tasks.get(task, {}))
+    values.update(legacy)
     # a config from before env.obs_scale.velocity divided tcp_vel by its env.bounds.v_max: that value
     v_max = ((tree.get("env") or {}).get("bounds") or {}).get("v_max")
     values["env.obs_scale.velocity"] = values["env.bounds.v_max"] if v_max is None else v_max
-    return values
+    return copy.deepcopy(values)   # the caller's own: the cached declarations stay as declared
+
+
+@functools.lru_cache(maxsize=1)
+def _declared() -> tuple[dict, dict, dict, dict]:
+    """The flat declarations implied_values reads, built once per process: parl's defaults, each
+    shipped interface's and task's, and the legacy values of the top level and groups."""
+    legacy = {}
+    for prefix, cls in (("", TopConfig), ("algo.", SACConfig), ("eval.", EvalConfig), ("logger.", LoggerConfig)):
+        legacy.update({f"{prefix}{k}": v for k, v in legacy_of(cls).items()})
+    return (flat(parl_defaults()), {n: flat(d, "action.") for n, d in action_defaults().items()},
+            {n: flat(d, "env.task.") for n, d in task_defaults().items()}, legacy)
 
 
 _STORED = False

@@ -182,7 +182,7 @@ def output_target(args) -> str:
 def hydra_main(cfg: DictConfig) -> float:
     """Hydra's task function: one job. Reached through `main` (the command line checked first);
     launchers that run jobs elsewhere (joblib, submitit) pickle it by this name."""
-    from parl.config import ConfigError, validate
+    from parl.config import ConfigError, validated
     trust_config(cfg)      # the user's own composition (a stored config's code names are checked against it)
     sweep_stop.install()   # a joblib worker: its first job puts the sweep's handler in place
     run_dir = Path(cfg.resume) if cfg.resume is not None else Path(HydraConfig.get().runtime.output_dir)
@@ -191,9 +191,10 @@ def hydra_main(cfg: DictConfig) -> float:
         print(f"parl: the sweep was stopped ({why}); {run_dir} not started (rerun the same command to continue)",
               file=sys.stderr)
         return float("nan")
+    typed = None
     if cfg.resume is None:
         try:
-            validate(cfg)
+            typed = validated(cfg)   # the entry point's check of this job's tree, when it ran in this process
         except ConfigError as e:
             _fail(str(e))   # removes the dir Hydra just made
     else:
@@ -202,7 +203,7 @@ def hydra_main(cfg: DictConfig) -> float:
             _fail(why, "cannot continue")
     try:
         with RunDirLock(run_dir):
-            return _run(cfg, run_dir)
+            return _run(cfg, run_dir, typed)
     except RunDirBusy as e:
         # In a multirun the other jobs go on; nan: this job produced no result of its own.
         print(f"parl: {e}; skipped", file=sys.stderr)
@@ -226,11 +227,12 @@ def _report_failed_job(run_dir: Path) -> None:
               + traceback.format_exc(), file=sys.stderr, flush=True)
 
 
-def _continued_config(cfg: DictConfig, run_dir: Path):
-    """(the config to train with, the checkpoint to continue or None, the config changes applied):
-    the run dir's checkpoint config is the truth (parl.training.resume). Exits 2 with one line
-    when the checkpoint does not read, a field differs that resume_allow does not list, the config
-    is invalid, or the CSVs hold fewer rows than the checkpoint counts."""
+def _continued_config(cfg: DictConfig, run_dir: Path, typed=None):
+    """(the config to train with, its RunConfig, the checkpoint to continue or None, the config
+    changes applied): the run dir's checkpoint config is the truth (parl.training.resume). `typed`:
+    cfg's RunConfig when the job validated it (a fresh job). Exits 2 with one line when the
+    checkpoint does not read, a field differs that resume_allow does not list, the config is
+    invalid, or the CSVs hold fewer rows than the checkpoint counts."""
     from parl.config import ConfigError, run_config, upgrade_config
     from parl.training.checkpoint import CheckpointError
     from parl.training.loop import check_resume_rows
@@ -238,7 +240,7 @@ def _continued_config(cfg: DictConfig, run_dir: Path):
     try:
         got = _resume_checkpoint(run_dir, str(cfg.get("resume_checkpoint", "last")))
         if got is None:
-            return cfg, None, {}
+            return cfg, typed if typed is not None else run_config(cfg), None, {}
         ck, path, stored = got
         if cfg.resume is not None:
             try:
@@ -256,7 +258,8 @@ def _continued_config(cfg: DictConfig, run_dir: Path):
         else:
             _, changes = resume.merge_allowed(stored, OmegaConf.to_container(cfg, resolve=True), allow)
             out = cfg
-        run_config(out)   # a stored config: the fields an older parl lacked take the values it ran with
+        # a stored config: the fields an older parl lacked take the values it ran with
+        rc = typed if out is cfg and typed is not None else run_config(out)
         check_resume_rows(run_dir, ck["counters"])
     except resume.ResumeRefused as e:
         _fail(f"{run_dir} holds a checkpoint of a different config; differing fields: {e}. Use another run dir "
@@ -266,7 +269,7 @@ def _continued_config(cfg: DictConfig, run_dir: Path):
         _fail(str(e))
     except CheckpointError as e:
         _fail(str(e), "cannot continue")
-    return out, (ck, path), changes
+    return out, rc, (ck, path), changes
 
 
 def _percent(rate) -> str:
@@ -274,10 +277,10 @@ def _percent(rate) -> str:
     return "none" if rate is None else f"{100 * float(rate):.1f} %"
 
 
-def _run(cfg: DictConfig, run_dir: Path) -> float:
+def _run(cfg: DictConfig, run_dir: Path, typed=None) -> float:
     """Check the run dir against the config (skip a finished run, continue an unfinished one of the
-    same config, refuse another config's), then train; under the run dir's lock."""
-    cfg, resume_from, changes = _continued_config(cfg, run_dir)
+    same config, refuse another config's), then train the RunConfig; under the run dir's lock."""
+    cfg, typed, resume_from, changes = _continued_config(cfg, run_dir, typed)
     if cfg.resume is not None and not changes:
         done = finished_summary(run_dir)
         if done is not None:   # nothing to do: no plan, nothing written
@@ -298,7 +301,7 @@ def _run(cfg: DictConfig, run_dir: Path) -> float:
               + "; ".join(f"{k}: {o!r} -> {n!r}" for k, (o, n) in changes.items()), file=sys.stderr)
     from parl.training.loop import train
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
-    summary = train(cfg, run_dir, resume_from=resume_from)
+    summary = train(typed, run_dir, resume_from=resume_from)
     if summary["interrupted"]:
         print(f"parl: interrupted ({summary['signal']}); checkpoint saved. Continue with: python -m parl.main "
               f"{resume_override(run_dir)}  (or rerun the same command: an unfinished run dir of the same config "
