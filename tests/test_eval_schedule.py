@@ -11,7 +11,7 @@ from parl.evaluation.schedule import EvalSchedule
 
 ROOT = Path(__file__).resolve().parents[1]
 # where eval.every may be read: the schedule, and the config's declaration and checks of it
-READERS = {"parl/evaluation/schedule.py", "parl/config.py", "parl/config_schema.py"}
+READERS = {"parl/evaluation/schedule.py", "parl/config/validation.py", "parl/config_schema.py"}
 
 
 def run_loop(s: EvalSchedule, batch: int) -> list[int]:

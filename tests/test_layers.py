@@ -219,7 +219,7 @@ DEFERRED: dict[tuple[str, str], str] = {
         "TorchRL: the robot runtime builds its network here with torch alone (tests/test_export.py)",
     ("parl.agents.learner", "torch"): _NO_TORCH + "only building a learner needs it",
     ("parl.agents.device", "torch"): _NO_TORCH + "only resolving the learner device needs it",
-    ("parl.config", "torch"): _NO_TORCH + "only device=cuda asks whether torch sees a GPU",
+    ("parl.config.validation", "torch"): _NO_TORCH + "only device=cuda asks whether torch sees a GPU",
     ("parl.interfaces.base", "torch"): _NO_TORCH + "a tensor argument means torch is loaded already",
     ("parl.deploy.franky_cell", "franky_sim"): "optional: franky-sim (the robot extra)",
     ("parl.deploy.franky_cell", "franky_sim.mujoco_simulator"): "optional: franky-sim (the robot extra)",

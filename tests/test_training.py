@@ -256,10 +256,10 @@ def test_sigkill_and_resume_loses_and_duplicates_no_rows(tmp_path):
 
 
 def test_diverging_simulation_is_truncated_counted_and_training_continues(tmp_path):
-    """A stiffness the config refuses (parl.config.STIFFNESS_MAX: the 1 kHz sim diverges above it)
+    """A stiffness the config refuses (parl.config.parts.STIFFNESS_MAX: the 1 kHz sim diverges above it)
     let through in the child only, to make every episode diverge."""
     run = tmp_path / "diverge"
-    code = ("import sys, parl.config as c; c.STIFFNESS_MAX = 1e9; from parl.main import main; "
+    code = ("import sys, parl.config.parts as c; c.STIFFNESS_MAX = 1e9; from parl.main import main; "
             f"sys.argv = ['parl-train', 'action=tcp_vel', 'experiment=smoke', 'env.controller.stiffness=[1e8,1e8,1e8]', "
             f"'hydra.run.dir={run}']; main()")
     p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)

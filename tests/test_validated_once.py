@@ -11,7 +11,7 @@ import pytest
 
 @pytest.fixture
 def counted(monkeypatch):
-    import parl.config as config
+    import parl.config.validation as config
     calls = []
     original = config.run_config
 
@@ -33,7 +33,7 @@ def test_the_job_trains_the_entry_points_run_config(counted, monkeypatch, tmp_pa
     entry.main()
     assert len(counted) == 1, "validated more than once"
     assert len(got) == 1 and got[0] is not None and got[0].top.seed == 7
-    import parl.config as config
+    import parl.config.validation as config
     assert list(config._VALIDATED.values()) == [got[0]]   # the entry point's own object
 
 
