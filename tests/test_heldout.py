@@ -12,6 +12,7 @@ from hydra import compose, initialize_config_dir
 
 from parl.replay import heldout as H
 from parl.evaluation.phases import PHASE_METRICS, phase_metrics, success_by_time_limit
+from parl.evaluation.readings import READING_COLUMNS
 from parl.paths import CONF_DIR
 from parl.tasks.peg_in_hole.phases import phase_bounds
 
@@ -265,7 +266,7 @@ def test_a_committed_export_reproduces_its_heldout_rows(tmp_path):
     assert [(r["pick"], int(r["episode_seed"])) for r in got] == [(p, H.HELDOUT_SEED + k) for p in H.PICKS for k in episodes]
     old = list(next(iter(committed.values())))
     assert [c for c in got[0] if c in old] == old                    # the committed columns, in order
-    assert set(got[0]) - set(old) <= {"tau_var_boundary", "tau_var_between", "tau_var_boundary_share"}
+    assert set(got[0]) - set(old) <= set(READING_COLUMNS)            # columns newer than the record
     assert any(r["success"] == "0" for r in got) and any(r["success"] == "1" for r in got)
     for r in got:
         want = committed[(r["pick"], r["episode_seed"])]
@@ -332,16 +333,16 @@ def test_offgrid_seeds_that_meet_the_grid_set_are_refused(tmp_path):
 
 def test_a_committed_record_is_refreshed_in_place_only_where_it_reproduces(tmp_path):
     """--refresh-record: the exported picks evaluated again, every committed cell checked, the
-    columns the record lacks (D_tau at the decision boundaries) added; a committed cell that does
-    not reproduce stops it with nothing written."""
+    columns the record lacks (the peak force and A_RMS readings) added; a committed cell that
+    does not reproduce stops it with nothing written."""
     import shutil
-    new_cols = ("tau_var_boundary", "tau_var_between", "tau_var_boundary_share")
+    new_cols = READING_COLUMNS
 
-    def as_before_the_columns(run):   # the record as phase columns v2 wrote it
+    def as_before_the_columns(run):   # the record as phase columns v3 wrote it
         rows = [{k: v for k, v in r.items() if k not in new_cols} for r in H.read_rows(run / "heldout.csv")]
         H.write_csv(run / "heldout.csv", rows)
         h = json.loads((run / "heldout.json").read_text())
-        h["protocol"]["phase_columns"] = 2
+        h["protocol"]["phase_columns"] = 3
         h["protocol"].pop("refreshed_from_exports", None)
         (run / "heldout.json").write_text(json.dumps(h))
 
@@ -349,15 +350,15 @@ def test_a_committed_record_is_refreshed_in_place_only_where_it_reproduces(tmp_p
     shutil.copytree(CONFIRMATORY / "apf_s8", run)
     as_before_the_columns(run)
     before = H.read_rows(run / "heldout.csv")
-    assert "tau_var_between" not in before[0] and "D_tau split" in H.stale(run)
+    assert "peak_force_10hz" not in before[0] and "A_RMS readings" in H.stale(run)
     added = H.refresh_record(run, log=lambda *_: None, episodes=[2])
-    assert added == ["tau_var_boundary", "tau_var_between", "tau_var_boundary_share"]
+    assert added == list(READING_COLUMNS)
     after = H.read_rows(run / "heldout.csv")
     assert [{k: r[k] for k in before[0]} for r in after] == before            # the committed cells as they were
     assert list(after[0]) == list(H.read_rows(CONFIRMATORY / "apf_s8" / "heldout.csv")[0])   # in a fresh evaluation's order
     got = {(r["pick"], int(r["episode_seed"])): r for r in after}
-    assert float(got[("selected", H.HELDOUT_SEED + 2)]["tau_var_between"]) > 0
-    assert got[("selected", H.HELDOUT_SEED + 3)]["tau_var_between"] == "nan"  # not evaluated
+    assert float(got[("selected", H.HELDOUT_SEED + 2)]["peak_force_10hz"]) > 0
+    assert got[("selected", H.HELDOUT_SEED + 3)]["peak_force_10hz"] == "nan"  # not evaluated
     assert H.stale(run) == "" and json.loads((run / "heldout.json").read_text())["protocol"]["refreshed_from_exports"]["picks"] == sorted(H.PICKS)
     # a tampered record: refused, nothing written
     shutil.copytree(CONFIRMATORY / "apf_s8", tmp_path / "bad")

@@ -261,3 +261,50 @@ def test_d_tau_is_split_at_each_conditions_decision_boundaries(tmp_path):
     assert "| PA-RL | not evaluated (rerun `python -m parl.replay.heldout`) |" in section
     assert "| VICES (bounded reference) | 0.0010 [0.0010, 0.0010] | 0.0200 [0.0200, 0.0200] | 0.0020 [0.0020, 0.0020] | 70% [70%, 70%] |" in section
     assert "| D_tau between decision boundaries (N m) | n/a |" in text    # PA-RL's side lacks it
+
+
+def test_the_paper_figures_under_each_reading(tmp_path):
+    """Each reading's seed mean per condition, the reading closest to the paper's PA-RL value, and
+    whether the order of the conditions changes with the reading; a condition not refreshed yet is
+    named as missing, not averaged."""
+    from parl.report.heldout import READINGS
+    for s in range(2):
+        for action, peak, scale in (("apf", 10.0, 1.0), ("vices", 20.0, 2.0)):
+            d = write_run(tmp_path, cfg(action, s), 1.0, peak)
+            h = pd.read_csv(d / "heldout.csv")
+            # peak force: PA-RL 10 raw, 9.2 at 10 Hz (closest to the paper's 9.10); VICES twice each.
+            # A_RMS at the decisions: VICES below PA-RL (the order changes for that reading only).
+            vals = {"peak_force_filtered": 9.6, "peak_force_10hz": 9.2, "peak_force_after_1s": 9.9,
+                    "peak_force_filtered_after_1s": 9.5, "peak_force_10hz_after_1s": 9.3,
+                    "rms_acceleration_100hz": 0.08, "rms_acceleration_decision": 0.05 if action == "apf" else 0.01,
+                    "rms_acceleration_after_1s": 0.09, "rms_acceleration_100hz_after_1s": 0.07,
+                    "rms_acceleration_decision_after_1s": 0.05 if action == "apf" else 0.01}
+            h.assign(**{k: (v * scale if k.startswith("peak") or "decision" not in k else v) for k, v in vals.items()},
+                     rms_acceleration=0.1 * scale).to_csv(d / "heldout.csv", index=False)
+    write_run(tmp_path, cfg("vices", 0, bounds=["v_max", "l_max"]), 1.0, 12.0)   # no readings columns
+    text, _ = build_page(tmp_path)
+    section = text.split("## The paper's motion figures under each reading")[1].split("\n## ")[0]
+    assert len(READINGS["peak_force"]) == len(READINGS["rms_acceleration"]) == 6
+    assert "| raw | 10.00 | 20.00 | PA-RL < VICES |" in section
+    assert "| 10 Hz low-pass | 9.20 | 18.40 | PA-RL < VICES |" in section
+    assert "Closest here: 10 Hz low-pass (9.20 N, +1% from it)." in section
+    assert "The order of the conditions is the same under every reading." in section
+    assert "| at the decisions | 0.050 | 0.010 | VICES < PA-RL |" in section
+    assert "The order of the conditions changes with the reading (2 different orders)." in section
+    assert "Not evaluated under the readings yet: VICES (bounded reference)." in section
+
+
+def test_the_off_grid_set_beside_the_grid_set(tmp_path):
+    """A condition's selected checkpoints on the grid and off it, with off - grid; a condition
+    without the off-grid file is named, not shown as zero."""
+    for s in range(3):
+        d = write_run(tmp_path, cfg("apf", s), 1.0, 10.0)
+        h = pd.read_csv(d / "heldout.csv")
+        h.assign(success=(h["episode_seed"] % 2 == 0).astype(int)).to_csv(d / "heldout_offgrid.csv", index=False)
+        write_run(tmp_path, cfg("vices", s), 0.5, 30.0)
+    text, _ = build_page(tmp_path)
+    section = text.split("## Positions the selection never saw")[1].split("\n## ")[0]
+    row = next(l for l in section.splitlines() if l.startswith("| PA-RL |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[1] == "3" and cells[2].startswith("100.0%") and cells[3].startswith("50.0%") and cells[4] == "-50.0%"
+    assert "No off-grid set yet: VICES." in section

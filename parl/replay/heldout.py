@@ -55,6 +55,7 @@ from parl import code_trust
 from parl.deploy.runtime import POLICY_FILE, SPEC_FILE, WEIGHTS_FILE, load_spec
 from parl.evaluation.metrics import torque_variation_at_decisions
 from parl.evaluation.phases import phase_metrics, success_by_time_limit
+from parl.evaluation.readings import readings
 from parl.evaluation.selection import checkpoint_score, is_better
 from parl.export import NotExportable
 from parl.export import export as export_policy
@@ -79,11 +80,14 @@ PICKS = ("selected", "earliest", "last")
 TOUCH_SOURCE = "contact_force"
 # The version of heldout.csv's phase columns (heldout.json's protocol; none: 1): 2 adds the touch
 # velocity's vertical and horizontal parts (parl.evaluation.phases.TOUCH_COLUMNS), 3 D_tau split at
-# the decision boundaries (parl.evaluation.metrics.torque_variation_at_decisions). The CLI
-# evaluates an older evaluation again; every other column comes out the same.
-PHASE_COLUMNS_VERSION = 3
+# the decision boundaries (parl.evaluation.metrics.torque_variation_at_decisions), 4 the peak
+# force and A_RMS under each reading (parl.evaluation.readings). The CLI evaluates an older
+# evaluation again; every other column comes out the same.
+PHASE_COLUMNS_VERSION = 4
 MISSING_COLUMNS = {1: "its phase columns lack the touch velocity's vertical and horizontal parts",
-                   2: "its episode columns lack D_tau split at the decision boundaries"}
+                   2: "its episode columns lack D_tau split at the decision boundaries",
+                   3: "its episode columns lack the peak force and A_RMS readings (10 Hz low-pass, decision rate, "
+                      "after the first second)"}
 
 
 class HeldoutError(ValueError):
@@ -185,6 +189,7 @@ def evaluate_pick(run_dir: Path, weights, grid_mm, trials: int, seed: int, episo
         for (ep_seed, _, _), r, tr in zip(chosen, rows, trajs):
             r["episode_seed"] = ep_seed
             r.update(torque_variation_at_decisions(tr["tau"], base.interface.decision_steps))
+            r.update(readings(tr, base.interface.decision_steps, base.sim.dt))
             bounds = base.task.phase_bounds(tr)   # None: the task has no phases
             if bounds is not None:
                 r.update(phase_metrics(tr, bounds, base.sim.dt))

@@ -81,7 +81,9 @@ ATTRIBUTION_FIGURES = (("success", "success", "{:+.1%}"), ("peak_force", "peak f
 # training-time evaluations (eval.csv) the selection-free and the in-sample figures average.
 SOURCES = {"selected": "held-out, selected", "last": "held-out, last checkpoint", "earliest": "held-out, earliest tied",
            "train_last8": "training-time, mean of last 8 evaluations",
-           "train_best": "training-time, best checkpoint (in-sample)"}
+           "train_best": "training-time, best checkpoint (in-sample)",
+           "offgrid": "held-out off the grid, selected"}
+OFFGRID_FILE = "heldout_offgrid.csv"   # parl.replay.heldout --offgrid: positions the selection never saw
 LAST_EVALUATIONS = 8
 
 
@@ -187,6 +189,9 @@ def run_episodes(run_dir: Path) -> pd.DataFrame:
     if (run_dir / "heldout.json").is_file():
         held = pd.read_csv(run_dir / "heldout.csv")
         parts.append(held.assign(source=held["pick"]))
+    if (run_dir / OFFGRID_FILE).is_file():   # the second set: its selected pick's episodes
+        off = pd.read_csv(run_dir / OFFGRID_FILE)
+        parts.append(off[off["pick"] == "selected"].assign(source="offgrid"))
     who = identity(run_dir)
     return pd.concat(parts, ignore_index=True).assign(run=who["run"], condition=who["condition"], seed=who["seed"])
 
@@ -427,6 +432,98 @@ def boundary_section(df: pd.DataFrame, ep: pd.DataFrame, bs: Bootstrap) -> str:
     return md_table(["condition"] + [lab for _, lab, _ in BOUNDARY_FIGURES], rows)
 
 
+# The paper's figures under each reading (parl.evaluation.readings): (heldout.csv column, reading),
+# per figure, the headline's reading first (docs/design.md "Metrics": raw force, 1 kHz velocity).
+READINGS = {"peak_force": (("peak_force", "raw"), ("peak_force_filtered", "100 Hz low-pass"),
+                           ("peak_force_10hz", "10 Hz low-pass"), ("peak_force_after_1s", "raw, after 1 s"),
+                           ("peak_force_filtered_after_1s", "100 Hz low-pass, after 1 s"),
+                           ("peak_force_10hz_after_1s", "10 Hz low-pass, after 1 s")),
+            "rms_acceleration": (("rms_acceleration", "1 kHz velocity"), ("rms_acceleration_100hz", "100 Hz samples"),
+                                 ("rms_acceleration_decision", "at the decisions"),
+                                 ("rms_acceleration_after_1s", "1 kHz velocity, after 1 s"),
+                                 ("rms_acceleration_100hz_after_1s", "100 Hz samples, after 1 s"),
+                                 ("rms_acceleration_decision_after_1s", "at the decisions, after 1 s"))}
+READING_NAMES = {"peak_force": ("peak force", "N", "{:.2f}"), "rms_acceleration": ("A_RMS", "m/s²", "{:.3f}")}
+
+
+def seed_mean(ep: pd.DataFrame, cond: str, col: str) -> float:
+    """Mean over seeds of each seed's mean over its held-out episodes (selected checkpoint) of
+    `col`, NaN-free episodes only (an episode too short for a reading has none); NaN where a seed
+    has no value of the column (a record not refreshed yet)."""
+    g = ep[(ep["condition"] == cond) & (ep["source"] == "selected")]
+    if col not in g:
+        return float("nan")
+    per_seed = g.groupby("seed")[col].mean()
+    return float(per_seed.mean()) if len(per_seed) and per_seed.notna().all() else float("nan")
+
+
+def readings_table(df: pd.DataFrame, ep: pd.DataFrame) -> dict:
+    """{figure: {"rows": [(column, reading, {condition: seed mean})], "conditions": [...]}} over the
+    held-out conditions whose episodes have every reading."""
+    conds = [c for c in ordered(df.loc[df["heldout"], "condition"])
+             if all(not math.isnan(seed_mean(ep, c, col)) for r in READINGS.values() for col, _ in r)]
+    return {fig: {"conditions": conds, "rows": [(col, what, {c: seed_mean(ep, c, col) for c in conds})
+                                                for col, what in rows]} for fig, rows in READINGS.items()}
+
+
+def ranking(values: dict[str, float]) -> list[str]:
+    return sorted(values, key=lambda c: (values[c], c))
+
+
+def readings_section(df: pd.DataFrame, ep: pd.DataFrame) -> str:
+    """Peak force and A_RMS of each held-out condition under each reading, against the paper's
+    PA-RL value; which reading comes closest to it, and whether the order of the conditions
+    (lowest first) changes with the reading."""
+    table = readings_table(df, ep)
+    conds = next(iter(table.values()))["conditions"]
+    if not conds:
+        return ("_No condition's held-out episodes have the readings yet (refresh a committed record with "
+                "`python -m parl.replay.heldout --refresh-record <run>`)._")
+    missing = [label(c) for c in ordered(df.loc[df["heldout"], "condition"]) if c not in conds]
+    out = []
+    for fig, t in table.items():
+        name, unit, f = READING_NAMES[fig]
+        paper = PAPER_PA_RL[fig][0]
+        head = [f"{name} ({unit}), reading"] + [label(c) for c in conds] + ["order, lowest first"]
+        rows = [[what] + [f.format(v[c]) for c in conds] + [" < ".join(label(c) for c in ranking(v))]
+                for _, what, v in t["rows"]]
+        out += [md_table(head, rows), ""]
+        sentence = f"The paper's PA-RL {name}: {paper:g} {unit}."
+        if PA_RL in conds:
+            col, what, v = min(t["rows"], key=lambda r: abs(r[2][PA_RL] - paper))
+            sentence += (f" Closest here: {what} ({f.format(v[PA_RL])} {unit}, "
+                         f"{v[PA_RL] / paper - 1:+.0%} from it).")
+        orders = {tuple(ranking(v)) for _, _, v in t["rows"]}
+        sentence += (" The order of the conditions is the same under every reading." if len(orders) == 1 else
+                     f" The order of the conditions changes with the reading ({len(orders)} different orders).")
+        out += [sentence, ""]
+    if missing:
+        out += [f"Not evaluated under the readings yet: {', '.join(missing)}.", ""]
+    return "\n".join(out).rstrip()
+
+
+def offgrid_section(df: pd.DataFrame, ep: pd.DataFrame, bs: Bootstrap) -> str:
+    """Held-out success of the selected checkpoints on the grid's cells and off them, per condition
+    with both sets: each interval two-level, and off - grid with its statistics (the two sets are
+    different episodes of the same seeds, compared as two samples of seeds)."""
+    have = set(ep.loc[ep["source"] == "offgrid", "condition"])
+    held = ordered(df.loc[df["heldout"], "condition"])
+    rows = []
+    for c in held:
+        if c not in have:
+            continue
+        grid, off = seeds(ep, c, "selected", "success"), seeds(ep, c, "offgrid", "success")
+        rows.append([label(c), str(off.n), fmt_ci(interval(grid, bs)), fmt_ci(interval(off, bs))]
+                    + evidence_cells(evidence(off, grid, bs), "{:+.1%}"))
+    if not rows:
+        return ("_No condition has the off-grid set yet (`python -m parl.replay.heldout --offgrid --from-exports "
+                "--out <runs> <runs>`)._")
+    out = md_table(["condition", "seeds", "grid (selected)", "off the grid (selected)"]
+                   + ["off - grid " + h if i == 0 else h for i, h in enumerate(EVIDENCE_HEAD)], rows)
+    missing = [label(c) for c in held if c not in have]
+    return out + (f"\n\nNo off-grid set yet: {', '.join(missing)}." if missing else "")
+
+
 def time_limit_section(df: pd.DataFrame) -> str:
     h = df[df["heldout"]]
     cols = sorted((c for c in h.columns if c.startswith("success_within_")), key=lambda c: float(c[15:-1]))
@@ -618,6 +715,20 @@ def page(df: pd.DataFrame, ep: pd.DataFrame, bs: Bootstrap, cpu: str | None = No
         "for PA-RL 1 in 2000. The torque change into those ticks against the change into the ticks between "
         "separates what the decision rate does to D_tau from what the action does between decisions.",
         "", boundary_section(df, ep, bs), "",
+        "## Positions the selection never saw (held-out, selected)",
+        "",
+        "The grid set above evaluates fresh noise on the 9 hole offsets the checkpoint was selected on. The "
+        "second set draws each episode's hole offset from the task's own randomization range instead "
+        "(parl.replay.heldout --offgrid; as many episodes, seeds disjoint from the grid set's and training's). "
+        "off - grid compares the two sets as two samples of the same seeds.",
+        "", offgrid_section(df, ep, bs), "",
+        *(["## The paper's motion figures under each reading (held-out, selected)",
+           "",
+           "The paper does not say how its force was filtered, at what rate its velocity was sampled, or whether "
+           "an episode's first moments count. Each condition's mean over seeds of its held-out episodes under "
+           "each reading (parl.evaluation.readings); the headline figures elsewhere on this page are the first "
+           "reading of each (raw force, 1 kHz velocity).",
+           "", readings_section(df, ep), ""] if paper_task(df) else []),
         "## Success by time limit (held-out, selected)",
         "",
         "The 20 s timeout is this project's reading; an episode ends at its success, so the success within a "
