@@ -289,7 +289,7 @@ def test_the_paper_figures_under_each_reading(tmp_path):
     assert "| 10 Hz low-pass | 9.20 | 18.40 | PA-RL < VICES |" in section
     assert "Closest here: 10 Hz low-pass (9.20 N, +1% from it)." in section
     assert "The order of the conditions is the same under every reading." in section
-    assert "| at the decisions | 0.050 | 0.010 | VICES < PA-RL |" in section
+    assert "| at the decisions | 0.0500 | 0.0100 | VICES < PA-RL |" in section
     assert "The order of the conditions changes with the reading (2 different orders)." in section
     assert "Not evaluated under the readings yet: VICES (bounded reference)." in section
 

@@ -443,7 +443,7 @@ READINGS = {"peak_force": (("peak_force", "raw"), ("peak_force_filtered", "100 H
                                  ("rms_acceleration_after_1s", "1 kHz velocity, after 1 s"),
                                  ("rms_acceleration_100hz_after_1s", "100 Hz samples, after 1 s"),
                                  ("rms_acceleration_decision_after_1s", "at the decisions, after 1 s"))}
-READING_NAMES = {"peak_force": ("peak force", "N", "{:.2f}"), "rms_acceleration": ("A_RMS", "m/s²", "{:.3f}")}
+READING_NAMES = {"peak_force": ("peak force", "N", "{:.2f}"), "rms_acceleration": ("A_RMS", "m/s²", "{:.4f}")}
 
 
 def seed_mean(ep: pd.DataFrame, cond: str, col: str) -> float:
