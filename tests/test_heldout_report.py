@@ -308,3 +308,14 @@ def test_the_off_grid_set_beside_the_grid_set(tmp_path):
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert cells[1] == "3" and cells[2].startswith("100.0%") and cells[3].startswith("50.0%") and cells[4] == "-50.0%"
     assert "No off-grid set yet: VICES." in section
+
+
+def test_a_condition_with_part_of_its_seeds_off_the_grid_is_not_shown(tmp_path):
+    for s in range(2):
+        d = write_run(tmp_path, cfg("apf", s), 1.0, 10.0)
+        if s == 0:
+            pd.read_csv(d / "heldout.csv").to_csv(d / "heldout_offgrid.csv", index=False)
+    text, _ = build_page(tmp_path)
+    section = text.split("## Positions the selection never saw")[1].split("\n## ")[0]
+    assert "_No condition has the off-grid set of every seed yet" in section
+    assert "No off-grid set yet: PA-RL (1 of 2 seeds so far)." in section

@@ -506,8 +506,12 @@ def offgrid_section(df: pd.DataFrame, ep: pd.DataFrame, bs: Bootstrap) -> str:
     """Held-out success of the selected checkpoints on the grid's cells and off them, per condition
     with both sets: each interval two-level, and off - grid with its statistics (the two sets are
     different episodes of the same seeds, compared as two samples of seeds)."""
-    have = set(ep.loc[ep["source"] == "offgrid", "condition"])
     held = ordered(df.loc[df["heldout"], "condition"])
+
+    def n_seeds(c: str, source: str) -> int:
+        return ep.loc[(ep["condition"] == c) & (ep["source"] == source), "seed"].nunique()
+
+    have = {c for c in held if n_seeds(c, "offgrid") and n_seeds(c, "offgrid") == n_seeds(c, "selected")}
     rows = []
     for c in held:
         if c not in have:
@@ -515,12 +519,12 @@ def offgrid_section(df: pd.DataFrame, ep: pd.DataFrame, bs: Bootstrap) -> str:
         grid, off = seeds(ep, c, "selected", "success"), seeds(ep, c, "offgrid", "success")
         rows.append([label(c), str(off.n), fmt_ci(interval(grid, bs)), fmt_ci(interval(off, bs))]
                     + evidence_cells(evidence(off, grid, bs), "{:+.1%}"))
-    if not rows:
-        return ("_No condition has the off-grid set yet (`python -m parl.replay.heldout --offgrid --from-exports "
-                "--out <runs> <runs>`)._")
-    out = md_table(["condition", "seeds", "grid (selected)", "off the grid (selected)"]
-                   + ["off - grid " + h if i == 0 else h for i, h in enumerate(EVIDENCE_HEAD)], rows)
-    missing = [label(c) for c in held if c not in have]
+    missing = [label(c) + (f" ({n_seeds(c, 'offgrid')} of {n_seeds(c, 'selected')} seeds so far)"
+                           if n_seeds(c, "offgrid") else "") for c in held if c not in have]
+    out = (md_table(["condition", "seeds", "grid (selected)", "off the grid (selected)"]
+                    + ["off - grid " + h if i == 0 else h for i, h in enumerate(EVIDENCE_HEAD)], rows) if rows else
+           "_No condition has the off-grid set of every seed yet (`python -m parl.replay.heldout --offgrid "
+           "--from-exports --out <runs> <runs>`)._")
     return out + (f"\n\nNo off-grid set yet: {', '.join(missing)}." if missing else "")
 
 
