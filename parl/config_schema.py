@@ -109,20 +109,18 @@ def action_defaults() -> dict[str, dict]:
     interface's single source of them; null-defaulted ones are computed by the interface or are
     a legacy field, and stay out of the composed config), its name and its reference bounds (the
     class's)."""
-    from parl.interfaces import INTERFACES   # deferred: numba (parl.control); import parl.main stays light
+    from parl.interfaces.base import shipped_interfaces   # deferred: numba (parl.control); import parl.main stays light
     out = {}
-    for name, cls in sorted(INTERFACES.items()):
-        if not cls.__module__.startswith("parl."):
-            continue
+    for name, cls in shipped_interfaces().items():
         values = {k: v for k, v in defaults_of(cls.config_cls).items() if v is not None}
         out[name] = {"name": name, **values, "reference_bounds": list(cls.reference_bounds)}
     return out
 
 
-def shipped_interfaces() -> dict[str, type]:
+def shipped_interface_configs() -> dict[str, type]:
     """name -> config_cls of each interface parl ships (for --help)."""
-    from parl.interfaces import INTERFACES   # deferred: as action_defaults
-    return {n: c.config_cls for n, c in sorted(INTERFACES.items()) if c.__module__.startswith("parl.")}
+    from parl.interfaces.base import shipped_interfaces   # deferred: as action_defaults
+    return {n: c.config_cls for n, c in shipped_interfaces().items()}
 
 
 def task_defaults() -> dict[str, dict]:
@@ -147,7 +145,7 @@ def fields_help(width: int = 110) -> str:
                                ("env.controller", "env.controller.", ImpedanceGains),
                                ("env.bounds", "env.bounds.", ReferenceBounds), ("env.obs_scale", "env.obs_scale.", ObsScale),
                                *((f"action={name} (beside action.reference_bounds and action.obs_exclude)", "action.",
-                                  cls) for name, cls in shipped_interfaces().items())):
+                                  cls) for name, cls in shipped_interface_configs().items())):
         lines.append(f"  {title}:")
         for key, default, doc in docs_of(cls, prefix):
             head = f"    {key}={shown(default)}"

@@ -106,10 +106,10 @@ def help_fields() -> list[tuple[str, object, str]]:
     from parl.config_schema import TopConfig
     from parl.evaluation.config import EvalConfig
     from parl.training.loggers import LoggerConfig
-    from parl.config_schema import shipped_interfaces
+    from parl.config_schema import shipped_interface_configs
     return docs_of(TopConfig) + docs_of(SACConfig, "algo.") + docs_of(EvalConfig, "eval.") + \
         docs_of(LoggerConfig, "logger.") + [f for prefix, cls in ENV_GROUPS().items() for f in docs_of(cls, prefix)] + \
-        [f for cls in shipped_interfaces().values() for f in docs_of(cls, "action.")]
+        [f for cls in shipped_interface_configs().values() for f in docs_of(cls, "action.")]
 
 
 def ENV_GROUPS() -> dict[str, type]:
@@ -129,11 +129,11 @@ def test_every_env_and_action_field_declares_its_doc_and_range_in_its_dataclass(
     import dataclasses
     import typing
 
-    from parl.config_schema import shipped_interfaces
+    from parl.config_schema import shipped_interface_configs
     from parl.tasks.registry import BUILTIN, builtin_config_class
     groups = {**ENV_GROUPS(), **{f"env.task ({name})": builtin_config_class(name) for name in BUILTIN},
-              **{f"action ({name})": cls for name, cls in shipped_interfaces().items()}}
-    assert sorted(shipped_interfaces()) == ["apf", "tcp_pose", "tcp_vel", "vices"]
+              **{f"action ({name})": cls for name, cls in shipped_interface_configs().items()}}
+    assert sorted(shipped_interface_configs()) == ["apf", "tcp_pose", "tcp_vel", "vices"]
     for prefix, cls in groups.items():
         hints = typing.get_type_hints(cls)
         for f in dataclasses.fields(cls):

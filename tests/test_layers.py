@@ -203,7 +203,7 @@ _ENTRY = ("the entry point imports the training stack (torch) only once a job ru
           "completion start without it")
 _NO_TORCH = "torch: validating a config (parl.config) imports none, so a refused command line takes ~1 s; "
 DEFERRED: dict[tuple[str, str], str] = {
-    ("parl.config_schema", "parl.interfaces"): "numba (parl.control, the interfaces' laws): `import parl.main` "
+    ("parl.config_schema", "parl.interfaces.base"): "numba (parl.control, the interfaces' laws): `import parl.main` "
                                                 "stays light; composing a config and --help read the interfaces' "
                                                 "config classes",
     ("parl.config_fields", "omegaconf"): "the field declarations are imported by the robot runtime's dataclasses "

@@ -101,11 +101,15 @@ def run_config(cfg) -> RunConfig:
         task_type(cfg).check_eval_grid(env["task"], list(e.grid_mm))
     except ValueError as err:
         raise ConfigError(str(err)) from None
-    if isinstance(cfg, DictConfig):   # Hydra's own node (return_hydra_config) is no part of the run's config
-        tree = OmegaConf.to_container(OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"]), resolve=True)
-    else:
-        tree = {k: v for k, v in dict(cfg).items() if k != "hydra"}
-    return RunConfig(top=top, algo=a, eval=e, logger=logger, env=env, tree=tree)
+    return RunConfig(top=top, algo=a, eval=e, logger=logger, env=env, tree=run_tree(cfg))
+
+
+def run_tree(cfg) -> dict:
+    """The whole config as plain data, resolved, without Hydra's own node (return_hydra_config),
+    which is no part of the run's config."""
+    if isinstance(cfg, DictConfig):
+        return OmegaConf.to_container(OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"]), resolve=True)
+    return {k: v for k, v in dict(cfg).items() if k != "hydra"}
 
 
 _ABSENT = object()
@@ -139,9 +143,7 @@ _VALIDATED: dict[str, RunConfig] = {}
 
 
 def _tree_key(cfg) -> str:
-    tree = OmegaConf.to_container(OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"]), resolve=True) \
-        if isinstance(cfg, DictConfig) else {k: v for k, v in dict(cfg).items() if k != "hydra"}
-    return json.dumps(tree, sort_keys=True, default=repr)
+    return json.dumps(run_tree(cfg), sort_keys=True, default=repr)
 
 
 def validated(cfg) -> RunConfig:

@@ -43,6 +43,12 @@ def register(name: str):
     return deco
 
 
+def shipped_interfaces() -> dict[str, type["ActionInterface"]]:
+    """name -> class of each interface parl itself ships (registered by parl's own modules; one
+    from outside parl, registered in this process through action.cls, is not among them)."""
+    return {n: c for n, c in sorted(INTERFACES.items()) if c.__module__.startswith("parl.")}
+
+
 def _path(cls) -> str:
     return dotted_path(cls)
 

@@ -20,7 +20,7 @@ import yaml
 
 from parl.agents.sac_config import SACConfig
 from parl.config_fields import defaults_of, legacy_of
-from parl.interfaces import INTERFACES
+from parl.interfaces.base import shipped_interfaces
 from parl.paths import CONF_DIR
 
 BOUNDS_LABELS = {(): "workspace only", ("v_max",): "v_max", ("l_max", "v_max"): "bounded reference"}
@@ -35,9 +35,7 @@ def _yaml(rel: str) -> dict:
 def defaults(action: str) -> dict:
     """The interface's own reference bounds and decision period, the default success reading and
     its paper learning rate."""
-    cls = INTERFACES.get(action)
-    if cls is not None and not cls.__module__.startswith("parl."):
-        cls = None   # an interface from outside, registered in this process: no defaults of parl's
+    cls = shipped_interfaces().get(action)   # an interface from outside parl: no defaults of parl's
     own = defaults_of(cls.config_cls) if cls is not None and cls.config_cls is not None else {}
     tuned = _yaml(f"tuned/{action}/paper_lr.yaml").get("algo", {})
     return {"reference_bounds": tuple(sorted(cls.reference_bounds)) if cls is not None else (),
