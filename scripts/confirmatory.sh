@@ -96,7 +96,10 @@ lane() {
 
 pids=()
 stop_all() {   # each lane's trap marks the queue stopped and passes the signal on to its run
-    for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
+    # (its own loop variable: the handler runs inside the wait loop below, and a shared `p` would
+    # leave that loop waiting on the last lane only, exiting while an earlier lane still stops)
+    local lane_pid
+    for lane_pid in "${pids[@]}"; do kill -TERM "$lane_pid" 2>/dev/null || true; done
 }
 trap stop_all TERM INT
 for i in $(seq 1 "$LANES"); do lane "$i" & pids+=($!); done

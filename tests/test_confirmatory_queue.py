@@ -6,15 +6,18 @@ import re
 import signal
 import subprocess
 import time
+
+import pytest
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 # Records "<start|end> <args>" per run; a run whose args contain $FAIL exits 3 at once, the others
-# take $RUN_S seconds (SIGTERM: exit 143, as parl.main's stopped multirun does).
+# take $RUN_S seconds (SIGTERM: exit 143, as parl.main's stopped multirun does; one whose args
+# contain $SLOW_STOP takes 1 s to stop, as a run writing its checkpoint does).
 FAKE_PY = """#!/usr/bin/env bash
 case "$*" in *parl.main*) ;; *) exit 0 ;; esac
 nap=
-trap '[ -n "$nap" ] && kill $nap 2>/dev/null; echo "stopped $*" >> "$LOG"; exit 143' TERM
+trap '[ -n "$nap" ] && kill $nap 2>/dev/null; [[ "$*" == *"${SLOW_STOP:-@}"* ]] && sleep 1; echo "stopped $*" >> "$LOG"; exit 143' TERM
 echo "start $*" >> "$LOG"
 if [ -n "${FAIL:-}" ] && [[ "$*" == *"$FAIL"* ]]; then echo "end $*" >> "$LOG"; exit 3; fi
 sleep "$RUN_S" & nap=$!
@@ -80,9 +83,10 @@ def test_a_failed_run_ends_the_queue_with_its_status(tmp_path):
     assert sorted(started) == ["0", "1"]   # seed 0 finishes; seed 2 never starts (the two start in either order)
 
 
-def two_runs_running(tmp_path):
-    """A queue of PA-RL's 3 terminal-success runs, returned once its two lanes have each started one."""
-    p, log = queue(tmp_path, "apf_terminal", wait=False, RUN_S="30")
+def two_runs_running(tmp_path, slow="seed=0"):
+    """A queue of PA-RL's 3 terminal-success runs, returned once its two lanes have each started one.
+    The run matching `slow` takes longer to stop: the queue must still wait for it."""
+    p, log = queue(tmp_path, "apf_terminal", wait=False, RUN_S="30", SLOW_STOP=slow)
     t0 = time.time()
     while not (log.exists() and log.read_text().count("start ") == 2):
         assert time.time() - t0 < 60 and p.poll() is None
@@ -95,11 +99,14 @@ def assert_both_stopped(p, log):
     out, err = p.communicate(timeout=60)
     lines = log.read_text().splitlines()
     assert p.returncode == 143 and "=== queue stopped" in out, out + err
+    # the script exits only after both lanes have ended (their runs' checkpoints written)
+    assert out.rstrip().splitlines()[-1].startswith("=== queue stopped") and out.count("ended with status 143") == 2, out
     assert sum(ln.startswith("stopped ") for ln in lines) == 2 and sum(ln.startswith("start ") for ln in lines) == 2
 
 
-def test_sigterm_stops_the_running_runs_and_starts_no_other(tmp_path):
-    p, log = two_runs_running(tmp_path)
+@pytest.mark.parametrize("slow", ["seed=0", "seed=1"])   # either lane's run the slower to stop
+def test_sigterm_stops_the_running_runs_and_starts_no_other(tmp_path, slow):
+    p, log = two_runs_running(tmp_path, slow)
     p.send_signal(signal.SIGTERM)
     assert_both_stopped(p, log)
 
