@@ -133,8 +133,8 @@ def policy_spec(cfg, env, description: dict, source: dict) -> dict:
     # the action now applied.
     observer = base.task.state_observer
     if observer is None:
-        raise NotExportable(f"task {base.task.name!r} has no robot-state observer (Task.observer): the robot "
-                         "runtime could not build its observation; nothing exported")
+        raise NotExportable(f"task {base.task.name!r}: {base.task.no_observer_reason}: the robot runtime could "
+                            "not build its observation; nothing exported")
     scales = observer.scales(sc, sc.velocity_scale(bounds.v_max))
     state_keys = {e.key: (e.dim, e.definition, scales[e.key], e.unit) for e in base.task.state_observations}
     state_keys["last_action"] = (iface.action_dim, "the physical action now applied", None, "physical")

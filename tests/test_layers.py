@@ -263,6 +263,8 @@ DEFERRED: dict[tuple[str, str], str] = {
         "plugin: parl's own task registers when a task is looked up (its MuJoCo side stays out of the registry)",
     ("parl.tasks.registry", "parl.tasks.peg_in_hole.rules"):
         "plugin: peg-in-hole's observer (numpy only) registers when an observer is looked up",
+    ("parl.tasks.registry", "parl.tasks.surface_following.target"):
+        "plugin: surface following's observer (numpy only) registers when an observer is looked up",
     ("parl.training.checkpoint", "parl.config"):
         "MuJoCo, numba: checkpoint files are read, written and converted with torch alone; build_policy builds the env",
     ("parl.training.checkpoint", "parl.envs.factory"):

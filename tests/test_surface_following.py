@@ -143,8 +143,13 @@ def test_kernel_progress_band_and_abort(sim):
     assert task.band_progress - before[1] == pytest.approx(task.progress - before[0], abs=1e-6)
     s_c = task.progress + task.cfg.lookahead
     np.testing.assert_allclose(task.goal, p0 + s_c * u - task.cfg.press_depth * n, atol=1e-12)
+    # goal_hat leads the progress along the estimated path (target_from=estimate), which starts
+    # estimate_error x = 1 mm farther along: 1 mm less progress, up to the tilt's share (0.1 mm)
     p0_hat = task.kernel_params[K.P0_HAT:K.P0_HAT + 3]
-    np.testing.assert_allclose(task.goal_hat, p0_hat + s_c * np.array([1.0, 0, 0]) - [0, 0, task.cfg.press_depth])
+    s_hat = task.kernel_state[K.PROGRESS_HAT] / K.NM
+    assert s_hat == pytest.approx(task.progress - 0.001, abs=2e-4)
+    np.testing.assert_allclose(task.goal_hat, p0_hat + (s_hat + task.cfg.lookahead) * np.array([1.0, 0, 0])
+                               - [0, 0, task.cfg.press_depth], atol=1e-12)
     before = task.progress
     sim.advance(4000, ramp_to(sim, p0 + 0.01 * u - 0.008 * n), 10)       # back along the path
     assert (sim.tip_pos - p0) @ u < before - 0.02
@@ -152,6 +157,57 @@ def test_kernel_progress_band_and_abort(sim):
     res = sim.advance(5000, ramp_to(sim, p0 + 0.01 * u - 0.045 * n, 0.02), 10)   # K * 45 mm > 30 N
     assert res.task_end and not res.success
     assert sim.traj.wrench[sim.traj.n - 1, 2] > task.cfg.force_abort
+
+
+@pytest.mark.parametrize("target_from", ["estimate", "true_path"])
+def test_the_robot_sides_target_is_the_kernels(target_from):
+    """PathTarget (what the robot runtime computes from the tip and the F/T reading) fed the ticks
+    the kernel saw gives the kernel's goal_hat to 1e-12 m and its progress to the nanometre, over
+    an approach, a touch-down, a slide, a slide back and a lift-off on an offset, tilted plate with
+    an estimate error; under target_from=true_path the kernel's target is not it (that rule reads
+    the true path)."""
+    from parl.tasks.surface_following.target import PathTarget
+
+    cfg = SurfaceFollowingConfig(frozen_noise=True, timeout=30.0, target_from=target_from)
+    s = SurfaceFollowingTask(cfg).make_sim()
+    task = s.task
+    s.reset(path_offset=np.array([0.01, -0.02]), estimate_error=np.array([0.0015, 0.001]), height_offset=-0.002,
+            tilt=0.015)
+    p0, u, n = path(s)
+    target = PathTarget(cfg.path_length, cfg.lookahead, cfg.press_depth, cfg.track_tol, cfg.contact_force)
+    target.start(task.goal_hat)
+    fed, worst, moved = 0, 0.0, set()
+    for goal, ticks in [(p0 + 0.02 * u + 0.004 * n, 3000), (p0 + 0.02 * u - 0.008 * n, 2000),
+                        (p0 + 0.07 * u - 0.008 * n, 4000), (p0 + 0.03 * u - 0.008 * n, 3000),
+                        (p0 + 0.03 * u + 0.01 * n, 2000)]:
+        ref = ramp_to(s, goal, 0.02)
+        for _ in range(ticks // 10):
+            s.advance(10, ref, 10)
+            for i in range(fed, s.traj.n):
+                target.update(s.traj.pos[i], s.traj.wrench[i, 2])
+            fed = s.traj.n
+            worst = max(worst, float(np.abs(target.goal - task.goal_hat).max()))
+            moved.add(tuple(np.round(task.goal_hat, 6)))
+            if target_from == "estimate":
+                assert target.progress_nm == task.kernel_state[K.PROGRESS_HAT]
+    assert target.touched and target.progress_nm > 0.04 * K.NM and len(moved) > 50
+    if target_from == "estimate":
+        assert worst < 1e-12
+    else:   # the estimate error along the path (1.5 mm) separates the two rules
+        assert worst > 1e-3
+
+
+def test_the_robot_side_refuses_a_policy_trained_on_the_true_paths_target():
+    from parl.tasks.surface_following.target import SurfaceFollowingObserver
+
+    params = SurfaceFollowingTask(SurfaceFollowingConfig()).parameters()
+    assert SurfaceFollowingObserver(params).path.length == params["path_length"]
+    for bad, match in [({"target_from": "true_path"}, "target_from='true_path'.*allowed: 'estimate'"),
+                       ({"lookahead": float("nan")}, r"task.lookahead=nan: allowed: a number in \[0.001, 0.05\]"),
+                       ({"path_length": "0.08"}, "task.path_length='0.08'")]:
+        with pytest.raises(ValueError, match=match):
+            SurfaceFollowingObserver({**params, **bad})
+    assert SurfaceFollowingTask(SurfaceFollowingConfig(target_from="true_path")).state_observer is None
 
 
 def test_episode_keywords_are_checked():
@@ -231,17 +287,34 @@ def test_trains_and_logs_its_columns(tmp_path):
     rows = (tmp_path / "eval.csv").read_text().splitlines()
     assert rows[0].split(",")[-3:] == ["path_progress", "band_path_fraction", "band_time_fraction"]
     assert len(rows) >= 2
-    # no robot-state observer (the target moves in the kernel): export refuses it in one line, writes nothing
+    # a policy the robot runtime can run: it exports, naming its task and the target's rule
     e = subprocess.run([sys.executable, "-m", "parl.export", str(tmp_path)], capture_output=True, text=True,
                        cwd=ROOT, env=env, timeout=300)
-    assert e.returncode == 2 and "Traceback" not in e.stderr, e.stderr[-3000:]
-    assert "'surface_following' has no robot-state observer" in e.stderr and not (tmp_path / "export_best").exists()
-    # its held-out evaluation stands without the exports, and says why they are missing
+    assert e.returncode == 0, e.stderr[-3000:]
+    spec = json.loads((tmp_path / "export_best" / "policy.json").read_text())
+    assert spec["task"]["name"] == "surface_following" and spec["task"]["target_from"] == "estimate"
     h = subprocess.run([sys.executable, "-m", "parl.replay.heldout", str(tmp_path), "--trials", "1"],
                        capture_output=True, text=True, cwd=ROOT, env=env, timeout=300)
     assert h.returncode == 0, h.stderr[-3000:]
-    assert "not exported: task 'surface_following' has no robot-state observer" in h.stdout
     out = json.loads((tmp_path / "heldout.json").read_text())
-    assert out["protocol"]["task"] == "surface_following" and "robot-state observer" in out["not_exported"]
+    assert out["protocol"]["task"] == "surface_following" and "not_exported" not in out
     assert "following_duration" in (tmp_path / "heldout.csv").read_text().splitlines()[0].split(",")
-    assert not list(tmp_path.glob("export_*"))
+
+
+@pytest.mark.parametrize("target_from", ["estimate", "true_path"])
+def test_export_refuses_a_policy_of_the_true_paths_target(target_from):
+    """A run config written before target_from existed reads as true_path (its legacy value); the
+    export of such a run stops with the reason and nothing else, one of today's builds its spec."""
+    from parl.config import compose, env_kwargs
+    from parl.config_fields import build_dataclass
+    from parl.envs.factory import make_env
+    from parl.export import NotExportable, policy_spec
+
+    assert build_dataclass("env.task", SurfaceFollowingConfig, {}).target_from == "true_path"
+    cfg = compose(["task=surface_following", "action=apf", f"env.task.target_from={target_from}"])
+    env = make_env(**env_kwargs(cfg))
+    if target_from == "estimate":
+        assert policy_spec(cfg, env, {}, {})["task"]["target_from"] == "estimate"
+    else:
+        with pytest.raises(NotExportable, match="target_from=true_path.*retrain with env.task.target_from=estimate"):
+            policy_spec(cfg, env, {}, {})

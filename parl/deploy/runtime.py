@@ -7,6 +7,9 @@
         robot.command(x_d, xdot_d, K, D)
 
 Each `tick(state)`:
+  0. for a task whose target moves with the robot state (surface following: it leads the tip along
+     the estimated path), moves it from this state as the task's kernel did in training
+     (StateObserver.target: the same rule in numpy, at the command period instead of every 1 ms);
   1. at the interface's decision rate (every 2 s for APF, 16 ms for the baselines), builds the
      observation exactly as the training env does (policy.json "observation": the task's
      robot-state entries, written by the task's own StateObserver, peg-in-hole's goal_rel, wrench
@@ -264,8 +267,11 @@ class PolicyRuntime:
     """Exported policy + interface law + bounded reference, ticked at the command rate.
 
     artifact_dir      a directory written by parl.export (policy.json, policy.safetensors; policy.pt2).
-    goal_hat          (3,) m, task frame: the task's estimated goal (peg-in-hole: the hole top's
-                      centre, policy.json task.goal_depth below it), fixed for the episode.
+    goal_hat          (3,) m, task frame: the task's estimated goal at the episode's start
+                      (peg-in-hole: the hole top's centre, policy.json task.goal_depth below it,
+                      fixed for the episode; surface following: the estimated path start,
+                      task.press_depth below the estimated surface, from which the target moves
+                      along the task frame's +x as the tip progresses in contact: `goal`).
     safety            the deployment's bounds (parl.deploy.safety.DeploymentSafety), given by the
                       robot owner; the policy's trained bounds only tighten them (`limits`).
     workspace_origin  (3,) m, task frame: the task frame's origin the policy's workspace box is
@@ -364,7 +370,10 @@ class PolicyRuntime:
                                           self.limits.ws_high, self.period)
         c = spec["controller"]
         K = [_bound(f"controller.stiffness[{i}]", k) for i, k in enumerate(c["stiffness"])]
-        self._ctx = LawContext(self.goal_hat, TranslationalGains(K, _bound("controller.damping_ratio", c["damping_ratio"]),
+        # the goal the laws and the observation use at each tick: goal_hat, moved by the task's
+        # observer where its target follows the robot state (StateObserver.target), in place
+        self.goal = self.goal_hat.copy()
+        self._ctx = LawContext(self.goal, TranslationalGains(K, _bound("controller.damping_ratio", c["damping_ratio"]),
                                                                  _bound("controller.effective_mass", c["effective_mass"])))
         bad = self.limits.violations(self.goal_hat, np.zeros(3), self.goal_hat,
                                      self._ctx.gains.K, self._ctx.gains.D)
@@ -402,6 +411,7 @@ class PolicyRuntime:
         if not self.limits.contains(s.tip_pos):
             raise SafetyStop(f"tip {np.round(s.tip_pos, 4).tolist()} m is outside the workspace "
                              f"[{self.limits.ws_low.tolist()}, {self.limits.ws_high.tolist()}]; not starting")
+        self.goal[:] = self.observer.start(self.goal_hat)
         self.interface.reset(self._ctx)
         if equilibrium is None:
             self._x_prev = self.reference.reset(s.tip_pos, s.tip_pos)
@@ -453,7 +463,7 @@ class PolicyRuntime:
         in policy.json's key order (InterfaceTransform's concatenation)."""
         s = state
         buf = np.empty(self._state_dim, dtype=np.float32)
-        self.observer.write(buf, self.goal_hat, s.tip_pos, s.tip_vel, s.wrench, self._scale, self._v_scale)
+        self.observer.write(buf, self.goal, s.tip_pos, s.tip_vel, s.wrench, self._scale, self._v_scale)
         ends = np.cumsum([e.dim for e in self._state])
         parts = {e.key: buf[end - e.dim:end] for e, end in zip(self._state, ends)}
         parts["last_action"] = np.asarray(self.interface.action, dtype=np.float32)
@@ -490,6 +500,9 @@ class PolicyRuntime:
         if not self._started:
             self._start(s, equilibrium)
         self._last_state = s
+        moved = self.observer.target(s.tip_pos, s.wrench)   # a moving target: as the kernel moved it in training
+        if moved is not None:
+            self.goal[:] = moved
         if self._decision_due():
             obs = self.observation(s)
             a = self.act(obs)

@@ -115,6 +115,17 @@ class StateObserver(ABC):
         (3,) m, the tip's position (3,) m and velocity (3,) m/s and the tared F/T reading (6,)
         N, N m; goal_noise: (3,) m the env adds to its goal observation (None on the robot)."""
 
+    def start(self, goal_hat) -> np.ndarray:
+        """A new episode with the goal estimate goal_hat (the robot runtime's, at its first tick);
+        returns the goal the laws and the observation use first (goal_hat for a fixed goal)."""
+        return np.asarray(goal_hat, dtype=np.float64)
+
+    def target(self, tip_pos, wrench) -> np.ndarray | None:
+        """The goal after a tick that ended in this measured state (tip m, tared F/T reading N,
+        N m), for a task whose target moves with the robot state as its kernel moves it in
+        training (surface following); None: the goal stays (the default)."""
+        return None
+
     def workspace_origin(self, goal_hat: np.ndarray) -> np.ndarray | None:
         """The task frame's origin (Task.frame_origin: where policy.json's workspace box is placed)
         estimated from the goal estimate, for a robot side that gives none; None: it must give one."""
@@ -153,7 +164,14 @@ class Task(ABC):
             self.cfg.validate()
         self.goal = np.zeros(3)
         self.goal_hat = np.zeros(3)
-        self.state_observer = None if self.observer is None else self.observer(self.parameters())
+        self.state_observer = self.make_observer()
+
+    def make_observer(self) -> StateObserver | None:
+        """The robot-state observer of this task's policies, from its parameters (None: a robot
+        could not build their observation, for the reason `no_observer_reason` gives)."""
+        return None if self.observer is None else self.observer(self.parameters())
+
+    no_observer_reason: ClassVar[str] = "it declares no robot-state observer (Task.observer)"
 
     def parameters(self) -> dict:
         """The task's parameters: its config's fields (policy.json "task", besides the name)."""

@@ -111,3 +111,4 @@ def _builtin(name: str | None = None) -> None:
 
 def _builtin_observers() -> None:
     import parl.tasks.peg_in_hole.rules  # noqa: F401 - registers peg_in_hole's observer (numpy only)
+    import parl.tasks.surface_following.target  # noqa: F401 - registers surface_following's (numpy only)

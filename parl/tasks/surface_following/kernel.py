@@ -15,31 +15,67 @@ At every tick:
     path, press_depth below the surface: on the true plate (goal, what the reward measures) and
     on the estimated one (goal_hat, what the interfaces see). Both are written in place here, so
     a law reading goal_hat at its next reference update follows the path.
+  * goal_hat's progress (FROM_ESTIMATE, task.target_from = "estimate"): s_hat, measured as s is
+    but on the estimated path (the tip projected on it, within track_tol of it), at every tick,
+    arrived or not: what a robot can compute from its own state (parl.tasks.surface_following.
+    target.PathTarget, the same rule in numpy for the robot runtime). target_from = "true_path"
+    (configs before the field): goal_hat advances with the true path's s, as goal does.
   * At s >= L - end_tol: with the band covering band_fraction of s, the tip has arrived (else
     KERNEL_END); then f_n in the band for success_hold ticks in a row is a success.
 """
 from __future__ import annotations
 
 import numpy as np
-from numba import cfunc
+from numba import cfunc, njit
 
 from parl.sim.native_loop import KERNEL_END, KERNEL_RUN, KERNEL_SUCCESS, TASK_KERNEL
+from parl.tasks.surface_following.target import NM
 
 # params (float64): the two targets (written by the kernel), the true and the estimated path
 # (start, unit direction, surface normal, world frame), then the scalars.
 GOAL, GOAL_HAT = 0, 3
 P0, U, N, P0_HAT, U_HAT, N_HAT = 6, 9, 12, 15, 18, 21
-LENGTH, LOOKAHEAD, DEPTH, TRACK_TOL, CONTACT, LOW, HIGH, ABORT, END_TOL, FRACTION, HOLD = range(24, 35)
-N_PARAMS = 35
+LENGTH, LOOKAHEAD, DEPTH, TRACK_TOL, CONTACT, LOW, HIGH, ABORT, END_TOL, FRACTION, HOLD, FROM_ESTIMATE = range(24, 36)
+N_PARAMS = 36
 # state (int64; the sim zeroes it at every reset): lengths in nanometres
-PROGRESS, BAND, TOUCHED, ARRIVED, HELD, TICKS_TOUCHED, TICKS_BAND = range(7)
-N_STATE = 7
-NM = 1e9
+PROGRESS, BAND, TOUCHED, ARRIVED, HELD, TICKS_TOUCHED, TICKS_BAND, PROGRESS_HAT = range(8)
+N_STATE = 8
+
+
+@njit(cache=True)
+def path_progress(p, params, p0, u, n, length):
+    """The tip's progress along the path (start params[p0:p0+3], unit direction u, surface normal
+    n): its projection on the path clamped to [0, length], or -1.0 where the tip lies farther than
+    track_tol from the path in the surface's plane (beyond an end: from that end)."""
+    s = 0.0
+    h = 0.0          # height over the surface
+    for k in range(3):
+        s += (p[k] - params[p0 + k]) * params[u + k]
+        h += (p[k] - params[p0 + k]) * params[n + k]
+    s = min(max(s, 0.0), length)
+    lat2 = 0.0
+    for k in range(3):
+        r = p[k] - params[p0 + k] - s * params[u + k] - h * params[n + k]
+        lat2 += r * r
+    return s if lat2 <= params[TRACK_TOL] * params[TRACK_TOL] else -1.0
+
+
+@njit(cache=True)
+def write_target(params, out, p0, u, n, progress_nm, touched):
+    """params[out:out+3] = the target: min(progress + lookahead, length) along the path after first
+    contact (the path start before it), press_depth below the surface."""
+    sc = 0.0
+    if touched == 1:
+        sc = min(progress_nm / NM + params[LOOKAHEAD], params[LENGTH])
+    d = params[DEPTH]
+    for k in range(3):
+        params[out + k] = params[p0 + k] + sc * params[u + k] - d * params[n + k]
 
 
 @cfunc(TASK_KERNEL, cache=True)
 def following_kernel(p, twist, wrench, params, state):
     fn = wrench[2]
+    length = params[LENGTH]
     if fn > params[ABORT]:
         return KERNEL_END
     in_band = params[LOW] <= fn <= params[HIGH]
@@ -50,6 +86,13 @@ def following_kernel(p, twist, wrench, params, state):
         state[TICKS_TOUCHED] += 1
         if in_band:
             state[TICKS_BAND] += 1
+    estimate = params[FROM_ESTIMATE] != 0.0
+    if estimate:
+        if contact:
+            s = path_progress(p, params, P0_HAT, U_HAT, N_HAT, length)
+            if s >= 0.0:
+                state[PROGRESS_HAT] = max(state[PROGRESS_HAT], np.int64(s * NM))
+        write_target(params, GOAL_HAT, P0_HAT, U_HAT, N_HAT, state[PROGRESS_HAT], state[TOUCHED])
     if state[ARRIVED] == 1:
         if in_band:
             state[HELD] += 1
@@ -58,31 +101,17 @@ def following_kernel(p, twist, wrench, params, state):
         else:
             state[HELD] = 0
         return KERNEL_RUN
-    length = params[LENGTH]
     if contact:
-        s = 0.0
-        h = 0.0          # height over the true surface
-        for k in range(3):
-            s += (p[k] - params[P0 + k]) * params[U + k]
-            h += (p[k] - params[P0 + k]) * params[N + k]
-        s = min(max(s, 0.0), length)
-        lat2 = 0.0       # squared distance from the path in the surface's plane (beyond an end: to it)
-        for k in range(3):
-            r = p[k] - params[P0 + k] - s * params[U + k] - h * params[N + k]
-            lat2 += r * r
-        if lat2 <= params[TRACK_TOL] * params[TRACK_TOL]:
+        s = path_progress(p, params, P0, U, N, length)
+        if s >= 0.0:
             s_nm = np.int64(s * NM)
             if s_nm > state[PROGRESS]:
                 if in_band:
                     state[BAND] += s_nm - state[PROGRESS]
                 state[PROGRESS] = s_nm
-    sc = 0.0
-    if state[TOUCHED] == 1:
-        sc = min(state[PROGRESS] / NM + params[LOOKAHEAD], length)
-    d = params[DEPTH]
-    for k in range(3):
-        params[GOAL + k] = params[P0 + k] + sc * params[U + k] - d * params[N + k]
-        params[GOAL_HAT + k] = params[P0_HAT + k] + sc * params[U_HAT + k] - d * params[N_HAT + k]
+    write_target(params, GOAL, P0, U, N, state[PROGRESS], state[TOUCHED])
+    if not estimate:
+        write_target(params, GOAL_HAT, P0_HAT, U_HAT, N_HAT, state[PROGRESS], state[TOUCHED])
     if state[PROGRESS] >= np.int64((length - params[END_TOL]) * NM):
         if state[BAND] < params[FRACTION] * state[PROGRESS]:
             return KERNEL_END

@@ -60,6 +60,13 @@ class SurfaceFollowingConfig:
     saturation_limit: float = setting(
         0.5, "continuous torque clipping this long counts as a simulation fault, s", Range(0.001, 3600.0))
     frozen_noise: bool = setting(False, "true: nominal flat plate, no estimate error, no noise")
+    # what goal_hat's progress is measured on. "estimate": the estimated path, from the tip and the
+    # F/T reading, which a robot measures (parl.tasks.surface_following.target); "true_path": the
+    # true plate's path, which no robot knows (configs before the field ran so: their policies do
+    # not export). The two differ by the estimate's error along the path (N(0, goal_estimate_std)).
+    target_from: str = setting("estimate", "goal_hat advances with the progress along: estimate (the estimated "
+                               "path, what a robot computes) | true_path (the true one; no robot can)",
+                               choices=("estimate", "true_path"), legacy="true_path")
 
     def validate(self) -> None:
         check_settings("task", self)   # the ranges declared above (a direct construction, too)

@@ -8,6 +8,9 @@ estimate has a N(0, goal_estimate_std) x-y error and assumes the nominal height 
 
 The robot-state observation is peg-in-hole's (goal_rel to the moving target, wrench, tcp_vel),
 so every interface runs unchanged; what success needs beyond reaching a point is in the kernel.
+The target moves with the progress along the estimated path (target_from = "estimate"), a rule
+the robot runtime repeats from the robot's state (target.py: SurfaceFollowingObserver), so the
+task's policies export; under target_from = "true_path" (older configs) they do not.
 """
 from __future__ import annotations
 
@@ -21,6 +24,7 @@ from parl.tasks.surface_following import kernel as K
 from parl.tasks.surface_following import rules
 from parl.tasks.surface_following.rules import SurfaceFollowingConfig
 from parl.tasks.surface_following.scene import PLATE_TOP, scene_xml
+from parl.tasks.surface_following.target import SurfaceFollowingObserver
 
 EPISODE_SHAPES = {"path_offset": (2,), "estimate_error": (2,), "height_offset": (), "tilt": ()}
 
@@ -53,6 +57,7 @@ class SurfaceFollowingTask(Task):
     state_observations = STATE_OBSERVATIONS
     kernel = K.following_kernel
     metrics = METRICS
+    observer = SurfaceFollowingObserver
 
     def __init__(self, cfg: SurfaceFollowingConfig | None = None):
         super().__init__(cfg)
@@ -65,6 +70,7 @@ class SurfaceFollowingTask(Task):
         self.kernel_params[K.LENGTH:K.FRACTION + 1] = (c.path_length, c.lookahead, c.press_depth, c.track_tol,
                                                        c.contact_force, c.force_low, c.force_high, c.force_abort,
                                                        c.end_tol, c.band_fraction)
+        self.kernel_params[K.FROM_ESTIMATE] = float(c.target_from == "estimate")
         self.plate_top = PLATE_TOP.copy()
         self.plate_quat = np.array([1.0, 0.0, 0.0, 0.0])
         self._mocap = -1
@@ -169,12 +175,19 @@ class SurfaceFollowingTask(Task):
         self._rewarded[:] = now
         return rules.reward(gain[0], gain[1], gain[2], self.cfg.path_length, success, self.cfg)
 
+    def make_observer(self):
+        # under true_path the target follows what only the simulator knows: no robot-side observer
+        return super().make_observer() if self.cfg.target_from == "estimate" else None
+
+    no_observer_reason = ("its target advanced along the true path (env.task.target_from=true_path), which no "
+                          "robot measures; retrain with env.task.target_from=estimate")
+
     def write_state_observation(self, out: np.ndarray, sim, obs_scale, v_scale: float) -> None:
-        # peg-in-hole's layout, written here rather than by a StateObserver: the target moves with
-        # the tip in the kernel, which no robot runtime computes, so the task sets no observer and
-        # parl.export refuses it for a robot (the noise is drawn in the default's order)
+        # written here for both target rules (the observer exists under "estimate" only): peg-in-
+        # hole's layout with the moving target the kernel writes in place, the noise drawn in the
+        # default's order (wrench, then goal)
         w = sim.observe_wrench()
-        g = self.goal_hat - sim.tip_pos           # the moving target the kernel writes in place
+        g = self.goal_hat - sim.tip_pos
         noise = self.goal_noise(sim)
         g = g if noise is None else g + noise
         write_state_observation(out, g, w, sim.tip_vel, obs_scale, v_scale)
