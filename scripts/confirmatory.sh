@@ -51,13 +51,24 @@ stage_apf_decided_62hz()   { seeds 0 2 action=apf action.decision_period=0.016 a
 stage_vices_more()         { seeds 3 4 action=vices; }                                             # e
 stage_vices_bounded_more() { seeds 3 4 action=vices 'action.reference_bounds=[v_max,l_max]'; }    # e
 stage_tcp_pose_bounded()   { seeds 0 2 action=tcp_pose 'action.reference_bounds=[v_max,l_max]'; } # e
+# issue #46: the comparison on the two new tasks at the learning curves' budget (5x10^6 physics
+# steps, equal_time's: seed 0 of each method is its curve), seed 0 of both tasks first. On this
+# commit's surface-following target (env.task.target_from=estimate, what a robot computes);
+# curves_apf above ran on the older rule (true_path) for surface following.
+on_tasks() { local s t; for s in $(seq "$1" "$2"); do for t in surface_following peg_in_hole_tight; do
+    echo "task=$t ${*:3} seed=$s"; done; done; }
+stage_tasks_apf()          { on_tasks 0 2 action=apf; }
+stage_tasks_apf_terminal() { on_tasks 0 2 action=apf algo.success_value=terminal; }   # the success reading
+stage_tasks_vices()        { on_tasks 0 2 action=vices; }
+stage_tasks_tcp_pose()     { on_tasks 0 2 action=tcp_pose; }
 
 ALL="apf apf_workspace_only apf_terminal vices vices_bounded vices_terminal apf_terminal_more apf_workspace_only_more
-apf_recheck curves_apf vices_terminal_more baselines curves_vices apf_decided_62hz vices_more vices_bounded_more tcp_pose_bounded"
+apf_recheck curves_apf vices_terminal_more baselines curves_vices apf_decided_62hz vices_more vices_bounded_more tcp_pose_bounded
+tasks_apf tasks_apf_terminal tasks_vices tasks_tcp_pose"
 ALL=$(echo $ALL)
 # the default: what is still to run, in the order of most information per CPU-hour
-TODO="apf_terminal_more apf_workspace_only_more apf_recheck curves_apf vices_terminal_more baselines curves_vices
-apf_decided_62hz vices_more vices_bounded_more tcp_pose_bounded"
+TODO="apf_terminal_more apf_workspace_only_more apf_recheck curves_apf vices_terminal_more baselines tasks_apf
+tasks_apf_terminal tasks_vices apf_decided_62hz vices_more vices_bounded_more tcp_pose_bounded tasks_tcp_pose"
 queue=$(mktemp -d "${TMPDIR:-/tmp}/parl-queue.XXXXXX")
 trap 'rm -rf "$queue"' EXIT
 for s in ${STAGES:-$TODO}; do

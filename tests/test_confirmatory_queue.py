@@ -126,3 +126,11 @@ def test_sigterm_to_the_lanes_reaches_their_runs(tmp_path):
     for pid in lanes:
         os.kill(pid, signal.SIGTERM)
     assert_both_stopped(p, log)
+
+
+def test_the_task_stages_take_seed_0_of_both_tasks_first(tmp_path):
+    """Issue #46's runs: seed 0 (each method's learning curve) on both new tasks before seeds 1-2."""
+    rc, out, lines = queue(tmp_path, "tasks_vices", LANES="1", RUN_S="0")
+    assert rc == 0, out
+    taken = [t for _, t in sorted((int(k), t) for k, t in re.findall(r"=== lane \d, run (\d+): (.*) \(", out))]
+    assert taken == [f"task={t} action=vices seed={s}" for s in range(3) for t in ("surface_following", "peg_in_hole_tight")]
