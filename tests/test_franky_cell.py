@@ -86,9 +86,9 @@ class Cells:
             self._shared.start()
         return self._shared
 
-    def fresh(self) -> FrankySimCell:
+    def fresh(self, task=None) -> FrankySimCell:
         self.close()
-        self._fresh = FrankySimCell()
+        self._fresh = FrankySimCell(task=task)
         self._fresh.start()
         return self._fresh
 
@@ -395,13 +395,13 @@ def test_the_cell_builds_the_block_of_the_policys_task():
     tight = {"task": {**paper["task"], "radial_clearance": 0.00025, "chamfer": 0.0005, "hole_depth": 0.023}}
     cfg = cell_task(tight)
     assert (cfg.radial_clearance, cfg.chamfer, cfg.hole_depth) == (0.00025, 0.0005, 0.023)
-    with pytest.raises(ValueError, match="franky-sim cell builds peg-in-hole's block only"):
-        cell_task({"task": {"name": "surface_following"}})
+    with pytest.raises(ValueError, match="franky-sim cell builds peg_in_hole and surface_following only"):
+        cell_task({"task": {"name": "some_other_task"}})
     with pytest.raises(ConfigError, match=r"policy\.json task\.radial_clearance=0\.5: allowed range \[5e-05, 0\.005\]"):
         cell_task({"task": {**paper["task"], "radial_clearance": 0.5}})
 
     def block(root, prefix=""):
-        body = next(b for b in root.iter("body") if b.get("name") == prefix + "hole")
+        body = next(b for b in root.iter("body") if b.get("name") == ("cell_world" if prefix else "hole"))
         return {g.get("name")[len(prefix):]: (g.get("size"), g.get("pos"), g.get("mesh")) for g in body.iter("geom")}
 
     for g in (PAPER, geometry(cfg)):
@@ -421,6 +421,89 @@ def test_cell_cli_refuses_a_policy_of_another_task(tmp_path, capsys):
     assert main(["--policy", str(tmp_path), "--seconds", "0"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("parl.deploy.franky_cell: ") and "format" in err and "Traceback" not in err
+
+
+# -- surface following: its moving target from the robot state, through the same deploy command --
+@pytest.fixture(scope="module")
+def surface_artifacts(tmp_path_factory):
+    """A surface-following smoke export (PA-RL) and its scripted twin: the linear attractor at the
+    goal estimate, which the runtime moves along the path as the probe progresses in contact."""
+    run = smoke_run("apf", tmp_path_factory.getbasetemp() / "smoke_runs", ["task=surface_following"])
+    art = export(run, "best", tmp_path_factory.mktemp("surface_export"))
+    return art, scripted_artifact(art, tmp_path_factory.mktemp("surface_scripted"))
+
+
+@pytest.mark.long
+def test_surface_following_runs_on_the_cell_and_its_target_follows_the_path(cells, surface_artifacts, tmp_path):
+    """The scripted surface-following policy on franky-sim's FR3 with the plate and probe of its
+    policy.json: the probe lands, the runtime's target (computed from the state the protocol
+    reports and the cell's F/T, as the kernel does in training) leads it along +x, the probe slides
+    most of the path in contact with the normal force in the task's band, and every command keeps
+    the bounds."""
+    from parl.deploy.franky_cell import cell_task
+    from parl.deploy.runtime import load_spec
+
+    _, scripted = surface_artifacts
+    task = cell_task(load_spec(scripted))
+    c = cells.fresh(task)
+    rt = PolicyRuntime(scripted, c.goal, safety=c.safety())     # workspace origin: the observer's estimate
+    # the box: the policy's, placed around the plate estimate, inside the cell's
+    assert np.all(rt.limits.ws_low >= c.safety().workspace_low) and np.all(rt.limits.ws_high <= c.safety().workspace_high)
+    robot = c.connect(rt.nominal_gains)
+    robot.start()
+    robot.move_to(c.start_tip(), speed=0.03)
+    rt.reset()
+    log = run_robot_episode(robot, rt, int(8.0 / rt.period), trajectory_path=tmp_path / "surface.npz")
+    robot.hold()
+    check_bounds(log, rt.limits)
+    f_n = log["wrench"][:, 2]
+    touched = np.flatnonzero(f_n >= task.contact_force)
+    assert touched.size, f_n.max()
+    path_start = c.goal + [0.0, 0.0, task.press_depth]
+    progress = log["tip_pos"][touched[0]:, 0] - path_start[0]
+    assert progress.max() > 0.6 * task.path_length, progress.max()
+    # the target moved with the progress, a lookahead ahead, press_depth below the surface
+    assert rt.goal[0] - path_start[0] > 0.6 * task.path_length and abs(rt.goal[2] - c.goal[2]) < 1e-12
+    band = (f_n[touched[0]:] >= task.force_low) & (f_n[touched[0]:] <= task.force_high)
+    assert band.mean() > 0.5, (band.mean(), np.percentile(f_n[touched[0]:], [5, 50, 95]))
+
+
+@pytest.mark.long
+def test_surface_following_deploys_through_the_cli_against_the_cell(cells, surface_artifacts, tmp_path):
+    """`python -m parl.deploy.franky_cell --policy ART` builds the plate and probe of a
+    surface-following export and prints its goal and tool; `parl.deploy ART ... --dry-run` with
+    them passes (the robot-state observer of the task is found by name, the workspace placed from
+    the goal estimate)."""
+    import os
+    import re
+    import signal
+    import subprocess
+    import sys
+
+    from test_entry_points import ROOT
+
+    art, _ = surface_artifacts
+    cells.close()
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1"}
+    cell = subprocess.Popen([sys.executable, "-m", "parl.deploy.franky_cell", "--policy", str(art), "--safety-out",
+                             str(tmp_path / "cell.json")], cwd=tmp_path, env=env, text=True, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    try:
+        first = cell.stdout.readline()
+        assert first.startswith("franky-sim cell on 127.0.0.1: plate top centre"), first + cell.stderr.read()[-2000:]
+        tool = re.search(r"tool \[([^\]]+)\]", first).group(1).split(",")
+        goal = re.search(r"below the surface\): \[([^\]]+)\]", first).group(1).split(",")
+        assert [float(v) for v in tool] == [0.0, 0.0, 0.115]
+        p = subprocess.run([sys.executable, "-m", "parl.deploy", str(art), "--robot", "franky", "--host", "127.0.0.1",
+                            "--safety", str(tmp_path / "cell.json"), "--goal", *goal, "--tool", *tool,
+                            "--realtime", "ignore", "--dry-run"], cwd=tmp_path, env=env, capture_output=True,
+                           text=True, timeout=300)
+        assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+        assert "task 'surface_following'" in p.stdout and "dry run passed; nothing was commanded" in p.stdout, p.stdout
+    finally:
+        cell.send_signal(signal.SIGTERM)
+        rc = cell.wait(timeout=60)
+    assert rc == 0, cell.stderr.read()[-2000:]
 
 
 def test_the_readmes_simulated_cell_commands_run_as_printed(cells, smoke_artifact, tmp_path):

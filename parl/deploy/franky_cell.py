@@ -1,24 +1,29 @@
 """A simulated Franka cell behind the real robot protocol: franky-sim (a libfranka-protocol server
-over a MuJoCo FR3) with parl's peg, wrist F/T sensor and hole block added to its scene.
+over a MuJoCo FR3) with a parl task's tool, wrist F/T sensor and world added to its scene.
 
     with FrankySimCell(task=cfg) as cell:           # server on 127.0.0.1 (loopback only), 1 kHz
-        robot = cell.connect(runtime)               # a FrankyRobot over the protocol
-        cell.reset(hole_offset=(0.005, 0.0))        # moves the block; robot.move_to(cell.start_tip)
+        robot = cell.connect(runtime.nominal_gains) # a FrankyRobot over the protocol
+        cell.set_hole(top)                          # moves the block (plate); robot.move_to(cell.start_tip())
 
 Scene. franky-sim's FR3 (its own MJCF and the pinocchio model its server compensates gravity
-with) plus, from parl's scene (the block of the task config's radial clearance, chamfer and hole
-depth, as training builds it: assets/peg_in_hole.xml for the paper's; `python -m
-parl.deploy.franky_cell --policy ART` takes the config from the policy's policy.json): the peg mesh and
-the 32-piece hole block with their contact classes and the contact options (elliptic cones,
-impratio 5, multiccd off), an F/T body (0.3 kg) at franky's EE frame (the hand's TCP, F_T_EE
-0.1034 m) with the peg (0.2 kg) below it, force and torque sensors on its site, and the peg tip
-site 0.135 m along the EE z axis (the tool transform). Only the peg collides with the block (parl's
-contact classes); the FR3's own geoms do not touch it. The payload (0.5 kg) is declared with
-libfranka's set_load so the server's gravity compensation holds it.
+with) plus, from parl's scene of the task's config (as training builds it; `python -m
+parl.deploy.franky_cell --policy ART` takes the config from the policy's policy.json):
+  peg-in-hole: the block of the config's radial clearance, chamfer and hole depth
+    (assets/peg_in_hole.xml for the paper's: the 32-piece hole block and the peg mesh), the peg
+    (0.2 kg) with its tip 0.135 m along the EE z axis;
+  surface following: the plate (sized for the config's path and offsets) and the probe (0.1 kg,
+    spherical tip 0.115 m along the EE z axis);
+each with its contact classes and the contact options (elliptic cones, impratio 5, multiccd
+off), an F/T body (0.3 kg) at franky's EE frame (the hand's TCP, F_T_EE 0.1034 m) with the tool
+below it and force and torque sensors on its site. Only the tool collides with the task's world
+(parl's contact classes); the FR3's own geoms do not touch it. The payload is declared with
+libfranka's set_load so the server's gravity compensation holds it. The task frame's origin
+(hole top, plate top centre) is placed so that the episode's start tip lies below the FR3's
+default pose's tool tip, at x = 0.55 m.
 
 F/T. The sensor is read after every 1 ms step in the server's thread (a post-step callback) and
 tared with parl.sim.ft_sensor.FTSensor: the same sensor semantics as training (sensor frame z
-along the peg, a free hold reads ~0, pressing down +f_z), noise-free. `cell.wrench` is the
+along the tool, a free hold reads ~0, pressing down +f_z), noise-free. `cell.wrench` is the
 FrankyRobot's wrench_source. (franky-sim reports no external-wrench estimate: its
 K_F_ext_hat_K is always 0.)
 
@@ -38,6 +43,7 @@ import sys
 import threading
 import time
 import xml.etree.ElementTree as ET
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -48,33 +54,89 @@ from parl.deploy.runtime import _task_of, load_spec
 from parl.deploy.safety import DeploymentSafety
 from parl.sim.ft_sensor import FTSensor
 from parl.tasks.peg_in_hole.rules import TaskConfig
-from parl.tasks.peg_in_hole.scene import ASSET_PATH, PAPER, BlockGeometry, scene_xml
+from parl.tasks.peg_in_hole.scene import ASSET_PATH, PAPER, BlockGeometry
+from parl.tasks.peg_in_hole.scene import scene_xml as peg_scene_xml
 from parl.tasks.peg_in_hole.task import geometry
+from parl.tasks.surface_following.rules import SurfaceFollowingConfig
+from parl.tasks.surface_following.scene import scene_xml as surface_scene_xml
 
 HOST = "127.0.0.1"
-TOOL = (0.0, 0.0, 0.135)          # peg tip in franky's EE frame: F/T body 0.035 m + peg 0.1 m
-FT_MASS, PEG_MASS = 0.30, 0.20    # kg, as parl's scene
+FT_MASS = 0.30                    # kg, the F/T body, as parl's scene
 HOLE_XY = (0.55, 0.0)             # m, base frame: below the FR3's default pose's tip
+DEFAULT_TIP = np.array([0.554, 0.0, 0.521])   # franky's EE in the FR3's default pose (the tool adds below)
+SENSOR_FACE = 0.035               # m, the F/T body's length: the tool body starts here on the EE z axis
 
 
-def _parl_scene(g: BlockGeometry = PAPER):
-    """parl's MJCF with the block `g` (the committed asset for the paper's)."""
-    return ET.parse(ASSET_PATH).getroot() if g == PAPER else ET.fromstring(scene_xml(g))
+@dataclass(frozen=True)
+class CellLayout:
+    """A task as the cell builds it: parl's MJCF of its config (`scene`), the world body placed at
+    the task frame's origin (`world_body`) and the contact classes it uses, the tool body whose
+    children go below the F/T body and its tip site, and, relative to the origin, where an
+    episode starts (`start_offset`) and the goal estimate the runtime is given (`goal_offset`)."""
+
+    config: object
+    scene: ET.Element
+    world_body: str
+    classes: tuple[str, ...]
+    tool_body: str
+    tip_site: str
+    start_offset: np.ndarray
+    goal_offset: np.ndarray
+    goal_phrase: str              # what the goal is, for the CLI's line
+
+    @property
+    def tool_tip(self) -> tuple[float, float, float]:
+        """The tool tip in franky's EE frame, m: the F/T body, then the tip site of the tool body."""
+        site = next(x for x in self.scene.iter("site") if x.get("name") == self.tip_site)
+        return (0.0, 0.0, round(SENSOR_FACE + float(site.get("pos").split()[2]), 9))
+
+    def tool_inertial(self) -> tuple[float, float]:
+        """(mass kg, centre of mass along the EE z axis from the sensor face, m) of the tool body."""
+        body = next(b for b in self.scene.iter("body") if b.get("name") == self.tool_body)
+        inertial = body.find("inertial")
+        return float(inertial.get("mass")), float(inertial.get("pos").split()[2])
 
 
-def cell_task(spec: dict) -> TaskConfig:
-    """The peg-in-hole config of a policy.json (parl.deploy.runtime.load_spec): the cell builds
-    the block and the start of the task the policy was trained on. ValueError for another task."""
+def _peg_layout(t: TaskConfig, g: BlockGeometry | None = None) -> CellLayout:
+    g = geometry(t) if g is None else g
+    scene = ET.parse(ASSET_PATH).getroot() if g == PAPER else ET.fromstring(peg_scene_xml(g))
+    return CellLayout(t, scene, "hole", ("peg", "env"), "peg", "peg_tip", np.array([0.0, 0.0, t.start_height]),
+                      np.array([0.0, 0.0, -t.goal_depth]), f"goal for a {t.goal_depth * 1000:g} mm deep insertion")
+
+
+def _surface_layout(t: SurfaceFollowingConfig) -> CellLayout:
+    scene = ET.fromstring(surface_scene_xml(t.path_length, t.offset_range))
+    half = t.path_length / 2
+    return CellLayout(t, scene, "plate", ("probe", "plate"), "probe", "probe_tip",
+                      np.array([-half, 0.0, t.start_height]), np.array([-half, 0.0, -t.press_depth]),
+                      f"goal (the path start, {t.press_depth * 1000:g} mm below the surface)")
+
+
+LAYOUTS = {"peg_in_hole": (TaskConfig, _peg_layout), "surface_following": (SurfaceFollowingConfig, _surface_layout)}
+
+
+def cell_layout(task) -> CellLayout:
+    """The layout of a task config the cell builds (peg-in-hole's or surface following's)."""
+    for cls, layout in LAYOUTS.values():
+        if isinstance(task, cls):
+            return layout(task)
+    raise ValueError(f"task config {type(task).__name__}: the franky-sim cell builds {' and '.join(LAYOUTS)} only")
+
+
+def cell_task(spec: dict):
+    """The task config of a policy.json (parl.deploy.runtime.load_spec): the cell builds the world
+    and the start of the task the policy was trained on. ValueError for a task it does not build."""
     name, cls_path, params, _ = _task_of(spec)
-    if name != "peg_in_hole" or cls_path is not None:
-        raise ValueError(f"policy.json task={name!r}: the franky-sim cell builds peg-in-hole's block only")
-    return build_dataclass("policy.json task", TaskConfig, params)
+    if name not in LAYOUTS or cls_path is not None:
+        raise ValueError(f"policy.json task={name!r}: the franky-sim cell builds {' and '.join(LAYOUTS)} only")
+    return build_dataclass("policy.json task", LAYOUTS[name][0], params)
 
 
-def add_peg_and_hole(sim, hole_top, g: BlockGeometry = PAPER) -> None:
-    """Add parl's peg (on franky's EE frame), F/T sensor and hole block `g` to a franky-sim
-    MujocoSimulator scene before it starts (robot 0)."""
-    src = _parl_scene(g)
+def add_task_scene(sim, origin, layout: CellLayout) -> None:
+    """Add the layout's tool (below an F/T body on franky's EE frame, with force and torque sensors
+    on its site) and world body (at `origin`) to a franky-sim MujocoSimulator scene before it
+    starts (robot 0), with the contact classes and options parl's scene has."""
+    src = layout.scene
     scene = sim.scene
     asset = scene.find("asset")
     for mesh in src.find("asset"):
@@ -82,8 +144,8 @@ def add_peg_and_hole(sim, hole_top, g: BlockGeometry = PAPER) -> None:
     default = scene.find("default")
     if default is None:
         default = ET.SubElement(scene, "default")
-    for cls in src.find("default"):
-        if cls.get("class") in ("peg", "env"):
+    for cls in src.iter("default"):
+        if cls.get("class") in layout.classes:
             default.append(copy.deepcopy(cls))
     opt = scene.find("option")
     if opt is None:
@@ -92,24 +154,31 @@ def add_peg_and_hole(sim, hole_top, g: BlockGeometry = PAPER) -> None:
     opt.set("impratio", "5")
     flag = opt.find("flag")
     (flag if flag is not None else ET.SubElement(opt, "flag")).set("multiccd", "disable")
-    hole = copy.deepcopy(src.find("worldbody").find("body[@name='hole']"))
-    hole.set("name", "cell_hole")
-    hole.set("pos", " ".join(f"{v:.6f}" for v in hole_top))
-    for g in hole.iter("geom"):
+    world = copy.deepcopy(src.find("worldbody").find(f"body[@name='{layout.world_body}']"))
+    world.set("name", "cell_world")
+    world.set("pos", " ".join(f"{v:.6f}" for v in origin))
+    for g in world.iter("geom"):
         g.set("name", "cell_" + g.get("name"))
-    for s in hole.iter("site"):
-        s.set("name", "cell_hole_top")
-    sim.worldbody.append(hole)
+    for s in world.iter("site"):
+        s.set("name", "cell_" + s.get("name"))
+    sim.worldbody.append(world)
     hand = next(b for b in sim.worldbody.iter("body") if b.get("name") == "robot0_hand")
     ft = ET.SubElement(hand, "body", name="cell_ft", pos="0 0 0.1034")
-    ET.SubElement(ft, "inertial", pos="0 0 0.0175", mass=str(FT_MASS), diaginertia="0.0001 0.0001 0.00015")
-    ET.SubElement(ft, "geom", type="cylinder", pos="0 0 0.0175", size="0.035 0.0175", contype="0",
-                  conaffinity="0", rgba="0.2 0.2 0.2 1", density="0")
-    peg = ET.SubElement(ft, "body", name="cell_peg", pos="0 0 0.035")
-    ET.SubElement(peg, "site", name="cell_ft_site", pos="0 0 0")
-    ET.SubElement(peg, "inertial", pos="0 0 0.05", mass=str(PEG_MASS), diaginertia="0.00017 0.00017 0.00001")
-    ET.SubElement(peg, "geom", name="cell_peg", attrib={"class": "peg"}, type="mesh", mesh="peg")
-    ET.SubElement(peg, "site", name="cell_peg_tip", pos="0 0 0.1")
+    ET.SubElement(ft, "inertial", pos=f"0 0 {SENSOR_FACE / 2}", mass=str(FT_MASS), diaginertia="0.0001 0.0001 0.00015")
+    ET.SubElement(ft, "geom", type="cylinder", pos=f"0 0 {SENSOR_FACE / 2}", size=f"0.035 {SENSOR_FACE / 2}",
+                  contype="0", conaffinity="0", rgba="0.2 0.2 0.2 1", density="0")
+    tool = ET.SubElement(ft, "body", name="cell_tool", pos=f"0 0 {SENSOR_FACE}")
+    ET.SubElement(tool, "site", name="cell_ft_site", pos="0 0 0")
+    body = next(b for b in src.iter("body") if b.get("name") == layout.tool_body)
+    for child in body:
+        if child.tag == "site" and child.get("name") == "ft_site" or child.get("class") == "visual":
+            continue          # the sensor site is the cell's own; visual-only parts are left out
+        child = copy.deepcopy(child)
+        if child.tag == "site":
+            child.set("name", "cell_tool_tip" if child.get("name") == layout.tip_site else "cell_" + child.get("name"))
+        elif child.get("name"):
+            child.set("name", "cell_" + child.get("name"))
+        tool.append(child)
     sensor = scene.find("sensor")
     if sensor is None:
         sensor = ET.SubElement(scene, "sensor")
@@ -117,19 +186,31 @@ def add_peg_and_hole(sim, hole_top, g: BlockGeometry = PAPER) -> None:
     ET.SubElement(sensor, "torque", name="cell_ft_torque", site="cell_ft_site")
 
 
-class FrankySimCell:
-    """franky-sim with parl's peg and hole, served on loopback (module docstring). task: the
-    peg-in-hole TaskConfig whose block and start height the cell has (the paper's by default)."""
+TOOL = _peg_layout(TaskConfig()).tool_tip   # the peg tip in franky's EE frame: (0, 0, 0.135) m
 
-    def __init__(self, hole_top=None, realtime: bool | float = True, task: TaskConfig | None = None):
+
+def add_peg_and_hole(sim, hole_top, g: BlockGeometry = PAPER) -> None:
+    """add_task_scene for peg-in-hole with the block `g` (the committed asset for the paper's)."""
+    add_task_scene(sim, hole_top, _peg_layout(TaskConfig(), g))
+
+
+class FrankySimCell:
+    """franky-sim with a task's tool and world, served on loopback (module docstring). task: the
+    task config whose world and start the cell has: a peg-in-hole TaskConfig (the paper's by
+    default: its block) or a SurfaceFollowingConfig (its plate and probe). hole_top: where the
+    task frame's origin goes (peg-in-hole: the hole top; surface following: the plate top's centre),
+    default: the episode's start tip right below the FR3's default pose's tool tip."""
+
+    def __init__(self, hole_top=None, realtime: bool | float = True, task=None):
         import franky_sim
         from franky_sim.mujoco_simulator import MujocoSimulator
 
         self.task = task or TaskConfig()
-        self.geometry = geometry(self.task)
+        self.layout = cell_layout(self.task)
+        self.tool = self.layout.tool_tip
         self._fs = franky_sim
         self.realtime = realtime
-        self.nominal_hole_top = None
+        self.nominal_origin = None
         self._sim = MujocoSimulator(enable_visualization=False)
         self._sim.init()
         self.robot_model = self._sim.add_robot()
@@ -154,18 +235,18 @@ class FrankySimCell:
 
     def start(self) -> None:
         if self._hole_top0 is None:
-            # the tip of the FR3's default pose (EE 0.554 m, 0.521 m) minus the start height
-            self._hole_top0 = np.array([*HOLE_XY, 0.521 - TOOL[2] - self.task.start_height])
-        add_peg_and_hole(self._sim, self._hole_top0, self.geometry)
+            # the start tip below the FR3's default pose's EE (0.554 m, 0.521 m), at HOLE_XY
+            self._hole_top0 = np.array([*HOLE_XY, DEFAULT_TIP[2] - self.tool[2]]) - self.layout.start_offset
+        add_task_scene(self._sim, self._hole_top0, self.layout)
         self._server = self._fs.SimulationServer(self._sim, hostname_candidates=[HOST])
         self._server.init()          # builds and starts the MuJoCo model
         m, d = self._sim.model, self._sim.data
         self.m, self.d = m, d
-        self._tip = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "cell_peg_tip")
-        peg = m.body("cell_peg").id
+        self._tip = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "cell_tool_tip")
+        peg = m.body("cell_tool").id
         site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "cell_ft_site")
-        self._hole_mocap = m.body("cell_hole").mocapid[0]
-        self.nominal_hole_top = self._hole_top0.copy()
+        self._hole_mocap = m.body("cell_world").mocapid[0]
+        self.nominal_origin = self._hole_top0.copy()
         self.sensor = FTSensor(d, site, int(m.sensor_adr[m.sensor("cell_ft_force").id]),
                                int(m.sensor_adr[m.sensor("cell_ft_torque").id]),
                                float(m.body_subtreemass[peg]), np.array(m.body_ipos[peg]) - np.array(m.site_pos[site]),
@@ -244,30 +325,46 @@ class FrankySimCell:
         return time.perf_counter() - t if k == mid else None
 
     def tip_pos(self) -> np.ndarray:
-        """The peg tip in the simulation (ground truth, for checks)."""
+        """The tool tip in the simulation (ground truth, for checks)."""
         return self.d.site_xpos[self._tip].copy()
 
     @property
+    def nominal_hole_top(self) -> np.ndarray:
+        """Peg-in-hole's name for the task frame's nominal origin (the hole top)."""
+        return self.nominal_origin
+
+    @property
     def hole_top(self) -> np.ndarray:
+        """Where the task's world body (the block, the plate) is now: its origin."""
         return np.array(self.d.mocap_pos[self._hole_mocap])
 
     def set_hole(self, top) -> None:
         self.d.mocap_pos[self._hole_mocap] = np.asarray(top, float)
 
+    @property
+    def goal(self) -> np.ndarray:
+        """The goal estimate the runtime is given for the nominal world (--goal): peg-in-hole the
+        insertion goal, goal_depth below the hole top; surface following the first target, the
+        path start press_depth below the plate's surface."""
+        return self.nominal_origin + self.layout.goal_offset
+
     def start_tip(self, height: float | None = None) -> np.ndarray:
-        """Where an episode starts: `height` above the nominal hole top (the task's start height)."""
-        h = self.task.start_height if height is None else height
-        return self.nominal_hole_top + np.array([0.0, 0.0, h])
+        """Where an episode starts: `height` (default the task's start height) above the nominal
+        hole top or path start."""
+        start = self.nominal_origin + self.layout.start_offset
+        return start if height is None else start + np.array([0.0, 0.0, height - self.layout.start_offset[2]])
 
     def safety(self):
         """The owner's bounds of this cell (parl.deploy.safety): a box of +-75 mm around the nominal
-        hole axis, from 25 mm below the hole top to 80 mm above it; 5 cm/s, 15 mm lead, gains up
+        hole axis (+-75 mm beyond either end of surface following's path on x), from 25 mm below
+        the hole top (plate top) to 80 mm above it; 5 cm/s, 15 mm lead, gains up
         to 2000 N/m and 500 N s/m, 10 mm per state, states at most 200 ms apart (robot clock:
         a real cell uses 50 ms; this one runs on whatever machine runs the tests, a non-RT kernel
         with busy cores where the server itself keeps ~0.4x real time and a reader can lag)."""
-        top = self.nominal_hole_top
-        return DeploymentSafety(v_max=0.05, l_max=0.015, workspace_low=top + [-0.075, -0.075, -0.025],
-                                workspace_high=top + [0.075, 0.075, 0.08], k_max=np.full(3, 2000.0),
+        top = self.nominal_origin
+        reach = np.array([0.075 + abs(self.layout.start_offset[0]), 0.075, 0.0])
+        return DeploymentSafety(v_max=0.05, l_max=0.015, workspace_low=top - reach + [0.0, 0.0, -0.025],
+                                workspace_high=top + reach + [0.0, 0.0, 0.08], k_max=np.full(3, 2000.0),
                                 d_max=np.full(3, 500.0), max_tip_jump=0.01, command_timeout=0.2)
 
     def connect(self, nominal_gains, **kw):
@@ -276,10 +373,12 @@ class FrankySimCell:
         adapter's wall-clock watchdog defaults to 1 s here (a real cell: 50 ms; see safety()): the
         server is a Python thread of this process, so a long GIL hold (a garbage collection of a
         big heap) stalls it."""
-        com = np.array([0.0, 0.0, 0.1034 + (FT_MASS * 0.0175 + PEG_MASS * 0.085) / (FT_MASS + PEG_MASS)])
+        tool_mass, tool_com = self.layout.tool_inertial()
+        mass = FT_MASS + tool_mass
+        com = np.array([0.0, 0.0, 0.1034 + (FT_MASS * SENSOR_FACE / 2 + tool_mass * (SENSOR_FACE + tool_com)) / mass])
         inertia = np.diag([0.002, 0.002, 0.0002])
-        robot = FrankyRobot(HOST, tool=TOOL, nominal_gains=nominal_gains, wrench_source=self.wrench,
-                            load=None if self._client is not None else (FT_MASS + PEG_MASS, com, inertia),
+        robot = FrankyRobot(HOST, tool=self.tool, nominal_gains=nominal_gains, wrench_source=self.wrench,
+                            load=None if self._client is not None else (mass, com, inertia),
                             robot=kw.pop("robot", None) or self._client,
                             state_timeout=kw.pop("state_timeout", 1.0), **kw)
         self._client = robot.robot
@@ -317,6 +416,15 @@ class FrankySimCell:
             rs.reset_current_motion_id()
 
 
+def describe(cell) -> str:
+    """The cell's world in a phrase (the CLI's first line)."""
+    top, t = np.round(cell.nominal_origin, 4).tolist(), cell.task
+    if isinstance(t, TaskConfig):
+        return (f"hole top {top} m (radial clearance {t.radial_clearance * 1000:g} mm, chamfer "
+                f"{t.chamfer * 1000:g} mm)")
+    return f"plate top centre {top} m (path {t.path_length * 1000:g} mm along +x, centred on it)"
+
+
 def main(argv=None) -> int:
     """Serve the cell on 127.0.0.1 until interrupted (what `python -m parl.deploy --host 127.0.0.1`
     connects to). Over this path the wrench is franky-sim's external-wrench estimate, always 0:
@@ -340,10 +448,8 @@ def main(argv=None) -> int:
         if a.safety_out:
             with open(a.safety_out, "w") as f:
                 json.dump(cell.safety().to_dict(), f, indent=2)
-        top, t = cell.nominal_hole_top, cell.task
-        print(f"franky-sim cell on {HOST}: hole top {np.round(top, 4).tolist()} m (radial clearance "
-              f"{t.radial_clearance * 1000:g} mm, chamfer {t.chamfer * 1000:g} mm), tool {list(TOOL)} m; goal for a "
-              f"{t.goal_depth * 1000:g} mm deep insertion: {np.round(top - [0, 0, t.goal_depth], 4).tolist()}", flush=True)
+        print(f"franky-sim cell on {HOST}: {describe(cell)}, tool {list(cell.tool)} m; {cell.layout.goal_phrase}: "
+              f"{np.round(cell.goal, 4).tolist()}", flush=True)
         try:
             stop.wait(a.seconds)
         except KeyboardInterrupt:
