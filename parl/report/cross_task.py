@@ -166,17 +166,13 @@ def page(tasks, facts: list[str], rows: list, bs: Bootstrap, cpu: str | None) ->
         parts += [f"## {task}", "", fact + ".", "", method_table(df, ep, bs), ""]
     parts += ["## The reference task's conclusions on each task", "",
               H.md_table(["question", "task", "A - B"] + H.EVIDENCE_HEAD + ["on this task"], rows), ""]
-    if cpu:
-        parts += [f"Runs trained on: {cpu}.", ""]
-    return "\n".join(parts)
+    return "\n".join(parts + H.cpu_lines(cpu))
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m parl.report.cross_task", description=__doc__.split("\n\n")[0])
     p.add_argument("paths", nargs="+", help="one path per task with its held-out run dirs; the first is the reference")
-    p.add_argument("--out", required=True, help="output directory for README.md, cross_task.png, questions.csv")
-    p.add_argument("--cpu", default=None, help="the CPU the runs trained on, recorded on the page")
-    p.add_argument("--reps", type=int, default=Bootstrap.reps, help=f"bootstrap replications (default {Bootstrap.reps})")
+    H.add_page_arguments(p, "README.md, cross_task.png, questions.csv")
     args = p.parse_args(argv)
     try:
         tasks = [load_task(path) for path in args.paths]

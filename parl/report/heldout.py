@@ -744,18 +744,26 @@ def page(df: pd.DataFrame, ep: pd.DataFrame, bs: Bootstrap, cpu: str | None = No
         parts += ["## The paper's claims", "", claims_section(df, ep, claims), ""]
     else:
         parts[0] = f"# Held-out comparison: {sorted(set(df['task']))[0]}"
-    if cpu:
-        parts += [f"Runs trained on: {cpu}.", ""]
-    return "\n".join(parts)
+    return "\n".join(parts + cpu_lines(cpu))
+
+
+def cpu_lines(cpu: str | None) -> list[str]:
+    """A page's last lines: the CPU its runs trained on (none where not given)."""
+    return [f"Runs trained on: {cpu}.", ""] if cpu else []
+
+
+def add_page_arguments(p: argparse.ArgumentParser, outputs: str) -> None:
+    """A page builder's --out (the directory of `outputs`), --cpu and --reps."""
+    p.add_argument("--out", required=True, help=f"output directory for {outputs}")
+    p.add_argument("--cpu", default=None, help="the CPU the runs trained on, recorded on the page")
+    p.add_argument("--reps", type=int, default=Bootstrap.reps, help=f"bootstrap replications (default {Bootstrap.reps})")
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m parl.report.heldout", description=__doc__.split("\n\n")[0])
     p.add_argument("paths", nargs="+", help="run dirs or sweep dirs with heldout.json")
     p.add_argument("--reference", nargs="*", default=[], help="runs without held-out evaluation (training-time figures only)")
-    p.add_argument("--out", required=True, help="output directory for README.md, heldout.png, runs.csv")
-    p.add_argument("--cpu", default=None, help="the CPU the runs trained on, recorded on the page")
-    p.add_argument("--reps", type=int, default=Bootstrap.reps, help=f"bootstrap replications (default {Bootstrap.reps})")
+    add_page_arguments(p, "README.md, heldout.png, runs.csv")
     args = p.parse_args(argv)
     try:
         df = load_rows(args.paths)
