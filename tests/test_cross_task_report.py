@@ -72,3 +72,18 @@ def test_two_paths_of_one_name_are_refused(tmp_path):
                        capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert p.returncode == 2 and "same task name (peg_in_hole, peg_in_hole)" in p.stderr and "NAME=PATH" in p.stderr
     assert "Traceback" not in p.stderr
+
+
+@pytest.mark.long
+def test_the_committed_task_pages_rebuild_from_their_committed_runs(tmp_path):
+    """docs/results/tasks is what scripts/tasks_pages.sh makes of the committed runs: each task's
+    held-out page and the cross-task page, byte for byte."""
+    import os
+
+    p = subprocess.run(["bash", "scripts/tasks_pages.sh"], cwd=ROOT, capture_output=True, text=True, timeout=900,
+                       env={**os.environ, "OUT": str(tmp_path), "PY": sys.executable})
+    assert p.returncode == 0, p.stderr[-2000:]
+    committed = ROOT / "docs" / "results" / "tasks"
+    for name in ("README.md", "questions.csv", "surface_following/README.md", "surface_following/claims.csv",
+                 "peg_in_hole_tight/README.md", "peg_in_hole_tight/runs.csv"):
+        assert (tmp_path / name).read_bytes() == (committed / name).read_bytes(), name
