@@ -16,14 +16,15 @@ $PY -m parl.replay.heldout "$SW"
 # $DEST/recheck/, beside (never over) the committed runs/apf_s0 it is compared with
 RECHECK="$SW/action=apf,experiment=confirmatory,seed=0"
 # the peg page holds the peg's runs; issue #46's runs of other tasks (task=<name> in the job's dir
-# name) go to docs/results/<name>/confirmatory_runs/ (a page compares methods on one task)
+# name) go to docs/results/tasks/<name>/runs/ (a page compares methods on one task; its pages:
+# scripts/tasks_pages.sh)
 finished=$(for d in "$SW"/*/; do case "$d" in *task=*) continue;; esac
     if [ "${d%/}" != "$RECHECK" ] && grep -qs '"finished": true' "$d/summary.json"; then echo "${d%/}"; fi; done)
 $PY -m parl.report.snapshot $finished --out "$DEST/runs" --by-condition   # finished runs only
 for d in "$SW"/*task=*/; do
     [ -d "$d" ] && grep -qs '"finished": true' "$d/summary.json" || continue
     task=$(echo "$d" | sed 's/.*task=\([a-z_]*\).*/\1/')
-    $PY -m parl.report.snapshot "${d%/}" --out "docs/results/$task/confirmatory_runs" --by-condition
+    $PY -m parl.report.snapshot "${d%/}" --out "docs/results/tasks/$task/runs" --by-condition
 done
 if grep -qs '"finished": true' "$RECHECK/summary.json"; then
     $PY -m parl.report.snapshot "$RECHECK" --out "$DEST/recheck" --by-condition
