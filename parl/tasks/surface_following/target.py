@@ -7,9 +7,9 @@ estimated path the tip has reached in contact (normal force >= contact_force) wi
 of it. Everything it reads a robot measures (the tip, the F/T reading along the tool axis) or is
 given (the path estimate), so the runtime (parl.deploy.runtime) computes it as training did.
 
-In training the task's compiled kernel computes it at every 1 ms tick (parl.tasks.surface_
-following.kernel, task.target_from = "estimate"); PathTarget is the same rule in numpy, ticked
-by the runtime at its command period. Task frame: the path runs along +x, the estimated surface's
+In training the task's compiled kernel computes it at every 1 ms tick (the task's kernel.py,
+under task.target_from = "estimate"); PathTarget is the same rule in numpy, ticked by the
+runtime at its command period. Task frame: the path runs along +x, the estimated surface's
 normal is +z (the env's estimate assumes the nominal flat plate). Lengths in nanometres for the
 progress, as the kernel keeps it, so the two agree to the nanometre.
 
