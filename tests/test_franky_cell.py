@@ -469,6 +469,28 @@ def test_surface_following_runs_on_the_cell_and_its_target_follows_the_path(cell
 
 
 @pytest.mark.long
+def test_the_transfer_check_runs_a_surface_following_policy(surface_artifacts, tmp_path, tmp_path_factory, capsys):
+    """parl.replay.transfer on a surface-following policy: the runtime on parl's own simulator from
+    the task's grid positions (its path offsets), to the episode's end; the hole's conditions
+    (tilt, the FR3 insertion trial) are refused in one line."""
+    import csv
+
+    from parl.replay.transfer import main as transfer_main
+
+    run = smoke_run("apf", tmp_path_factory.getbasetemp() / "smoke_runs", ["task=surface_following"])   # the fixture's
+    _, scripted = surface_artifacts
+    args = [str(run), "--artifact", str(scripted), "--out", str(tmp_path), "--grid", "1", "--workers", "1"]
+    assert transfer_main(args + ["--conditions", "nominal"]) == 0
+    with open(tmp_path / "trials.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 1 and rows[0]["sim_error"] == "" and float(rows[0]["sim_time"]) > 1.0, rows
+    capsys.readouterr()
+    assert transfer_main(args + ["--conditions", "nominal,tilt"]) == 2
+    err = capsys.readouterr().err
+    assert "--conditions tilt: peg-in-hole's" in err and "allows: nominal,friction_0.5" in err
+
+
+@pytest.mark.long
 def test_surface_following_deploys_through_the_cli_against_the_cell(cells, surface_artifacts, tmp_path):
     """`python -m parl.deploy.franky_cell --policy ART` builds the plate and probe of a
     surface-following export and prints its goal and tool; `parl.deploy ART ... --dry-run` with

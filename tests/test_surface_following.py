@@ -210,6 +210,23 @@ def test_the_robot_side_refuses_a_policy_trained_on_the_true_paths_target():
     assert SurfaceFollowingTask(SurfaceFollowingConfig(target_from="true_path")).state_observer is None
 
 
+def test_sim_robot_ends_its_episode_where_the_task_ends_it():
+    """SimRobot (the RobotInterface over the sim) is done when the task's kernel ends the episode
+    without a success (here: pressed past force_abort), as the env's episode is: a runtime reading
+    it afterwards would see the clock stop mid-period."""
+    from parl.deploy.sim_robot import SimRobot
+
+    r = SimRobot(SurfaceFollowingConfig(frozen_noise=True), seed=0)
+    r.reset()
+    deep = r.read_state().tip_pos - np.array([0.0, 0.0, 0.07])    # K x 50 mm past the surface > 30 N
+    for _ in range(500):
+        if r.done:
+            break
+        r.command(deep, np.zeros(3))
+    assert r.done and r.result.task_end and not r.result.success
+    assert r.read_state().wrench[2] > SurfaceFollowingConfig().force_abort
+
+
 def test_episode_keywords_are_checked():
     task = SurfaceFollowingTask()
     with pytest.raises(TypeError, match="hole_offset"):

@@ -126,7 +126,9 @@ class SimRobot:
         else:
             res = self.sim.advance(n, lambda p, v: (x_d, xdot_d), n)
         self.result = res
-        self.done = bool(res.success or res.timeout or res.sim_error)
+        # the task's own end counts too (surface following: force above force_abort, the path end
+        # reached outside the band), as it ends an env episode
+        self.done = bool(res.success or res.task_end or res.timeout or res.sim_error)
 
     def trajectory(self) -> dict:
         """The episode so far at 1 kHz (ImpedanceSim.episode_trajectory)."""

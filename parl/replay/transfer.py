@@ -85,6 +85,12 @@ TRIAL_COLUMNS = ["condition", "trial", "start_dx_mm", "start_dy_mm", "seed", "su
                  "peak_force", "peak_force_true", "completion_time", "sim_time", "sim_error"]
 
 
+def hole_conditions(conditions) -> list[str]:
+    """The conditions that need peg-in-hole's hole block: its tilt (tilt, all) and the FR3 trial,
+    whose success is the insertion's."""
+    return [c for c in conditions if c == "franky_fr3" or perturbations_of(c)["tilt_deg"]]
+
+
 def perturbations_of(condition: str) -> dict:
     """The perturbation settings of a condition name."""
     if condition not in CONDITIONS:
@@ -242,7 +248,8 @@ def run_trial(art, task, gains, p: dict, start_mm, seed: int, sorted_obs: bool =
     integration = load_spec(art)["reference"].get("integration", "update")
     sim_robot = SimRobot(task, gains, seed=seed, integration=integration)
     perturb_sim(sim_robot, p)
-    sim_robot.reset(hole_offset=-np.asarray(start_mm, float) / 1000.0)
+    # the start offset as the task's own grid position (peg-in-hole: the hole moves by -start)
+    sim_robot.reset(**sim_robot.sim.task.grid_episode(-np.asarray(start_mm, float) / 1000.0))
     if p["tilt_deg"]:
         hole = sim_robot.sim.m.body("hole")
         assert np.allclose(sim_robot.sim.d.mocap_quat[hole.mocapid[0]], sim_robot.sim.m.body_quat[hole.id])
@@ -351,6 +358,12 @@ def main(argv=None) -> int:
         print(f"parl.replay.transfer: {e}", file=sys.stderr)
         return 2
     kw = env_kwargs(cfg)
+    name = OmegaConf.select(cfg, "env.task.name", default="peg_in_hole")
+    if name != "peg_in_hole" and hole_conditions(conds):
+        print(f"parl.replay.transfer: --conditions {','.join(hole_conditions(conds))}: peg-in-hole's (the hole's "
+              f"tilt, the FR3 insertion trial); task {name!r} allows: "
+              f"{','.join(c for c in CONDITIONS if not hole_conditions([c]))}", file=sys.stderr)
+        return 2
     half = max(abs(float(x)) for x in cfg.eval.grid_mm)
     starts = grid_offsets(a.grid, half)
     jobs = [(str(art), kw["task"], kw["gains"], c, k, s, a.seed + k, a.obs_order == "sorted")
