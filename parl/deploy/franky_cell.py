@@ -171,7 +171,7 @@ def add_task_scene(sim, origin, layout: CellLayout) -> None:
     ET.SubElement(tool, "site", name="cell_ft_site", pos="0 0 0")
     body = next(b for b in src.iter("body") if b.get("name") == layout.tool_body)
     for child in body:
-        if child.tag == "site" and child.get("name") == "ft_site" or child.get("class") == "visual":
+        if (child.tag == "site" and child.get("name") == "ft_site") or child.get("class") == "visual":
             continue          # the sensor site is the cell's own; visual-only parts are left out
         child = copy.deepcopy(child)
         if child.tag == "site":
