@@ -469,25 +469,38 @@ def test_surface_following_runs_on_the_cell_and_its_target_follows_the_path(cell
 
 
 @pytest.mark.long
-def test_the_transfer_check_runs_a_surface_following_policy(surface_artifacts, tmp_path, tmp_path_factory, capsys):
-    """parl.replay.transfer on a surface-following policy: the runtime on parl's own simulator from
-    the task's grid positions (its path offsets), to the episode's end; the hole's conditions
-    (tilt, the FR3 insertion trial) are refused in one line."""
+def test_the_transfer_check_runs_a_surface_following_policy(cells, surface_artifacts, tmp_path, tmp_path_factory,
+                                                             capsys):
+    """parl.replay.transfer on a surface-following policy: the runtime on parl's own simulator and
+    on the FR3 cell from the task's grid position (its path offset), on the same episode (the
+    plate's offset, height and tilt), each judged by the task's own rule: both report its record
+    (path progress, band fractions). The hole's tilt is refused in one line."""
     import csv
 
     from parl.replay.transfer import main as transfer_main
 
+    cells.close()                                    # the FR3 trial starts its own cell
     run = smoke_run("apf", tmp_path_factory.getbasetemp() / "smoke_runs", ["task=surface_following"])   # the fixture's
     _, scripted = surface_artifacts
     args = [str(run), "--artifact", str(scripted), "--out", str(tmp_path), "--grid", "1", "--workers", "1"]
-    assert transfer_main(args + ["--conditions", "nominal"]) == 0
+    assert transfer_main(args + ["--conditions", "nominal,franky_fr3"]) == 0
     with open(tmp_path / "trials.csv") as f:
-        rows = list(csv.DictReader(f))
-    assert len(rows) == 1 and rows[0]["sim_error"] == "" and float(rows[0]["sim_time"]) > 1.0, rows
+        sim, fr3 = list(csv.DictReader(f))
+    for r in (sim, fr3):
+        assert r["sim_error"] == "" and float(r["sim_time"]) > 1.0, r
+        assert {"path_progress", "band_path_fraction", "band_time_fraction"} <= set(r), r
+    # the FR3 trial ran the kernel to the task's timeout (the smoke config's 2 s): the probe touched
+    # (band time counted), pressed into the band and progressed along the true path
+    assert float(fr3["sim_time"]) == float(sim["sim_time"]) == 2.0, (sim, fr3)
+    assert float(fr3["path_progress"]) > 0.05 and float(fr3["band_time_fraction"]) > 0.3, fr3
+    assert float(fr3["peak_force"]) > 6.0, fr3
+    with open(tmp_path / "summary.csv") as f:
+        assert [r["condition"] for r in csv.DictReader(f)] == ["nominal", "franky_fr3"]
     capsys.readouterr()
     assert transfer_main(args + ["--conditions", "nominal,tilt"]) == 2
     err = capsys.readouterr().err
-    assert "--conditions tilt: peg-in-hole's" in err and "allows: nominal,friction_0.5" in err
+    assert "--conditions tilt: not for task 'surface_following'" in err and "allows: nominal,friction_0.5" in err
+    assert "franky_fr3" in err.split("allows:")[1] and "Traceback" not in err
 
 
 @pytest.mark.long

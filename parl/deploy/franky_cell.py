@@ -224,6 +224,9 @@ class FrankySimCell:
         self.steps = 0
         self.sent_at = [(-1, 0.0)] * 4096
         self._client = None
+        # called as hook(cell, wrench) after every 1 ms physics step, in the server's thread
+        # (parl.replay.cell_trial's judge: the task's per-tick rule at training's rate)
+        self.step_hooks = []
 
     # -- lifecycle ----------------------------------------------------------------------------
     def __enter__(self) -> "FrankySimCell":
@@ -262,6 +265,8 @@ class FrankySimCell:
         with self._lock:
             self._wrench[:] = w
         self.steps += 1
+        for hook in self.step_hooks:
+            hook(self, w)
 
     def _loop(self) -> None:
         srv = self._server
@@ -338,8 +343,18 @@ class FrankySimCell:
         """Where the task's world body (the block, the plate) is now: its origin."""
         return np.array(self.d.mocap_pos[self._hole_mocap])
 
-    def set_hole(self, top) -> None:
+    def set_hole(self, top, quat=None) -> None:
+        """Move the task's world body (block, plate) to origin `top` and, if given, orientation
+        `quat` (MuJoCo's w, x, y, z; surface following's tilted plate)."""
         self.d.mocap_pos[self._hole_mocap] = np.asarray(top, float)
+        if quat is not None:
+            self.d.mocap_quat[self._hole_mocap] = np.asarray(quat, float)
+
+    def tip_twist(self) -> np.ndarray:
+        """(6,) the tool tip's linear and angular velocity in the base frame (ground truth)."""
+        res = np.zeros(6)
+        mujoco.mj_objectVelocity(self.m, self.d, mujoco.mjtObj.mjOBJ_SITE, self._tip, res, 0)
+        return np.r_[res[3:], res[:3]]           # MuJoCo gives (angular, linear)
 
     @property
     def goal(self) -> np.ndarray:

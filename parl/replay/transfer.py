@@ -21,8 +21,11 @@ two friction scales exclude each other; `nominal` = none):
   franky_fr3                  not a perturbation: the other robot. The trial runs over
                               libfranka's protocol on franky-sim's FR3 (FrankyRobot, franky's
                               Cartesian impedance; parl.deploy.franky_cell), trained on parl's
-                              Panda. Needs the [robot] extra; one trial at a time (one server on
-                              127.0.0.1), about 2.5x real time on a loaded 2-core machine.
+                              Panda, on the episode the nominal trial draws, judged by the task's
+                              own per-tick rule at 1 kHz (parl.replay.cell_trial). Peg-in-hole and
+                              surface following (the tasks the cell builds). Needs the [robot]
+                              extra; one trial at a time (one server on 127.0.0.1), about 2.5x
+                              real time on a loaded 2-core machine.
   tilt                        hole block tilted 1 degree about the world x axis (its mocap quat,
                               set through the model's body_quat, which mj_resetData copies into
                               mocap_quat each reset), rotating about the centre of the opening.
@@ -43,7 +46,9 @@ Observation order: runs trained before commit ba2bd80 (e.g. one started before 1
 (`SortedObsPolicy`). Without it such a policy gets permuted inputs and fails everywhere.
 
 Per trial: final distance (m), peak force (N, the measured force with Table I noise, without the
-injected bias; peak_force_true: noise-free), completion time (s, NaN unless successful), success. A command the runtime's SafetyLimits reject
+injected bias; peak_force_true: noise-free), completion time (s, NaN unless successful), success,
+and the task's own record (Task.episode_record: surface following's path_progress,
+band_path_fraction, band_time_fraction; none for peg-in-hole). A command the runtime's SafetyLimits reject
 ends the trial as a failure ("safety stop" in sim_error), as a real adapter would stop the robot.
 Outputs under --out (default <run dir>/transfer): trials.csv, summary.csv (per-condition success
 rate and means) and summary.md (markdown tables), also printed.
@@ -65,12 +70,13 @@ from omegaconf import OmegaConf
 
 from parl import code_trust
 from parl.config import env_kwargs, upgrade_config
-from parl.deploy.franky_cell import FrankySimCell
-from parl.deploy.robot import RobotState, SafetyStop
+from parl.deploy.franky_cell import LAYOUTS
+from parl.deploy.robot import RobotState
 from parl.deploy.runtime import PolicyRuntime, load_spec, run_robot_episode
 from parl.deploy.sim_robot import SimRobot
 from parl.evaluation.registry import aggregate, episode_metrics
 from parl.export import export
+from parl.replay.cell_trial import run_franky_trial, task_record
 from parl.report.best import best_run_dir
 from parl.report.load import ReportError
 from parl.training.checkpoint import read_checkpoint
@@ -85,10 +91,13 @@ TRIAL_COLUMNS = ["condition", "trial", "start_dx_mm", "start_dy_mm", "seed", "su
                  "peak_force", "peak_force_true", "completion_time", "sim_time", "sim_error"]
 
 
-def hole_conditions(conditions) -> list[str]:
-    """The conditions that need peg-in-hole's hole block: its tilt (tilt, all) and the FR3 trial,
-    whose success is the insertion's."""
-    return [c for c in conditions if c == "franky_fr3" or perturbations_of(c)["tilt_deg"]]
+def refused_conditions(conditions, task_name: str) -> list[str]:
+    """The conditions task `task_name` cannot run: the hole block's tilt (tilt, all) on a task
+    other than peg-in-hole; the FR3 trial on a task the franky-sim cell does not build
+    (parl.deploy.franky_cell.LAYOUTS)."""
+    return [c for c in conditions
+            if (c == "franky_fr3" and task_name not in LAYOUTS)
+            or (task_name != "peg_in_hole" and perturbations_of(c)["tilt_deg"])]
 
 
 def perturbations_of(condition: str) -> dict:
@@ -186,63 +195,10 @@ class SortedObsPolicy:
         return self.policy(obs[..., self.perm])
 
 
-def run_franky_trial(art, task, gains, start_mm, seed: int, sorted_obs: bool = False) -> dict:
-    """One trial on franky-sim's FR3 over the protocol (parl.deploy.franky_cell): the hole moved
-    by -start as in the SimRobot trials, the same goal-estimate error as SimRobot's trial with this
-    seed, the cell's own bounds (FrankySimCell.safety), success as the task defines it (tip within
-    success_depth_tol / success_lateral_tol of the true goal, held success_hold) from the
-    simulator's tip, forces from the cell's F/T sensor (noise-free: peak_force = peak_force_true),
-    metrics at the 100 Hz command rate (SimRobot trials: 1 kHz)."""
-    ref = SimRobot(task, gains, seed=seed)                 # the paired trial's goal-estimate error
-    ref.reset(hole_offset=-np.asarray(start_mm, float) / 1000.0)
-    est_err = ref.goal_hat - ref.sim.goal
-    with FrankySimCell(task=task) as cell:   # the block and start of the policy's task
-        top = cell.nominal_hole_top - np.r_[np.asarray(start_mm, float) / 1000.0, 0.0]
-        cell.set_hole(top)
-        goal = top - np.array([0.0, 0.0, task.goal_depth])
-        rt = PolicyRuntime(art, goal + est_err, safety=cell.safety(), workspace_origin=cell.nominal_hole_top)
-        if sorted_obs:
-            rt.policy = SortedObsPolicy(rt.policy, rt.obs_keys, rt.obs_dims)
-        robot = cell.connect(rt.nominal_gains)
-        robot.start()
-        robot.move_to(cell.start_tip(task.start_height), speed=0.03)
-        rt.reset()
-        held = {"n": 0, "since": None, "t0": None}
-        hold_ticks = int(round(task.success_hold / rt.period))
-        orig = robot.read_state
-
-        def read():
-            s = orig()
-            held["t0"] = s.time if held["t0"] is None else held["t0"]
-            tip = cell.tip_pos()
-            ok = (abs(tip[2] - goal[2]) <= task.success_depth_tol
-                  and np.linalg.norm(tip[:2] - goal[:2]) <= task.success_lateral_tol)
-            held["n"] = held["n"] + 1 if ok else 0
-            held["since"] = (held["since"] or s.time) if ok else None
-            return s
-
-        robot.read_state = read
-        stop = ""
-        try:
-            log = run_robot_episode(robot, rt, int(round(task.timeout / rt.period)),
-                                    done=lambda: held["n"] >= hold_ticks)
-        except SafetyStop as e:
-            stop, log = f"safety stop: {e}", e.log
-        robot.read_state = orig
-        robot.hold()
-        tip = cell.tip_pos()
-    success = held["n"] >= hold_ticks and not stop
-    force = float(np.linalg.norm(log["wrench"][:, :3], axis=1).max()) if len(log["time"]) else math.nan
-    return {"seed": seed, "success": int(success), "final_distance": float(np.linalg.norm(tip - goal)),
-            "peak_force": force, "peak_force_true": force,
-            "completion_time": round(held["since"] - held["t0"], 3) if success else math.nan,
-            "sim_time": round(float(log["time"][-1] - log["time"][0]) + rt.period, 3) if len(log["time"]) else 0.0,
-            "sim_error": stop}
-
-
 def run_trial(art, task, gains, p: dict, start_mm, seed: int, sorted_obs: bool = False) -> dict:
     if p.get("robot") == "franky_fr3":
-        return run_franky_trial(art, task, gains, start_mm, seed, sorted_obs)
+        wrap = (lambda rt: SortedObsPolicy(rt.policy, rt.obs_keys, rt.obs_dims)) if sorted_obs else None
+        return run_franky_trial(art, task, gains, start_mm, seed, wrap)
 
     # the robot follows the policy's target integration rule (policy.json reference.integration)
     integration = load_spec(art)["reference"].get("integration", "update")
@@ -273,7 +229,7 @@ def run_trial(art, task, gains, p: dict, start_mm, seed: int, sorted_obs: bool =
     return {"seed": seed, "success": int(mtr["success"]), "final_distance": mtr["final_distance"],
             "peak_force": mtr["peak_force"], "peak_force_true": mtr["peak_force_true"],
             "completion_time": mtr["completion_time"], "sim_time": round(s.tick * s.dt, 3),
-            "sim_error": stop or sim_robot.result.sim_error}
+            "sim_error": stop or sim_robot.result.sim_error, **task_record(s.task)}
 
 
 def _job(args):
@@ -287,11 +243,14 @@ def summarize(rows: list[dict], conditions) -> list[dict]:
     """One row per condition: its trials aggregated as an evaluation is (parl.evaluation.metrics.
     aggregate: means over all trials, completion time over the successful ones)."""
     out = []
+    extra = [k for k in (rows[0] if rows else {}) if k not in TRIAL_COLUMNS]   # the task's record
     for c in conditions:
-        agg = aggregate(r for r in rows if r["condition"] == c)
+        rs = [r for r in rows if r["condition"] == c]
+        agg = aggregate(rs)
         out.append({"condition": c, "trials": agg["n_episodes"], "success_rate": agg["success_rate"],
                     "final_distance_mm": 1000 * agg["final_distance"], "peak_force": agg["peak_force"],
-                    "completion_time": agg["completion_time"]})
+                    "completion_time": agg["completion_time"],
+                    **{k: float(np.mean([r[k] for r in rs])) for k in extra}})
     return out
 
 
@@ -310,7 +269,8 @@ def markdown(rows: list[dict], summary: list[dict]) -> str:
     return ("## Per condition\n\n" + table(summary, list(summary[0])) + "\n\n"
             "(final_distance_mm, peak_force in N and completion_time in s are means; completion time over successes)\n\n"
             "## Per trial\n\n" + table(per, ["condition", "trial", "start_dx_mm", "start_dy_mm", "success",
-                                           "final_distance_mm", "peak_force", "completion_time", "sim_error"]) + "\n")
+                                           "final_distance_mm", "peak_force", "completion_time"]
+                                         + [k for k in rows[0] if k not in TRIAL_COLUMNS] + ["sim_error"]) + "\n")
 
 
 def main(argv=None) -> int:
@@ -359,10 +319,11 @@ def main(argv=None) -> int:
         return 2
     kw = env_kwargs(cfg)
     name = OmegaConf.select(cfg, "env.task.name", default="peg_in_hole")
-    if name != "peg_in_hole" and hole_conditions(conds):
-        print(f"parl.replay.transfer: --conditions {','.join(hole_conditions(conds))}: peg-in-hole's (the hole's "
-              f"tilt, the FR3 insertion trial); task {name!r} allows: "
-              f"{','.join(c for c in CONDITIONS if not hole_conditions([c]))}", file=sys.stderr)
+    refused = refused_conditions(conds, name)
+    if refused:
+        print(f"parl.replay.transfer: --conditions {','.join(refused)}: not for task {name!r} (the hole's tilt is "
+              f"peg-in-hole's; the FR3 cell builds {' and '.join(LAYOUTS)}); it allows: "
+              f"{','.join(c for c in CONDITIONS if not refused_conditions([c], name))}", file=sys.stderr)
         return 2
     half = max(abs(float(x)) for x in cfg.eval.grid_mm)
     starts = grid_offsets(a.grid, half)
@@ -379,7 +340,9 @@ def main(argv=None) -> int:
     rows += [_job(j) for j in on_cell]
     summary = summarize(rows, conds)
     out.mkdir(parents=True, exist_ok=True)
-    for name, rs, cols in (("trials.csv", rows, TRIAL_COLUMNS), ("summary.csv", summary, list(summary[0]))):
+    # the task's own record (surface following: progress, band fractions) after the common columns
+    columns = TRIAL_COLUMNS + [k for k in rows[0] if k not in TRIAL_COLUMNS]
+    for name, rs, cols in (("trials.csv", rows, columns), ("summary.csv", summary, list(summary[0]))):
         with open(out / name, "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=cols)
             w.writeheader()
