@@ -580,3 +580,44 @@ def test_the_readmes_simulated_cell_commands_run_as_printed(cells, smoke_artifac
         cell.send_signal(signal.SIGTERM)
         rc = cell.wait(timeout=60)
     assert rc == 0, cell.stderr.read()[-2000:]
+
+
+# -- the FR3's joint friction: what it does to a static hold and a press ---------------------------
+@pytest.mark.long
+def test_the_fr3s_joint_friction_holds_the_tip_off_the_reference_and_adds_normal_force(cells):
+    """franky-sim's FR3 MJCF gives its joints Coulomb friction (frictionloss up to 1.137 N m; parl's
+    Panda has none). At the policies' K = 1000 N/m it holds the probe millimetres off a reference in
+    free space and presses harder than K * depth on the plate (measured 2.98 mm and 10.07 N for
+    8 N at the surface cell's start); with the friction removed (joint_friction=0) both come back:
+    the error under 0.5 mm, the force within 0.5 N of K * depth. The scale is checked."""
+    from parl.tasks.surface_following.rules import SurfaceFollowingConfig
+
+    cells.close()
+    K, D = np.full(3, 1000.0), np.full(3, 2 * np.sqrt(3000.0))
+    found = {}
+    for scale in (1.0, 0.0):
+        with FrankySimCell(task=SurfaceFollowingConfig(), joint_friction=scale) as c:
+            assert (c.m.dof_frictionloss.max() > 1.0) == (scale == 1.0)
+            robot = c.connect((K, D))
+            robot.start()
+            free = c.nominal_origin + np.array([0.0, 0.0, 0.01])
+            robot.move_to(free, speed=0.03)
+
+            def hold(x, n=200):
+                tips, fz = [], []
+                for _ in range(n):
+                    robot.read_state()
+                    robot.command(x, np.zeros(3))
+                    tips.append(c.tip_pos())
+                    fz.append(c.wrench()[2])
+                return np.mean(tips[-50:], axis=0), float(np.mean(fz[-50:]))
+
+            tip, _ = hold(free)
+            _, f_n = hold(c.nominal_origin - np.array([0.0, 0.0, 0.008]))
+            robot.hold()
+            found[scale] = (float(np.linalg.norm(free - tip)), f_n)
+    (err_f, force_f), (err_0, force_0) = found[1.0], found[0.0]
+    assert err_f > 1.5e-3 and force_f > 9.0, found          # the friction's offset and extra force
+    assert err_0 < 0.5e-3 and abs(force_0 - 8.0) < 0.5, found
+    with pytest.raises(ValueError, match="joint_friction=-1"):
+        FrankySimCell(joint_friction=-1)

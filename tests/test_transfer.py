@@ -85,7 +85,10 @@ def test_conditions_and_wrappers():
     assert p == {"friction": 1.5, "ft_bias": 0.5, "latency_ticks": 1, "tilt_deg": 1.0, "robot": "sim"}
     nominal = {"friction": 1.0, "ft_bias": 0.0, "latency_ticks": 0, "tilt_deg": 0.0, "robot": "sim"}
     assert transfer.perturbations_of("nominal") == nominal
-    assert transfer.perturbations_of("franky_fr3") == {**nominal, "robot": "franky_fr3"}   # the other robot, unperturbed
+    # the other robot, unperturbed; and the same with its joint friction removed
+    assert transfer.perturbations_of("franky_fr3") == {**nominal, "robot": "franky_fr3", "joint_friction": 1.0}
+    assert transfer.perturbations_of("franky_fr3_frictionless") == {**nominal, "robot": "franky_fr3",
+                                                                    "joint_friction": 0.0}
 
     class Fake:
         def __init__(self):

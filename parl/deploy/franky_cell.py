@@ -199,9 +199,13 @@ class FrankySimCell:
     task config whose world and start the cell has: a peg-in-hole TaskConfig (the paper's by
     default: its block) or a SurfaceFollowingConfig (its plate and probe). hole_top: where the
     task frame's origin goes (peg-in-hole: the hole top; surface following: the plate top's centre),
-    default: the episode's start tip right below the FR3's default pose's tool tip."""
+    default: the episode's start tip right below the FR3's default pose's tool tip. joint_friction:
+    a scale of the FR3 model's joint Coulomb friction (1: as franky-sim models it; 0: none, as on
+    parl's Panda -- a diagnostic)."""
 
-    def __init__(self, hole_top=None, realtime: bool | float = True, task=None):
+    def __init__(self, hole_top=None, realtime: bool | float = True, task=None, joint_friction: float = 1.0):
+        if not 0.0 <= float(joint_friction) <= 10.0:
+            raise ValueError(f"joint_friction={joint_friction}: allowed: 0 to 10 (a scale of the FR3's joint friction)")
         import franky_sim
         from franky_sim.mujoco_simulator import MujocoSimulator
 
@@ -214,6 +218,7 @@ class FrankySimCell:
         self._sim = MujocoSimulator(enable_visualization=False)
         self._sim.init()
         self.robot_model = self._sim.add_robot()
+        self.joint_friction = float(joint_friction)
         self._hole_top0 = None if hole_top is None else np.asarray(hole_top, float)
         self._server = None
         self._lock = threading.Lock()
@@ -245,6 +250,9 @@ class FrankySimCell:
         self._server.init()          # builds and starts the MuJoCo model
         m, d = self._sim.model, self._sim.data
         self.m, self.d = m, d
+        # franky-sim's FR3 MJCF gives every joint Coulomb friction (frictionloss 0.25-1.14 N m;
+        # parl's Panda has none): at K = 1000 N/m it holds the tip 2-3 mm off the reference
+        m.dof_frictionloss[:] *= self.joint_friction
         self._tip = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "cell_tool_tip")
         peg = m.body("cell_tool").id
         site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "cell_ft_site")

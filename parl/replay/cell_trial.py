@@ -78,13 +78,14 @@ def twin_episode(task, gains, start_mm, seed: int) -> SimRobot:
     return ref
 
 
-def run_franky_trial(art, task, gains, start_mm, seed: int, wrap_policy=None) -> dict:
+def run_franky_trial(art, task, gains, start_mm, seed: int, wrap_policy=None, joint_friction: float = 1.0) -> dict:
     """One trial of the exported policy `art` on the FR3 cell (module docstring); wrap_policy:
-    optional callable(runtime) -> policy replacing runtime.policy (SortedObsPolicy)."""
+    optional callable(runtime) -> policy replacing runtime.policy (SortedObsPolicy);
+    joint_friction: FrankySimCell's scale of the FR3's joint friction."""
     ref = twin_episode(task, gains, start_mm, seed)
     t = ref.sim.task
     world = ref.sim.m.body(cell_layout(task).world_body).mocapid[0]
-    with FrankySimCell(task=task) as cell:
+    with FrankySimCell(task=task, joint_friction=joint_friction) as cell:
         to_cell = cell.nominal_origin - np.asarray(t.frame_origin, float)
         cell.set_hole(ref.sim.d.mocap_pos[world] + to_cell, ref.sim.d.mocap_quat[world])
         rt = PolicyRuntime(art, ref.goal_hat + to_cell, safety=cell.safety(), workspace_origin=cell.nominal_origin)

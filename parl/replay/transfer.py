@@ -26,6 +26,10 @@ two friction scales exclude each other; `nominal` = none):
                               surface following (the tasks the cell builds). Needs the [robot]
                               extra; one trial at a time (one server on 127.0.0.1), about 2.5x
                               real time on a loaded 2-core machine.
+  franky_fr3_frictionless     franky_fr3 with the FR3 model's joint Coulomb friction removed
+                              (frictionloss 0.25-1.14 N m per joint in franky-sim's MJCF; parl's
+                              Panda has none): a diagnostic that isolates the friction's share
+                              of the transfer gap.
   tilt                        hole block tilted 1 degree about the world x axis (its mocap quat,
                               set through the model's body_quat, which mj_resetData copies into
                               mocap_quat each reset), rotating about the centre of the opening.
@@ -84,7 +88,9 @@ from parl.training.checkpoint import read_checkpoint
 PERTURBATIONS = ("friction_0.5", "friction_1.5", "ft_bias", "latency", "tilt")
 # franky_fr3: the other robot -- the same trial over libfranka's protocol on franky-sim's FR3
 # (parl.deploy.franky_cell, run_franky_trial); not part of `all` (it replaces the simulator).
-CONDITIONS = ("nominal",) + PERTURBATIONS + ("all", "franky_fr3")
+# franky_fr3_frictionless: the same with the FR3 model's joint friction removed (a diagnostic).
+FR3_CONDITIONS = {"franky_fr3": 1.0, "franky_fr3_frictionless": 0.0}     # -> the joint friction scale
+CONDITIONS = ("nominal",) + PERTURBATIONS + ("all",) + tuple(FR3_CONDITIONS)
 FT_BIAS_N = 0.5
 TILT_DEG = 1.0
 TRIAL_COLUMNS = ["condition", "trial", "start_dx_mm", "start_dy_mm", "seed", "success", "final_distance",
@@ -96,7 +102,7 @@ def refused_conditions(conditions, task_name: str) -> list[str]:
     other than peg-in-hole; the FR3 trial on a task the franky-sim cell does not build
     (parl.deploy.franky_cell.LAYOUTS)."""
     return [c for c in conditions
-            if (c == "franky_fr3" and task_name not in LAYOUTS)
+            if (c in FR3_CONDITIONS and task_name not in LAYOUTS)
             or (task_name != "peg_in_hole" and perturbations_of(c)["tilt_deg"])]
 
 
@@ -104,9 +110,12 @@ def perturbations_of(condition: str) -> dict:
     """The perturbation settings of a condition name."""
     if condition not in CONDITIONS:
         raise ValueError(f"condition {condition!r}: allowed: {', '.join(CONDITIONS)}")
-    names = PERTURBATIONS if condition == "all" else (() if condition in ("nominal", "franky_fr3") else (condition,))
+    names = PERTURBATIONS if condition == "all" else (() if condition == "nominal" or condition in FR3_CONDITIONS
+                                                      else (condition,))
     p = {"friction": 1.0, "ft_bias": 0.0, "latency_ticks": 0, "tilt_deg": 0.0,
-         "robot": "franky_fr3" if condition == "franky_fr3" else "sim"}
+         "robot": "franky_fr3" if condition in FR3_CONDITIONS else "sim"}
+    if condition in FR3_CONDITIONS:
+        p["joint_friction"] = FR3_CONDITIONS[condition]
     for n in names:
         if n.startswith("friction_"):
             # `all` cannot have both friction scales: it takes x1.5 (more friction, more jamming).
@@ -198,7 +207,7 @@ class SortedObsPolicy:
 def run_trial(art, task, gains, p: dict, start_mm, seed: int, sorted_obs: bool = False) -> dict:
     if p.get("robot") == "franky_fr3":
         wrap = (lambda rt: SortedObsPolicy(rt.policy, rt.obs_keys, rt.obs_dims)) if sorted_obs else None
-        return run_franky_trial(art, task, gains, start_mm, seed, wrap)
+        return run_franky_trial(art, task, gains, start_mm, seed, wrap, joint_friction=p["joint_friction"])
 
     # the robot follows the policy's target integration rule (policy.json reference.integration)
     integration = load_spec(art)["reference"].get("integration", "update")
@@ -330,8 +339,8 @@ def main(argv=None) -> int:
     jobs = [(str(art), kw["task"], kw["gains"], c, k, s, a.seed + k, a.obs_order == "sorted")
             for c in conds for k, s in enumerate(starts)]
     t0 = time.perf_counter()
-    on_cell = [j for j in jobs if j[3] == "franky_fr3"]    # one franky-sim server at a time: serial
-    jobs = [j for j in jobs if j[3] != "franky_fr3"]
+    on_cell = [j for j in jobs if j[3] in FR3_CONDITIONS]    # one franky-sim server at a time: serial
+    jobs = [j for j in jobs if j[3] not in FR3_CONDITIONS]
     if a.workers > 1 and jobs:
         with mp.get_context("spawn").Pool(a.workers) as pool:
             rows = pool.map(_job, jobs, chunksize=1)
