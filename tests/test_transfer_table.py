@@ -43,3 +43,21 @@ def test_sweep_dir_source_and_bad_input(tmp_path, capsys):
     assert "given twice" in capsys.readouterr().err
     assert main([f"apf={tmp_path / 'missing'}", "--out", str(tmp_path / "p")]) == 2
     assert "summary.csv" in capsys.readouterr().err
+
+
+def test_a_tasks_record_is_carried_into_the_table(tmp_path):
+    """summary.csv columns beyond the common ones (surface following's band fractions) reach the
+    csv and the markdown cells; a table without them is unchanged (the test above)."""
+    d = tmp_path / "sf"
+    d.mkdir()
+    (d / "summary.csv").write_text(
+        "condition,trials,success_rate,final_distance_mm,peak_force,completion_time,path_progress,band_path_fraction\n"
+        "nominal,9,0.8889,8.967,13.47,6.042,0.9755,0.935\n"
+        "franky_fr3,9,0.1111,19.42,15.87,7.03,0.4526,0.3663\n")
+    (d / "trials.csv").write_text("condition,trial,sim_error\nnominal,0,\nfranky_fr3,0,\n")
+    assert main([f"apf={d}", "--out", str(tmp_path / "out")]) == 0
+    rows = list(csv.DictReader(open(tmp_path / "out/transfer_table.csv")))
+    assert [r["band_path_fraction"] for r in rows] == ["0.935", "0.366"]
+    md = (tmp_path / "out/transfer_table.md").read_text()
+    assert "| franky_fr3 | 1/9, 19.4 mm, 15.9 N, path progress 0.45, band path fraction 0.37 |" in md
+    assert "the means of the task's record (path_progress, band_path_fraction)" in md

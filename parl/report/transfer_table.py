@@ -21,6 +21,9 @@ from parl.report.load import label
 
 COLUMNS = ["method", "condition", "success", "trials", "final_distance_mm", "peak_force_N", "completion_s",
            "safety_stops"]
+# summary.csv's common columns; any other is the task's own record (surface following's
+# path_progress, band_path_fraction, band_time_fraction: means over the trials), carried over
+SUMMARY_COMMON = ("condition", "trials", "success_rate", "final_distance_mm", "peak_force", "completion_time")
 
 
 class TransferTableError(ValueError):
@@ -66,7 +69,8 @@ def method_rows(method: str, d: Path) -> list[dict]:
                         "final_distance_mm": round(float(s["final_distance_mm"]), 1),
                         "peak_force_N": round(float(s["peak_force"]), 1),
                         "completion_s": "" if math.isnan(done) else round(done, 2),
-                        "safety_stops": sum(1 for t in trials if t["condition"] == c and t.get("sim_error", "").strip())})
+                        "safety_stops": sum(1 for t in trials if t["condition"] == c and t.get("sim_error", "").strip()),
+                        **{k: round(float(v), 3) for k, v in s.items() if k not in SUMMARY_COMMON}})
         except (KeyError, ValueError) as e:
             raise TransferTableError(f"{d / 'summary.csv'}: malformed row {s} ({e})") from None
     return out
@@ -74,7 +78,8 @@ def method_rows(method: str, d: Path) -> list[dict]:
 
 def cell(r: dict) -> str:
     stops = f", {r['safety_stops']} stops" if r["safety_stops"] else ""
-    return f"{r['success']}/{r['trials']}, {r['final_distance_mm']:.1f} mm, {r['peak_force_N']:.1f} N{stops}"
+    record = "".join(f", {k.replace('_', ' ')} {v:.2f}" for k, v in r.items() if k not in COLUMNS)
+    return f"{r['success']}/{r['trials']}, {r['final_distance_mm']:.1f} mm, {r['peak_force_N']:.1f} N{record}{stops}"
 
 
 def markdown(rows: list[dict]) -> str:
@@ -84,7 +89,9 @@ def markdown(rows: list[dict]) -> str:
     lines = ["| condition | " + " | ".join(label(m) for m in methods) + " |", "|" + "---|" * (len(methods) + 1)]
     for c in conds:
         lines.append(f"| {c} | " + " | ".join(cell(by[m, c]) if (m, c) in by else "-" for m in methods) + " |")
-    return ("\n".join(lines) + "\n\nCells: successes/trials, mean final distance, mean peak force, "
+    record = list(dict.fromkeys(k for r in rows for k in r if k not in COLUMNS))
+    told = f", the means of the task's record ({', '.join(record)})" if record else ""
+    return ("\n".join(lines) + f"\n\nCells: successes/trials, mean final distance, mean peak force{told}, "
             "safety stops (trials ended by the runtime's bounds or the simulator's guards).\n")
 
 
@@ -100,7 +107,7 @@ def main(argv=None) -> int:
         return 2
     a.out.mkdir(parents=True, exist_ok=True)
     with open(a.out / "transfer_table.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w = csv.DictWriter(f, fieldnames=COLUMNS + list(dict.fromkeys(k for r in rows for k in r if k not in COLUMNS)))
         w.writeheader()
         w.writerows(rows)
     md = markdown(rows)
