@@ -93,3 +93,15 @@ def test_off_the_path_laterally_nothing_counts():
         cell.tip = p0 + s * u + side + TO_CELL
         judge(cell, np.array([0.0, 0.0, 8.0, 0, 0, 0]))
     assert task_record(t)["path_progress"] == 0.0
+
+
+def test_the_judge_ends_the_episode_at_the_tasks_timeout_in_physics_steps():
+    """However many commands the client gets through, the episode lasts the task's timeout of the
+    robot's physics steps, as in training."""
+    t, judge = judge_of(dataclasses.replace(TaskConfig(), timeout=0.2, success_hold=0.1))
+    cell = StandInCell()
+    cell.tip = t.goal + TO_CELL + np.array([0.0, 0.0, 0.05])     # far above the goal: no verdict
+    judge.start()
+    for _ in range(300):
+        judge(cell, np.zeros(6))
+    assert judge.verdict == KERNEL_RUN and judge.done and judge.ticks == 200

@@ -36,12 +36,15 @@ class KernelJudge:
 
     task: the parl Task of the paired SimRobot's reset (its kernel_params and kernel_state are
     this episode's; the judge advances them). to_task: (3,) added to a cell position to give
-    parl's world position. Idle until start(); after a verdict other than KERNEL_RUN it stops."""
+    parl's world position. Idle until start(); it stops after a verdict other than KERNEL_RUN or
+    at the task's timeout in physics steps (the episode's length is the robot's time, as in
+    training, however many commands a loaded client gets through in it)."""
 
     def __init__(self, task, to_task: np.ndarray, dt: float):
         self.task = task
         self.to_task = np.asarray(to_task, dtype=np.float64)
         self.dt = float(dt)
+        self.max_ticks = int(round(task.timeout / self.dt))
         self.running = False
         self.verdict = KERNEL_RUN
         self.ticks = 0
@@ -55,7 +58,7 @@ class KernelJudge:
         self.running = True
 
     def __call__(self, cell: FrankySimCell, wrench: np.ndarray) -> None:
-        if not self.running or self.verdict != KERNEL_RUN:
+        if not self.running or self.done:
             return
         self.tip = np.ascontiguousarray(cell.tip_pos() + self.to_task)
         w = np.ascontiguousarray(wrench, dtype=np.float64)
@@ -67,7 +70,8 @@ class KernelJudge:
 
     @property
     def done(self) -> bool:
-        return self.verdict != KERNEL_RUN
+        """A verdict, or the timeout reached."""
+        return self.verdict != KERNEL_RUN or self.ticks >= self.max_ticks
 
 
 def twin_episode(task, gains, start_mm, seed: int) -> SimRobot:
@@ -100,7 +104,8 @@ def run_franky_trial(art, task, gains, start_mm, seed: int, wrap_policy=None, jo
         judge.start()
         stop = ""
         try:
-            log = run_robot_episode(robot, rt, int(round(t.timeout / rt.period)), done=lambda: judge.done)
+            # the judge ends the episode at the timeout; the command count only bounds a stalled robot
+            log = run_robot_episode(robot, rt, 2 * int(round(t.timeout / rt.period)), done=lambda: judge.done)
         except SafetyStop as e:
             stop, log = f"safety stop: {e}", e.log
         judge.running = False
