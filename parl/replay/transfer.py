@@ -248,11 +248,16 @@ def _job(args):
     return {"condition": cond, "trial": k, "start_dx_mm": start[0], "start_dy_mm": start[1], **r}
 
 
+def record_columns(rows: list[dict]) -> list[str]:
+    """The trials' columns beyond TRIAL_COLUMNS: the task's own record (Task.episode_record)."""
+    return [k for k in (rows[0] if rows else {}) if k not in TRIAL_COLUMNS]
+
+
 def summarize(rows: list[dict], conditions) -> list[dict]:
     """One row per condition: its trials aggregated as an evaluation is (parl.evaluation.metrics.
     aggregate: means over all trials, completion time over the successful ones)."""
     out = []
-    extra = [k for k in (rows[0] if rows else {}) if k not in TRIAL_COLUMNS]   # the task's record
+    extra = record_columns(rows)
     for c in conditions:
         rs = [r for r in rows if r["condition"] == c]
         agg = aggregate(rs)
@@ -279,7 +284,7 @@ def markdown(rows: list[dict], summary: list[dict]) -> str:
             "(final_distance_mm, peak_force in N and completion_time in s are means; completion time over successes)\n\n"
             "## Per trial\n\n" + table(per, ["condition", "trial", "start_dx_mm", "start_dy_mm", "success",
                                            "final_distance_mm", "peak_force", "completion_time"]
-                                         + [k for k in rows[0] if k not in TRIAL_COLUMNS] + ["sim_error"]) + "\n")
+                                         + record_columns(rows) + ["sim_error"]) + "\n")
 
 
 def main(argv=None) -> int:
@@ -350,7 +355,7 @@ def main(argv=None) -> int:
     summary = summarize(rows, conds)
     out.mkdir(parents=True, exist_ok=True)
     # the task's own record (surface following: progress, band fractions) after the common columns
-    columns = TRIAL_COLUMNS + [k for k in rows[0] if k not in TRIAL_COLUMNS]
+    columns = TRIAL_COLUMNS + record_columns(rows)
     for name, rs, cols in (("trials.csv", rows, columns), ("summary.csv", summary, list(summary[0]))):
         with open(out / name, "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=cols)

@@ -76,6 +76,11 @@ def method_rows(method: str, d: Path) -> list[dict]:
     return out
 
 
+def record_keys(rows: list[dict]) -> list[str]:
+    """The task's record columns the rows carry, in first-seen order."""
+    return list(dict.fromkeys(k for r in rows for k in r if k not in COLUMNS))
+
+
 def cell(r: dict) -> str:
     stops = f", {r['safety_stops']} stops" if r["safety_stops"] else ""
     record = "".join(f", {k.replace('_', ' ')} {v:.2f}" for k, v in r.items() if k not in COLUMNS)
@@ -89,7 +94,7 @@ def markdown(rows: list[dict]) -> str:
     lines = ["| condition | " + " | ".join(label(m) for m in methods) + " |", "|" + "---|" * (len(methods) + 1)]
     for c in conds:
         lines.append(f"| {c} | " + " | ".join(cell(by[m, c]) if (m, c) in by else "-" for m in methods) + " |")
-    record = list(dict.fromkeys(k for r in rows for k in r if k not in COLUMNS))
+    record = record_keys(rows)
     told = f", the means of the task's record ({', '.join(record)})" if record else ""
     return ("\n".join(lines) + f"\n\nCells: successes/trials, mean final distance, mean peak force{told}, "
             "safety stops (trials ended by the runtime's bounds or the simulator's guards).\n")
@@ -107,7 +112,7 @@ def main(argv=None) -> int:
         return 2
     a.out.mkdir(parents=True, exist_ok=True)
     with open(a.out / "transfer_table.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS + list(dict.fromkeys(k for r in rows for k in r if k not in COLUMNS)))
+        w = csv.DictWriter(f, fieldnames=COLUMNS + record_keys(rows))
         w.writeheader()
         w.writerows(rows)
     md = markdown(rows)
