@@ -53,7 +53,13 @@ def test_the_page_reads_a_task_against_itself(tmp_path):
     assert p.returncode == 0, p.stderr[-2000:]
     page = (out / "README.md").read_text()
     assert "## peg_in_hole\n" in page and "## copy\n" in page and "Runs trained on: test CPU." in page
-    assert page.count("| PA-RL | 3 |") == 2 and (out / "cross_task.png").stat().st_size > 0
+    # each task's method table and learning-curve table
+    assert page.count("| PA-RL | 3 |") == 4 and (out / "cross_task.png").stat().st_size > 0
+    curves = pd.read_csv(out / "learning_curves.csv")
+    assert set(curves["task"]) == {"peg_in_hole", "copy"} and set(curves["condition"]) == {"apf", "vices"}
+    by = {t: g.drop(columns="task").reset_index(drop=True) for t, g in curves.groupby("task")}
+    pd.testing.assert_frame_equal(by["peg_in_hole"], by["copy"])
+    assert (out / "learning_curves.png").stat().st_size > 0
     q = pd.read_csv(out / "questions.csv")
     assert len(q) == 2 * len(QUESTIONS) and list(q["task"].unique()) == ["peg_in_hole", "copy"]
     ref, copy = q[q["task"] == "peg_in_hole"].reset_index(), q[q["task"] == "copy"].reset_index()
@@ -84,6 +90,6 @@ def test_the_committed_task_pages_rebuild_from_their_committed_runs(tmp_path):
                        env={**os.environ, "OUT": str(tmp_path), "PY": sys.executable})
     assert p.returncode == 0, p.stderr[-2000:]
     committed = ROOT / "docs" / "results" / "tasks"
-    for name in ("README.md", "questions.csv", "surface_following/README.md", "surface_following/claims.csv",
+    for name in ("README.md", "questions.csv", "learning_curves.csv", "surface_following/README.md", "surface_following/claims.csv",
                  "peg_in_hole_tight/README.md", "peg_in_hole_tight/runs.csv"):
         assert (tmp_path / name).read_bytes() == (committed / name).read_bytes(), name

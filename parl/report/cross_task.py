@@ -15,7 +15,9 @@ statistics (interval, permutation p over seeds, label established / suggestive /
 conclusion of the reference task (its label established or suggestive) *holds* on a task whose
 difference is established with the same sign, *reverses* where it is established with the
 opposite sign, and stays *open* otherwise; a question without a conclusion on the reference task
-has none to carry. Writes README.md, cross_task.png and questions.csv (every figure unrounded).
+has none to carry. Per task also its learning curves and what they say of the budget
+(parl.report.learning_budget). Writes README.md, cross_task.png, questions.csv (every figure
+unrounded), learning_curves.png and learning_curves.csv.
 """
 from __future__ import annotations
 
@@ -30,6 +32,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from parl.report import heldout as H
+from parl.report import learning_budget as LB
 from parl.report.load import ReportError, label
 from parl.report.statistics import Bootstrap, Evidence, evidence, interval
 
@@ -151,7 +154,7 @@ def figure(tasks: list[tuple[str, pd.DataFrame, pd.DataFrame]], bs: Bootstrap) -
     return fig
 
 
-def page(tasks, facts: list[str], rows: list, bs: Bootstrap, cpu: str | None) -> str:
+def page(tasks, facts: list[str], budgets: list[dict], rows: list, bs: Bootstrap, cpu: str | None) -> str:
     parts = ["# The interfaces across tasks", "",
              f"Built by `python -m parl.report.cross_task` from the committed runs of {len(tasks)} tasks; the "
              f"reference task is {tasks[0][0]}. Each figure is a mean over seeds of the held-out episodes of each "
@@ -161,9 +164,15 @@ def page(tasks, facts: list[str], rows: list, bs: Bootstrap, cpu: str | None) ->
              "p < 0.05), **suggestive** (one of the two), **open** (neither). A conclusion of the reference task "
              "(established or suggestive there) holds on a task where the difference is established in the same "
              "direction, reverses where it is established in the opposite one, and stays open otherwise.", "",
-             "![held-out success per task](cross_task.png)", ""]
-    for (task, df, ep), fact in zip(tasks, facts):
-        parts += [f"## {task}", "", fact + ".", "", method_table(df, ep, bs), ""]
+             "![held-out success per task](cross_task.png)", "",
+             "![learning curves per task](learning_curves.png)", ""]
+    for (task, df, ep), fact, cs in zip(tasks, facts, budgets):
+        parts += [f"## {task}", "", fact + ".", "", method_table(df, ep, bs), "",
+                  "Learning curves (training-time success of the finished runs; the plateau rule of "
+                  f"parl.report.learning_budget: a {LB.WINDOW}-evaluation running mean, flat once it stays within "
+                  f"{LB.BAND:.2f} of its final level for at least {LB.HOLD / 1e6:g}x10^6 physics steps, rising where "
+                  f"the last {LB.SLOPE_SPAN / 1e6:g}x10^6 gain more than {LB.BAND:.2f} per 10^6). "
+                  + LB.budget_sentence(cs), "", LB.table(cs), ""]
     parts += ["## The reference task's conclusions on each task", "",
               H.md_table(["question", "task", "A - B"] + H.EVIDENCE_HEAD + ["on this task"], rows), ""]
     return "\n".join(parts + H.cpu_lines(cpu))
@@ -172,7 +181,7 @@ def page(tasks, facts: list[str], rows: list, bs: Bootstrap, cpu: str | None) ->
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m parl.report.cross_task", description=__doc__.split("\n\n")[0])
     p.add_argument("paths", nargs="+", help="one path per task with its held-out run dirs; the first is the reference")
-    H.add_page_arguments(p, "README.md, cross_task.png, questions.csv")
+    H.add_page_arguments(p, "README.md, cross_task.png, questions.csv, learning_curves.png, learning_curves.csv")
     args = p.parse_args(argv)
     try:
         tasks = [load_task(path) for path in args.paths]
@@ -190,8 +199,12 @@ def main(argv=None) -> int:
     rows, records = questions(tasks, bs)
     pd.DataFrame(records).to_csv(out / "questions.csv", index=False)
     figure(tasks, bs).savefig(out / "cross_task.png", dpi=110)
+    budgets = [LB.curves([split_name(path)[1]]) for path in args.paths]
+    pd.DataFrame([r for (t, _, _), cs in zip(tasks, budgets) for r in LB.records(t, cs)]).to_csv(
+        out / "learning_curves.csv", index=False)
+    LB.figure([(t, cs) for (t, _, _), cs in zip(tasks, budgets)]).savefig(out / "learning_curves.png", dpi=110)
     facts = [run_facts(df, path) for (_, df, _), path in zip(tasks, args.paths)]
-    (out / "README.md").write_text(page(tasks, facts, rows, bs, args.cpu))
+    (out / "README.md").write_text(page(tasks, facts, budgets, rows, bs, args.cpu))
     print(f"parl.report.cross_task: {len(tasks)} tasks -> {out / 'README.md'}")
     return 0
 
