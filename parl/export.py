@@ -180,6 +180,9 @@ def policy_spec(cfg, env, description: dict, source: dict) -> dict:
             "dim": obs_dim, "dtype": "float32", "keys": layout,
             "scales": {"length": sc.length, "force": sc.force, "torque": sc.torque,
                        "velocity": sc.velocity_scale(bounds.v_max)},
+            # the training F/T sensor's axes (columns) in the task frame at the start orientation: a
+            # robot's wrench is re-expressed in them (parl.deploy.sensor_frame)
+            "sensor_axes": sim.sensor_axes,
         },
         "reference": {
             "v_max": bounds.v_max, "l_max": bounds.l_max,

@@ -400,7 +400,9 @@ class FrankySimCell:
         mass = FT_MASS + tool_mass
         com = np.array([0.0, 0.0, 0.1034 + (FT_MASS * SENSOR_FACE / 2 + tool_mass * (SENSOR_FACE + tool_com)) / mass])
         inertia = np.diag([0.002, 0.002, 0.0002])
+        # the F/T site sits on franky's EE frame unrotated: its axes are the EE frame's
         robot = FrankyRobot(HOST, tool=self.tool, nominal_gains=nominal_gains, wrench_source=self.wrench,
+                            sensor_axes=kw.pop("sensor_axes", "ee"),
                             load=None if self._client is not None else (mass, com, inertia),
                             robot=kw.pop("robot", None) or self._client,
                             state_timeout=kw.pop("state_timeout", 1.0), **kw)

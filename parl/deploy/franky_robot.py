@@ -34,7 +34,10 @@ None for a stock Franka's external-wrench estimate K_F_ext_hat_K (from joint tor
 model: a different sensor from the paper's F/T -- biased by model and friction errors, no
 reading near singularities -- rotated here into the tool frame (z along the tool), where
 "pressing down reads +f_z" holds because libfranka reports the force the robot applies to the
-environment as positive).
+environment as positive). `sensor_axes`: where the wrench's axes are (parl.deploy.sensor_frame):
+"ee", franky's EE frame at the orientation held (the default for K_F_ext_hat_K, and the FR3 cell's
+sensor), a (3, 3) rotation (columns: the sensor's axes in the task frame, as measured on the cell),
+or None (a wrench_source mounted as the policy's training sensor: the default with one).
 
 Stops. `command` raises RobotFault (one line) when franky is no longer in control (a reflex, an
 error: the robot's own reason from state.last_motion_errors / current_errors), when the state
@@ -54,6 +57,7 @@ import time
 import numpy as np
 
 from parl.deploy.robot import COMMAND_PERIOD, RobotState
+from parl.deploy.sensor_frame import sensor_axes as check_sensor_axes
 
 
 # franky: franky's CartesianImpedanceTracker (C++ 1 kHz loop). parl: parl.sim.impedance's kernel (the
@@ -80,7 +84,7 @@ class FrankyRobot:
     def __init__(self, host: str, tool=(0.0, 0.0, 0.0), nominal_gains=None, wrench_source=None,
                  rot_stiffness: float = 30.0, rot_damping: float = 2.0, period: float = COMMAND_PERIOD,
                  substeps: int = 5, state_timeout: float = 0.05, realtime: str = "ignore",
-                 load=None, law: str = "franky", null_gains=(10.0, 2.0), robot=None):
+                 load=None, law: str = "franky", null_gains=(10.0, 2.0), robot=None, sensor_axes="default"):
         import franky
 
         self._f = franky
@@ -103,6 +107,11 @@ class FrankyRobot:
         self.rot = (float(rot_stiffness), float(rot_damping))
         self.nominal = None if nominal_gains is None else tuple(np.asarray(g, float).copy() for g in nominal_gains)
         self.wrench_source = wrench_source
+        if isinstance(sensor_axes, str) and sensor_axes == "default":
+            sensor_axes = "ee" if wrench_source is None else None
+        if not (sensor_axes is None or (isinstance(sensor_axes, str) and sensor_axes == "ee")):
+            sensor_axes = check_sensor_axes(sensor_axes, "sensor_axes")
+        self._sensor_axes = sensor_axes
         cfg = franky.RealtimeConfig.Ignore if realtime == "ignore" else franky.RealtimeConfig.Enforce
         self.robot = robot if robot is not None else franky.Robot(host, realtime_config=cfg)
         if load is not None:
@@ -133,6 +142,13 @@ class FrankyRobot:
             wrench = np.asarray(s.K_F_ext_hat_K, dtype=np.float64)
         return RobotState(time=float(s.time.to_sec()), tip_pos=p + r, tip_vel=v + np.cross(w, r), wrench=wrench,
                           q=np.asarray(s.q, dtype=np.float64), dq=np.asarray(s.dq, dtype=np.float64))
+
+    @property
+    def sensor_axes(self):
+        """(3, 3) the wrench's axes in the task frame, or None (module docstring, "Wrench")."""
+        if isinstance(self._sensor_axes, str):       # "ee": the orientation held, else the current one
+            return (self._R0 if self._R0 is not None else self._pose(self.robot.state)[1]).copy()
+        return None if self._sensor_axes is None else self._sensor_axes.copy()
 
     @property
     def command_period(self) -> float:

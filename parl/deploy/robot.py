@@ -16,6 +16,9 @@ Frames and units (SI throughout)
   wrench       (6,) (f_x, f_y, f_z, tau_x, tau_y, tau_z) in N and N m, from the wrist F/T sensor,
                tared for the tool's weight at the current orientation (a free hold reads ~0), in
                the sensor frame: z along the tool from flange to tip, so pressing down reads +f_z.
+               Its x and y axes are the sensor's mounting: an adapter whose sensor is not mounted
+               as the policy's training sensor states `sensor_axes` (below), and the runtime
+               re-expresses the wrench in the training axes before the policy reads it.
   time         s, monotonic, of the sample.
   q, dq        optional (7,) rad and rad/s, the arm's joint positions and velocities (FrankyRobot
                and SimRobot report them; None where an adapter has none): checked for
@@ -69,7 +72,10 @@ Safety bounds (held by every command `PolicyRuntime.tick` returns; `SafetyLimits
   (`SafetyLimits.violations`).
 
 A real-robot adapter is one class implementing `read_state` and `command` with these frames and
-units, and optionally `hold()` (run_robot_episode calls it on any stop). parl ships
+units, and optionally `hold()` (run_robot_episode calls it on any stop) and `sensor_axes`: the
+(3, 3) rotation whose columns are its F/T sensor's x, y, z axes in the task frame while the tool
+holds its start orientation (absent or None: mounted as the policy's training sensor;
+parl.deploy.sensor_frame). parl ships
 `parl.deploy.franky_robot.FrankyRobot` (a Franka through franky / libfranka, tested against
 franky-sim: parl.deploy.franky_cell; docs/deploy.md) and `parl.deploy.sim_robot.SimRobot` (the
 contract over parl's own simulation).

@@ -60,6 +60,12 @@ and the arm's plausibility bounds (parl.deploy.safety.implausible), the robot cl
 per tick by at least half the robot's period (a slower clock is not the robot's present) and by
 at most the cell's command_timeout, the tip moving at most max_tip_jump.
 
+The wrench's axes. A policy learns the lateral force and torque in its training sensor's axes
+(policy.json observation.sensor_axes; files without it: parl's Panda scene's); a robot whose
+sensor is mounted otherwise states its axes (`sensor_axes`), and the policy and the task's target
+read its wrench re-expressed in the training axes (parl.deploy.sensor_frame). The safety checks
+read the robot's own wrench (its magnitude is the same in any axes).
+
 Loading trusts nothing the artifact says (load_artifact): policy.json is parsed as JSON (NaN and
 Infinity refused), the weights are read as raw float32 bytes (parl.deploy.weights, the safetensors
 layout) into an architecture built from a fixed set of layer kinds, the three files must be one
@@ -96,6 +102,7 @@ from parl.control.gains import TranslationalGains
 from parl.control.reference import BoundedReference
 from parl.deploy.robot import COMMAND_PERIOD, RobotState, SafetyStop
 from parl.deploy.safety import DeploymentSafety, effective_limits, implausible
+from parl.deploy.sensor_frame import PARL_PANDA_SENSOR_AXES, WrenchFrame, sensor_axes
 from parl.deploy.weights import read_weights
 from parl.interfaces import LawContext, get_interface
 from parl.interfaces.base import INTERFACES, _path, check_reference_bounds
@@ -281,6 +288,11 @@ class PolicyRuntime:
     command_period    s, the robot's own control period (the adapter's `command_period`; default
                       the contract's COMMAND_PERIOD, 10 ms). policy.json timing.command_period_s
                       must equal it (ValueError otherwise): the file never sets the period.
+    sensor_axes       (3, 3) the robot's F/T sensor axes in the task frame (columns; the adapter's
+                      `sensor_axes`, which run_robot_episode applies with `use_sensor_axes`); None:
+                      mounted as the policy's training sensor. The wrench the policy and the task's
+                      target read is re-expressed in policy.json observation.sensor_axes
+                      (parl.deploy.sensor_frame).
 
     Every `tick` checks its state (`check_state`: plausible, before the policy sees it) and its
     own command against `limits` (x_d in the box, ||xdot_d|| <= v_max, the displacement from the
@@ -289,7 +301,7 @@ class PolicyRuntime:
     """
 
     def __init__(self, artifact_dir, goal_hat, *, safety: DeploymentSafety, workspace_origin=None,
-                 command_period: float | None = None):
+                 command_period: float | None = None, sensor_axes=None):
         if not isinstance(safety, DeploymentSafety):
             raise TypeError(f"safety: a parl.deploy.safety.DeploymentSafety (the robot owner's bounds), "
                             f"got {type(safety).__name__}")
@@ -301,6 +313,7 @@ class PolicyRuntime:
         except (KeyError, TypeError, IndexError) as e:
             raise ValueError(f"{self.artifact_dir / SPEC_FILE}: missing or malformed entry ({type(e).__name__}: {e}); "
                              "re-export the run: python -m parl.export <run dir>") from None
+        self.use_sensor_axes(sensor_axes)
         self.reset()
 
     def _configure(self, spec, goal_hat, workspace_origin, command_period) -> None:
@@ -325,6 +338,12 @@ class PolicyRuntime:
             raise ValueError(f"{SPEC_FILE}: robot-state observation {robot_state} differs from task "
                              f"{self.task_name!r}'s {({e.key: e.dim for e in self._state})}")
         self._state_dim = sum(e.dim for e in self._state)
+        if "sensor_axes" in obs:
+            self.sensor_axes = sensor_axes(obs["sensor_axes"], f"{SPEC_FILE} observation.sensor_axes")
+        else:
+            self.sensor_axes = PARL_PANDA_SENSOR_AXES.copy()
+            self.notes.append(f"{SPEC_FILE} states no observation.sensor_axes (exported before the field): read as "
+                              "parl's Panda scene's, the sensor every earlier export was trained on")
         self.obs_dim = int(obs["dim"])
         if self.obs_dim != spec["policy"]["input_dim"]:
             raise ValueError(f"{SPEC_FILE}: observation.dim {self.obs_dim} != policy.input_dim {spec['policy']['input_dim']}")
@@ -393,6 +412,10 @@ class PolicyRuntime:
         g = TranslationalGains(self.spec["controller"]["stiffness"], self.spec["controller"]["damping_ratio"],
                                self.spec["controller"]["effective_mass"])
         return g.K.copy(), g.D.copy()
+
+    def use_sensor_axes(self, robot_axes) -> None:
+        """The robot's F/T sensor axes (see the class docstring; None: mounted as in training)."""
+        self.wrench_frame = WrenchFrame(self.sensor_axes, robot_axes)
 
     # -- episode ------------------------------------------------------------------------------
     def reset(self) -> None:
@@ -463,7 +486,8 @@ class PolicyRuntime:
         in policy.json's key order (InterfaceTransform's concatenation)."""
         s = state
         buf = np.empty(self._state_dim, dtype=np.float32)
-        self.observer.write(buf, self.goal, s.tip_pos, s.tip_vel, s.wrench, self._scale, self._v_scale)
+        self.observer.write(buf, self.goal, s.tip_pos, s.tip_vel, self.wrench_frame.apply(s.wrench), self._scale,
+                            self._v_scale)
         ends = np.cumsum([e.dim for e in self._state])
         parts = {e.key: buf[end - e.dim:end] for e, end in zip(self._state, ends)}
         parts["last_action"] = np.asarray(self.interface.action, dtype=np.float32)
@@ -500,7 +524,8 @@ class PolicyRuntime:
         if not self._started:
             self._start(s, equilibrium)
         self._last_state = s
-        moved = self.observer.target(s.tip_pos, s.wrench)   # a moving target: as the kernel moved it in training
+        # a moving target: as the kernel moved it in training, from the wrench in the training axes
+        moved = self.observer.target(s.tip_pos, self.wrench_frame.apply(s.wrench))
         if moved is not None:
             self.goal[:] = moved
         if self._decision_due():
@@ -574,6 +599,7 @@ def run_robot_episode(robot, runtime: PolicyRuntime, max_ticks: int, done=None, 
     `trajectory_path`).
     """
     check_robot(robot, runtime)
+    runtime.use_sensor_axes(getattr(robot, "sensor_axes", None))
     log = {k: [] for k in LOG_KEYS}
 
     def as_arrays():

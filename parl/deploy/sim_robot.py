@@ -58,6 +58,12 @@ class SimRobot:
         return self.steps_per_command * self.sim.dt
 
     @property
+    def sensor_axes(self) -> np.ndarray:
+        """(3, 3) the F/T sensor's axes in the task frame at the start orientation (the training
+        sensor's: the same scene)."""
+        return self.sim.sensor_axes.copy()
+
+    @property
     def equilibrium(self) -> np.ndarray:
         """(3,) m, task frame: the equilibrium the controller tracks now (the runtime starts there)."""
         return self._equilibrium.x_d.copy()

@@ -78,6 +78,8 @@ class ImpedanceSim:
         d.qpos[:NJ] = self.q_start
         mujoco.mj_forward(m, d)
         self.R_start = d.site_xmat[ids.tip].reshape(3, 3).copy()
+        # the F/T sensor's axes in the world at the start orientation (policy.json observation.sensor_axes)
+        self.sensor_axes = d.site_xmat[ids.ft_site].reshape(3, 3).copy()
         self.controller = CartesianImpedance(m, d, ids.tip, gains or ImpedanceGains(),
                                              self.scene.torque_limits, self.q_start)
         self.controller.set_orientation(self.R_start)
