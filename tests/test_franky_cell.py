@@ -17,6 +17,7 @@ import threading
 import time
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 import torch
@@ -173,6 +174,13 @@ def test_smoke_policy_episodes_over_the_protocol(cell, smoke_artifact, record_pr
         assert gaps.min() >= rt.period - 1e-9 and np.median(gaps) == pytest.approx(rt.period, abs=1e-6)
         max_gaps.append(float(gaps.max()))
         assert np.linalg.norm(log["tip_pos"][-1] - log["tip_pos"][0]) > 1e-3     # the policy moved the peg
+        # the cell's F/T site sits on the EE frame: the axes the robot states are the site's, and
+        # the runtime re-expresses its wrench in the training sensor's (parl.deploy.sensor_frame)
+        site = cell.d.site_xmat[mujoco.mj_name2id(cell.m, mujoco.mjtObj.mjOBJ_SITE, "cell_ft_site")].reshape(3, 3)
+        # (the site at the episode's end: the held orientation up to the tool's tilt under contact, < 0.05 rad)
+        np.testing.assert_allclose(robot.sensor_axes, site, atol=0.05)
+        np.testing.assert_allclose(rt.wrench_frame.matrix, rt.sensor_axes.T @ site, atol=0.05)
+        assert np.abs(rt.wrench_frame.matrix - np.eye(3)).max() > 0.9     # 90 degrees and a mirror off
         robot.hold()
     rate = (cell.steps - steps0) / wall
     stream = {"server_states_per_wall_s": rate, "robot_time_per_wall_s": float(log["time"][-1] - log["time"][0]) / wall,
