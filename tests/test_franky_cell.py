@@ -180,7 +180,7 @@ def test_smoke_policy_episodes_over_the_protocol(cell, smoke_artifact, record_pr
         # (the site at the episode's end: the held orientation up to the tool's tilt under contact, < 0.05 rad)
         np.testing.assert_allclose(robot.sensor_axes, site, atol=0.05)
         np.testing.assert_allclose(rt.wrench_frame.matrix, rt.sensor_axes.T @ site, atol=0.05)
-        assert np.abs(rt.wrench_frame.matrix - np.eye(3)).max() > 0.9     # 90 degrees and a mirror off
+        assert np.abs(rt.wrench_frame.matrix - np.eye(3)).max() > 0.9     # a quarter turn about the tool axis
         robot.hold()
     rate = (cell.steps - steps0) / wall
     stream = {"server_states_per_wall_s": rate, "robot_time_per_wall_s": float(log["time"][-1] - log["time"][0]) / wall,
@@ -327,7 +327,9 @@ def test_deploy_cli_dry_run(cells, smoke_artifact, tmp_path, capsys):
     tip0 = c.tip_pos()
     assert deploy_main(args + ["--tool", *map(str, TOOL)]) == 0
     out = capsys.readouterr().out
-    assert "dry run passed; nothing was commanded" in out and "[FAIL]" not in out and out.count("[ok]") == 6
+    assert "dry run passed; nothing was commanded" in out and "[FAIL]" not in out and out.count("[ok]") == 7
+    # K_F_ext_hat_K's axes, franky's EE frame: a quarter turn about the tool axis off the training sensor's
+    assert "its wrench is turned -90.0 deg about the tool axis into the policy's axes" in out
     gc.collect()                                    # the CLI's franky.Robot disconnects
     assert deploy_main(args + ["--tool", "0", "0", "-0.135"]) == 1
     out = capsys.readouterr().out

@@ -1,5 +1,5 @@
 """parl.deploy.sensor_frame: the training sensor's axes, a robot's, and the wrench re-expressed
-between them (the FR3 cell's sensor sits 90 degrees and a mirror off parl's Panda's)."""
+between them (the FR3 cell's sensor sits a quarter turn about the tool axis off parl's Panda's)."""
 from __future__ import annotations
 
 import json

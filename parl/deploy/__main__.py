@@ -88,6 +88,13 @@ def dry_run_checks(robot, runtime, samples: int = 20) -> list[tuple[bool, str]]:
                 f"robot mode {fr['robot_mode']}, errors: {fr['errors'] or 'none'}"))
     out.append((fr["peg_axis_down"] > 0.99, f"tool z axis . (-z of the task frame) = {fr['peg_axis_down']:.4f} "
                 "(> 0.99: the peg points down)"))
+    axes = getattr(robot, "sensor_axes", None)
+    if axes is not None:
+        # the wrench's axes (parl.deploy.sensor_frame): both sensors' z along the tool, the turn about it reported
+        M = runtime.sensor_axes.T @ np.asarray(axes, dtype=float)
+        turn = math.degrees(math.atan2(M[1, 0], M[0, 0]))
+        out.append((M[2, 2] > 0.99, f"F/T axes: the robot's sensor z . the policy's = {M[2, 2]:.4f} (> 0.99: both along "
+                    f"the tool); its wrench is turned {turn:+.1f} deg about the tool axis into the policy's axes"))
     tip = np.asarray(fr["tip_pos"])
     lim = runtime.limits
     out.append((lim.contains(tip), f"tip {np.round(tip, 4).tolist()} m (EE {np.round(fr['ee_pos'], 4).tolist()} + "

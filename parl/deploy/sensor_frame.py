@@ -4,9 +4,9 @@ The contract's wrench is in the sensor frame (z along the tool, pressing down re
 sensor's x and y axes are wherever it was mounted, and a policy learns the lateral force and
 torque components in its training sensor's axes. parl's Panda scene mounts the sensor rotated 135
 degrees about the flange axis; franky's EE frame (the FR3 cell's sensor, and the frame of a stock
-Franka's K_F_ext_hat_K) is rotated otherwise: at the tasks' start posture the two differ by a 90
-degree turn about the tool axis and a mirror of the lateral axes, so a friction force along the
-path read as a force across it, and a policy that slid along a plate in training stalled on the
+Franka's K_F_ext_hat_K) is rotated otherwise: at the tasks' start posture the two differ by a
+quarter turn (90 degrees) about the tool axis, so a friction force along the path read as a force
+across it, and a policy that slid along a plate in training stalled on the
 FR3 cell (docs/results/franky/transfer).
 
 Axes are a 3x3 rotation R whose columns are the sensor's x, y, z axes in the task frame while the
