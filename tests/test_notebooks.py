@@ -90,11 +90,13 @@ def test_notebook_executes_on_real_sweep(path, real_sweep, kernel_dir, monkeypat
     assert len(pngs) >= n_fig, path.name
 
 
-@pytest.mark.slow
+@pytest.mark.long
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
 def test_notebook_executes_on_committed_results_when_outputs_is_empty(path, tmp_path, monkeypatch):
     """A fresh clone: outputs/ holds no run, no PARL_REPORT_RUNS; the notebook reads the committed
-    equal-time comparison (docs/results/equal_time/runs) and every cell runs."""
+    equal-time comparison (docs/results/equal_time/runs) and every cell runs. (Long: ~45 s for the
+    four on the committed runs, which grow with every finished run; make test runs each notebook
+    on a real sweep, and the committed outputs are checked against the current cells.)"""
     monkeypatch.delenv("PARL_REPORT_RUNS", raising=False)
     nb = execute_notebooks.execute_as_fresh_clone(path, tmp_path)
     outs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
