@@ -138,12 +138,17 @@ def selected_episodes(run_dir: Path) -> pd.DataFrame:
     return rows[rows["pick"] == "selected"]
 
 
+def per_evaluation_success(ev: pd.DataFrame) -> pd.Series:
+    """eval.csv's success rate per training-time evaluation, indexed by its physics step, in order."""
+    return ev.groupby("physics_step")["success"].mean().sort_index()
+
+
 def run_row(run_dir: Path) -> dict:
     """One run's figures: held-out (selected, earliest, last picks), training-time selection-free,
     per-phase means of the selected pick's held-out episodes."""
     row = identity(run_dir)
     ev = pd.read_csv(run_dir / "eval.csv")
-    per_eval = ev.groupby("physics_step")["success"].mean().sort_index()
+    per_eval = per_evaluation_success(ev)
     row.update(train_best=float(per_eval.max()), train_last=float(per_eval.iloc[-1]),
                train_last8=float(per_eval.iloc[-8:].mean()))
     hj = run_dir / "heldout.json"
@@ -183,7 +188,7 @@ def run_episodes(run_dir: Path) -> pd.DataFrame:
     (SOURCES): heldout.csv's rows of each pick, eval.csv's rows of its last 8 evaluations and of
     its best one (the first of the highest success, as run_row's train_best)."""
     ev = pd.read_csv(run_dir / "eval.csv")
-    per_eval = ev.groupby("physics_step")["success"].mean().sort_index()
+    per_eval = per_evaluation_success(ev)
     parts = [ev[ev["physics_step"].isin(per_eval.index[-LAST_EVALUATIONS:])].assign(source="train_last8"),
              ev[ev["physics_step"] == per_eval.idxmax()].assign(source="train_best")]
     if (run_dir / "heldout.json").is_file():

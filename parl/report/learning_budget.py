@@ -61,7 +61,7 @@ class Plateau:
 
 def run_curve(run_dir: Path) -> tuple[np.ndarray, np.ndarray]:
     """(physics steps, success) of each training-time evaluation of one run, in order."""
-    per_eval = pd.read_csv(run_dir / "eval.csv").groupby("physics_step")["success"].mean().sort_index()
+    per_eval = H.per_evaluation_success(pd.read_csv(run_dir / "eval.csv"))
     return per_eval.index.to_numpy(dtype=float), per_eval.to_numpy(dtype=float)
 
 
@@ -108,18 +108,18 @@ def plateau(curve: Curve) -> Plateau:
     return Plateau(level, onset, slope, cap, verdict)
 
 
-def at(curve: Curve, step: float) -> float:
-    """The smoothed curve at the last evaluation at or before step (NaN before the first)."""
+def at(curve: Curve, smooth: np.ndarray, step: float) -> float:
+    """The smoothed curve `smooth` at the last evaluation at or before step (NaN before the first)."""
     k = np.flatnonzero(curve.steps <= step + 0.01 * MILLION)
-    return float(smoothed(curve.success)[k[-1]]) if k.size else float("nan")
+    return float(smooth[k[-1]]) if k.size else float("nan")
 
 
 def table(cs: dict[str, Curve]) -> str:
     marks = [1, 2, 3, 4, 5]
     rows = []
     for c, cv in cs.items():
-        p = plateau(cv)
-        rows.append([label(c), str(len(cv.seeds))] + [f"{at(cv, m * MILLION):.2f}" for m in marks]
+        p, smooth = plateau(cv), smoothed(cv.success)
+        rows.append([label(c), str(len(cv.seeds))] + [f"{at(cv, smooth, m * MILLION):.2f}" for m in marks]
                     + [f"{p.level:.2f}", f"{p.slope:+.2f}", p.verdict])
     return H.md_table(["condition", "seeds"] + [f"{m}x10^6" for m in marks]
                       + ["final level", "slope, last 2x10^6 (per 10^6)", "curve"], rows)
@@ -129,8 +129,8 @@ def budget_sentence(cs: dict[str, Curve], compared=("apf", "vices")) -> str:
     """What the curves say of the budget the runs used (their last evaluation)."""
     if not cs:
         return "No finished run: no curve."
-    cap = max(plateau(cv).cap for cv in cs.values())
     ps = {c: plateau(cv) for c, cv in cs.items()}
+    cap = max(p.cap for p in ps.values())
     flat = {c: p for c, p in ps.items() if p.verdict.startswith("flat")}
     parts = [f"Budget {cap / MILLION:.0f}x10^6 physics steps per run (the last evaluation of the curves)."]
     if flat:
