@@ -28,6 +28,7 @@ from torch import nn
 from parl.deploy.franky_cell import FrankySimCell
 from parl.deploy.robot import SafetyStop
 from parl.deploy.runtime import PolicyRuntime, run_robot_episode
+from parl.deploy.safety import SPEED_LIMITS
 from parl.export import export, export_program, write_artifact
 
 import test_envelope_fuzz as fuzz  # noqa: E402  (the envelope property's policy files and checks)
@@ -251,6 +252,40 @@ def test_scripted_policy_inserts(cell, scripted):
     assert log["wrench"][:, 2].max() < 30.0                      # no hard press on the way
 
 
+def test_parls_law_on_the_fr3_takes_a_policys_gains(cell, scripted):
+    """law="parl" with gains per command (what VICES's runtime sends): the torque loop takes each
+    new (K, D) at its next tick; the command stream runs without a fault and the tip follows a
+    target moved 10 mm along x. (A gain change once reached franky's tracker API, which a torque
+    motion does not have: the first VICES command stopped the robot.)"""
+    with pytest.raises(ValueError, match=r"gains_time_constant=0: allowed: a finite number > 0"):
+        cell.connect(runtime_for(scripted, cell).nominal_gains, gains_time_constant=0)
+    rt = runtime_for(scripted, cell)
+    robot = start_episode(cell, rt, law="parl")
+    x0 = robot.read_state().tip_pos.copy()
+    target = x0 + [0.01, 0.0, 0.0]
+    for k in range(60):
+        K = np.full(3, 900.0 if k % 2 else 1500.0)
+        D = 2.0 * np.sqrt(K * 2.0)
+        robot.command(target, np.zeros(3), K, D)
+    assert np.array_equal(robot._gains[0], K) and np.array_equal(robot._gains[1], D)
+    assert robot._law_ticks > 0 and robot._law_error is None
+    moved = robot.read_state().tip_pos - x0
+    robot.hold()
+    assert moved[0] > 0.005 and np.abs(moved[1:]).max() < 0.003, moved
+
+
+def test_the_cells_limits_for_a_transfer_trial_are_the_simulated_cells(cell):
+    """FrankySimCell.safety: the cell's cautious speed and lead by default, parl's simulated
+    cell's (the nominal transfer trial's) on request; the box, gains and timing the same."""
+    own, sim = cell.safety(), cell.safety("simulation")
+    assert (own.v_max, own.l_max) == SPEED_LIMITS["cell"] == (0.05, 0.015)
+    assert (sim.v_max, sim.l_max) == SPEED_LIMITS["simulation"]
+    same = ("workspace_low", "workspace_high", "k_max", "d_max", "max_tip_jump", "command_timeout")
+    assert all(np.array_equal(getattr(own, f), getattr(sim, f)) for f in same)
+    with pytest.raises(ValueError, match="limits=.fast.: allowed: simulation, cell"):
+        cell.safety("fast")
+
+
 # -- faults --------------------------------------------------------------------------------------
 def _run_with_fault(c, rt, robot, inject, at_s, path, ticks=300):
     timer = threading.Timer(at_s, inject)
@@ -359,7 +394,7 @@ def test_server_stops_mid_episode(cells, scripted, tmp_path):
     assert elapsed < 10.0
 
 
-def test_transfer_condition_on_the_fr3(cells, scripted, smoke_artifact):
+def test_transfer_condition_on_the_fr3(cells, scripted, smoke_artifact, monkeypatch):
     """parl.replay.transfer's franky_fr3 condition: the trial on franky-sim's FR3 over the
     protocol, paired with the SimRobot trial (same start offset and goal-estimate error). The
     scripted PA-RL action succeeds on both robots from the centre start."""
@@ -371,8 +406,18 @@ def test_transfer_condition_on_the_fr3(cells, scripted, smoke_artifact):
     cells.close()                                    # run_franky_trial starts its own cell
     kw = env_kwargs(compose(["action=apf", "experiment=smoke"]))
     task = dataclasses.replace(kw["task"], timeout=5.0, success_hold=0.5)
+    limits = []        # the owner's bounds each trial's runtime ran under
+    real = PolicyRuntime.__init__
+
+    def recording(self, *a, **k):
+        real(self, *a, **k)
+        limits.append((self.safety.v_max, self.safety.l_max))
+
+    monkeypatch.setattr(PolicyRuntime, "__init__", recording)
     rows = [_job((str(scripted), task, kw["gains"], c, 0, (0.0, 0.0), 7, False)) for c in ("nominal", "franky_fr3")]
     sim, fr3 = rows
+    # the FR3 trial runs under the nominal trial's speed and lead limits: only the robot differs
+    assert limits[0] == limits[1] == SPEED_LIMITS["simulation"], limits
     assert fr3["condition"] == "franky_fr3" and fr3["sim_error"] == ""
     assert sim["success"] == 1 and fr3["success"] == 1, rows
     assert fr3["final_distance"] < 0.003 and 0.5 <= fr3["completion_time"] < 5.0

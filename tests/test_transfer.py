@@ -82,9 +82,12 @@ def test_summary_is_the_evaluation_aggregate():
 def test_conditions_and_wrappers():
     assert len(transfer.grid_offsets(3, 50.0)) == 9 and transfer.grid_offsets(1, 50.0) == [(0.0, 0.0)]
     p = transfer.perturbations_of("all")
-    assert p == {"friction": 1.5, "ft_bias": 0.5, "latency_ticks": 1, "tilt_deg": 1.0, "robot": "sim"}
-    nominal = {"friction": 1.0, "ft_bias": 0.0, "latency_ticks": 0, "tilt_deg": 0.0, "robot": "sim"}
+    assert p == {"friction": 1.5, "ft_bias": 0.5, "latency_ticks": 1, "tilt_deg": 1.0, "robot": "sim",
+                 "limits": "simulation"}
+    nominal = {"friction": 1.0, "ft_bias": 0.0, "latency_ticks": 0, "tilt_deg": 0.0, "robot": "sim",
+               "limits": "simulation"}
     assert transfer.perturbations_of("nominal") == nominal
+    assert transfer.perturbations_of("cell_limits") == {**nominal, "limits": "cell"}
     # the other robot, unperturbed; and the same with its joint friction removed
     assert transfer.perturbations_of("franky_fr3") == {**nominal, "robot": "franky_fr3", "joint_friction": 1.0}
     assert transfer.perturbations_of("franky_fr3_frictionless") == {**nominal, "robot": "franky_fr3",
@@ -108,6 +111,24 @@ def test_conditions_and_wrappers():
     lat.command(np.array([8.0, 8.0, 8.0]), np.zeros(3))
     np.testing.assert_array_equal(f.sent[0], [1.0, 2.0, 3.0])   # first tick: the reset equilibrium
     np.testing.assert_array_equal(f.sent[1], [9.0, 9.0, 9.0])   # then each command one tick late
+
+
+def test_the_cells_limits_slow_vices_on_parls_panda():
+    """cell_limits: the committed VICES seed 0 policy (trained without a speed bound, ~20 cm/s in
+    free space) under the FR3 cell's 5 cm/s and 15 mm lead, on parl's own Panda: from the (-50,
+    -50) mm start it lands slower, so with less force, and takes longer (measured: 75 N in 2.7 s
+    nominal, 20 N in 4.4 s). The nominal trial runs under the simulated cell's limits, which do
+    not bind."""
+    from parl.config.upgrade import upgrade_config
+
+    run = ROOT / "docs/results/confirmatory/runs/vices_s0"
+    cfg = upgrade_config(OmegaConf.load(run / "config.yaml"))
+    kw = env_kwargs(cfg)
+    nominal, slow = (transfer._job((str(run / "export_selected"), kw["task"], kw["gains"], c, 0, (-50.0, -50.0),
+                                    12345, False)) for c in ("nominal", "cell_limits"))
+    assert nominal["success"] == slow["success"] == 1
+    assert slow["peak_force"] < 0.5 * nominal["peak_force"], (nominal, slow)
+    assert slow["completion_time"] > nominal["completion_time"] + 1.0, (nominal, slow)
 
 
 def test_perturbed_sim_friction_and_tilt():

@@ -51,7 +51,7 @@ import numpy as np
 from parl.config_fields import build_dataclass
 from parl.deploy.franky_robot import FrankyRobot
 from parl.deploy.runtime import _task_of, load_spec
-from parl.deploy.safety import DeploymentSafety
+from parl.deploy.safety import DeploymentSafety, speed_limits
 from parl.sim.ft_sensor import FTSensor
 from parl.tasks.peg_in_hole.rules import TaskConfig
 from parl.tasks.peg_in_hole.scene import ASSET_PATH, PAPER, BlockGeometry
@@ -377,16 +377,22 @@ class FrankySimCell:
         start = self.nominal_origin + self.layout.start_offset
         return start if height is None else start + np.array([0.0, 0.0, height - self.layout.start_offset[2]])
 
-    def safety(self):
+    def safety(self, limits: str = "cell"):
         """The owner's bounds of this cell (parl.deploy.safety): a box of +-75 mm around the nominal
         hole axis (+-75 mm beyond either end of surface following's path on x), from 25 mm below
-        the hole top (plate top) to 80 mm above it; 5 cm/s, 15 mm lead, gains up
-        to 2000 N/m and 500 N s/m, 10 mm per state, states at most 200 ms apart (robot clock:
-        a real cell uses 50 ms; this one runs on whatever machine runs the tests, a non-RT kernel
-        with busy cores where the server itself keeps ~0.4x real time and a reader can lag)."""
+        the hole top (plate top) to 80 mm above it; gains up to 2000 N/m and 500 N s/m, 10 mm per
+        state, states at most 200 ms apart (robot clock: a real cell uses 50 ms; this one runs on
+        whatever machine runs the tests, a non-RT kernel with busy cores where the server itself
+        keeps ~0.4x real time and a reader can lag). Speed and lead, by `limits`:
+          cell        5 cm/s and 15 mm, a cautious first cell's (the default: deploy, the CLI);
+          simulation  parl's simulated cell's (parl.deploy.safety.SPEED_LIMITS: 25 cm/s, 50 mm),
+                      so that a transfer trial changes the robot and nothing else. Under the cell's
+                      limits an interface trained without a speed bound is slowed: VICES seed 0
+                      of the peg moves at 5 cm/s instead of ~20 cm/s, on either robot."""
+        v_max, l_max = speed_limits(limits)
         top = self.nominal_origin
         reach = np.array([0.075 + abs(self.layout.start_offset[0]), 0.075, 0.0])
-        return DeploymentSafety(v_max=0.05, l_max=0.015, workspace_low=top - reach + [0.0, 0.0, -0.025],
+        return DeploymentSafety(v_max=v_max, l_max=l_max, workspace_low=top - reach + [0.0, 0.0, -0.025],
                                 workspace_high=top + reach + [0.0, 0.0, 0.08], k_max=np.full(3, 2000.0),
                                 d_max=np.full(3, 500.0), max_tip_jump=0.01, command_timeout=0.2)
 

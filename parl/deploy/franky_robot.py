@@ -10,10 +10,11 @@ Control law. franky's client-side Cartesian impedance (`franky.CartesianImpedanc
 through libfranka's torque interface): tau = J^T (K e + D (xdot_d - xdot)) + nullspace, the target
 pose and twist read from the latest reference every cycle, gains set per axis
 (`CartesianImpedanceGains.diagonal`, stiffness and damping both pinned: parl's D = 2 zeta
-sqrt(K m_eff), not franky's unit-mass critical damping); franky smooths a gain change with its
-0.1 s time constant (VICES sets gains per decision). `law="parl"` instead runs parl's own kernel
-(parl.sim.impedance.impedance_kernel, the training law) in a Python thread at every robot state
-and sends the torques through a `SimpleTorqueMotion` (50 ms watchdog). The default and why:
+sqrt(K m_eff), not franky's unit-mass critical damping); franky smooths a gain change with
+`gains_time_constant` (franky's default, 0.1 s; VICES sets gains per decision, switched at once in
+training). `law="parl"` instead runs parl's own kernel (parl.sim.impedance.impedance_kernel, the
+training law: a gain change applies at the next tick) in a Python thread at every robot state and
+sends the torques through a `SimpleTorqueMotion` (50 ms watchdog). The default and why:
 docs/design.md, "Robot side: what a policy file may say, and which impedance law runs on a
 Franka" (franky's law tracked 4x closer on franky-sim).
 
@@ -84,7 +85,8 @@ class FrankyRobot:
     def __init__(self, host: str, tool=(0.0, 0.0, 0.0), nominal_gains=None, wrench_source=None,
                  rot_stiffness: float = 30.0, rot_damping: float = 2.0, period: float = COMMAND_PERIOD,
                  substeps: int = 5, state_timeout: float = 0.05, realtime: str = "ignore",
-                 load=None, law: str = "franky", null_gains=(10.0, 2.0), robot=None, sensor_axes="default"):
+                 load=None, law: str = "franky", null_gains=(10.0, 2.0), robot=None, sensor_axes="default",
+                 gains_time_constant: float = 0.1):
         import franky
 
         self._f = franky
@@ -98,13 +100,14 @@ class FrankyRobot:
         if self.tool.shape != (3,) or not np.all(np.isfinite(self.tool)):
             raise ValueError(f"tool={tool!r}: allowed: 3 finite numbers (m, the tool tip in the EE frame)")
         for name, v in (("period", period), ("state_timeout", state_timeout), ("rot_stiffness", rot_stiffness),
-                        ("rot_damping", rot_damping)):
+                        ("rot_damping", rot_damping), ("gains_time_constant", gains_time_constant)):
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name}={v!r}: allowed: a finite number > 0")
         if not (isinstance(substeps, int) and 1 <= substeps <= 20):
             raise ValueError(f"substeps={substeps!r}: allowed: an integer in [1, 20]")
         self.period, self.substeps, self.state_timeout = float(period), substeps, float(state_timeout)
         self.rot = (float(rot_stiffness), float(rot_damping))
+        self.gains_time_constant = float(gains_time_constant)
         self.nominal = None if nominal_gains is None else tuple(np.asarray(g, float).copy() for g in nominal_gains)
         self.wrench_source = wrench_source
         if isinstance(sensor_axes, str) and sensor_axes == "default":
@@ -191,7 +194,8 @@ class FrankyRobot:
         if self.law == "parl":
             self._start_torque_law(s)
             return
-        self.tracker = self._f.CartesianImpedanceTracker(self.robot, gains=self._franky_gains(*self._gains))
+        self.tracker = self._f.CartesianImpedanceTracker(self.robot, gains=self._franky_gains(*self._gains),
+                                                         gains_time_constant=self.gains_time_constant)
         self._publish(self._x_e, np.zeros(3))
 
     # -- parl's law in a torque motion --------------------------------------------------------
@@ -297,8 +301,13 @@ class FrankyRobot:
         gains = self.nominal if stiffness is None else (np.asarray(stiffness, float), np.asarray(damping, float))
         self._check_control()
         if not all(np.array_equal(a, b) for a, b in zip(gains, self._gains)):
-            self.tracker.set_gains(gains=self._franky_gains(*gains))
-            self._gains = tuple(g.copy() for g in gains)
+            gains = tuple(g.copy() for g in gains)
+            if self.law == "parl":      # the torque loop reads them at its next tick, unsmoothed as in training
+                with self._lock:
+                    self._gains = gains
+            else:
+                self.tracker.set_gains(gains=self._franky_gains(*gains))
+                self._gains = gains
         t0 = float(self.robot.state.time.to_sec())
         start = self._x_e.copy()
         ramp = (x_d - start) / self.period

@@ -45,7 +45,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -175,11 +175,31 @@ def effective_limits(owner: DeploymentSafety, policy_v_max: float, policy_l_max:
                         k_max=owner.k_max.copy(), d_max=owner.d_max.copy())
 
 
+# Reference speed and lead limits by name, (v_max m/s, l_max m): "simulation", parl's simulated
+# cell's (simulation_cell), wide enough for every interface's trained motion, so the policy's own
+# bounds bind there as in training; "cell", a cautious first real cell's (the franky-sim cell's).
+SPEED_LIMITS = {"simulation": (0.25, 0.05), "cell": (0.05, 0.015)}
+
+
+def speed_limits(name: str) -> tuple[float, float]:
+    """(v_max, l_max) of SPEED_LIMITS[name]; ValueError naming the allowed names."""
+    if name not in SPEED_LIMITS:
+        raise ValueError(f"limits={name!r}: allowed: {', '.join(SPEED_LIMITS)}")
+    return SPEED_LIMITS[name]
+
+
+def with_speed_limits(safety: DeploymentSafety, name: str) -> DeploymentSafety:
+    """`safety` with the speed and lead limits `name` (SPEED_LIMITS), all else kept."""
+    v_max, l_max = speed_limits(name)
+    return replace(safety, v_max=v_max, l_max=l_max)
+
+
 def simulation_cell(ws_low, ws_high) -> DeploymentSafety:
     """The owner's bounds of parl's simulated cell (SimRobot), for a workspace box in its world
     frame: wide enough for every interface's trained motion (VICES / TCP-Pose move up to 2 mm per
     component per 16 ms decision, 0.22 m/s; VICES stiffness up to 900 N/m), so in simulation the
     policy's own bounds are the ones that bind, as in training."""
-    return DeploymentSafety(v_max=0.25, l_max=0.05, workspace_low=np.asarray(ws_low, float).copy(),
+    v_max, l_max = speed_limits("simulation")
+    return DeploymentSafety(v_max=v_max, l_max=l_max, workspace_low=np.asarray(ws_low, float).copy(),
                             workspace_high=np.asarray(ws_high, float).copy(), k_max=np.full(3, 2000.0),
                             d_max=np.full(3, 500.0), max_tip_jump=0.01, command_timeout=0.05)

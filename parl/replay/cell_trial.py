@@ -82,20 +82,24 @@ def twin_episode(task, gains, start_mm, seed: int) -> SimRobot:
     return ref
 
 
-def run_franky_trial(art, task, gains, start_mm, seed: int, wrap_policy=None, joint_friction: float = 1.0) -> dict:
+def run_franky_trial(art, task, gains, start_mm, seed: int, wrap_policy=None, joint_friction: float = 1.0,
+                     robot_options=None, limits: str = "simulation") -> dict:
     """One trial of the exported policy `art` on the FR3 cell (module docstring); wrap_policy:
     optional callable(runtime) -> policy replacing runtime.policy (SortedObsPolicy);
-    joint_friction: FrankySimCell's scale of the FR3's joint friction."""
+    joint_friction: FrankySimCell's scale of the FR3's joint friction; robot_options: keyword
+    arguments of the cell's FrankyRobot (its law, franky's gains_time_constant); limits: the
+    cell's speed and lead limits (FrankySimCell.safety): by default the simulated cell's, those
+    of the paired SimRobot trial, so the two trials differ by the robot alone."""
     ref = twin_episode(task, gains, start_mm, seed)
     t = ref.sim.task
     world = ref.sim.m.body(cell_layout(task).world_body).mocapid[0]
     with FrankySimCell(task=task, joint_friction=joint_friction) as cell:
         to_cell = cell.nominal_origin - np.asarray(t.frame_origin, float)
         cell.set_hole(ref.sim.d.mocap_pos[world] + to_cell, ref.sim.d.mocap_quat[world])
-        rt = PolicyRuntime(art, ref.goal_hat + to_cell, safety=cell.safety(), workspace_origin=cell.nominal_origin)
+        rt = PolicyRuntime(art, ref.goal_hat + to_cell, safety=cell.safety(limits), workspace_origin=cell.nominal_origin)
         if wrap_policy is not None:
             rt.policy = wrap_policy(rt)
-        robot = cell.connect(rt.nominal_gains)
+        robot = cell.connect(rt.nominal_gains, **(robot_options or {}))
         robot.start()
         robot.move_to(cell.start_tip(), speed=0.03)
         judge = KernelJudge(t, -to_cell, ref.sim.dt)

@@ -22,14 +22,21 @@ two friction scales exclude each other; `nominal` = none):
                               libfranka's protocol on franky-sim's FR3 (FrankyRobot, franky's
                               Cartesian impedance; parl.deploy.franky_cell), trained on parl's
                               Panda, on the episode the nominal trial draws, judged by the task's
-                              own per-tick rule at 1 kHz (parl.replay.cell_trial). Peg-in-hole and
-                              surface following (the tasks the cell builds). Needs the [robot]
+                              own per-tick rule at 1 kHz (parl.replay.cell_trial), under the
+                              nominal trial's speed and lead limits (parl's simulated cell's, not
+                              the cell's cautious 5 cm/s, which slows VICES on either robot).
+                              Peg-in-hole and surface following (the tasks the cell builds). Needs the [robot]
                               extra; one trial at a time (one server on 127.0.0.1), about 2.5x
                               real time on a loaded 2-core machine.
   franky_fr3_frictionless     franky_fr3 with the FR3 model's joint Coulomb friction removed
                               (frictionloss 0.25-1.14 N m per joint in franky-sim's MJCF; parl's
                               Panda has none): a diagnostic that isolates the friction's share
                               of the transfer gap.
+  cell_limits                 parl's Panda under the FR3 cell's cautious reference limits
+                              (5 cm/s, 15 mm lead; parl.deploy.safety.SPEED_LIMITS) instead of
+                              the simulated cell's (25 cm/s, 50 mm), which every other condition
+                              runs under: what the envelope alone does to an interface trained
+                              without a speed bound. Not part of `all`.
   tilt                        hole block tilted 1 degree about the world x axis (its mocap quat,
                               set through the model's body_quat, which mj_resetData copies into
                               mocap_quat each reset), rotating about the centre of the opening.
@@ -77,6 +84,7 @@ from parl.config import env_kwargs, upgrade_config
 from parl.deploy.franky_cell import LAYOUTS
 from parl.deploy.robot import RobotState
 from parl.deploy.runtime import PolicyRuntime, load_spec, run_robot_episode
+from parl.deploy.safety import with_speed_limits
 from parl.deploy.sim_robot import SimRobot
 from parl.evaluation.registry import aggregate, episode_metrics
 from parl.export import export
@@ -90,7 +98,9 @@ PERTURBATIONS = ("friction_0.5", "friction_1.5", "ft_bias", "latency", "tilt")
 # (parl.deploy.franky_cell, run_franky_trial); not part of `all` (it replaces the simulator).
 # franky_fr3_frictionless: the same with the FR3 model's joint friction removed (a diagnostic).
 FR3_CONDITIONS = {"franky_fr3": 1.0, "franky_fr3_frictionless": 0.0}     # -> the joint friction scale
-CONDITIONS = ("nominal",) + PERTURBATIONS + ("all",) + tuple(FR3_CONDITIONS)
+# cell_limits: parl's Panda under the FR3 cell's cautious speed and lead limits (the envelope, not
+# the robot: every other condition runs under the simulated cell's); not part of `all` either.
+CONDITIONS = ("nominal",) + PERTURBATIONS + ("all", "cell_limits") + tuple(FR3_CONDITIONS)
 FT_BIAS_N = 0.5
 TILT_DEG = 1.0
 TRIAL_COLUMNS = ["condition", "trial", "start_dx_mm", "start_dy_mm", "seed", "success", "final_distance",
@@ -110,10 +120,10 @@ def perturbations_of(condition: str) -> dict:
     """The perturbation settings of a condition name."""
     if condition not in CONDITIONS:
         raise ValueError(f"condition {condition!r}: allowed: {', '.join(CONDITIONS)}")
-    names = PERTURBATIONS if condition == "all" else (() if condition == "nominal" or condition in FR3_CONDITIONS
-                                                      else (condition,))
+    names = PERTURBATIONS if condition == "all" else (condition,) if condition in PERTURBATIONS else ()
     p = {"friction": 1.0, "ft_bias": 0.0, "latency_ticks": 0, "tilt_deg": 0.0,
-         "robot": "franky_fr3" if condition in FR3_CONDITIONS else "sim"}
+         "robot": "franky_fr3" if condition in FR3_CONDITIONS else "sim",
+         "limits": "cell" if condition == "cell_limits" else "simulation"}
     if condition in FR3_CONDITIONS:
         p["joint_friction"] = FR3_CONDITIONS[condition]
     for n in names:
@@ -207,7 +217,8 @@ class SortedObsPolicy:
 def run_trial(art, task, gains, p: dict, start_mm, seed: int, sorted_obs: bool = False) -> dict:
     if p.get("robot") == "franky_fr3":
         wrap = (lambda rt: SortedObsPolicy(rt.policy, rt.obs_keys, rt.obs_dims)) if sorted_obs else None
-        return run_franky_trial(art, task, gains, start_mm, seed, wrap, joint_friction=p["joint_friction"])
+        return run_franky_trial(art, task, gains, start_mm, seed, wrap, joint_friction=p["joint_friction"],
+                                limits=p["limits"])
 
     # the robot follows the policy's target integration rule (policy.json reference.integration)
     integration = load_spec(art)["reference"].get("integration", "update")
@@ -223,7 +234,8 @@ def run_trial(art, task, gains, p: dict, start_mm, seed: int, sorted_obs: bool =
         robot = BiasedRobot(robot, [p["ft_bias"]] * 3 + [0.0] * 3)
     if p["latency_ticks"]:
         robot = LatentRobot(robot, p["latency_ticks"])
-    rt = PolicyRuntime(art, sim_robot.goal_hat, safety=sim_robot.safety, workspace_origin=sim_robot.nominal_hole_top)
+    rt = PolicyRuntime(art, sim_robot.goal_hat, safety=with_speed_limits(sim_robot.safety, p["limits"]),
+                       workspace_origin=sim_robot.nominal_hole_top)
     if sorted_obs:
         rt.policy = SortedObsPolicy(rt.policy, rt.obs_keys, rt.obs_dims)
     max_ticks = sim_robot.sim.max_ticks // sim_robot.steps_per_command + 2
