@@ -174,7 +174,8 @@ def test_the_robot_sides_target_is_the_kernels(target_from):
     s.reset(path_offset=np.array([0.01, -0.02]), estimate_error=np.array([0.0015, 0.001]), height_offset=-0.002,
             tilt=0.015)
     p0, u, n = path(s)
-    target = PathTarget(cfg.path_length, cfg.lookahead, cfg.press_depth, cfg.track_tol, cfg.contact_force)
+    target = PathTarget(cfg.path_length, cfg.lookahead, cfg.press_depth, cfg.track_tol, cfg.contact_force,
+                        cfg.contact_zone)
     target.start(task.goal_hat)
     fed, worst, moved = 0, 0.0, set()
     for goal, ticks in [(p0 + 0.02 * u + 0.004 * n, 3000), (p0 + 0.02 * u - 0.008 * n, 2000),
@@ -195,6 +196,35 @@ def test_the_robot_sides_target_is_the_kernels(target_from):
         assert worst < 1e-12
     else:   # the estimate error along the path (1.5 mm) separates the two rules
         assert worst > 1e-3
+
+
+def test_a_force_reading_above_the_contact_zone_is_no_contact():
+    """The probe's inertia reads over contact_force in free space (VICES stopping hard at the
+    workspace wall read 0.56-0.61 N 35 mm above the plate, which ended its approach reward): no
+    contact there, in the kernel and on the robot side alike; the same reading within
+    contact_zone of the estimated surface is the first contact. A policy.json from before the
+    field reads no zone (1 m), as its config does."""
+    from parl.config_fields import legacy_of
+    from parl.tasks.surface_following.target import PathTarget, SurfaceFollowingObserver
+
+    cfg = SurfaceFollowingConfig(frozen_noise=True)
+    s = SurfaceFollowingTask(cfg).make_sim()
+    task = s.task
+    s.reset()
+    target = PathTarget(cfg.path_length, cfg.lookahead, cfg.press_depth, cfg.track_tol, cfg.contact_force,
+                        cfg.contact_zone)
+    target.start(task.goal_hat)
+    surface = task.goal_hat + np.array([0.0, 0.0, cfg.press_depth])     # the estimated path start
+    wrench = np.array([0.0, 0.0, 0.6, 0.0, 0.0, 0.0])
+    for height, touched in [(0.035, False), (cfg.contact_zone + 1e-4, False), (cfg.contact_zone - 1e-4, True)]:
+        tip = surface + np.array([0.0, 0.0, height])
+        task.kernel(tip, np.zeros(6), wrench, task.kernel_params, task.kernel_state)
+        target.update(tip, wrench[2])
+        assert bool(task.kernel_state[K.TOUCHED]) == target.touched == touched, height
+    np.testing.assert_allclose(target.goal, task.goal_hat, atol=1e-12)
+    params = SurfaceFollowingTask(cfg).parameters()
+    del params["contact_zone"]
+    assert SurfaceFollowingObserver(params).path.contact_zone == legacy_of(SurfaceFollowingConfig)["contact_zone"] == 1.0
 
 
 def test_the_robot_side_refuses_a_policy_trained_on_the_true_paths_target():

@@ -7,7 +7,9 @@ at most 1 - cos(0.05) = 0.13 % plus the friction's share mu sin(0.05) = 1.5 % (m
 
 At every tick:
   * f_n > force_abort ends the episode (KERNEL_END).
-  * The first tick with f_n >= contact_force is the first contact.
+  * A tick is in contact with f_n >= contact_force and the tip at most contact_zone above the
+    estimated surface (the F/T reading also carries the probe's inertia, which reads over
+    contact_force in free space); the first such tick is the first contact.
   * Progress s (the tip projected on the true path, clamped to [0, L]) only grows, and only on a
     tick in contact within track_tol of the path laterally; what it grows by on a tick with f_n in
     [force_low, force_high] also counts as covered in the band.
@@ -35,8 +37,9 @@ from parl.tasks.surface_following.target import NM
 # (start, unit direction, surface normal, world frame), then the scalars.
 GOAL, GOAL_HAT = 0, 3
 P0, U, N, P0_HAT, U_HAT, N_HAT = 6, 9, 12, 15, 18, 21
-LENGTH, LOOKAHEAD, DEPTH, TRACK_TOL, CONTACT, LOW, HIGH, ABORT, END_TOL, FRACTION, HOLD, FROM_ESTIMATE = range(24, 36)
-N_PARAMS = 36
+LENGTH, LOOKAHEAD, DEPTH, TRACK_TOL, CONTACT, LOW, HIGH, ABORT, END_TOL, FRACTION, HOLD, FROM_ESTIMATE, ZONE = \
+    range(24, 37)
+N_PARAMS = 37
 # state (int64; the sim zeroes it at every reset): lengths in nanometres
 PROGRESS, BAND, TOUCHED, ARRIVED, HELD, TICKS_TOUCHED, TICKS_BAND, PROGRESS_HAT = range(8)
 N_STATE = 8
@@ -61,6 +64,15 @@ def path_progress(p, params, p0, u, n, length):
 
 
 @njit(cache=True)
+def height_over(p, params, p0, n):
+    """The tip's height over the surface through params[p0:p0+3] with unit normal params[n:n+3]."""
+    h = 0.0
+    for k in range(3):
+        h += (p[k] - params[p0 + k]) * params[n + k]
+    return h
+
+
+@njit(cache=True)
 def write_target(params, out, p0, u, n, progress_nm, touched):
     """params[out:out+3] = the target: min(progress + lookahead, length) along the path after first
     contact (the path start before it), press_depth below the surface."""
@@ -79,7 +91,7 @@ def following_kernel(p, twist, wrench, params, state):
     if fn > params[ABORT]:
         return KERNEL_END
     in_band = params[LOW] <= fn <= params[HIGH]
-    contact = fn >= params[CONTACT]
+    contact = fn >= params[CONTACT] and height_over(p, params, P0_HAT, N_HAT) <= params[ZONE]
     if contact and state[TOUCHED] == 0:
         state[TOUCHED] = 1
     if state[TOUCHED] == 1:

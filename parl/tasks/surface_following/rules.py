@@ -37,7 +37,14 @@ class SurfaceFollowingConfig:
     press_depth: float = setting(
         0.008, "the target lies this far below the estimated surface, m (K * depth = 8 N)", Range(0.0, 0.03))
     lookahead: float = setting(0.01, "after first contact the target leads the progress by this, m", Range(0.001, 0.05))
-    contact_force: float = setting(0.5, "normal force at or above which the tip is in contact, N", Range(0.01, 10.0))
+    contact_force: float = setting(0.5, "normal force at or above which the tip is in contact, N ...", Range(0.01, 10.0))
+    # The F/T reading along the tool axis also carries the probe's inertia: a fast interface that
+    # stops hard in free space reads over contact_force with nothing touched (measured: VICES
+    # decelerating at the workspace wall, 0.56-0.61 N 35 mm above the plate), which ended the
+    # approach reward there. The true surface lies within height_range + the tilt's rise over the
+    # plate (~4.5 mm) of the estimated one. Configs before the field ran without the zone (1 m).
+    contact_zone: float = setting(
+        0.01, "... with the tip at most this high above the estimated surface, m", Range(0.001, 1.0), legacy=1.0)
     force_low: float = setting(6.0, "the force band's lower edge, N", Range(0.0, 100.0))
     force_high: float = setting(12.0, "the force band's upper edge, N", Range(0.0, 200.0))
     force_abort: float = setting(30.0, "a normal force above this ends the episode (no success), N", Range(0.0, 500.0))

@@ -3,8 +3,8 @@
 The target the interfaces see (goal_hat) leads the tip along the estimated path: the path start
 (press_depth below the estimated surface) until the first contact, then min(s_hat + lookahead,
 path_length) along the path, press_depth below it, where s_hat is the farthest point of the
-estimated path the tip has reached in contact (normal force >= contact_force) within track_tol
-of it. Everything it reads a robot measures (the tip, the F/T reading along the tool axis) or is
+estimated path the tip has reached in contact (normal force >= contact_force, the tip at most
+contact_zone above the estimated surface) within track_tol of it. Everything it reads a robot measures (the tip, the F/T reading along the tool axis) or is
 given (the path estimate), so the runtime (parl.deploy.runtime) computes it as training did.
 
 In training the task's compiled kernel computes it at every 1 ms tick (the task's kernel.py,
@@ -29,12 +29,14 @@ PATH_DIRECTION = np.array([1.0, 0.0, 0.0])
 SURFACE_NORMAL = np.array([0.0, 0.0, 1.0])
 # the task parameters the target needs, with the range each must lie in (policy.json is data)
 TARGET_PARAMETERS = {"path_length": (0.01, 0.15), "lookahead": (0.001, 0.05), "press_depth": (0.0, 0.03),
-                     "track_tol": (1e-4, 0.02), "contact_force": (0.01, 10.0)}
+                     "track_tol": (1e-4, 0.02), "contact_force": (0.01, 10.0), "contact_zone": (0.001, 1.0)}
+# what a policy.json from before a parameter existed trained with (the task config's legacy value)
+LEGACY_PARAMETERS = {"contact_zone": 1.0}
 
 
 def _parameter(params: dict, key: str) -> float:
     lo, hi = TARGET_PARAMETERS[key]
-    v = params.get(key)
+    v = params.get(key, LEGACY_PARAMETERS.get(key))
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and lo <= v <= hi):
         raise ValueError(f"policy.json task.{key}={v!r}: allowed: a number in [{lo:g}, {hi:g}]")
     return float(v)
@@ -45,9 +47,9 @@ class PathTarget:
     first target; `update(tip_pos, normal_force)` at every tick, returning the target now."""
 
     def __init__(self, path_length: float, lookahead: float, press_depth: float, track_tol: float,
-                 contact_force: float):
+                 contact_force: float, contact_zone: float):
         self.length, self.lookahead, self.depth = path_length, lookahead, press_depth
-        self.track_tol, self.contact_force = track_tol, contact_force
+        self.track_tol, self.contact_force, self.contact_zone = track_tol, contact_force, contact_zone
         self.start(np.zeros(3))
 
     def start(self, goal_hat) -> None:
@@ -61,10 +63,10 @@ class PathTarget:
     def update(self, tip_pos, normal_force: float) -> np.ndarray:
         """The target after a tick that ended with the tip at tip_pos (m) and the F/T reading's
         force along the tool axis normal_force (N; +: pressing)."""
-        contact = normal_force >= self.contact_force
+        r = np.asarray(tip_pos, dtype=np.float64) - self.path_start
+        contact = normal_force >= self.contact_force and float(r @ SURFACE_NORMAL) <= self.contact_zone
         self.touched |= bool(contact)
         if contact:
-            r = np.asarray(tip_pos, dtype=np.float64) - self.path_start
             s = min(max(float(r @ PATH_DIRECTION), 0.0), self.length)
             lateral = r - s * PATH_DIRECTION - float(r @ SURFACE_NORMAL) * SURFACE_NORMAL
             if float(lateral @ lateral) <= self.track_tol * self.track_tol:

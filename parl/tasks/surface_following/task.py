@@ -71,6 +71,7 @@ class SurfaceFollowingTask(Task):
                                                        c.contact_force, c.force_low, c.force_high, c.force_abort,
                                                        c.end_tol, c.band_fraction)
         self.kernel_params[K.FROM_ESTIMATE] = float(c.target_from == "estimate")
+        self.kernel_params[K.ZONE] = c.contact_zone
         self.plate_top = PLATE_TOP.copy()
         self.plate_quat = np.array([1.0, 0.0, 0.0, 0.0])
         self._mocap = -1
