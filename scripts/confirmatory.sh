@@ -60,15 +60,23 @@ on_tasks() { local s t; for s in $(seq "$1" "$2"); do for t in surface_following
 stage_tasks_apf()          { on_tasks 0 2 action=apf; }
 stage_tasks_apf_terminal() { on_tasks 0 2 action=apf algo.success_value=terminal; }   # the success reading
 stage_tasks_vices()        { on_tasks 0 2 action=vices; }
+# the same per task, for two queues side by side; surface following's on the contact rule of
+# task.contact_zone (a force reading counts within 10 mm of the estimated surface: VICES's probe
+# read its own inertia as a touch at the workspace wall), with PA-RL seed 0 re-run on that rule
+# (its own dir name: the override) against its committed eval.csv, which ran without the zone
+stage_tasks_apf_surface_recheck() { echo "task=surface_following action=apf env.task.contact_zone=0.01 seed=0"; }
+stage_tasks_vices_surface() { seeds 0 2 task=surface_following action=vices; }
+stage_tasks_vices_tight()  { seeds 0 2 task=peg_in_hole_tight action=vices; }
 stage_tasks_tcp_pose()     { on_tasks 0 2 action=tcp_pose; }
 
 ALL="apf apf_workspace_only apf_terminal vices vices_bounded vices_terminal apf_terminal_more apf_workspace_only_more
 apf_recheck curves_apf vices_terminal_more baselines curves_vices apf_decided_62hz vices_more vices_bounded_more tcp_pose_bounded
-tasks_apf tasks_apf_terminal tasks_vices tasks_tcp_pose"
+tasks_apf tasks_apf_terminal tasks_vices tasks_apf_surface_recheck tasks_vices_surface tasks_vices_tight tasks_tcp_pose"
 ALL=$(echo $ALL)
 # the default: what is still to run, in the order of most information per CPU-hour
 TODO="apf_terminal_more apf_workspace_only_more apf_recheck curves_apf vices_terminal_more baselines tasks_apf
-tasks_apf_terminal tasks_vices apf_decided_62hz vices_more vices_bounded_more tcp_pose_bounded tasks_tcp_pose"
+tasks_apf_terminal tasks_apf_surface_recheck tasks_vices_surface tasks_vices_tight apf_decided_62hz vices_more
+vices_bounded_more tcp_pose_bounded tasks_tcp_pose"
 queue=$(mktemp -d "${TMPDIR:-/tmp}/parl-queue.XXXXXX")
 trap 'rm -rf "$queue"' EXIT
 for s in ${STAGES:-$TODO}; do

@@ -134,3 +134,14 @@ def test_the_task_stages_take_seed_0_of_both_tasks_first(tmp_path):
     assert rc == 0, out
     taken = [t for _, t in sorted((int(k), t) for k, t in re.findall(r"=== lane \d, run (\d+): (.*) \(", out))]
     assert taken == [f"task={t} action=vices seed={s}" for s in range(3) for t in ("surface_following", "peg_in_hole_tight")]
+
+
+def test_the_per_task_stages_split_the_tasks_runs_and_name_the_recheck_apart(tmp_path):
+    """Two queues side by side take disjoint runs: surface following's (PA-RL's re-run on the
+    contact rule under a dir name of its own, then VICES) and the tight peg's."""
+    rc, out, _ = queue(tmp_path, "tasks_apf_surface_recheck tasks_vices_surface tasks_vices_tight", LANES="1", RUN_S="0")
+    assert rc == 0, out
+    taken = [t for _, t in sorted((int(k), t) for k, t in re.findall(r"=== lane \d, run (\d+): (.*) \(", out))]
+    assert taken == (["task=surface_following action=apf env.task.contact_zone=0.01 seed=0"]
+                     + [f"task=surface_following action=vices seed={s}" for s in range(3)]
+                     + [f"task=peg_in_hole_tight action=vices seed={s}" for s in range(3)])
