@@ -256,7 +256,8 @@ def test_hydra_algo_group_selects_the_loss_and_validates_the_new_fields():
                        (["algo=sac_torchrl", "algo.matmul_precision=bf16"], "algo.matmul_precision"),
                        (["device=tpu"], "device"), (["algo.cudagraphs=true"], "algo.cudagraphs"),
                        (["algo.activation=gelu"], "algo.activation"),
-                       (["algo.name=nope"], "algo.name='nope': unknown learner; allowed: sac"),
+                       # other learners a test registered in this process may precede sac in the list
+                       (["algo.name=nope"], r"algo.name='nope': unknown learner; allowed: (\w+, )*sac\b"),
                        (["+algo.cls=parl.agents.nope.make"], "algo.cls"),
                        (["logger=wandb", "logger.mode=cloud"], "logger.mode")):
         with pytest.raises(ConfigError, match=field):

@@ -121,6 +121,32 @@ def test_no_phantom_contacts_along_the_path(sim, tilt):
     assert np.all(np.abs(forces - STIFFNESS * 0.008) < 1.0), (forces.min(), forces.max())
 
 
+@pytest.mark.parametrize("until", ["touch", "path"])
+def test_a_landing_beside_the_path_ends_the_approach_reward_only_under_touch(until):
+    """approach_until: pressed on the plate 30 mm beside the path (touched, no progress), the
+    approach potential is spent under "touch" (the next decision's reward is 0 however the tip
+    moves) and still pays the slide toward the path under "path"; under both, the episode's
+    approach reward sums to the start's potential once the tip progresses on the path."""
+    cfg = SurfaceFollowingConfig(frozen_noise=True, approach_until=until)
+    s = SurfaceFollowingTask(cfg).make_sim()
+    task = s.task
+    s.reset()
+    p0, u, n = path(s)
+    side = np.cross(n, u)
+    start = -task._rewarded[0]
+    total = 0.0
+    for goal in (p0 + 0.02 * u + 0.03 * side - 0.006 * n, p0 + 0.02 * u + 0.015 * side - 0.006 * n):
+        s.advance(3000, ramp_to(s, goal, 0.02), 10)
+        total += (r := task.reward(s.tip_pos, False))
+    assert task.touched and task.progress == 0.0
+    assert (r == 0.0) if until == "touch" else (r > 0.5), r      # the second leg: 15 mm toward the path
+    s.advance(4000, ramp_to(s, p0 + 0.04 * u - 0.006 * n, 0.02), 10)   # onto the path and along it
+    total += task.reward(s.tip_pos, False)
+    assert task.progress > 0.0
+    approach = total - cfg.reward_scale * (task.progress + task.band_progress) / cfg.path_length
+    assert approach == pytest.approx(cfg.reward_scale * start, abs=1e-9)
+
+
 def test_kernel_progress_band_and_abort(sim):
     """Progress only in contact and only grows; the targets move along their paths; a force above
     force_abort ends the episode."""

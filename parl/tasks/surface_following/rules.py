@@ -61,6 +61,11 @@ class SurfaceFollowingConfig:
     workspace_below: float = setting(
         0.04, "... from this below the lowest surface, m (K * 0.04 = 40 N > force_abort) ...", Range(0.001, 0.1))
     workspace_above_start: float = setting(0.03, "... to this above the start height, m", Range(0.0, 0.2))
+    # Under "touch" a landing beside the path collects the whole approach reward and nothing then
+    # shapes the slide onto it (measured: VICES lands 20-80 mm beside the path and stays off it).
+    approach_until: str = setting(
+        "touch", "the approach reward's potential (the tip's distance to the true target) runs until: touch "
+        "(the first contact anywhere) | path (the first progress along the path in contact)", choices=("touch", "path"))
     reward_scale: float = setting(
         10.0, "r = reward_scale (approach + (ds + ds_band) / L) + success_bonus 1[success]", Range(0.0, 1e4))
     success_bonus: float = setting(60.0, "the reward's bonus in a decision that ends in success", Range(0.0, 1e6))
@@ -93,8 +98,8 @@ def reward(approach_gain: float, progress_gain: float, band_gain: float, path_le
     """r = reward_scale (approach_gain + (progress_gain + band_gain) / path_length) + success_bonus 1[success].
 
     Per decision: approach_gain (a potential difference, so it sums to at most 1 over the episode)
-    is the decrease of the tip's distance to the path start's target in units of start_height,
-    until first contact; progress_gain the path covered in contact this decision and band_gain the
+    is the decrease of the tip's distance to the true target in units of start_height, until the
+    first contact (approach_until = touch) or the first progress on the path (path); progress_gain the path covered in contact this decision and band_gain the
     part of it covered with the normal force in the band (m). Staying put earns nothing, and a
     whole path in the band earns 2 reward_scale."""
     return c.reward_scale * (approach_gain + (progress_gain + band_gain) / path_length) + c.success_bonus * float(success)

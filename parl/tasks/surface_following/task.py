@@ -170,7 +170,8 @@ class SurfaceFollowingTask(Task):
 
     # -- reward, observations --------------------------------------------------------------------
     def reward(self, tip: np.ndarray, success: bool) -> float:
-        potential = 0.0 if self.touched else -self._approach_distance(tip)
+        shaped = not self.touched if self.cfg.approach_until == "touch" else self.kernel_state[K.PROGRESS] == 0
+        potential = -self._approach_distance(tip) if shaped else 0.0
         now = np.array([potential, self.progress, self.band_progress])
         gain = now - self._rewarded
         self._rewarded[:] = now
