@@ -74,7 +74,7 @@ def test_every_committed_run_config_builds_parls_sac_as_stored_and_upgraded():
 
 def test_unknown_and_refused_learners_name_the_field(monkeypatch):
     monkeypatch.delenv("PARL_ALLOW_CODE", raising=False)
-    with pytest.raises(ValueError, match=r"algo.name='nope': unknown learner; allowed: sac\b.*algo.cls"):
+    with pytest.raises(ValueError, match=r"algo.name='nope': unknown learner; allowed: (\w+, )*sac\b.*algo.cls"):
         learner_factory(OmegaConf.create({"name": "nope"}))
     with pytest.raises(ValueError, match=r"algo.cls='counting_sac.make_counting_sac' names code outside parl"):
         learner_factory(OmegaConf.create({"name": "counting_sac", "cls": "counting_sac.make_counting_sac"}))
