@@ -28,10 +28,9 @@ from omegaconf import OmegaConf
 from parl.config import env_kwargs
 from parl.config.upgrade import upgrade_config
 from parl.replay.cell_trial import run_franky_trial
-from parl.replay.transfer import grid_offsets, summarize
+from parl.replay.transfer import BASE_SEED, grid_offsets, summarize
 
 VARIANTS = {"franky": {}, "franky_2ms": {"gains_time_constant": 0.002}, "parl": {"law": "parl"}}
-BASE_SEED = 12345
 
 
 def main(argv=None) -> int:

@@ -102,6 +102,7 @@ FR3_CONDITIONS = {"franky_fr3": 1.0, "franky_fr3_frictionless": 0.0}     # -> th
 # the robot: every other condition runs under the simulated cell's); not part of `all` either.
 CONDITIONS = ("nominal",) + PERTURBATIONS + ("all", "cell_limits") + tuple(FR3_CONDITIONS)
 FT_BIAS_N = 0.5
+BASE_SEED = 12345     # trial k's seed is BASE_SEED + k (--seed)
 TILT_DEG = 1.0
 TRIAL_COLUMNS = ["condition", "trial", "start_dx_mm", "start_dy_mm", "seed", "success", "final_distance",
                  "peak_force", "peak_force_true", "completion_time", "sim_time", "sim_error"]
@@ -312,7 +313,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=None, help="output directory (default: <run dir>/transfer)")
     ap.add_argument("--conditions", default=",".join(CONDITIONS), help=f"comma-separated subset of {','.join(CONDITIONS)}")
     ap.add_argument("--grid", type=int, default=3, help="start offsets per axis (n x n grid; 1: centre only)")
-    ap.add_argument("--seed", type=int, default=12345, help="base seed; trial k uses seed + k in every condition")
+    ap.add_argument("--seed", type=int, default=BASE_SEED, help="base seed; trial k uses seed + k in every condition")
     ap.add_argument("--workers", type=int, default=1, help="processes running trials in parallel")
     ap.add_argument("--obs-order", choices=["keys", "sorted"], default="keys",
                     help="keys: policy.json order (runs trained since commit ba2bd80); sorted: the name-sorted "

@@ -46,30 +46,29 @@ N_STATE = 8
 
 
 @njit(cache=True)
-def path_progress(p, params, p0, u, n, length):
-    """The tip's progress along the path (start params[p0:p0+3], unit direction u, surface normal
-    n): its projection on the path clamped to [0, length], or -1.0 where the tip lies farther than
-    track_tol from the path in the surface's plane (beyond an end: from that end)."""
-    s = 0.0
-    h = 0.0          # height over the surface
-    for k in range(3):
-        s += (p[k] - params[p0 + k]) * params[u + k]
-        h += (p[k] - params[p0 + k]) * params[n + k]
-    s = min(max(s, 0.0), length)
-    lat2 = 0.0
-    for k in range(3):
-        r = p[k] - params[p0 + k] - s * params[u + k] - h * params[n + k]
-        lat2 += r * r
-    return s if lat2 <= params[TRACK_TOL] * params[TRACK_TOL] else -1.0
-
-
-@njit(cache=True)
 def height_over(p, params, p0, n):
     """The tip's height over the surface through params[p0:p0+3] with unit normal params[n:n+3]."""
     h = 0.0
     for k in range(3):
         h += (p[k] - params[p0 + k]) * params[n + k]
     return h
+
+
+@njit(cache=True)
+def path_progress(p, params, p0, u, n, length):
+    """The tip's progress along the path (start params[p0:p0+3], unit direction u, surface normal
+    n): its projection on the path clamped to [0, length], or -1.0 where the tip lies farther than
+    track_tol from the path in the surface's plane (beyond an end: from that end)."""
+    s = 0.0
+    for k in range(3):
+        s += (p[k] - params[p0 + k]) * params[u + k]
+    h = height_over(p, params, p0, n)
+    s = min(max(s, 0.0), length)
+    lat2 = 0.0
+    for k in range(3):
+        r = p[k] - params[p0 + k] - s * params[u + k] - h * params[n + k]
+        lat2 += r * r
+    return s if lat2 <= params[TRACK_TOL] * params[TRACK_TOL] else -1.0
 
 
 @njit(cache=True)

@@ -21,8 +21,10 @@ import math
 
 import numpy as np
 
+from parl.config_fields import legacy_of
 from parl.tasks.base import register_observer
 from parl.tasks.peg_in_hole.rules import PegInHoleObserver
+from parl.tasks.surface_following.rules import SurfaceFollowingConfig
 
 NM = 1e9                      # progress is kept in integer nanometres (kernel and runtime)
 PATH_DIRECTION = np.array([1.0, 0.0, 0.0])
@@ -30,8 +32,8 @@ SURFACE_NORMAL = np.array([0.0, 0.0, 1.0])
 # the task parameters the target needs, with the range each must lie in (policy.json is data)
 TARGET_PARAMETERS = {"path_length": (0.01, 0.15), "lookahead": (0.001, 0.05), "press_depth": (0.0, 0.03),
                      "track_tol": (1e-4, 0.02), "contact_force": (0.01, 10.0), "contact_zone": (0.001, 1.0)}
-# what a policy.json from before a parameter existed trained with (the task config's legacy value)
-LEGACY_PARAMETERS = {"contact_zone": 1.0}
+# what a policy.json from before a parameter existed trained with: the task config's legacy values
+LEGACY_PARAMETERS = {k: v for k, v in legacy_of(SurfaceFollowingConfig).items() if k in TARGET_PARAMETERS}
 
 
 def _parameter(params: dict, key: str) -> float:
