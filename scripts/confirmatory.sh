@@ -68,15 +68,21 @@ stage_tasks_apf_surface_recheck() { echo "task=surface_following action=apf env.
 stage_tasks_vices_surface() { seeds 0 2 task=surface_following action=vices; }
 stage_tasks_vices_tight()  { seeds 0 2 task=peg_in_hole_tight action=vices; }
 stage_tasks_tcp_pose()     { on_tasks 0 2 action=tcp_pose; }
+# surface following with the approach potential shaped until the first progress on the path
+# (env.task.approach_until=path): on "touch" VICES landed beside the path, which already paid the
+# whole approach reward. PA-RL's six runs first (minutes each: does the rule change PA-RL?), then VICES.
+stage_tasks_apf_surface_path() { local s; for s in 0 1 2; do echo "task=surface_following action=apf env.task.approach_until=path seed=$s"
+    echo "task=surface_following action=apf env.task.approach_until=path algo.success_value=terminal seed=$s"; done; }
+stage_tasks_vices_surface_path() { seeds 0 2 task=surface_following action=vices env.task.approach_until=path; }
 
 ALL="apf apf_workspace_only apf_terminal vices vices_bounded vices_terminal apf_terminal_more apf_workspace_only_more
 apf_recheck curves_apf vices_terminal_more baselines curves_vices apf_decided_62hz vices_more vices_bounded_more tcp_pose_bounded
-tasks_apf tasks_apf_terminal tasks_vices tasks_apf_surface_recheck tasks_vices_surface tasks_vices_tight tasks_tcp_pose"
+tasks_apf tasks_apf_terminal tasks_vices tasks_apf_surface_recheck tasks_vices_surface tasks_vices_tight tasks_tcp_pose
+tasks_apf_surface_path tasks_vices_surface_path"
 ALL=$(echo $ALL)
 # the default: what is still to run, in the order of most information per CPU-hour
-TODO="apf_terminal_more apf_workspace_only_more apf_recheck curves_apf vices_terminal_more baselines tasks_apf
-tasks_apf_terminal tasks_apf_surface_recheck tasks_vices_surface tasks_vices_tight apf_decided_62hz vices_more
-vices_bounded_more tcp_pose_bounded tasks_tcp_pose"
+TODO="tasks_apf_surface_path tasks_vices_tight tasks_vices_surface_path tasks_tcp_pose apf_decided_62hz vices_more
+vices_bounded_more tcp_pose_bounded"
 queue=$(mktemp -d "${TMPDIR:-/tmp}/parl-queue.XXXXXX")
 trap 'rm -rf "$queue"' EXIT
 for s in ${STAGES:-$TODO}; do

@@ -145,3 +145,14 @@ def test_the_per_task_stages_split_the_tasks_runs_and_name_the_recheck_apart(tmp
     assert taken == (["task=surface_following action=apf env.task.contact_zone=0.01 seed=0"]
                      + [f"task=surface_following action=vices seed={s}" for s in range(3)]
                      + [f"task=peg_in_hole_tight action=vices seed={s}" for s in range(3)])
+
+
+def test_the_surface_path_stages_name_the_approach_rule_in_every_run(tmp_path):
+    """The approach_until=path runs carry the override (their own run dirs, apart from the runs
+    on the "touch" rule): PA-RL's six (absorbing and terminal per seed) before VICES's three."""
+    rc, out, _ = queue(tmp_path, "tasks_apf_surface_path tasks_vices_surface_path", LANES="1", RUN_S="0")
+    assert rc == 0, out
+    taken = [t for _, t in sorted((int(k), t) for k, t in re.findall(r"=== lane \d, run (\d+): (.*) \(", out))]
+    rule = "task=surface_following action={} env.task.approach_until=path"
+    assert taken == ([f"{rule.format('apf')}{extra} seed={s}" for s in range(3) for extra in ("", " algo.success_value=terminal")]
+                     + [f"{rule.format('vices')} seed={s}" for s in range(3)])
