@@ -374,6 +374,19 @@ def test_trains_and_logs_its_columns(tmp_path):
     assert "following_duration" in (tmp_path / "heldout.csv").read_text().splitlines()[0].split(",")
 
 
+def test_the_approach_rule_defaults_to_path_and_older_configs_read_touch():
+    """approach_until: today's default is path; a config written before the field (every surface
+    run trained at or before commit 52f0c96 without the override) reads touch, the rule it trained on."""
+    from parl.config import compose, task_config
+    from parl.config_fields import build_dataclass
+
+    assert SurfaceFollowingConfig().approach_until == "path"
+    assert task_config(compose(["task=surface_following"], check=False)).approach_until == "path"
+    assert build_dataclass("env.task", SurfaceFollowingConfig, {}).approach_until == "touch"
+    with pytest.raises(ValueError, match="approach_until.*path.*touch"):
+        SurfaceFollowingConfig(approach_until="anywhere").validate()
+
+
 @pytest.mark.parametrize("target_from", ["estimate", "true_path"])
 def test_export_refuses_a_policy_of_the_true_paths_target(target_from):
     """A run config written before target_from existed reads as true_path (its legacy value); the

@@ -36,6 +36,7 @@ from parl.evaluation.phases import sliding_landing_speed
 from parl.report.conditions import condition
 from parl.report.load import ReportError, find_run_dirs, label, method_sort_key
 from parl.report.statistics import ALPHA, PA_RL, POWER, Bootstrap, Evidence, SeedEpisodes, evidence, interval
+from parl.tasks.registry import builtin_config_class
 
 # Held-out episode columns of the selected pick, averaged per run (NaN phases skipped): column,
 # label, scale. The landing's (where the task's phases have a touch), each phase's (phase_columns),
@@ -533,11 +534,32 @@ def offgrid_section(df: pd.DataFrame, ep: pd.DataFrame, bs: Bootstrap) -> str:
     return out + (f"\n\nNo off-grid set yet: {', '.join(missing)}." if missing else "")
 
 
+def task_timeout(df: pd.DataFrame) -> float | None:
+    """The timeout (s) of the page's task as parl ships it; None for a task defined outside parl."""
+    try:
+        return float(builtin_config_class(str(df["task"].iloc[0]))().timeout)
+    except (KeyError, AttributeError, TypeError):
+        return None
+
+
+def timeout_sentence(df: pd.DataFrame) -> str:
+    timeout = task_timeout(df)
+    which = ("The 20 s timeout is this project's reading" if paper_task(df) and timeout == 20.0
+             else f"The task times out at {timeout:g} s" if timeout else "The task has its own timeout")
+    return (f"{which}; an episode ends at its success, so the success within a shorter limit is read off the "
+            "same episodes.")
+
+
 def time_limit_section(df: pd.DataFrame) -> str:
     h = df[df["heldout"]]
-    cols = sorted((c for c in h.columns if c.startswith("success_within_")), key=lambda c: float(c[15:-1]))
+    timeout = task_timeout(df) or math.inf   # a limit past the timeout reads the same as the timeout
+    cols = sorted((c for c in h.columns if c.startswith("success_within_") and float(c[15:-1]) <= timeout),
+                  key=lambda c: float(c[15:-1]))
+    heads = [k[15:] for k in cols]
+    if math.isfinite(timeout) and f"{timeout:g}s" not in heads:   # the whole episode: the held-out success
+        cols, heads = cols + ["heldout_selected"], heads + [f"{timeout:g}s"]
     rows = [[label(c)] + [f"{_mean(h.loc[h['condition'] == c, k]):.1%}" for k in cols] for c in ordered(h["condition"])]
-    return md_table(["condition"] + [k[15:] for k in cols], rows)
+    return md_table(["condition"] + heads, rows)
 
 
 def attribution_rows(df: pd.DataFrame, ep: pd.DataFrame, bs: Bootstrap) -> list[tuple[list[str], dict]]:
@@ -740,9 +762,7 @@ def page(df: pd.DataFrame, ep: pd.DataFrame, bs: Bootstrap, cpu: str | None = No
            "", readings_section(df, ep), ""] if paper_task(df) else []),
         "## Success by time limit (held-out, selected)",
         "",
-        "The 20 s timeout is this project's reading; an episode ends at its success, so the success within a "
-        "shorter limit is read off the same episodes.",
-        "", time_limit_section(df), "",
+        timeout_sentence(df), "", time_limit_section(df), "",
     ]
     if paper_task(df):
         claims = claims_rows(df, ep, bs) if claims is None else claims

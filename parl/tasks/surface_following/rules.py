@@ -63,9 +63,11 @@ class SurfaceFollowingConfig:
     workspace_above_start: float = setting(0.03, "... to this above the start height, m", Range(0.0, 0.2))
     # Under "touch" a landing beside the path collects the whole approach reward and nothing then
     # shapes the slide onto it (measured: VICES lands 20-80 mm beside the path and stays off it).
+    # PA-RL learns alike under both (its six runs on each); configs before the field ran "touch".
     approach_until: str = setting(
-        "touch", "the approach reward's potential (the tip's distance to the true target) runs until: touch "
-        "(the first contact anywhere) | path (the first progress along the path in contact)", choices=("touch", "path"))
+        "path", "the approach reward's potential (the tip's distance to the true target) runs until: path "
+        "(the first progress along the path in contact) | touch (the first contact anywhere)",
+        choices=("path", "touch"), legacy="touch")
     reward_scale: float = setting(
         10.0, "r = reward_scale (approach + (ds + ds_band) / L) + success_bonus 1[success]", Range(0.0, 1e4))
     success_bonus: float = setting(60.0, "the reward's bonus in a decision that ends in success", Range(0.0, 1e6))

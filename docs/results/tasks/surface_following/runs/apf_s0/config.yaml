@@ -87,6 +87,7 @@ env:
     press_depth: 0.008
     lookahead: 0.01
     contact_force: 0.5
+    contact_zone: 0.01
     force_low: 6.0
     force_high: 12.0
     force_abort: 30.0
@@ -98,6 +99,7 @@ env:
     workspace_margin: 0.02
     workspace_below: 0.04
     workspace_above_start: 0.03
+    approach_until: path
     reward_scale: 10.0
     success_bonus: 60.0
     saturation_limit: 0.5
