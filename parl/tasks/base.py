@@ -152,6 +152,10 @@ class Task(ABC):
     observer: ClassVar[type[StateObserver] | None] = None   # the robot-state observation (env and robot)
     state_observations: ClassVar[tuple[StateObservation, ...]]
     metrics: ClassVar[tuple] = ()      # parl.evaluation.registry.Metric, registered with the class
+    # what resting where the tool succeeded pays per decision, for algo.success_value=absorbing
+    # (parl.training.success_value): "dense", the success decision's reward less its bonus again (a
+    # reward of where the tool is, as the peg's); "none" (a reward of what a decision changes)
+    reward_at_rest: ClassVar[str] = "dense"
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)

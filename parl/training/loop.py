@@ -157,7 +157,8 @@ class Training:
         self.batch_size, self.n_upd = int(a.batch_size), updates_per_batch(a)
         self.interface = eval_env.base_env.interface
         self.dt = eval_env.base_env.sim.dt
-        self.gamma, self.success_bonus = float(a.gamma), float(eval_env.base_env.task.success_bonus)
+        task = eval_env.base_env.task
+        self.gamma, self.success_bonus, self.reward_at_rest = float(a.gamma), float(task.success_bonus), task.reward_at_rest
         self.success_value = a.success_value
         self.warm = warmup_decisions(a, min_decisions(cfg, self.interface.decision_steps))
         self.ckpt_every = float(cfg.top.checkpoint_every_s)
@@ -213,10 +214,12 @@ class Training:
         """Extend the buffer with the batch; past the warm-up, one round of gradient steps."""
         st, timer = self.st, self.timer
         with timer.block("rb_extend"):
-            data = batch.reshape(-1).select(*RB_KEYS)
-            # the learner's reward (algo.success_value): a new tensor, the batch's own stays the env's
-            data["next", "reward"] = learner_reward(data["next", "reward"], data["next", "terminated"],
-                                                    self.gamma, self.success_bonus, self.success_value)
+            flat = batch.reshape(-1)
+            data = flat.select(*RB_KEYS)
+            # the learner's reward (algo.success_value): a new tensor, the batch's own stays the env's;
+            # credited at successes only (a task's other ends, surface following's abort, are terminal)
+            data["next", "reward"] = learner_reward(data["next", "reward"], flat["next", "success"], self.gamma,
+                                                    self.success_bonus, self.success_value, self.reward_at_rest)
             self.rb.extend(data)
         if not (st.decisions > self.warm and len(self.rb) >= self.batch_size):
             return

@@ -20,12 +20,25 @@ fail (docs/design.md, "Success value", has the runs where this happened).
   replay buffer stores changes: the env's rewards, train.csv's returns and the evaluation stay
   the paper's.
 * ``terminal``: the literal reading, value 0 after success (the first equal-time runs).
+
+Only a success is credited: a task may end an episode otherwise (surface following's force
+abort), and such an end is terminal, value 0, under both readings. Crediting it as if it were an
+absorbing success (the code before this rule: `terminated` was taken for success) added
+gamma / (1 - gamma) (r - success_bonus) to every abort, -12,000 at VICES's gamma 0.995, which no
+interface can learn through. And what resting in the success state pays is the task's
+(``Task.reward_at_rest``): the peg's reward is a function of where the tip is, so resting pays the
+success decision's dense reward again ("dense"); surface following's pays what a decision
+changes (the approach potential, the path covered), so resting pays nothing ("none"), and there
+the two readings are the same MDP.
 """
 from __future__ import annotations
 
 import torch
 
 from parl.agents.sac_config import SUCCESS_VALUES  # noqa: E402 - declared with the learner field
+
+# Task.reward_at_rest: the success decision's dense reward again (a reward of the state) | nothing
+REWARDS_AT_REST = ("dense", "none")
 
 
 def absorbing_credit(gamma: float) -> float:
@@ -35,13 +48,16 @@ def absorbing_credit(gamma: float) -> float:
     return gamma / (1.0 - gamma)
 
 
-def learner_reward(reward: torch.Tensor, terminated: torch.Tensor, gamma: float, success_bonus: float,
-                   mode: str) -> torch.Tensor:
-    """The reward the learner trains on (a new tensor; `reward` is left as it is). `terminated`
-    marks successes (the env's only terminal event)."""
+def learner_reward(reward: torch.Tensor, success: torch.Tensor, gamma: float, success_bonus: float,
+                   mode: str, reward_at_rest: str = "dense") -> torch.Tensor:
+    """The reward the learner trains on (a new tensor; `reward` is left as it is). `success`
+    marks the decisions that ended in success (the env's success flag, not `terminated`);
+    reward_at_rest: what resting where the tool succeeded pays per decision (Task.reward_at_rest)."""
     if mode not in SUCCESS_VALUES:
         raise ValueError(f"algo.success_value={mode!r}: allowed: {', '.join(SUCCESS_VALUES)}")
-    if mode == "terminal":
+    if reward_at_rest not in REWARDS_AT_REST:
+        raise ValueError(f"reward_at_rest={reward_at_rest!r}: allowed: {', '.join(REWARDS_AT_REST)}")
+    if mode == "terminal" or reward_at_rest == "none":
         return reward.clone()
     dense = reward - success_bonus
-    return reward + terminated.to(reward.dtype) * absorbing_credit(gamma) * dense
+    return reward + success.to(reward.dtype) * absorbing_credit(gamma) * dense

@@ -58,6 +58,7 @@ class SurfaceFollowingTask(Task):
     kernel = K.following_kernel
     metrics = METRICS
     observer = SurfaceFollowingObserver
+    reward_at_rest = "none"   # potential and progress differences: a probe at rest earns nothing
 
     def __init__(self, cfg: SurfaceFollowingConfig | None = None):
         super().__init__(cfg)
