@@ -39,8 +39,9 @@ class SACConfig:
     activation: str = setting("relu", "hidden-layer nonlinearity of actor and critics", choices=ACTIVATIONS)
     critic_layer_norm: bool = setting(True, "LayerNorm after each hidden Linear of both critics (the paper's have none; "
                                       "docs/design.md \"Critic divergence\")", legacy=False)
-    success_value: str = setting("absorbing", "what a success is worth after it ends the episode: absorbing (the final "
-                                 "state's reward paid forever) | terminal (value 0; docs/design.md \"Success value\")",
+    success_value: str = setting("absorbing", "what a success is worth after it ends the episode: absorbing (what the "
+                                 "task pays at rest there, forever: Task.reward_at_rest) | terminal (value 0; "
+                                 "docs/design.md \"Success value\"); any other end of an episode is terminal",
                                  choices=SUCCESS_VALUES, legacy="terminal")
     batch_size: int = setting(256, "transitions per gradient step", AT_LEAST_1)
     tau: float = setting(0.005, "target smoothing coefficient", Range(0.0, 1.0, lo_open=True))
