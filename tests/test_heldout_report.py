@@ -319,3 +319,19 @@ def test_a_condition_with_part_of_its_seeds_off_the_grid_is_not_shown(tmp_path):
     section = text.split("## Positions the selection never saw")[1].split("\n## ")[0]
     assert "_No condition has the off-grid set of every seed yet" in section
     assert "No off-grid set yet: PA-RL (1 of 2 seeds so far)." in section
+
+
+@pytest.mark.parametrize("task, sentence, heads", [
+    ("peg_in_hole", "The 20 s timeout is this project's reading", ["5s", "7.5s", "10s", "12.5s", "15s", "17.5s", "20s"]),
+    ("surface_following", "The task times out at 12 s", ["5s", "7.5s", "10s", "12s"]),
+])
+def test_the_time_limits_stop_at_the_tasks_own_timeout(task, sentence, heads):
+    """Limits past a task's timeout read the same as the timeout: surface following's (12 s) page
+    ends at it, its last column the held-out success of whole episodes."""
+    limits = (5, 7.5, 10, 12.5, 15, 17.5, 20)
+    df = pd.DataFrame([{"task": task, "condition": "apf", "heldout": True, "heldout_selected": 0.5,
+                        **{f"success_within_{t:g}s": min(0.5, t / 40) for t in limits}}])
+    assert R.timeout_sentence(df).startswith(sentence)
+    table = R.time_limit_section(df).splitlines()
+    assert table[0] == "| condition | " + " | ".join(heads) + " |"
+    assert table[2].endswith("| 50.0% |")
