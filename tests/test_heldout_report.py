@@ -321,17 +321,24 @@ def test_a_condition_with_part_of_its_seeds_off_the_grid_is_not_shown(tmp_path):
     assert "No off-grid set yet: PA-RL (1 of 2 seeds so far)." in section
 
 
-@pytest.mark.parametrize("task, sentence, heads", [
-    ("peg_in_hole", "The 20 s timeout is this project's reading", ["5s", "7.5s", "10s", "12.5s", "15s", "17.5s", "20s"]),
-    ("surface_following", "The task times out at 12 s", ["5s", "7.5s", "10s", "12s"]),
+@pytest.mark.parametrize("task, timeout, sentence, heads", [
+    ("peg_in_hole", 20.0, "The 20 s timeout is this project's reading", ["5s", "7.5s", "10s", "12.5s", "15s", "17.5s", "20s"]),
+    ("surface_following", 12.0, "The task times out at 12 s", ["5s", "7.5s", "10s", "12s"]),
 ])
-def test_the_time_limits_stop_at_the_tasks_own_timeout(task, sentence, heads):
-    """Limits past a task's timeout read the same as the timeout: surface following's (12 s) page
-    ends at it, its last column the held-out success of whole episodes."""
+def test_the_time_limits_stop_at_the_runs_own_timeout(tmp_path, task, timeout, sentence, heads):
+    """Limits past the runs' timeout (their configs' env.task.timeout) read the same as the
+    timeout: surface following's (12 s) page ends at it, its last column the held-out success of
+    whole episodes."""
     limits = (5, 7.5, 10, 12.5, 15, 17.5, 20)
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.yaml").write_text(yaml.safe_dump({"env": {"task": {"name": task, "timeout": timeout}}}))
+    (run / "summary.json").write_text(json.dumps({"finished": True}))
+    (run / "train.csv").write_text("physics_step\n")
+    assert R.runs_timeout([run]) == timeout
     df = pd.DataFrame([{"task": task, "condition": "apf", "heldout": True, "heldout_selected": 0.5,
                         **{f"success_within_{t:g}s": min(0.5, t / 40) for t in limits}}])
-    assert R.timeout_sentence(df).startswith(sentence)
-    table = R.time_limit_section(df).splitlines()
+    assert R.timeout_sentence(df, timeout).startswith(sentence)
+    table = R.time_limit_section(df, timeout).splitlines()
     assert table[0] == "| condition | " + " | ".join(heads) + " |"
     assert table[2].endswith("| 50.0% |")

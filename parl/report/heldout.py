@@ -36,7 +36,6 @@ from parl.evaluation.phases import sliding_landing_speed
 from parl.report.conditions import condition
 from parl.report.load import ReportError, find_run_dirs, label, method_sort_key
 from parl.report.statistics import ALPHA, PA_RL, POWER, Bootstrap, Evidence, SeedEpisodes, evidence, interval
-from parl.tasks.registry import builtin_config_class
 
 # Held-out episode columns of the selected pick, averaged per run (NaN phases skipped): column,
 # label, scale. The landing's (where the task's phases have a touch), each phase's (phase_columns),
@@ -534,25 +533,26 @@ def offgrid_section(df: pd.DataFrame, ep: pd.DataFrame, bs: Bootstrap) -> str:
     return out + (f"\n\nNo off-grid set yet: {', '.join(missing)}." if missing else "")
 
 
-def task_timeout(df: pd.DataFrame) -> float | None:
-    """The timeout (s) of the page's task as parl ships it; None for a task defined outside parl."""
-    try:
-        return float(builtin_config_class(str(df["task"].iloc[0]))().timeout)
-    except (KeyError, AttributeError, TypeError):
-        return None
+def runs_timeout(paths) -> float | None:
+    """The episode timeout (s) the finished runs under paths share (each config.yaml's
+    env.task.timeout); None where a config names none or the runs differ."""
+    found = set()
+    for d in finished_dirs(paths):
+        task = (yaml.safe_load((d / "config.yaml").read_text()).get("env") or {}).get("task") or {}
+        found.add(task.get("timeout"))
+    return float(found.pop()) if len(found) == 1 and None not in found else None
 
 
-def timeout_sentence(df: pd.DataFrame) -> str:
-    timeout = task_timeout(df)
-    which = ("The 20 s timeout is this project's reading" if paper_task(df) and timeout == 20.0
-             else f"The task times out at {timeout:g} s" if timeout else "The task has its own timeout")
+def timeout_sentence(df: pd.DataFrame, timeout: float | None) -> str:
+    which = ("The 20 s timeout is this project's reading" if paper_task(df) and timeout in (None, 20.0)
+             else f"The task times out at {timeout:g} s" if timeout else "The runs' timeout is their task's")
     return (f"{which}; an episode ends at its success, so the success within a shorter limit is read off the "
             "same episodes.")
 
 
-def time_limit_section(df: pd.DataFrame) -> str:
+def time_limit_section(df: pd.DataFrame, timeout: float | None = None) -> str:
     h = df[df["heldout"]]
-    timeout = task_timeout(df) or math.inf   # a limit past the timeout reads the same as the timeout
+    timeout = timeout or math.inf   # a limit past the timeout reads the same as the timeout
     cols = sorted((c for c in h.columns if c.startswith("success_within_") and float(c[15:-1]) <= timeout),
                   key=lambda c: float(c[15:-1]))
     heads = [k[15:] for k in cols]
@@ -704,8 +704,9 @@ def phases_sentence(df: pd.DataFrame) -> str:
 
 
 def page(df: pd.DataFrame, ep: pd.DataFrame, bs: Bootstrap, cpu: str | None = None, landing: bool = False,
-         attribution: list | None = None, claims: list | None = None) -> str:
-    """The page. attribution, claims: attribution_rows' and claims_rows' (computed here where not given)."""
+         attribution: list | None = None, claims: list | None = None, timeout: float | None = None) -> str:
+    """The page. attribution, claims: attribution_rows' and claims_rows' (computed here where not
+    given); timeout: the runs' episode timeout, s (runs_timeout; None: the time limits run to 20 s)."""
     attribution = attribution_rows(df, ep, bs) if attribution is None else attribution
     n = df.groupby("condition").size()
     runs = ", ".join(f"{label(c)} {n[c]}" for c in ordered(df["condition"]))
@@ -762,7 +763,7 @@ def page(df: pd.DataFrame, ep: pd.DataFrame, bs: Bootstrap, cpu: str | None = No
            "", readings_section(df, ep), ""] if paper_task(df) else []),
         "## Success by time limit (held-out, selected)",
         "",
-        timeout_sentence(df), "", time_limit_section(df), "",
+        timeout_sentence(df, timeout), "", time_limit_section(df, timeout), "",
     ]
     if paper_task(df):
         claims = claims_rows(df, ep, bs) if claims is None else claims
@@ -818,7 +819,7 @@ def main(argv=None) -> int:
     claims = claims_rows(df, ep, bs) if paper_task(df) else []
     pd.DataFrame([record for _, record in attribution + claims]).to_csv(out / "claims.csv", index=False)
     (out / "README.md").write_text(page(df, ep, bs, args.cpu, landing=landing is not None,
-                                        attribution=attribution, claims=claims))
+                                        attribution=attribution, claims=claims, timeout=runs_timeout(args.paths)))
     print(f"parl.report.heldout: {len(df)} runs, {df['condition'].nunique()} conditions -> {out / 'README.md'}")
     return 0
 

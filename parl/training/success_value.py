@@ -26,7 +26,7 @@ abort), and such an end is terminal, value 0, under both readings. Crediting it 
 absorbing success (the code before this rule: `terminated` was taken for success) added
 gamma / (1 - gamma) (r - success_bonus) to every abort, -12,000 at VICES's gamma 0.995, which no
 interface can learn through. And what resting in the success state pays is the task's
-(``Task.reward_at_rest``): the peg's reward is a function of where the tip is, so resting pays the
+(``Task.reward_at_rest``): the paper task's reward is a function of where the tip is, so resting pays the
 success decision's dense reward again ("dense"); surface following's pays what a decision
 changes (the approach potential, the path covered), so resting pays nothing ("none"), and there
 the two readings are the same MDP.
