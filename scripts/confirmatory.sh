@@ -74,14 +74,18 @@ stage_tasks_tcp_pose()     { on_tasks 0 2 action=tcp_pose; }
 stage_tasks_apf_surface_path() { local s; for s in 0 1 2; do echo "task=surface_following action=apf env.task.approach_until=path seed=$s"
     echo "task=surface_following action=apf env.task.approach_until=path algo.success_value=terminal seed=$s"; done; }
 stage_tasks_vices_surface_path() { seeds 0 2 task=surface_following action=vices env.task.approach_until=path; }
+# VICES through PA-RL's bounded reference on surface following (as stage vices_bounded on the peg):
+# on its own bounds VICES chased the target below the plate until the force abort (its reference
+# sinks without a lead bound); K * l_max caps the press at 9 N, inside the band.
+stage_tasks_vices_surface_bounded() { seeds 0 2 task=surface_following action=vices 'action.reference_bounds=[v_max,l_max]'; }
 
 ALL="apf apf_workspace_only apf_terminal vices vices_bounded vices_terminal apf_terminal_more apf_workspace_only_more
 apf_recheck curves_apf vices_terminal_more baselines curves_vices apf_decided_62hz vices_more vices_bounded_more tcp_pose_bounded
 tasks_apf tasks_apf_terminal tasks_vices tasks_apf_surface_recheck tasks_vices_surface tasks_vices_tight tasks_tcp_pose
-tasks_apf_surface_path tasks_vices_surface_path"
+tasks_apf_surface_path tasks_vices_surface_path tasks_vices_surface_bounded"
 ALL=$(echo $ALL)
 # the default: what is still to run, in the order of most information per CPU-hour
-TODO="tasks_apf_surface_path tasks_vices_tight tasks_vices_surface_path tasks_tcp_pose apf_decided_62hz vices_more
+TODO="tasks_apf_surface_path tasks_vices_tight tasks_vices_surface_path tasks_vices_surface_bounded tasks_tcp_pose apf_decided_62hz vices_more
 vices_bounded_more tcp_pose_bounded"
 queue=$(mktemp -d "${TMPDIR:-/tmp}/parl-queue.XXXXXX")
 trap 'rm -rf "$queue"' EXIT

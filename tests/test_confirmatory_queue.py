@@ -156,3 +156,13 @@ def test_the_surface_path_stages_name_the_approach_rule_in_every_run(tmp_path):
     rule = "task=surface_following action={} env.task.approach_until=path"
     assert taken == ([f"{rule.format('apf')}{extra} seed={s}" for s in range(3) for extra in ("", " algo.success_value=terminal")]
                      + [f"{rule.format('vices')} seed={s}" for s in range(3)])
+
+
+def test_the_surface_bounded_stage_routes_vices_through_the_bounded_reference(tmp_path):
+    """VICES on surface following through PA-RL's bounded reference: the override in every run
+    (run dirs of their own, apart from VICES on its own bounds), seeds 0-2 in order."""
+    rc, out, _ = queue(tmp_path, "tasks_vices_surface_bounded", LANES="1", RUN_S="0")
+    assert rc == 0, out
+    taken = [t for _, t in sorted((int(k), t) for k, t in re.findall(r"=== lane \d, run (\d+): (.*) \(", out))]
+    assert taken == [f"task=surface_following action=vices action.reference_bounds=[v_max,l_max] seed={s}"
+                     for s in range(3)]
