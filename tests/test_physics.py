@@ -541,9 +541,9 @@ def test_validation_cli_judges_the_basic_figures():
 
 
 def test_contact_impedance_matches_mujoco():
-    """validation.contact_impedance (used by the landing estimate) equals the impedance MuJoCo
+    """contact_estimates.contact_impedance (used by the landing estimate) equals the impedance MuJoCo
     itself put on the contact rows (efc_KBIP[:, 2]) at their penetrations."""
-    from parl.replay.validation import contact_impedance
+    from parl.sim.contact_estimates import contact_impedance
 
     sim = frozen_sim()
     sim.reset(hole_offset=np.array([0.04, 0.0]), estimate_error=np.zeros(2))

@@ -83,6 +83,22 @@ def test_press_force_is_the_impedance_estimate_and_the_sensor_reads_it(sim, dept
     assert f == pytest.approx(c[0][3], rel=2e-3)
 
 
+def test_touchdown_peak_is_the_soft_contacts_estimate_and_the_speed_bound_lands_under_the_abort():
+    """A landing's peak F/T force (per tick, the abort's signal) lies between the analytic
+    estimates of MuJoCo's soft contact for the contact's frictionless and sticking masses (the
+    peg's landing check: 0.9 x the one to 1.1 x the other), and it grows with the touchdown speed:
+    at PA-RL's speed bound (30 mm/s) under force_abort, at VICES's own bound (2 mm per 16 ms
+    decision, 125 mm/s) over it. So an interface that lands at its own bound aborts at the touch."""
+    from parl.tasks.surface_following.touchdown import frozen_sim, touchdown
+    sim, abort = frozen_sim(), SurfaceFollowingConfig().force_abort
+    rows = {v: touchdown(sim, v) for v in (0.03, 0.125)}
+    for v, r in rows.items():
+        assert r["landing_speed_mm_s"] == pytest.approx(1e3 * v, rel=0.15)
+        assert 0.9 * r["estimate_frictionless_N"] <= r["peak_N"] <= 1.1 * r["estimate_sticking_N"], r
+        assert r["peak_ms_after_touch"] <= 5                       # the landing's first ticks
+    assert rows[0.03]["peak_N"] < abort < rows[0.125]["peak_N"]
+
+
 @pytest.mark.parametrize("tilt", [-0.02, 0.02])
 def test_no_phantom_contacts_along_the_path(sim, tilt):
     """In the air 3 mm over the tilted path: MuJoCo's signed distance probe-plate is the analytic

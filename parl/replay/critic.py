@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from parl import code_trust
+from parl.replay.buffer import ReplayColumns
 from parl.report.critic_bound import bound_check
 from parl.report.load import ReportError, find_run_dirs
 
@@ -69,15 +70,11 @@ def returns_check(run_dir: Path, newest: int = 20000, horizon: int | None = None
     rp = load_run_policy(run_dir, "last")
     loss, ck = rp.learner.loss, rp.ck
     gamma = float(rp.cfg.algo.gamma)
-    storage = ck["replay_buffer"]["_storage"]
-    data, n = storage["_storage"], int(storage["_len"])
-    cursor = int(ck["replay_buffer"]["_writer"].get("_cursor", 0)) % max(n, 1)
-    order = np.r_[cursor:n, 0:cursor]     # oldest first (the storage is a ring)
-
-    def col(key):
-        return data[key][:n].reshape(n, -1)[order]
-    reward = col("next.reward").numpy()[:, 0]
-    done, term = col("next.done").numpy()[:, 0], col("next.terminated").numpy()[:, 0]
+    try:
+        col = ReplayColumns(ck)
+    except ValueError as e:
+        raise ReportError(f"{run_dir}: {e}") from None
+    reward, done, term = col.flag("next.reward"), col.flag("next.done"), col.flag("next.terminated")
     G, remaining, terminated = discounted_returns(reward, done, term, gamma)
     if horizon is None:
         horizon = int(math.ceil(math.log(0.02) / math.log(gamma))) if gamma > 0 else 1

@@ -52,6 +52,7 @@ import numpy as np
 
 from parl.evaluation.metrics import peak_force_filtered, rms_acceleration, rms_acceleration_coarse
 from parl.evaluation.phases import FIRST_CONTACT_WINDOW_S, sliding_landing_speed
+from parl.sim.contact_estimates import contact_impedance, contact_masses, landing_estimate, point_jacobians
 from parl.tasks.peg_in_hole.rules import TaskConfig
 from parl.tasks.peg_in_hole.scene import hole_vertex_radius
 from parl.tasks.peg_in_hole.task import PegInHoleSim
@@ -201,46 +202,6 @@ def opening_radius(sim: PegInHoleSim) -> float:
     return hole_vertex_radius(g) + g.chamfer
 
 
-def peg_point_jacobians(sim: PegInHoleSim, point) -> tuple[np.ndarray, np.ndarray]:
-    """Translational and rotational Jacobians (3 x nv) of the peg's body at a world point."""
-    m, d = sim.m, sim.d
-    jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
-    mujoco.mj_jac(m, d, jp, jr, point, int(m.geom_bodyid[sim.scene.ids.peg_geom]))
-    return jp, jr
-
-
-def contact_masses(sim: PegInHoleSim, i: int = 0) -> tuple[float, float]:
-    """Effective mass (kg) of contact i along its normal: frictionless (1 / A_nn) and with the
-    tangential and torsional directions held (sticking friction: (A^-1)_nn), where
-    A = J M^-1 J^T over the contact frame's normal, two tangents and the normal rotation."""
-    m, d = sim.m, sim.d
-    c = d.contact[i]
-    jp, jr = peg_point_jacobians(sim, c.pos)
-    fr = c.frame.reshape(3, 3)
-    J = np.vstack([fr[0] @ jp, fr[1] @ jp, fr[2] @ jp, fr[0] @ jr])
-    X = np.zeros_like(J)
-    mujoco.mj_solveM(m, d, X, J)
-    A = J @ X.T
-    return 1.0 / float(A[0, 0]), float(np.linalg.inv(A)[0, 0])
-
-
-def contact_impedance(solimp, penetration: float) -> float:
-    """MuJoCo's constraint impedance d(r) for solimp = (d0, dmax, width, midpoint, power) at
-    penetration r >= 0 (engine_core_constraint's getimpedance): d0 at first touch, rising along
-    a sigmoid of r / width to dmax at r >= width."""
-    d0, dmax, width, mid, power = (float(x) for x in solimp[:5])
-    x = min(max(penetration, 0.0) / width, 1.0) if width > 0 else 1.0
-    if x >= 1.0:
-        return dmax
-    if power == 1.0:
-        y = x
-    elif x <= mid:
-        y = x ** power / mid ** (power - 1)
-    else:
-        y = 1.0 - (1.0 - x) ** power / (1.0 - mid) ** (power - 1)
-    return d0 + y * (dmax - d0)
-
-
 def friction_coupled_mobility(sim: PegInHoleSim, i: int, slide_velocity) -> tuple[float, float]:
     """Normal mobility (1/kg) of contact i, n^T A n, and with sliding friction mu opposing
     `slide_velocity` (the tip's, m/s), n^T A (n + mu t_f), where A = J M^-1 J^T is the arm's
@@ -250,7 +211,7 @@ def friction_coupled_mobility(sim: PegInHoleSim, i: int, slide_velocity) -> tupl
     (less force to stop the landing) or takes some away (module docstring)."""
     m, d = sim.m, sim.d
     c = d.contact[i]
-    jp, _ = peg_point_jacobians(sim, c.pos)
+    jp, _ = point_jacobians(sim, c.pos, sim.scene.ids.peg_geom)
     X = np.zeros_like(jp)
     mujoco.mj_solveM(m, d, X, jp)
     A = jp @ X.T
@@ -291,7 +252,7 @@ def landing(sim: PegInHoleSim, v: float = V_BOUND, v_slide: float = 0.0, slide_d
         if d.ncon:
             pens[k] = max(-d.contact[i].dist for i in range(d.ncon))
             if touch is None:
-                touch, masses, v_touch = k, contact_masses(sim), -float(tip_v[2])
+                touch, masses, v_touch = k, contact_masses(sim, 0, sim.scene.ids.peg_geom), -float(tip_v[2])
                 v_tan, mu = float(np.linalg.norm(tip_v[:2])), float(d.contact[0].friction[0])
                 mobility = friction_coupled_mobility(sim, 0, tip_v)
     tr = sim.episode_trajectory()
@@ -304,7 +265,7 @@ def landing(sim: PegInHoleSim, v: float = V_BOUND, v_slide: float = 0.0, slide_d
     # this landing's penetration, so the peak sees d ~ dmax).
     k_peak = touch + int(np.argmax(f[touch:touch + int(round(FIRST_CONTACT_WINDOW_S / sim.dt))]))   # as the phase metrics
     d_peak = contact_impedance(solimp, pens[k_peak])
-    est = [2.0 * v_touch * mc / tc * d_peak / float(solimp[1]) for mc in masses]   # 2 v sqrt(k m_c), k = m_c / tc^2
+    est = [landing_estimate(v_touch, mc, tc, d_peak, float(solimp[1])) for mc in masses]
     pen = float(pens.max())
     # MuJoCo's constraint force ~ (reference - free acceleration) / (mobility + R), R = (1 - d) / d
     # times the normal mobility: sliding friction scales the landing's force by this factor
