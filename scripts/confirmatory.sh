@@ -78,14 +78,18 @@ stage_tasks_vices_surface_path() { seeds 0 2 task=surface_following action=vices
 # on its own bounds VICES chased the target below the plate until the force abort (its reference
 # sinks without a lead bound); K * l_max caps the press at 9 N, inside the band.
 stage_tasks_vices_surface_bounded() { seeds 0 2 task=surface_following action=vices 'action.reference_bounds=[v_max,l_max]'; }
+# what surface following's VICES runs still need, in order: the bounded reference's seed 0 (is the
+# bound what VICES lacked?), VICES's own seeds 1-2 (the comparison's three), then the bounded seeds 1-2
+stage_tasks_vices_surface_rest() { stage_tasks_vices_surface_bounded | head -n 1; stage_tasks_vices_surface_path | tail -n 2
+    stage_tasks_vices_surface_bounded | tail -n 2; }
 
 ALL="apf apf_workspace_only apf_terminal vices vices_bounded vices_terminal apf_terminal_more apf_workspace_only_more
 apf_recheck curves_apf vices_terminal_more baselines curves_vices apf_decided_62hz vices_more vices_bounded_more tcp_pose_bounded
 tasks_apf tasks_apf_terminal tasks_vices tasks_apf_surface_recheck tasks_vices_surface tasks_vices_tight tasks_tcp_pose
-tasks_apf_surface_path tasks_vices_surface_path tasks_vices_surface_bounded"
+tasks_apf_surface_path tasks_vices_surface_path tasks_vices_surface_bounded tasks_vices_surface_rest"
 ALL=$(echo $ALL)
 # the default: what is still to run, in the order of most information per CPU-hour
-TODO="tasks_apf_surface_path tasks_vices_tight tasks_vices_surface_path tasks_vices_surface_bounded tasks_tcp_pose apf_decided_62hz vices_more
+TODO="tasks_vices_tight tasks_vices_surface_rest tasks_tcp_pose apf_decided_62hz vices_more
 vices_bounded_more tcp_pose_bounded"
 queue=$(mktemp -d "${TMPDIR:-/tmp}/parl-queue.XXXXXX")
 trap 'rm -rf "$queue"' EXIT

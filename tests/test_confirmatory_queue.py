@@ -166,3 +166,15 @@ def test_the_surface_bounded_stage_routes_vices_through_the_bounded_reference(tm
     taken = [t for _, t in sorted((int(k), t) for k, t in re.findall(r"=== lane \d, run (\d+): (.*) \(", out))]
     assert taken == [f"task=surface_following action=vices action.reference_bounds=[v_max,l_max] seed={s}"
                      for s in range(3)]
+
+
+def test_the_surface_rest_stage_puts_the_bounded_seed_0_before_vices_own_seeds(tmp_path):
+    """What surface following's VICES runs still need: the bounded reference's seed 0, then
+    VICES's own seeds 1-2 (on the path rule's dir names, beside its finished seed 0), then the
+    bounded seeds 1-2."""
+    rc, out, _ = queue(tmp_path, "tasks_vices_surface_rest", LANES="1", RUN_S="0")
+    assert rc == 0, out
+    taken = [t for _, t in sorted((int(k), t) for k, t in re.findall(r"=== lane \d, run (\d+): (.*) \(", out))]
+    bounded = "task=surface_following action=vices action.reference_bounds=[v_max,l_max] seed={}"
+    own = "task=surface_following action=vices env.task.approach_until=path seed={}"
+    assert taken == [bounded.format(0), own.format(1), own.format(2), bounded.format(1), bounded.format(2)]
