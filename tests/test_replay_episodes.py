@@ -64,16 +64,17 @@ def _cli(*args):
                           text=True, cwd=REPO, env={**os.environ, "OMP_NUM_THREADS": "1"}, timeout=300)
 
 
-def test_the_command_tables_a_real_runs_replay(tmp_path_factory):
-    run = smoke_run("tcp_vel", tmp_path_factory.getbasetemp())
-    p = _cli(run, "--blocks", "2", "--show", "1", "--tail", "3")
-    assert p.returncode == 0, p.stderr
-    assert "replayed transitions" in p.stdout and "| episodes (oldest first) |" in p.stdout
-    ended, terminated = map(int, re.search(r"([\d,]+) ended episodes, (\d+) of them terminated", p.stdout).groups())
+def test_the_command_tables_a_real_runs_replay(tmp_path_factory, capsys):
+    from parl.replay.episodes import main
+    run = smoke_run("tcp_vel", tmp_path_factory.getbasetemp())   # test_critic's smoke run, trained once per worker
+    assert main([str(run), "--blocks", "2", "--show", "1", "--tail", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "replayed transitions" in out and "| episodes (oldest first) |" in out
+    ended, terminated = map(int, re.search(r"([\d,]+) ended episodes, (\d+) of them terminated", out).groups())
     assert 1 <= ended and terminated <= ended
-    blocks = [line for line in p.stdout.splitlines() if re.match(r"\| \d+-\d+ \|", line)]
+    blocks = [line for line in out.splitlines() if re.match(r"\| \d+-\d+ \|", line)]
     assert 1 <= len(blocks) <= 2
-    assert p.stdout.count("terminated episode of") == min(terminated, 1)
+    assert out.count("terminated episode of") == min(terminated, 1)
 
 
 def test_the_command_names_bad_input(tmp_path):
