@@ -37,8 +37,10 @@ class ReplayColumns:
 def episode_spans(done: np.ndarray) -> list[tuple[int, int]]:
     """[(first, last)] row of each episode that ended in the buffer (`done` in time order). The
     oldest one may have begun before the buffer's first row; rows after the last done belong to
-    an episode still running and are left out. A run resumed from a checkpoint begins a new
-    episode without a done on the row before it, so such an episode reads as one longer one."""
+    an episode still running and are left out. The training loop resets its env after every
+    evaluation (parl.training.loop: a resumed run then repeats the same trajectory) and a resumed
+    run begins a new episode, both without a done on the row before: the cut episode and the next
+    read as one longer one here (the cut row's TD target bootstraps, as at a truncation)."""
     ends = np.nonzero(done)[0]
     starts = np.r_[0, ends[:-1] + 1]
     return list(zip(starts.tolist(), ends.tolist()))

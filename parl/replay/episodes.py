@@ -9,8 +9,8 @@ learner stores: with absorbing success a success carries its credit) and the lar
 magnitude the policy observed (its noisy F/T observation, N). Then the last decisions of the
 newest `--show` terminated episodes: the observed force and goal distance, the physical action
 (`interface.decode`) and the reward. Where the evaluation grid says *that* a policy fails, this
-says what the learner saw on the way: e.g. VICES on surface following ended most episodes in
-the force abort while its z increment kept pushing towards the target below the plate.
+says what the learner saw on the way: e.g. VICES on surface following ended a third of its
+episodes in the force abort, its z increment pushing at the target below the plate.
 
 The replay stores no success flag: terminated covers success and failure alike; the task's
 reward (a success bonus) tells them apart. Exit status 2 on bad input.
