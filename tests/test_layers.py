@@ -243,6 +243,9 @@ DEFERRED: dict[tuple[str, str], str] = {
     ("parl.replay.critic", "tensordict"): "TensorDict: the default bound check reads run dirs only; --returns needs it",
     ("parl.replay.critic", "parl.training.checkpoint"):
         "torch: the default bound check reads run dirs only; --returns loads the learner",
+    ("parl.replay.episodes", "parl.training.checkpoint"):
+        "torch: a bad argument or a run dir without checkpoint.pt is refused before torch loads",
+    ("parl.replay.episodes", "parl.envs.factory"): "torchrl: loaded with the run's policy, after the arguments are checked",
     ("parl.replay.video", "torchrl.envs.utils"): _GL,
     ("parl.replay.video", "mujoco"): _GL,
     ("parl.replay.video", "parl.sim.camera"): _GL,

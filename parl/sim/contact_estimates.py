@@ -5,8 +5,8 @@ constant tc, damping ratio 1, so stiffness k = m_c / tc^2 for the mass m_c the c
 Its peak force is damping-dominated, F = 2 v sqrt(k m_c) = 2 v m_c / tc, scaled by the
 impedance at the penetration of the peak over its largest value, d(r) / dmax (solimp). m_c lies
 between the contact's frictionless effective mass (1 / A_nn) and its sticking one ((A^-1)_nn),
-A = J M^-1 J^T over the contact frame. parl.replay.validation checks the peg's landing against
-it, parl.tasks.surface_following.touchdown the probe's.
+A = J M^-1 J^T over the contact frame. parl.replay.validation and
+parl.tasks.surface_following.touchdown check their tasks' landings against it.
 """
 from __future__ import annotations
 

@@ -19,6 +19,8 @@ import numpy as np
 from parl.evaluation.phases import FIRST_CONTACT_WINDOW_S
 from parl.sim.contact_estimates import contact_impedance, contact_masses, landing_estimate
 from parl.tasks.surface_following import kernel as K
+from parl.tasks.surface_following.rules import SurfaceFollowingConfig
+from parl.tasks.surface_following.task import SurfaceFollowingTask
 
 START_ABOVE = 0.010     # m: the target settles this far above the path start, then descends
 SETTLE_TICKS = 3000
@@ -26,8 +28,6 @@ SETTLE_TICKS = 3000
 
 def frozen_sim():
     """The nominal flat plate, exact estimate, no noise, no abort (the landing is measured whole)."""
-    from parl.tasks.surface_following.rules import SurfaceFollowingConfig
-    from parl.tasks.surface_following.task import SurfaceFollowingTask
     return SurfaceFollowingTask(SurfaceFollowingConfig(frozen_noise=True, timeout=30.0, force_abort=500.0)).make_sim()
 
 
