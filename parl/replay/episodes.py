@@ -111,12 +111,13 @@ def main(argv=None) -> int:
     interface = rp.env.base_env.interface
     ended = [s for s in spans if term[s[1]]][-a.show:] if a.show else []
     scale_len = float(rp.cfg.env.obs_scale.length)
+    actions = col("action").numpy().astype(np.float64) if ended else None
     for first, last in ended:
         print(f"\nterminated episode of {last - first + 1} decisions (replay rows {first}-{last}), its last {a.tail}:")
         print("| decision | |F| observed (N) | goal_rel (mm) | physical action | reward |")
         print("|---|---|---|---|---|")
         for i in range(max(first, last - a.tail + 1), last + 1):
-            act = interface.decode(col("action")[i].numpy().astype(np.float64))
+            act = interface.decode(actions[i])
             g = obs[i, at["goal_rel"]] * scale_len * 1000 if "goal_rel" in at else None
             print(f"| {i - first} | {_fmt(None if force is None else force[i], '.2f')} | "
                   f"{'-' if g is None else np.array2string(g, precision=1, suppress_small=True)} | "
