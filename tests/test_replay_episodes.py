@@ -49,14 +49,14 @@ def test_episode_table_counts_terminations_lengths_returns_and_forces():
     term = np.array([0, 1, 0, 0, 0, 1, 0, 0], dtype=bool)
     reward = np.arange(8, dtype=float)
     force = np.array([1, 40, 2, 3, 4, 31, 5, 6], dtype=float)
-    rows = episode_table(reward, done, term, force, blocks=2)
+    rows = episode_table(reward, episode_spans(done), term, force, blocks=2)
     assert [r["episodes"] for r in rows] == ["0-1", "2-3"]
     assert rows[0]["terminated"] == 0.5 and rows[1]["terminated"] == 0.5
     assert rows[0]["length"] == 2.5 and rows[0]["length_range"] == (2, 3)
     assert rows[0]["return"] == pytest.approx(((0 + 1) + (2 + 3 + 4)) / 2)
     assert rows[0]["peak_force"] == pytest.approx((40 + 4) / 2) and rows[1]["peak_force"] == pytest.approx((31 + 6) / 2)
-    assert episode_table(reward, done, term, None, blocks=9)[0]["peak_force"] is None   # more blocks than episodes
-    assert episode_table(reward, np.zeros(8, dtype=bool), term, force, blocks=2) == []
+    assert episode_table(reward, episode_spans(done), term, None, blocks=9)[0]["peak_force"] is None   # more blocks than episodes
+    assert episode_table(reward, episode_spans(np.zeros(8, dtype=bool)), term, force, blocks=2) == []
 
 
 def _cli(*args):

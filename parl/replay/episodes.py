@@ -38,11 +38,11 @@ def observation_slices(env) -> dict[str, slice]:
     return out
 
 
-def episode_table(reward: np.ndarray, done: np.ndarray, terminated: np.ndarray,
+def episode_table(reward: np.ndarray, spans: list[tuple[int, int]], terminated: np.ndarray,
                   force: np.ndarray | None, blocks: int) -> list[dict]:
-    """Per block of consecutive ended episodes (oldest first): episodes, terminated share, median
-    and range of length, mean return, median peak force (None without a force observation)."""
-    spans = episode_spans(done)
+    """Per block of consecutive ended episodes (`spans`: episode_spans, oldest first): episodes,
+    terminated share, median and range of length, mean return, median peak force (None without a
+    force observation)."""
     if not spans:
         return []
     rows = []
@@ -95,11 +95,11 @@ def main(argv=None) -> int:
     at = observation_slices(rp.env)
     scale = float(rp.cfg.env.obs_scale.force)
     force = np.linalg.norm(obs[:, at["wrench"]][:, :3], axis=1) * scale if "wrench" in at else None
-    rows = episode_table(reward, done, term, force, a.blocks)
+    spans = episode_spans(done)
+    rows = episode_table(reward, spans, term, force, a.blocks)
     if not rows:
         print(f"parl.replay.episodes: {a.run}: no episode ended in the replay buffer ({col.n} transitions)", file=sys.stderr)
         return 2
-    spans = episode_spans(done)
     print(f"{a.run.name}: {col.n:,} replayed transitions, {len(spans)} ended episodes, "
           f"{int(sum(term[b] for _, b in spans))} of them terminated (gamma {float(rp.cfg.algo.gamma)})\n")
     print("| episodes (oldest first) | terminated | decisions, median (range) | return, mean | peak |F| observed, median (N) |")
