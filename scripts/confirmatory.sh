@@ -80,7 +80,8 @@ stage_tasks_vices_surface_path() { seeds 0 2 task=surface_following action=vices
 stage_tasks_vices_surface_bounded() { seeds 0 2 task=surface_following action=vices 'action.reference_bounds=[v_max,l_max]'; }
 # what surface following's VICES runs still need, in order: the bounded reference's seed 0 (is the
 # bound what VICES lacked?), VICES's own seeds 1-2 (the comparison's three), then the bounded seeds 1-2
-stage_tasks_vices_surface_rest() { stage_tasks_vices_surface_bounded | head -n 1; stage_tasks_vices_surface_path | tail -n 2
+# (sed, not head: head closes the pipe early, and under pipefail the SIGPIPE stops the queue)
+stage_tasks_vices_surface_rest() { stage_tasks_vices_surface_bounded | sed -n 1p; stage_tasks_vices_surface_path | tail -n 2
     stage_tasks_vices_surface_bounded | tail -n 2; }
 
 ALL="apf apf_workspace_only apf_terminal vices vices_bounded vices_terminal apf_terminal_more apf_workspace_only_more
