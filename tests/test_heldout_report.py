@@ -342,3 +342,15 @@ def test_the_time_limits_stop_at_the_runs_own_timeout(tmp_path, task, timeout, s
     table = R.time_limit_section(df, timeout).splitlines()
     assert table[0] == "| condition | " + " | ".join(heads) + " |"
     assert table[2].endswith("| 50.0% |")
+
+
+def test_claims_records_keep_one_column_order_whether_or_not_the_difference_was_run():
+    """claims.csv takes its columns from its first record: a comparison not run yet (no Evidence) has
+    the same keys in the same order as one that was, so a page whose first row is not run reads the same."""
+    from parl.report.statistics import Evidence
+    run = R.evidence_record("claims", "w", "A - B", "success", Evidence(0.1, 0.0, 0.2, 0.04, 0.01, 0.05, (3, 3)), "> 0")
+    not_run = R.evidence_record("claims", "w", "A - B", "", None, "> 0")
+    assert list(run) == list(not_run)
+    assert list(run)[-1] == "paper" and run["seeds"] == "3 / 3" and not_run["difference"] is None
+    frame = pd.DataFrame([not_run, run])
+    assert list(frame.columns) == list(run)

@@ -322,11 +322,15 @@ EVIDENCE_HEAD = ["difference", "two-level 95 % interval", "p", "seeds", "smalles
                  "label"]
 
 
+EVIDENCE_KEYS = ("difference", "low", "high", "p", "seeds", "smallest_p", "detectable", "label")
+
+
 def evidence_record(section: str, what: str, comparison: str, fig: str, e: Evidence | None, paper: str = "") -> dict:
-    """One row of claims.csv: every statistic of one difference, unrounded."""
-    stats = {} if e is None else {"difference": e.difference, "low": e.low, "high": e.high, "p": e.p,
-                                  "seeds": " / ".join(map(str, e.seeds)), "smallest_p": e.smallest_p,
-                                  "detectable": e.detectable, "label": e.label}
+    """One row of claims.csv: every statistic of one difference, unrounded (blank where not run: the
+    same columns in every row, so the file's column order does not depend on which row comes first)."""
+    values = (None,) * len(EVIDENCE_KEYS) if e is None else (
+        e.difference, e.low, e.high, e.p, " / ".join(map(str, e.seeds)), e.smallest_p, e.detectable, e.label)
+    stats = dict(zip(EVIDENCE_KEYS, values, strict=True))
     return {"section": section, "what": what, "comparison": comparison, "figure": fig, **stats, "paper": paper}
 
 
