@@ -84,6 +84,11 @@ def check(field: str, dotted: str) -> None:
             f"trust that code, allow it: --allow-code {module} (or {ENV_VAR}={module})")
 
 
+class PluginDeclarationError(TypeError):
+    """A plugin class declared wrong (a base class's __init_subclass__ raises it as the class is
+    defined, so importing its module fails): import_object reports it against the config field."""
+
+
 def import_object(field: str, dotted: str):
     """The object at ``dotted`` ('package.module.Name'), imported once :func:`check` passes.
     ValueError naming the field when it is refused, not a dotted path, or does not import."""
@@ -96,6 +101,8 @@ def import_object(field: str, dotted: str):
     except (ImportError, AttributeError) as e:
         raise ValueError(f"{field}={dotted!r}: cannot import it ({e}); allowed: a dotted path "
                          "package.module.Name importable from sys.path (PYTHONPATH)") from None
+    except PluginDeclarationError as e:
+        raise ValueError(f"{field}={dotted!r}: {e}") from None
 
 
 def add_argument(parser) -> None:

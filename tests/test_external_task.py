@@ -123,6 +123,26 @@ def test_bad_task_class_names_the_field(monkeypatch):
         task_config(OmegaConf.create({"env": {"task": {"name": "nope"}}}))
 
 
+def test_a_task_declaring_a_bad_reward_at_rest_is_refused_at_its_import(tmp_path, monkeypatch):
+    """Task.reward_at_rest is checked as the class is defined: a task module declaring a value
+    the learner cannot read fails when the config names it, the field and the allowed values in
+    one line, not at the first training batch."""
+    from parl.code_trust import PluginDeclarationError
+    from parl.config import ConfigError, task_config
+    from parl.tasks.base import Task
+
+    with pytest.raises(PluginDeclarationError, match=r"Resting\.reward_at_rest='forever': allowed: dense, none"):
+        type("Resting", (Task,), {"reward_at_rest": "forever"})
+    (tmp_path / "resting_task.py").write_text(
+        "from parl.tasks.base import Task\n\n\nclass RestingTask(Task):\n    reward_at_rest = 'forever'\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("PARL_ALLOW_CODE", "resting_task")
+    cfg = OmegaConf.create({"env": {"task": {"name": "resting", "cls": "resting_task.RestingTask"}}})
+    with pytest.raises(ConfigError, match=r"env\.task\.cls='resting_task\.RestingTask': RestingTask\.reward_at_rest="
+                                          r"'forever': allowed: dense, none"):
+        task_config(cfg)
+
+
 @pytest.mark.parametrize("action", ["apf", "tcp_vel", "tcp_pose", "vices"])
 def test_every_interface_runs_on_it(task_module, action):
     """The env contract on the external task: specs, bounded finite observations, seeding."""

@@ -59,6 +59,7 @@ from typing import Any, ClassVar, Optional
 
 import numpy as np
 
+from parl.code_trust import PluginDeclarationError
 from parl.config_fields import POSITIVE, setting
 
 
@@ -141,6 +142,10 @@ def register_observer(task_name: str, cls: type[StateObserver]) -> type[StateObs
     return cls
 
 
+# Task.reward_at_rest: the success decision's dense reward again (a reward of the state) | nothing
+REWARDS_AT_REST = ("dense", "none")
+
+
 class Task(ABC):
     """A contact task (module docstring). Subclasses set name, config_cls, tip_site, tool_body,
     and observer (its StateObserver class; state_observations follow from it)."""
@@ -159,6 +164,9 @@ class Task(ABC):
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
+        if cls.reward_at_rest not in REWARDS_AT_REST:   # at the class, not at the first training batch
+            raise PluginDeclarationError(f"{cls.__qualname__}.reward_at_rest={cls.reward_at_rest!r}: allowed: "
+                            + ", ".join(REWARDS_AT_REST))
         if cls.observer is not None and "state_observations" not in cls.__dict__:
             cls.state_observations = cls.observer.state_observations
 

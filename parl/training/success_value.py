@@ -36,9 +36,7 @@ from __future__ import annotations
 import torch
 
 from parl.agents.sac_config import SUCCESS_VALUES  # noqa: E402 - declared with the learner field
-
-# Task.reward_at_rest: the success decision's dense reward again (a reward of the state) | nothing
-REWARDS_AT_REST = ("dense", "none")
+from parl.tasks.base import REWARDS_AT_REST  # declared with the task field
 
 
 def absorbing_credit(gamma: float) -> float:
