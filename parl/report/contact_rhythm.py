@@ -42,10 +42,10 @@ def rhythm(force: np.ndarray, episode: np.ndarray, t: np.ndarray, contact: float
     dt = float(np.median(np.diff(t)[same])) if same.any() else math.nan
     on = f >= contact
     held = on[:-1] & same                  # a sample in contact with a next one in its episode
-    n_on = int(on.sum())
+    kept, n_on = held & on[1:], int(on.sum())
     out = {"episodes": int(np.unique(ep).size), "sample_s": dt, "in_contact": float(on.mean()) if f.size else math.nan,
            "breaks_per_s": float((held & ~on[1:]).sum() / (n_on * dt)) if n_on else math.nan,
-           "median_dF": float(np.median(np.abs(np.diff(f))[held & on[1:]])) if (held & on[1:]).any() else math.nan}
+           "median_dF": float(np.median(np.abs(np.diff(f))[kept])) if kept.any() else math.nan}
     if band is not None:
         low, high = band
         out["in_band"] = float(((f >= low) & (f <= high))[on].mean()) if n_on else math.nan
