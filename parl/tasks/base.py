@@ -165,8 +165,8 @@ class Task(ABC):
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
         if cls.reward_at_rest not in REWARDS_AT_REST:   # at the class, not at the first training batch
-            raise PluginDeclarationError(f"{cls.__qualname__}.reward_at_rest={cls.reward_at_rest!r}: allowed: "
-                            + ", ".join(REWARDS_AT_REST))
+            raise PluginDeclarationError(f"{cls.__qualname__}.reward_at_rest={cls.reward_at_rest!r}: "
+                                         f"allowed: {', '.join(REWARDS_AT_REST)}")
         if cls.observer is not None and "state_observations" not in cls.__dict__:
             cls.state_observations = cls.observer.state_observations
 
